@@ -1,0 +1,83 @@
+cmake_minimum_required(VERSION 3.20)
+project(spflow VERSION 0.1.0 LANGUAGES C)
+
+set(CMAKE_C_STANDARD 17)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+set(CMAKE_C_VISIBILITY_PRESET hidden)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "" FORCE)
+endif()
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+include(CTest)
+include(GNUInstallDirs)
+
+option(SP_BUILD_SERVER "Build the spflowd daemon" ON)
+option(SP_WERROR "Treat warnings as errors" OFF)
+option(SP_ASAN "AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
+pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(OpenMP REQUIRED COMPONENTS C)
+find_library(FFTW3_OMP_LIB fftw3_omp REQUIRED)
+find_library(M_LIB m)
+
+# Same flags everywhere: warnings, no FP contraction (results must not
+# depend on whether the compiler fuses a*b+c).
+add_compile_options(-Wall -Wextra -Wpedantic -ffp-contract=off)
+if(SP_WERROR)
+  add_compile_options(-Werror)
+endif()
+if(SP_ASAN)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+add_compile_definitions(_POSIX_C_SOURCE=200809L)
+
+# ---- engine library --------------------------------------------------------
+file(GLOB SP_ENGINE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/engine/*.c)
+add_library(spflow_engine STATIC ${SP_ENGINE_SOURCES})
+add_library(spflow::engine ALIAS spflow_engine)
+target_include_directories(spflow_engine PUBLIC
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+  PRIVATE ${PROJECT_SOURCE_DIR}/engine)
+target_compile_definitions(spflow_engine PRIVATE SP_BUILDING_LIBRARY)
+target_include_directories(spflow_engine PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
+target_compile_definitions(spflow_engine PRIVATE ${HDF5_C_DEFINITIONS} ${HDF5_DEFINITIONS})
+target_link_libraries(spflow_engine PRIVATE ${FFTW3_OMP_LIB} PkgConfig::FFTW3 PkgConfig::CJSON
+  ${HDF5_C_LIBRARIES} ${HDF5_LIBRARIES} OpenMP::OpenMP_C)
+if(M_LIB)
+  target_link_libraries(spflow_engine PUBLIC ${M_LIB})
+endif()
+target_link_libraries(spflow_engine PUBLIC OpenMP::OpenMP_C)
+
+# ---- command-line program ----------------------------------------------------
+file(GLOB SP_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/engine/cli/*.c)
+add_executable(spflow ${SP_CLI_SOURCES})
+target_link_libraries(spflow PRIVATE spflow_engine)
+if(EXISTS ${PROJECT_SOURCE_DIR}/engine/cli/CMakeLists.txt)
+  include(${PROJECT_SOURCE_DIR}/engine/cli/CMakeLists.txt)
+endif()
+
+# ---- daemon ------------------------------------------------------------------
+if(SP_BUILD_SERVER AND EXISTS ${PROJECT_SOURCE_DIR}/server/CMakeLists.txt)
+  add_subdirectory(server)
+endif()
+
+# ---- benchmarks and tests ----------------------------------------------------
+if(EXISTS ${PROJECT_SOURCE_DIR}/bench/CMakeLists.txt)
+  add_subdirectory(bench)
+endif()
+if(BUILD_TESTING)
+  add_subdirectory(tests)
+endif()
+
+install(TARGETS spflow spflow_engine EXPORT spflowTargets
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/spflow DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

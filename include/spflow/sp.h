@@ -1,0 +1,127 @@
+/* spflow: Smoothed-Profile direct numerical simulation of colloids.
+ *
+ * Lifecycle of one simulation (no global state: several may coexist in a
+ * process, each owning its FFT plans and buffers):
+ *
+ *     sp_params p = ...;                       // sp_spec_parse() or by hand
+ *     sp_error err;
+ *     sp_sim *sim = sp_sim_create(&p, NULL, &err); // NULL on failure, err filled
+ *     sp_sim_step(sim, 100);                   // advance 100 steps
+ *     sp_sim_destroy(sim);                     // NULL is a no-op
+ *
+ * sp_run() (below) is the whole driver used by `spflow run`: snapshots,
+ * observables, checkpoints and the summary in an output directory.
+ *
+ * The engine never prints, exits or aborts; every failure is a return code
+ * and a message from sp_sim_errmsg().
+ */
+#ifndef SPFLOW_SP_H
+#define SPFLOW_SP_H
+
+#include <stdatomic.h>
+#include <stdint.h>
+
+#include "sp_error.h"
+#include "sp_params.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define SP_VERSION_STRING "0.1.0"
+
+typedef struct sp_sim sp_sim;
+
+/* Options of the process rather than of the physics (not in the job spec). */
+typedef struct sp_sim_opts {
+  int threads; /* threads for FFTW and grid/particle loops; <= 0 = all cores */
+} sp_sim_opts;
+
+/* Create a simulation at step 0 with its initial configuration.  Copies *p
+ * (the caller keeps ownership of p).  Plans FFTs and allocates everything a
+ * step needs; sp_sim_step never allocates.  Returns NULL and fills *err
+ * (code, field, message) on failure. */
+SP_API sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err);
+
+/* Release everything; NULL is a no-op. */
+SP_API void sp_sim_destroy(sp_sim *sim);
+
+/* Advance n steps.  Returns SP_OK, SP_ENUMERIC on a NaN/blow-up (message
+ * names the step and the quantity; the state is that of the last good
+ * step), SP_ENOTSUP for a mode not implemented. */
+SP_API int sp_sim_step(sp_sim *sim, int64_t n);
+
+/* Message of the last failed call on sim; owned by sim, valid until the
+ * next call. */
+SP_API const char *sp_sim_errmsg(const sp_sim *sim);
+
+/* The parameters in use (owned by sim). */
+SP_API const sp_params *sp_sim_params(const sp_sim *sim);
+
+SP_API int64_t sp_sim_step_count(const sp_sim *sim);
+SP_API double sp_sim_time(const sp_sim *sim);
+SP_API double sp_sim_dt(const sp_sim *sim);
+
+/* Observables: a fixed list of column names for this simulation
+ * (job-spec.md "Observables"), and their current values. */
+SP_API int sp_sim_observable_count(const sp_sim *sim);
+SP_API const char *sp_sim_observable_name(const sp_sim *sim, int i);
+/* Fill vals[0..count-1] with the values at the current step. */
+SP_API int sp_sim_observe(sp_sim *sim, double *vals);
+
+/* Particle state access (arrays of 3*N doubles, lab frame). */
+SP_API int64_t sp_sim_nparticles(const sp_sim *sim);
+SP_API int sp_sim_get_particles(const sp_sim *sim, double *pos, double *vel, double *omega,
+                                double *force_h, double *torque_h);
+
+/* Checkpoint: the complete state (fields, particles with their history,
+ * step, time, RNG) in an HDF5 file, so that a resumed run continues bit for
+ * bit.  sp_sim_load_checkpoint refuses a checkpoint of a different grid,
+ * mode or particle set. */
+SP_API int sp_sim_save_checkpoint(sp_sim *sim, const char *path);
+SP_API int sp_sim_load_checkpoint(sp_sim *sim, const char *path);
+
+/* ---- the run driver ------------------------------------------------- */
+
+typedef struct sp_progress {
+  int64_t step;       /* current step */
+  int64_t steps;      /* final step of the run */
+  double time;        /* simulated time */
+  double fraction;    /* progress of this run in [0,1] */
+  double steps_per_s; /* measured rate */
+  double eta_s;       /* estimated seconds to the end */
+  int nobs;           /* number of observables */
+  const char *const *obs_names;
+  const double *obs;  /* latest observables row */
+  const char *event;  /* "progress", "snapshot", "checkpoint" */
+} sp_progress;
+
+/* Return nonzero to stop the run (it then checkpoints and returns
+ * SP_ECANCELED). */
+typedef int (*sp_progress_fn)(const sp_progress *pr, void *ud);
+/* Log lines of the run (also written to DIR/log.txt). */
+typedef void (*sp_log_fn)(int level, const char *line, void *ud);
+
+typedef struct sp_run_opts {
+  const char *out_dir;        /* output directory (created if missing) */
+  const char *resume;         /* checkpoint to continue from, or NULL */
+  sp_progress_fn progress;    /* may be NULL */
+  void *progress_ud;
+  double progress_interval_s; /* minimum seconds between progress calls (0 = every row) */
+  sp_log_fn log;              /* may be NULL */
+  void *log_ud;
+  atomic_int *stop;           /* set nonzero (e.g. from a signal handler) to stop cleanly */
+  sp_sim_opts sim;            /* threads */
+} sp_run_opts;
+
+/* Run the job described by *p to p->steps, writing spec.json,
+ * observables.csv, log.txt, result.h5 + result.xmf, VTK files when asked,
+ * checkpoint.h5 and summary.json into opts->out_dir.  Returns SP_OK,
+ * SP_ECANCELED (stopped; a checkpoint was written), or an error with
+ * err filled (a failed run leaves its log and last checkpoint). */
+SP_API int sp_run(const sp_params *p, const sp_run_opts *opts, sp_error *err);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
