@@ -84,6 +84,43 @@ void sp__celllist_destroy(sp_celllist *cl);
 int sp__lj_forces(sp_celllist *cl, const sp_lj *lj, int64_t n, const double *pos,
                   const double *radius, const double L[3], double *force, double *energy);
 
+/* -- additions by the forces/init engineer (forces.c) --
+ * Returns of sp__lj_forces / sp__lj_forces_channel: SP_OK; SP_EINVAL for
+ * bad lj fields, n above the list's capacity, a list made for another box
+ * or for a smaller cutoff than the radii need (cells must be >= the
+ * largest cutoff, which is min(sp__lj_cutoff(lj, 2 a_max), L_min/2));
+ * SP_ENUMERIC when a force is not finite (coincident centres).  The
+ * cutoff used is min(sp__lj_cutoff(lj, sigma), L_min / 2). */
+
+/* As sp__lj_forces, for the shear channel: y is bounded by walls, so no
+ * periodic image along y (x and z stay periodic).  Same cell list. */
+int sp__lj_forces_channel(sp_celllist *cl, const sp_lj *lj, int64_t n, const double *pos,
+                          const double *radius, const double L[3], double *force,
+                          double *energy);
+
+/* Wall force of mode shear, walls at y = 0 and y = Ly (no thickness).
+ * Particle i feels the LJ of lj->powers and lj->epsilon, always truncated
+ * at the potential minimum (purely repulsive, whatever lj->truncate), of
+ * a mirror particle of its own radius: sigma_w = 2 a_i at distance
+ * h = y + a_i (lower wall) and h = (Ly - y) + a_i (upper wall), i.e.
+ * KAPSEL's h = (y - lo) + sigma/2 with lo = 0.  Zero for a centre farther
+ * than sp__wall_range() from the wall; V = 0 at contact (y = a_i).
+ * ADDS the y forces to force[3n] (x, z untouched); *energy (may be NULL)
+ * is SET to the total wall energy.  Returns SP_EINVAL for bad lj fields,
+ * SP_ENUMERIC (force[] unchanged) if a centre is a radius or more behind
+ * a wall. */
+int sp__wall_forces(const sp_lj *lj, int64_t n, const double *pos, const double *radius,
+                    double Ly, double *force, double *energy);
+/* Centre-to-wall distance beyond which the wall force on a sphere of
+ * radius a is zero: (2^(1+1/p) - 1) a (1.245 a for 12:6). */
+double sp__wall_range(const sp_lj *lj, double a);
+
+/* Distinct neighbour cells of cell c along one axis of nc cells: c-1, c,
+ * c+1 (wrapped when periodic, dropped outside otherwise), duplicates
+ * removed, in that order.  Writes out[0..k-1], returns k (1..3). */
+int sp__cell_axis_neighbours(int c, int nc, int periodic, int out[3]);
+/* -- end of forces/init additions -- */
+
 /* ---- initial configurations (init.c) ----------------------------------- */
 /* Place p's particles (species order) into pos[3N], wrapped into the box,
  * reproducibly from p->seed.  For mode shear, y stays inside the channel

@@ -1,0 +1,6 @@
+# Pair forces, cell list, wall force (forces.c) and initial configurations
+# (init.c).
+sp_add_tests(EXE test_forces SOURCES test_forces.c LABELS "unit;forces" TIMEOUT 60
+  TESTS pair_analytic pair_finite_difference repulsive_continuity cutoff_values
+        celllist_small_boxes celllist_large_box celllist_attractive_clamp newton_third_law
+        no_double_count_tiny_box celllist_errors wall_force channel_no_y_image)
