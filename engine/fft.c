@@ -1,0 +1,112 @@
+/* spflow engine: 3-D real-to-complex FFTs with FFTW 3.
+ *
+ * Forward  F_k = sum_x f(x) e^{-i k.x}        (unnormalised, FFTW_FORWARD)
+ * Inverse  f(x) = (1/N) sum_k F_k e^{+i k.x}  (the 1/N is applied while the
+ *          input is copied to scratch, so it costs no extra pass)
+ *
+ * Real arrays are padded to nz_p = 2 (nz/2 + 1) per row (the layout FFTW-MPI
+ * needs), and transforms are out of place through FFTW's advanced interface
+ * with inembed/onembed.  FFTW's multi-dimensional c2r destroys its input
+ * (FFTW_PRESERVE_INPUT is not available for it), hence the scratch copy.
+ *
+ * Plans are made once, with FFTW_ESTIMATE: planning by measurement could
+ * pick a different algorithm in a resumed process and break bit-for-bit
+ * restarts.  The FFTW planner is not thread safe, so every planner call
+ * holds one process-wide mutex (the only global state of the engine apart
+ * from HDF5's lock; FFTW manual, "Thread safety").
+ */
+#include <fftw3.h>
+#include <pthread.h>
+#include <string.h>
+
+#include "sp_core.h"
+
+struct sp_fft {
+  const sp_grid *g;
+  fftw_plan r2c, c2r;
+  sp_cplx *scratch;
+  int64_t count;
+  double inv_n;
+};
+
+static pthread_mutex_t sp__planner_lock = PTHREAD_MUTEX_INITIALIZER;
+static pthread_once_t sp__fftw_threads_once = PTHREAD_ONCE_INIT;
+static int sp__fftw_threads_ok = 0;
+static void sp__fftw_threads_init(void) { sp__fftw_threads_ok = fftw_init_threads(); }
+
+double *sp__field_alloc(const sp_grid *g) {
+  double *p = fftw_alloc_real(g->nreal);
+  if (p) memset(p, 0, g->nreal * sizeof(double));
+  return p;
+}
+sp_cplx *sp__cfield_alloc(const sp_grid *g) {
+  sp_cplx *p = (sp_cplx *)fftw_alloc_complex(g->ncplx);
+  if (p) memset(p, 0, g->ncplx * sizeof(sp_cplx));
+  return p;
+}
+void sp__field_free(void *p) {
+  if (p) fftw_free(p);
+}
+
+sp_fft *sp__fft_create(const sp_grid *g, int threads, sp_error *err) {
+  sp_fft *f = sp__calloc(1, sizeof *f);
+  if (!f) return NULL;
+  f->g = g;
+  f->inv_n = 1.0 / (double)g->ntot;
+  f->scratch = sp__cfield_alloc(g);
+  double *rtmp = sp__field_alloc(g);
+  if (!f->scratch || !rtmp) {
+    sp__field_free(rtmp);
+    sp__fft_destroy(f);
+    sp__seterr(err, SP_ENOMEM, "", "out of memory (FFT buffers)");
+    return NULL;
+  }
+  int n[3] = {g->n[0], g->n[1], g->n[2]};
+  int rembed[3] = {g->n[0], g->n[1], g->nzp};
+  int cembed[3] = {g->n[0], g->n[1], g->nzc};
+  pthread_once(&sp__fftw_threads_once, sp__fftw_threads_init);
+  pthread_mutex_lock(&sp__planner_lock);
+  if (sp__fftw_threads_ok) fftw_plan_with_nthreads(threads > 0 ? threads : 1);
+  f->r2c = fftw_plan_many_dft_r2c(3, n, 1, rtmp, rembed, 1, 0, (fftw_complex *)f->scratch, cembed,
+                                  1, 0, FFTW_ESTIMATE);
+  f->c2r = fftw_plan_many_dft_c2r(3, n, 1, (fftw_complex *)f->scratch, cembed, 1, 0, rtmp, rembed,
+                                  1, 0, FFTW_ESTIMATE);
+  pthread_mutex_unlock(&sp__planner_lock);
+  sp__field_free(rtmp);
+  if (!f->r2c || !f->c2r) {
+    sp__fft_destroy(f);
+    sp__seterr(err, SP_EFFTW, "mesh.n", "FFTW could not plan a %dx%dx%d transform", n[0], n[1],
+               n[2]);
+    return NULL;
+  }
+  return f;
+}
+
+void sp__fft_destroy(sp_fft *f) {
+  if (!f) return;
+  pthread_mutex_lock(&sp__planner_lock);
+  if (f->r2c) fftw_destroy_plan(f->r2c);
+  if (f->c2r) fftw_destroy_plan(f->c2r);
+  pthread_mutex_unlock(&sp__planner_lock);
+  sp__field_free(f->scratch);
+  sp__free(f);
+}
+
+void sp__fft_r2c(sp_fft *f, const double *in, sp_cplx *out) {
+  /* The r2c plan does not modify its input (FFTW guarantees this for
+   * out-of-place r2c), so the cast is safe. */
+  fftw_execute_dft_r2c(f->r2c, (double *)in, (fftw_complex *)out);
+  f->count++;
+}
+
+void sp__fft_c2r(sp_fft *f, const sp_cplx *in, double *out) {
+  const size_t n = f->g->ncplx;
+  const double s = f->inv_n;
+  sp_cplx *sc = f->scratch;
+#pragma omp parallel for schedule(static)
+  for (size_t i = 0; i < n; i++) sc[i] = in[i] * s;
+  fftw_execute_dft_c2r(f->c2r, (fftw_complex *)sc, out);
+  f->count++;
+}
+
+int64_t sp__fft_count(const sp_fft *f) { return f->count; }

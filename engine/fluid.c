@@ -1,0 +1,159 @@
+/* spflow engine: incompressible spectral Navier-Stokes on the periodic grid.
+ *
+ *   du/dt + (u.grad)u = -grad p / rho + nu lap u  [+ body forces],  div u = 0
+ *
+ * State: the solenoidal Fourier coefficients u_k (3 components), which is
+ * equivalent to KAPSEL's reduced vorticity (sp-method.md §0.3) but simpler.
+ * The pressure is never formed: the Leray projector P_k = I - k k / K^2
+ * removes gradients.
+ *
+ * Nonlinear term in divergence form, pseudo-spectrally (sp-method.md §2.1):
+ * the dyad U = u u is formed in real space; its isotropic part is a gradient
+ * and drops under P, so only the five combinations U_xx - U_zz, U_yy - U_zz,
+ * U_xy, U_xz, U_yz are transformed (5 forward FFTs), and
+ *   N_k = -P_k [ i k . U'_k ]
+ * with every mode outside the 2/3 mask zeroed (the velocity itself is kept
+ * de-aliased, so the products are alias-free; Orszag 1971).
+ *
+ * Time integration: exact viscous integrating factor with N held constant
+ * over the step ("slaved Euler", KAPSEL v3):
+ *   u_k(t + dt) = E u_k + (1 - E) N_k / (nu K^2),   E = exp(-nu K^2 dt),
+ * so the viscous term imposes no stability limit of its own; the k = 0
+ * mode (mean velocity) only changes by body forces and FIX_CELL.
+ */
+#include <math.h>
+
+#include "sp_core.h"
+
+void sp__fluid_project(const sp_grid *g, sp_cplx *u[3], double *ke_sum, double *div_sum) {
+  const int ny = g->n[1], nzc = g->nzc;
+  double *ke_plane = NULL, *div_plane = NULL;
+  /* Per-plane partial sums, added in plane order afterwards: the result
+   * does not depend on the number of threads or their scheduling. */
+  double ke_stack[1024], div_stack[1024];
+  ke_plane = ke_stack;
+  div_plane = div_stack;
+#pragma omp parallel for schedule(static)
+  for (int il = 0; il < g->nxl; il++) {
+    const int i = il + g->x0;
+    const double kx = g->k[0][i];
+    const int kxk = g->keep[0][i];
+    double ke = 0, dv = 0;
+    for (int j = 0; j < ny; j++) {
+      const double ky = g->k[1][j];
+      const int kyk = g->keep[1][j];
+      size_t c = sp__cidx(g, il, j, 0);
+      for (int k = 0; k < nzc; k++, c++) {
+        if (!(kxk && kyk && g->keep[2][k])) {
+          u[0][c] = u[1][c] = u[2][c] = 0;
+          continue;
+        }
+        const double kz = g->k[2][k];
+        const double k2 = kx * kx + ky * ky + kz * kz;
+        sp_cplx ux = u[0][c], uy = u[1][c], uz = u[2][c];
+        if (k2 > 0) {
+          sp_cplx kdu = (kx * ux + ky * uy + kz * uz) / k2;
+          ux -= kx * kdu;
+          uy -= ky * kdu;
+          uz -= kz * kdu;
+          u[0][c] = ux;
+          u[1][c] = uy;
+          u[2][c] = uz;
+        }
+        const double w = sp__hermitian_weight(g, k);
+        ke += w * (creal(ux) * creal(ux) + cimag(ux) * cimag(ux) + creal(uy) * creal(uy) +
+                   cimag(uy) * cimag(uy) + creal(uz) * creal(uz) + cimag(uz) * cimag(uz));
+        dv += w * cabs(kx * ux + ky * uy + kz * uz);
+      }
+    }
+    ke_plane[il] = ke;
+    div_plane[il] = dv;
+  }
+  double ke = 0, dv = 0;
+  for (int il = 0; il < g->nxl; il++) {
+    ke += ke_plane[il];
+    dv += div_plane[il];
+  }
+  if (ke_sum) *ke_sum = ke;
+  if (div_sum) *div_sum = dv;
+}
+
+/* One product component: accumulate -i k_a W_k into N_b (and the
+ * symmetric partner when a != b). */
+static void sp__accumulate(const sp_grid *g, sp_cplx *nk[3], const sp_cplx *w, int a, int b,
+                           int first) {
+  const int ny = g->n[1], nzc = g->nzc;
+#pragma omp parallel for schedule(static)
+  for (int il = 0; il < g->nxl; il++) {
+    const int i = il + g->x0;
+    for (int j = 0; j < ny; j++) {
+      size_t c = sp__cidx(g, il, j, 0);
+      const double kv[3] = {g->k[0][i], g->k[1][j], 0};
+      for (int k = 0; k < nzc; k++, c++) {
+        double kk[3] = {kv[0], kv[1], g->k[2][k]};
+        sp_cplx m = -I * w[c];
+        if (first) nk[0][c] = nk[1][c] = nk[2][c] = 0;
+        /* (i k . U)_b = i k_a U_ab: U_ab contributes to N_b via k_a and, by
+         * symmetry, to N_a via k_b. */
+        nk[b][c] += kk[a] * m;
+        if (a != b) nk[a][c] += kk[b] * m;
+      }
+    }
+  }
+}
+
+void sp__fluid_nonlinear(const sp_grid *g, sp_fft *f, double *const ur[3], sp_cplx *nk[3],
+                         double *work_r, sp_cplx *work_c) {
+  const int ny = g->n[1], nz = g->n[2];
+  /* (a, b, kind): kind 0 = U_ab, kind 1 = U_aa - U_zz */
+  static const int comb[5][3] = {{0, 0, 1}, {1, 1, 1}, {0, 1, 0}, {0, 2, 0}, {1, 2, 0}};
+  for (int q = 0; q < 5; q++) {
+    const int a = comb[q][0], b = comb[q][1], kind = comb[q][2];
+#pragma omp parallel for schedule(static)
+    for (int il = 0; il < g->nxl; il++) {
+      for (int j = 0; j < ny; j++) {
+        size_t r = sp__ridx(g, il, j, 0);
+        for (int k = 0; k < nz; k++, r++) {
+          double v = ur[a][r] * ur[b][r];
+          if (kind) v -= ur[2][r] * ur[2][r];
+          work_r[r] = v;
+        }
+      }
+    }
+    sp__fft_r2c(f, work_r, work_c);
+    sp__accumulate(g, nk, work_c, a, b, q == 0);
+  }
+  sp__fluid_project(g, nk, NULL, NULL);
+}
+
+void sp__fluid_viscous(const sp_grid *g, sp_cplx *u[3], sp_cplx *const nk[3], double nu,
+                       double dt) {
+  const int ny = g->n[1], nzc = g->nzc;
+#pragma omp parallel for schedule(static)
+  for (int il = 0; il < g->nxl; il++) {
+    const int i = il + g->x0;
+    const double kx = g->k[0][i];
+    for (int j = 0; j < ny; j++) {
+      const double ky = g->k[1][j];
+      size_t c = sp__cidx(g, il, j, 0);
+      for (int k = 0; k < nzc; k++, c++) {
+        const double kz = g->k[2][k];
+        const double k2 = kx * kx + ky * ky + kz * kz;
+        if (k2 == 0) {
+          if (nk)
+            for (int d = 0; d < 3; d++) u[d][c] += dt * nk[d][c];
+          continue;
+        }
+        const double nuk2 = nu * k2;
+        const double e = exp(-nuk2 * dt);
+        /* (1 - E)/(nu K^2) without cancellation for small nu K^2 dt */
+        const double phi1 = -expm1(-nuk2 * dt) / nuk2;
+        for (int d = 0; d < 3; d++) {
+          sp_cplx v = e * u[d][c];
+          if (nk) v += phi1 * nk[d][c];
+          u[d][c] = v;
+        }
+      }
+    }
+  }
+}

@@ -1,0 +1,66 @@
+/* spflow engine: the periodic Cartesian grid and its wavenumbers.
+ *
+ * Node (i, j, k) sits at (i dx, j dx, k dx); the box is L_d = N_d dx.
+ * Wavenumbers k_d = 2 pi n_d / L_d with n_d in (-N_d/2, N_d/2] for x and y
+ * (index i > N/2 maps to i - N) and n_z in [0, N_z/2] (real-to-complex
+ * half spectrum) -- FFTW's convention, so d/dx <-> multiplication by +i k_x
+ * (sp-method.md §0.2).
+ *
+ * De-aliasing by Orszag's 2/3 rule as in KAPSEL: keep |n_d| < TRN_d with
+ * TRN_d = floor((N_d + 2) / 3) (N = 64: |n| <= 21).  K^2_max =
+ * sum_d (2 pi TRN_d / L_d)^2 sets the viscous time T = 1/(nu K^2_max) of
+ * the automatic time step (sp-method.md §5.1).
+ */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "sp_core.h"
+
+int sp__grid_init(sp_grid *g, const int n[3], double dx, sp_error *err) {
+  memset(g, 0, sizeof *g);
+  for (int d = 0; d < 3; d++) {
+    if (n[d] < 2 || n[d] % 2)
+      return sp__seterr(err, SP_EINVAL, "mesh.n", "mesh.n[%d]: must be even and >= 2 (got %d)", d,
+                        n[d]);
+    g->n[d] = n[d];
+    g->L[d] = n[d] * dx;
+  }
+  g->dx = dx;
+  g->nzc = n[2] / 2 + 1;
+  g->nzp = 2 * g->nzc;
+  g->x0 = 0;
+  g->nxl = n[0];
+  g->nreal = (size_t)g->nxl * (size_t)n[1] * (size_t)g->nzp;
+  g->ncplx = (size_t)g->nxl * (size_t)n[1] * (size_t)g->nzc;
+  g->ntot = (int64_t)n[0] * n[1] * n[2];
+  g->dV = dx * dx * dx;
+  g->k2max = 0;
+  for (int d = 0; d < 3; d++) {
+    g->trn[d] = (n[d] + 2) / 3;
+    double km = 2.0 * M_PI * g->trn[d] / g->L[d];
+    g->k2max += km * km;
+    int len = d == 2 ? g->nzc : n[d];
+    g->k[d] = sp__malloc((size_t)len * sizeof(double));
+    g->keep[d] = sp__malloc((size_t)len);
+    if (!g->k[d] || !g->keep[d]) {
+      sp__grid_free(g);
+      return sp__seterr(err, SP_ENOMEM, "", "out of memory (grid)");
+    }
+    for (int i = 0; i < len; i++) {
+      int m = (d < 2 && i > n[d] / 2) ? i - n[d] : i;
+      g->k[d][i] = 2.0 * M_PI * m / g->L[d];
+      g->keep[d][i] = (unsigned char)(abs(m) < g->trn[d]);
+    }
+  }
+  return SP_OK;
+}
+
+void sp__grid_free(sp_grid *g) {
+  for (int d = 0; d < 3; d++) {
+    sp__free(g->k[d]);
+    sp__free(g->keep[d]);
+    g->k[d] = NULL;
+    g->keep[d] = NULL;
+  }
+}

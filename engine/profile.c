@@ -1,0 +1,102 @@
+/* spflow engine: the smoothed profile of a particle (sp-method.md §1.1-1.2).
+ *
+ *   h(x) = exp(-dx^2 / x^2) for x > 0, 0 otherwise
+ *   g(r) = h(a + xi/2 - r) / [ h(a + xi/2 - r) + h(r - a + xi/2) ]
+ *   phi_i(x) = g(|x - R_i|)
+ *
+ * (KAPSEL's profile, Nakayama & Yamamoto, PRE 71, 036707 (2005)): g = 1 for
+ * r <= a - xi/2, 0 for r >= a + xi/2, g(a) = 1/2, smooth in between.
+ *
+ * Each particle's profile lives on a stencil of integer offsets c with
+ * |c| dx < a + xi/2 + sqrt(3) dx around the grid node x_int = floor(R/dx)
+ * below its centre; the sqrt(3) dx margin covers the offset s = R - x_int dx
+ * of the centre inside its cell.  Stencils are per radius, so polydisperse
+ * species each get their own (KAPSEL has one stencil for all).
+ */
+#include <math.h>
+
+#include "sp_core.h"
+
+double sp__profile(double r, double a, double xi, double dx) {
+  const double x1 = a + 0.5 * xi - r, x2 = r - a + 0.5 * xi;
+  if (x1 <= 0) return 0.0;
+  if (x2 <= 0) return 1.0;
+  const double d2 = dx * dx;
+  const double h1 = exp(-d2 / (x1 * x1)), h2 = exp(-d2 / (x2 * x2));
+  return h1 / (h1 + h2);
+}
+
+int sp__stencil_shape_init(sp_stencil_shape *s, double a, double xi, double dx, sp_error *err) {
+  const double rmax = (a + 0.5 * xi) / dx + sqrt(3.0);
+  const int nh = (int)ceil(rmax);
+  int count = 0;
+  for (int pass = 0; pass < 2; pass++) {
+    count = 0;
+    for (int cx = -nh; cx <= nh; cx++)
+      for (int cy = -nh; cy <= nh; cy++)
+        for (int cz = -nh; cz <= nh; cz++) {
+          if (sqrt((double)(cx * cx + cy * cy + cz * cz)) >= rmax) continue;
+          if (pass == 1) {
+            s->c[count][0] = cx;
+            s->c[count][1] = cy;
+            s->c[count][2] = cz;
+          }
+          count++;
+        }
+    if (pass == 0) {
+      s->c = sp__malloc((size_t)count * sizeof *s->c);
+      if (!s->c) return sp__seterr(err, SP_ENOMEM, "", "out of memory (stencil)");
+    }
+  }
+  s->count = count;
+  return SP_OK;
+}
+
+void sp__stencil_shape_free(sp_stencil_shape *s) {
+  sp__free(s->c);
+  s->c = NULL;
+  s->count = 0;
+}
+
+static inline int sp__wrap(int i, int n) {
+  i %= n;
+  return i < 0 ? i + n : i;
+}
+
+int sp__stencil_build(const sp_grid *g, const sp_stencil_shape *shape, const double R[3],
+                      double a, double xi, sp_stencil_entry *out) {
+  const double dx = g->dx;
+  int xint[3];
+  double s[3];
+  for (int d = 0; d < 3; d++) {
+    xint[d] = (int)floor(R[d] / dx);
+    s[d] = R[d] - xint[d] * dx;
+  }
+  int n = 0;
+  const double rcut = a + 0.5 * xi;
+  for (int e = 0; e < shape->count; e++) {
+    const int *c = shape->c[e];
+    double r[3], r2 = 0;
+    for (int d = 0; d < 3; d++) {
+      r[d] = c[d] * dx - s[d];
+      r2 += r[d] * r[d];
+    }
+    if (r2 >= rcut * rcut) continue;
+    const double phi = sp__profile(sqrt(r2), a, xi, dx);
+    if (phi <= 0) continue;
+    const int i = sp__wrap(xint[0] + c[0], g->n[0]);
+    /* serial: the slab is the whole grid; with slabs, nodes outside
+     * [x0, x0 + nxl) belong to another rank */
+    if (i < g->x0 || i >= g->x0 + g->nxl) continue;
+    const int j = sp__wrap(xint[1] + c[1], g->n[1]);
+    const int k = sp__wrap(xint[2] + c[2], g->n[2]);
+    out[n].idx = (int32_t)sp__ridx(g, i - g->x0, j, k);
+    out[n].pad_ = 0;
+    out[n].phi = phi;
+    out[n].r[0] = r[0];
+    out[n].r[1] = r[1];
+    out[n].r[2] = r[2];
+    n++;
+  }
+  return n;
+}
