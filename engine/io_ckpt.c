@@ -1,0 +1,315 @@
+/* spflow engine: checkpoint files (the restart state of a run).
+ *
+ * Sources: shared design service-notes.md §3.2 (checkpoints are float64,
+ * recorded as such), §3.9 (what a checkpoint holds; temp -> fsync ->
+ * rename), §5.4 (durability: fsync the file, rename, fsync the directory).
+ *
+ * Format "spflow-checkpoint-1", one HDF5 file:
+ *
+ *   /            @format "spflow-checkpoint-1"   @spec_json (JSON text)
+ *   <name>       one dataset per item: float64, int64 or uint64 (little-
+ *                endian), rank 1..4, contiguous; a name with '/' lives in
+ *                intermediate groups created on the way ("fluid/u_k").
+ *
+ * The file is written as path.tmp, closed (which flushes it), fsync'ed
+ * through a plain descriptor, renamed over path, and the directory is
+ * fsync'ed, so after a crash path is either the old checkpoint or the new
+ * one, whole.  Reading checks every item's type class, rank and dims before
+ * touching any caller buffer: a mismatch leaves all buffers unchanged.
+ *
+ * HDF5 calls run under the engine-wide HDF5 lock of io_hdf5.c.
+ */
+#include <errno.h>
+#include <fcntl.h>
+#include <stdio.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <hdf5.h>
+
+#include "sp_internal.h"
+
+/* Shared with io_hdf5.c (defined there; see its first section).  These
+ * declarations must match; they would live in sp_internal.h if that header
+ * could name HDF5 types. */
+typedef struct sp__h5_guard {
+  H5E_auto2_t func;
+  void *data;
+} sp__h5_guard;
+void sp__h5_lock(sp__h5_guard *g);
+void sp__h5_unlock(sp__h5_guard *g);
+int sp__h5_fail(sp_error *err, int code, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+void sp__h5_close(hid_t *id);
+hid_t sp__h5_fapl(void);
+int sp__h5_attr_str(hid_t obj, const char *name, const char *val);
+int sp__h5_attr_read_str(hid_t obj, const char *name, char **out);
+
+#define SP__CK_FORMAT "spflow-checkpoint-1"
+
+static const char *sp__ck_type_name(int t) {
+  return t == SP_CK_F64 ? "float64" : t == SP_CK_I64 ? "int64" : "uint64";
+}
+
+/* Memory and file types of an item type. */
+static hid_t sp__ck_mtype(int t) {
+  return t == SP_CK_F64 ? H5T_NATIVE_DOUBLE : t == SP_CK_I64 ? H5T_NATIVE_INT64 : H5T_NATIVE_UINT64;
+}
+static hid_t sp__ck_ftype(int t) {
+  return t == SP_CK_F64 ? H5T_IEEE_F64LE : t == SP_CK_I64 ? H5T_STD_I64LE : H5T_STD_U64LE;
+}
+
+static uint64_t sp__ck_count(const sp_ck_item *it) {
+  uint64_t n = 1;
+  for (int d = 0; d < it->rank; d++) n *= it->dims[d];
+  return n;
+}
+
+/* Argument checks common to write and read. */
+static int sp__ck_check_items(const sp_ck_item *items, int nitems, sp_error *err) {
+  if (nitems < 0 || (nitems > 0 && !items))
+    return sp__seterr(err, SP_EINVAL, "", "checkpoint: bad item list");
+  for (int i = 0; i < nitems; i++) {
+    const sp_ck_item *it = &items[i];
+    if (!it->name || !it->name[0] || it->name[0] == '/' || strstr(it->name, "//") ||
+        it->name[strlen(it->name) - 1] == '/')
+      return sp__seterr(err, SP_EINVAL, "", "checkpoint item %d: bad name \"%s\"", i,
+                        it->name ? it->name : "(null)");
+    if (it->type < SP_CK_F64 || it->type > SP_CK_U64 || it->rank < 1 || it->rank > 4)
+      return sp__seterr(err, SP_EINVAL, it->name, "checkpoint item %s: bad type %d or rank %d",
+                        it->name, it->type, it->rank);
+    if (!it->data && sp__ck_count(it) > 0)
+      return sp__seterr(err, SP_EINVAL, it->name, "checkpoint item %s: no data", it->name);
+  }
+  return SP_OK;
+}
+
+/* fsync a file or directory by path (HDF5's sec2 driver does not fsync). */
+static int sp__fsync_path(const char *path, int dir) {
+  int fd = open(path, dir ? O_RDONLY | O_DIRECTORY : O_RDONLY);
+  if (fd < 0) return -1;
+  int rc = fsync(fd);
+  int e = errno;
+  close(fd);
+  errno = e;
+  return rc;
+}
+
+/* The directory part of path ("." when there is none), in buf. */
+static void sp__dirname(const char *path, char *buf, size_t n) {
+  const char *s = strrchr(path, '/');
+  if (!s)
+    snprintf(buf, n, ".");
+  else if (s == path)
+    snprintf(buf, n, "/");
+  else
+    snprintf(buf, n, "%.*s", (int)(s - path), path);
+}
+
+/* Write all items into an open file. */
+static int sp__ck_write_items(hid_t f, const char *path, const sp_ck_item *items, int nitems,
+                              sp_error *err) {
+  hid_t lcpl = H5Pcreate(H5P_LINK_CREATE), s = -1, d = -1;
+  int rc = SP_OK;
+  if (lcpl < 0 || H5Pset_create_intermediate_group(lcpl, 1) < 0) {
+    rc = sp__h5_fail(err, SP_EHDF5, "cannot set up link creation for %s", path);
+    goto done;
+  }
+  for (int i = 0; i < nitems && rc == SP_OK; i++) {
+    const sp_ck_item *it = &items[i];
+    hsize_t dims[4];
+    for (int k = 0; k < it->rank; k++) dims[k] = (hsize_t)it->dims[k];
+    if ((s = H5Screate_simple(it->rank, dims, NULL)) < 0 ||
+        (d = H5Dcreate2(f, it->name, sp__ck_ftype(it->type), s, lcpl, H5P_DEFAULT, H5P_DEFAULT)) <
+            0 ||
+        (sp__ck_count(it) > 0 &&
+         H5Dwrite(d, sp__ck_mtype(it->type), H5S_ALL, H5S_ALL, H5P_DEFAULT, it->data) < 0)) {
+      rc = sp__h5_fail(err, SP_EHDF5, "cannot write checkpoint item %s (duplicate name?) in %s",
+                       it->name, path);
+      if (err) snprintf(err->field, sizeof err->field, "%s", it->name);
+    }
+    sp__h5_close(&d);
+    sp__h5_close(&s);
+  }
+done:
+  sp__h5_close(&lcpl);
+  return rc;
+}
+
+int sp__ckpt_write(const char *path, const sp_ck_item *items, int nitems, const char *spec_json,
+                   sp_error *err) {
+  if (!path || !path[0]) return sp__seterr(err, SP_EINVAL, "", "checkpoint: no path");
+  int rc = sp__ck_check_items(items, nitems, err);
+  if (rc != SP_OK) return rc;
+  size_t n = strlen(path) + 8;
+  char *tmp = sp__malloc(n), *dir = sp__malloc(n);
+  if (!tmp || !dir) {
+    sp__free(tmp);
+    sp__free(dir);
+    return sp__seterr(err, SP_ENOMEM, "", "out of memory writing %s", path);
+  }
+  snprintf(tmp, n, "%s.tmp", path);
+  sp__dirname(path, dir, n);
+
+  sp__h5_guard gd;
+  sp__h5_lock(&gd);
+  hid_t fapl = sp__h5_fapl(), f = -1;
+  if (fapl < 0 || (f = H5Fcreate(tmp, H5F_ACC_TRUNC, H5P_DEFAULT, fapl)) < 0) {
+    rc = sp__h5_fail(err, SP_EIO, "cannot create %s", tmp);
+  } else if (sp__h5_attr_str(f, "format", SP__CK_FORMAT) < 0 ||
+             sp__h5_attr_str(f, "spec_json", spec_json ? spec_json : "") < 0) {
+    rc = sp__h5_fail(err, SP_EHDF5, "cannot write the attributes of %s", tmp);
+  } else {
+    rc = sp__ck_write_items(f, tmp, items, nitems, err);
+  }
+  sp__h5_close(&fapl);
+  /* closing flushes everything to the OS; its failure is a write error */
+  if (f >= 0 && H5Fclose(f) < 0 && rc == SP_OK)
+    rc = sp__h5_fail(err, SP_EIO, "cannot close %s", tmp);
+  sp__h5_unlock(&gd);
+
+  if (rc == SP_OK && sp__fsync_path(tmp, 0) != 0)
+    rc = sp__seterr(err, SP_EIO, "", "cannot fsync %s: %s", tmp, strerror(errno));
+  if (rc == SP_OK && rename(tmp, path) != 0)
+    rc = sp__seterr(err, SP_EIO, "", "cannot rename %s over %s: %s", tmp, path, strerror(errno));
+  /* make the rename itself durable; a failure here (e.g. a filesystem
+   * without directory fsync) does not undo a complete checkpoint */
+  if (rc == SP_OK) (void)sp__fsync_path(dir, 1);
+  if (rc != SP_OK) unlink(tmp);
+  sp__free(tmp);
+  sp__free(dir);
+  return rc;
+}
+
+/* Does the dataset path exist?  H5Lexists needs every intermediate link to
+ * exist, so walk the prefixes. */
+static int sp__ck_exists(hid_t f, const char *name) {
+  char buf[512];
+  if (strlen(name) >= sizeof buf) return 0;
+  snprintf(buf, sizeof buf, "%s", name);
+  for (char *p = buf;; p++) {
+    if (*p == '/' || *p == '\0') {
+      char c = *p;
+      *p = '\0';
+      if (H5Lexists(f, buf, H5P_DEFAULT) <= 0) return 0;
+      if (!c) return 1;
+      *p = c;
+    }
+  }
+}
+
+/* Check one stored dataset against the item. */
+static int sp__ck_check_one(hid_t f, const char *path, const sp_ck_item *it, sp_error *err) {
+  hid_t d = -1, s = -1, t = -1;
+  int rc = SP_OK;
+  hsize_t dims[H5S_MAX_RANK];
+  if (!sp__ck_exists(f, it->name) || H5Oexists_by_name(f, it->name, H5P_DEFAULT) <= 0) {
+    rc = sp__seterr(err, SP_EINVAL, it->name, "checkpoint %s has no item %s", path, it->name);
+    goto done;
+  }
+  if ((d = H5Dopen2(f, it->name, H5P_DEFAULT)) < 0 || (s = H5Dget_space(d)) < 0 ||
+      (t = H5Dget_type(d)) < 0) {
+    rc = sp__h5_fail(err, SP_EINVAL, "checkpoint %s: item %s is not a readable dataset", path,
+                     it->name);
+    if (err) snprintf(err->field, sizeof err->field, "%s", it->name);
+    goto done;
+  }
+  H5T_class_t cl = H5Tget_class(t);
+  int ok_type = H5Tget_size(t) == 8 &&
+                (it->type == SP_CK_F64
+                     ? cl == H5T_FLOAT
+                     : cl == H5T_INTEGER &&
+                           H5Tget_sign(t) == (it->type == SP_CK_I64 ? H5T_SGN_2 : H5T_SGN_NONE));
+  if (!ok_type) {
+    rc = sp__seterr(err, SP_EINVAL, it->name, "checkpoint %s: item %s is not %s", path, it->name,
+                    sp__ck_type_name(it->type));
+    goto done;
+  }
+  int rank = H5Sget_simple_extent_ndims(s);
+  if (rank < 0 || H5Sget_simple_extent_dims(s, dims, NULL) < 0) {
+    rc = sp__h5_fail(err, SP_EINVAL, "checkpoint %s: item %s has no simple shape", path, it->name);
+    goto done;
+  }
+  int same = rank == it->rank;
+  for (int k = 0; same && k < rank; k++) same = dims[k] == it->dims[k];
+  if (!same) {
+    char got[96] = "", want[96] = "";
+    size_t gl = 0, wl = 0;
+    for (int k = 0; k < rank && k < 4; k++)
+      gl += (size_t)snprintf(got + gl, sizeof got - gl, "%s%llu", k ? "x" : "",
+                             (unsigned long long)dims[k]);
+    for (int k = 0; k < it->rank; k++)
+      wl += (size_t)snprintf(want + wl, sizeof want - wl, "%s%llu", k ? "x" : "",
+                             (unsigned long long)it->dims[k]);
+    rc = sp__seterr(err, SP_EINVAL, it->name,
+                    "checkpoint %s: item %s has rank %d dims [%s], expected rank %d dims [%s]",
+                    path, it->name, rank, got, it->rank, want);
+  }
+done:
+  sp__h5_close(&t);
+  sp__h5_close(&s);
+  sp__h5_close(&d);
+  return rc;
+}
+
+int sp__ckpt_read(const char *path, sp_ck_item *items, int nitems, char **spec_json,
+                  sp_error *err) {
+  if (!path || !path[0]) return sp__seterr(err, SP_EINVAL, "", "checkpoint: no path");
+  int rc = sp__ck_check_items(items, nitems, err);
+  if (rc != SP_OK) return rc;
+  struct stat sb;
+  if (stat(path, &sb) != 0)
+    return sp__seterr(err, SP_EIO, "", "cannot read checkpoint %s: %s", path, strerror(errno));
+
+  char *fmt = NULL, *spec = NULL;
+  sp__h5_guard gd;
+  sp__h5_lock(&gd);
+  hid_t fapl = sp__h5_fapl(), f = -1;
+  if (fapl < 0 || H5Fis_hdf5(path) <= 0 || (f = H5Fopen(path, H5F_ACC_RDONLY, fapl)) < 0) {
+    rc = sp__h5_fail(err, SP_EIO, "cannot open checkpoint %s (not an HDF5 file?)", path);
+    goto done;
+  }
+  int e = sp__h5_attr_read_str(f, "format", &fmt);
+  if (e == -2) {
+    rc = sp__seterr(err, SP_ENOMEM, "", "out of memory reading %s", path);
+    goto done;
+  }
+  if (e < 0 || strcmp(fmt, SP__CK_FORMAT) != 0) {
+    rc = sp__seterr(err, SP_EINVAL, "", "%s is not a %s file (format \"%s\")", path,
+                    SP__CK_FORMAT, fmt ? fmt : "missing");
+    goto done;
+  }
+  /* validate everything first, so a mismatch leaves the buffers as they were */
+  for (int i = 0; i < nitems && rc == SP_OK; i++) rc = sp__ck_check_one(f, path, &items[i], err);
+  if (rc != SP_OK) goto done;
+  if (spec_json) {
+    e = sp__h5_attr_read_str(f, "spec_json", &spec);
+    if (e < 0) {
+      rc = e == -2 ? sp__seterr(err, SP_ENOMEM, "", "out of memory reading %s", path)
+                   : sp__h5_fail(err, SP_EINVAL, "checkpoint %s has no @spec_json", path);
+      goto done;
+    }
+  }
+  for (int i = 0; i < nitems && rc == SP_OK; i++) {
+    sp_ck_item *it = &items[i];
+    if (sp__ck_count(it) == 0) continue;
+    hid_t d = H5Dopen2(f, it->name, H5P_DEFAULT);
+    if (d < 0 || H5Dread(d, sp__ck_mtype(it->type), H5S_ALL, H5S_ALL, H5P_DEFAULT, it->data) < 0) {
+      rc = sp__h5_fail(err, SP_EIO, "cannot read checkpoint item %s from %s", it->name, path);
+      if (err) snprintf(err->field, sizeof err->field, "%s", it->name);
+    }
+    sp__h5_close(&d);
+  }
+  if (rc == SP_OK && spec_json) {
+    *spec_json = spec;
+    spec = NULL;
+  }
+done:
+  sp__h5_close(&f);
+  sp__h5_close(&fapl);
+  sp__h5_unlock(&gd);
+  sp__free(fmt);
+  sp__free(spec);
+  return rc;
+}
