@@ -62,7 +62,8 @@ static hid_t sp__ck_ftype(int t) {
 
 static uint64_t sp__ck_count(const sp_ck_item *it) {
   uint64_t n = 1;
-  for (int d = 0; d < it->rank; d++) n *= it->dims[d];
+  for (int d = 0; d < it->rank; d++)
+    n *= it->dims[d];
   return n;
 }
 
@@ -119,7 +120,8 @@ static int sp__ck_write_items(hid_t f, const char *path, const sp_ck_item *items
   for (int i = 0; i < nitems && rc == SP_OK; i++) {
     const sp_ck_item *it = &items[i];
     hsize_t dims[4];
-    for (int k = 0; k < it->rank; k++) dims[k] = (hsize_t)it->dims[k];
+    for (int k = 0; k < it->rank; k++)
+      dims[k] = (hsize_t)it->dims[k];
     if ((s = H5Screate_simple(it->rank, dims, NULL)) < 0 ||
         (d = H5Dcreate2(f, it->name, sp__ck_ftype(it->type), s, lcpl, H5P_DEFAULT, H5P_DEFAULT)) <
             0 ||
@@ -232,7 +234,8 @@ static int sp__ck_check_one(hid_t f, const char *path, const sp_ck_item *it, sp_
     goto done;
   }
   int same = rank == it->rank;
-  for (int k = 0; same && k < rank; k++) same = dims[k] == it->dims[k];
+  for (int k = 0; same && k < rank; k++)
+    same = dims[k] == it->dims[k];
   if (!same) {
     char got[96] = "", want[96] = "";
     size_t gl = 0, wl = 0;
@@ -276,12 +279,13 @@ int sp__ckpt_read(const char *path, sp_ck_item *items, int nitems, char **spec_j
     goto done;
   }
   if (e < 0 || strcmp(fmt, SP__CK_FORMAT) != 0) {
-    rc = sp__seterr(err, SP_EINVAL, "", "%s is not a %s file (format \"%s\")", path,
-                    SP__CK_FORMAT, fmt ? fmt : "missing");
+    rc = sp__seterr(err, SP_EINVAL, "", "%s is not a %s file (format \"%s\")", path, SP__CK_FORMAT,
+                    fmt ? fmt : "missing");
     goto done;
   }
   /* validate everything first, so a mismatch leaves the buffers as they were */
-  for (int i = 0; i < nitems && rc == SP_OK; i++) rc = sp__ck_check_one(f, path, &items[i], err);
+  for (int i = 0; i < nitems && rc == SP_OK; i++)
+    rc = sp__ck_check_one(f, path, &items[i], err);
   if (rc != SP_OK) goto done;
   if (spec_json) {
     e = sp__h5_attr_read_str(f, "spec_json", &spec);

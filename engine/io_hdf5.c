@@ -243,7 +243,8 @@ static hid_t sp__h5_group(hid_t loc, const char *name) {
 static hid_t sp__h5_series_create(hid_t loc, const char *name, hid_t ftype, int rank,
                                   const hsize_t *rest) {
   hsize_t dims[3] = {0, 0, 0}, maxd[3] = {H5S_UNLIMITED, 0, 0}, chunk[3] = {256, 0, 0};
-  for (int i = 1; i < rank; i++) dims[i] = maxd[i] = chunk[i] = rest[i - 1];
+  for (int i = 1; i < rank; i++)
+    dims[i] = maxd[i] = chunk[i] = rest[i - 1];
   if (rank > 1) chunk[0] = 1;
   hid_t s = H5I_INVALID_HID, p = H5I_INVALID_HID, d = H5I_INVALID_HID;
   if ((s = H5Screate_simple(rank, dims, maxd)) >= 0 && (p = H5Pcreate(H5P_DATASET_CREATE)) >= 0 &&
@@ -381,7 +382,8 @@ static void sp__sb_printf(sp__sbuf *b, const char *fmt, ...) {
       return;
     }
     size_t cap = b->cap ? b->cap : 4096;
-    while (cap <= b->n + (size_t)k) cap *= 2;
+    while (cap <= b->n + (size_t)k)
+      cap *= 2;
     char *q = sp__realloc(b->p, cap);
     if (!q) {
       b->oom = 1;
@@ -397,13 +399,21 @@ static void sp__sb_printf(sp__sbuf *b, const char *fmt, ...) {
  * ==================================================================== */
 
 /* Particle elements in H5MD order of parts' members. */
-enum { SP__EL_POS, SP__EL_IMAGE, SP__EL_VEL, SP__EL_QUAT, SP__EL_OMEGA, SP__EL_FORCE,
-       SP__EL_TORQUE, SP__NEL };
+enum {
+  SP__EL_POS,
+  SP__EL_IMAGE,
+  SP__EL_VEL,
+  SP__EL_QUAT,
+  SP__EL_OMEGA,
+  SP__EL_FORCE,
+  SP__EL_TORQUE,
+  SP__NEL
+};
 static const struct {
   const char *name;
   int ncomp;
   int is_int; /* int32 values (image counters) */
-} sp__els[SP__NEL] = {{"position", 3, 0}, {"image", 3, 1},  {"velocity", 3, 0},
+} sp__els[SP__NEL] = {{"position", 3, 0},    {"image", 3, 1}, {"velocity", 3, 0},
                       {"orientation", 4, 0}, {"omega", 3, 0}, {"force", 3, 0},
                       {"torque", 3, 0}};
 
@@ -430,18 +440,19 @@ struct sp_h5_result {
   char *h5path, *xmfpath;
   hid_t file;
   sp_io_grid g;
-  int64_t np;        /* particles per frame (0: no /particles) */
-  sp__fframe *ff;    /* field frames, ascending steps */
+  int64_t np;     /* particles per frame (0: no /particles) */
+  sp__fframe *ff; /* field frames, ascending steps */
   size_t nff, cff;
-  sp__pframe *pf;    /* particle frames, ascending steps */
+  sp__pframe *pf; /* particle frames, ascending steps */
   size_t npf, cpf;
-  double *zeros;     /* [np][4] zeros for members the caller left NULL */
+  double *zeros; /* [np][4] zeros for members the caller left NULL */
 };
 
 static int sp__grow(void **p, size_t *cap, size_t need, size_t elem) {
   if (need <= *cap) return 0;
   size_t c = *cap ? 2 * *cap : 16;
-  while (c < need) c *= 2;
+  while (c < need)
+    c *= 2;
   void *q = sp__realloc(*p, c * elem);
   if (!q) return -1;
   *p = q;
@@ -450,7 +461,8 @@ static int sp__grow(void **p, size_t *cap, size_t need, size_t elem) {
 }
 
 static void sp__ff_trim(sp_h5_result *r, size_t n) {
-  while (r->nff > n) sp__free(r->ff[--r->nff].f);
+  while (r->nff > n)
+    sp__free(r->ff[--r->nff].f);
 }
 
 /* ---- XDMF sidecar -------------------------------------------------------- */
@@ -483,8 +495,8 @@ static int sp__xmf_write(const sp_h5_result *r, sp_error *err) {
                   "     <DataItem Name=\"Spacing\" Dimensions=\"3\" NumberType=\"Float\" "
                   "Precision=\"8\" Format=\"XML\">%.17g %.17g %.17g</DataItem>\n"
                   "    </Geometry>\n",
-                  (long long)f->step, f->time, nz, ny, nx, g->origin[2], g->origin[1],
-                  g->origin[0], g->dx, g->dx, g->dx);
+                  (long long)f->step, f->time, nz, ny, nx, g->origin[2], g->origin[1], g->origin[0],
+                  g->dx, g->dx, g->dx);
     for (int k = 0; k < f->nf; k++) {
       int v = f->f[k].ncomp == 3;
       sp__sb_printf(&b,
@@ -619,7 +631,8 @@ static int sp__h5_structure(sp_h5_result *r, const char *spec_json, sp_error *er
   }
   for (int a = 0; a < 3; a++) {
     static const char *nm[3] = {"x", "y", "z"};
-    for (int i = 0; i < g->n[a]; i++) coord[i] = g->origin[a] + i * g->dx;
+    for (int i = 0; i < g->n[a]; i++)
+      coord[i] = g->origin[a] + i * g->dx;
     if (sp__h5_put_1d(fg, nm[a], H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, (hsize_t)g->n[a], coord) < 0) {
       rc = sp__h5_fail(err, SP_EHDF5, "cannot write /fields/%s in %s", nm[a], r->h5path);
       goto done;
@@ -674,7 +687,8 @@ static int sp__h5_structure(sp_h5_result *r, const char *spec_json, sp_error *er
     if (ok && H5Aexists(bg, "boundary") > 0 && H5Adelete(bg, "boundary") < 0) ok = 0;
     if (ok)
       ok = (st = H5Tcopy(H5T_C_S1)) >= 0 && H5Tset_size(st, 8) >= 0 &&
-           H5Tset_strpad(st, H5T_STR_NULLPAD) >= 0 && (ss = H5Screate_simple(1, &three, NULL)) >= 0 &&
+           H5Tset_strpad(st, H5T_STR_NULLPAD) >= 0 &&
+           (ss = H5Screate_simple(1, &three, NULL)) >= 0 &&
            (ba = H5Acreate2(bg, "boundary", st, ss, H5P_DEFAULT, H5P_DEFAULT)) >= 0 &&
            H5Awrite(ba, st, bbuf) >= 0;
     sp__h5_close(&ba);
@@ -685,8 +699,8 @@ static int sp__h5_structure(sp_h5_result *r, const char *spec_json, sp_error *er
       ok = el >= 0;
       if (ok && H5Lexists(el, "value", H5P_DEFAULT) <= 0) {
         hsize_t rest[2] = {(hsize_t)r->np, (hsize_t)sp__els[e].ncomp};
-        d = sp__h5_series_create(el, "value", sp__els[e].is_int ? H5T_STD_I32LE : H5T_IEEE_F64LE,
-                                 3, rest);
+        d = sp__h5_series_create(el, "value", sp__els[e].is_int ? H5T_STD_I32LE : H5T_IEEE_F64LE, 3,
+                                 rest);
         ok = d >= 0;
         sp__h5_close(&d);
       }
@@ -710,7 +724,8 @@ static int sp__h5_structure(sp_h5_result *r, const char *spec_json, sp_error *er
         rc = sp__seterr(err, SP_ENOMEM, "", "out of memory creating %s", r->h5path);
         goto done;
       }
-      for (int64_t i = 0; i < r->np; i++) id[i] = i;
+      for (int64_t i = 0; i < r->np; i++)
+        id[i] = i;
       ok = sp__h5_put_1d(cg, "id", H5T_STD_I64LE, H5T_NATIVE_INT64, (hsize_t)r->np, id) >= 0;
       sp__free(id);
     }
@@ -750,7 +765,8 @@ static int sp__h5_check_same(sp_h5_result *r, sp_error *err) {
     goto done;
   }
   if (n[0] != r->g.n[0] || n[1] != r->g.n[1] || n[2] != r->g.n[2] || dx != r->g.dx) {
-    rc = sp__seterr(err, SP_EINVAL, "", "%s holds a %lldx%lldx%lld grid with dx %g, the run has %dx%dx%d with dx %g",
+    rc = sp__seterr(err, SP_EINVAL, "",
+                    "%s holds a %lldx%lldx%lld grid with dx %g, the run has %dx%dx%d with dx %g",
                     r->h5path, (long long)n[0], (long long)n[1], (long long)n[2], dx, r->g.n[0],
                     r->g.n[1], r->g.n[2], r->g.dx);
     goto done;
@@ -763,7 +779,8 @@ static int sp__h5_check_same(sp_h5_result *r, sp_error *err) {
     if ((d = H5Dopen2(r->file, "particles/colloids/position/value", H5P_DEFAULT)) < 0 ||
         (s = H5Dget_space(d)) < 0 || H5Sget_simple_extent_ndims(s) != 3 ||
         H5Sget_simple_extent_dims(s, dims, NULL) < 0) {
-      rc = sp__h5_fail(err, SP_EHDF5, "%s: unreadable /particles/colloids/position/value", r->h5path);
+      rc = sp__h5_fail(err, SP_EHDF5, "%s: unreadable /particles/colloids/position/value",
+                       r->h5path);
       goto done;
     }
   }
@@ -803,7 +820,8 @@ static herr_t sp__collect_cb(hid_t g, const char *name, const H5L_info_t *info, 
 }
 
 static void sp__names_free(sp__names *nm) {
-  for (size_t i = 0; i < nm->n; i++) sp__free(nm->v[i]);
+  for (size_t i = 0; i < nm->n; i++)
+    sp__free(nm->v[i]);
   sp__free(nm->v);
   memset(nm, 0, sizeof *nm);
 }
@@ -820,7 +838,8 @@ static long long sp__step_of(const char *name) {
 /* Number of leading entries of an ascending step series with step <= keep. */
 static hsize_t sp__count_le(const int64_t *st, hsize_t n, int64_t keep) {
   hsize_t m = 0;
-  while (m < n && st[m] <= keep) m++;
+  while (m < n && st[m] <= keep)
+    m++;
   return m;
 }
 
@@ -907,7 +926,8 @@ static int sp__h5_load_frames(sp_h5_result *r, sp_error *err) {
       (e = sp__h5_read_1d(fg, "index/time", H5T_NATIVE_DOUBLE, 8, (void **)&tm, &n2)) != 0)
     goto fail;
   if (n != n2) {
-    rc = sp__seterr(err, SP_EHDF5, "", "%s: /fields/index/step and time differ in length", r->h5path);
+    rc = sp__seterr(err, SP_EHDF5, "", "%s: /fields/index/step and time differ in length",
+                    r->h5path);
     goto done;
   }
   for (hsize_t i = 0; i < n; i++) {
@@ -937,8 +957,8 @@ static int sp__h5_load_frames(sp_h5_result *r, sp_error *err) {
       int rank = H5Sget_simple_extent_ndims(s);
       if (rank < 3 || rank > 4 || H5Sget_simple_extent_dims(s, dims, NULL) < 0 ||
           (rank == 4 && dims[3] != 3) || !sp__name_ok(nm.v[k])) {
-        rc = sp__seterr(err, SP_EHDF5, "", "%s: unexpected dataset /fields/%s/%s", r->h5path,
-                        gname, nm.v[k]);
+        rc = sp__seterr(err, SP_EHDF5, "", "%s: unexpected dataset /fields/%s/%s", r->h5path, gname,
+                        nm.v[k]);
         goto done;
       }
       snprintf(f->f[f->nf].name, sizeof f->f[f->nf].name, "%s", nm.v[k]);
@@ -963,7 +983,8 @@ static int sp__h5_load_frames(sp_h5_result *r, sp_error *err) {
       e = n != n2 ? -1 : -2;
       goto fail;
     }
-    for (hsize_t i = 0; i < n; i++) r->pf[i] = (sp__pframe){st[i], tm[i]};
+    for (hsize_t i = 0; i < n; i++)
+      r->pf[i] = (sp__pframe){st[i], tm[i]};
     r->npf = (size_t)n;
   }
   rc = SP_OK;
@@ -991,10 +1012,12 @@ static int sp__h5_truncate(sp_h5_result *r, int64_t keep, sp_error *err) {
   int rc = sp__h5_truncate_file(r, keep, err);
   if (rc != SP_OK) return rc;
   size_t m = 0;
-  while (m < r->nff && r->ff[m].step <= keep) m++;
+  while (m < r->nff && r->ff[m].step <= keep)
+    m++;
   sp__ff_trim(r, m);
   m = 0;
-  while (m < r->npf && r->pf[m].step <= keep) m++;
+  while (m < r->npf && r->pf[m].step <= keep)
+    m++;
   r->npf = m;
   return SP_OK;
 }
@@ -1014,9 +1037,9 @@ static void sp__h5_free(sp_h5_result *r) {
 
 sp_h5_result *sp__h5_result_open(const char *dir, const sp_io_grid *g, int64_t nparticles,
                                  const char *spec_json, int64_t resume_step, sp_error *err) {
-  if (!dir || !g || nparticles < 0 || g->n[0] < 1 || g->n[1] < 1 || g->n[2] < 1 ||
-      !(g->dx > 0)) {
-    sp__seterr(err, SP_EINVAL, "", "sp__h5_result_open: bad arguments (dir, grid or particle count)");
+  if (!dir || !g || nparticles < 0 || g->n[0] < 1 || g->n[1] < 1 || g->n[2] < 1 || !(g->dx > 0)) {
+    sp__seterr(err, SP_EINVAL, "",
+               "sp__h5_result_open: bad arguments (dir, grid or particle count)");
     return NULL;
   }
   sp_h5_result *r = sp__calloc(1, sizeof *r);
@@ -1102,11 +1125,12 @@ static int sp__h5_write_fields(sp_h5_result *r, int64_t step, double time,
     hsize_t dims[4] = {(hsize_t)r->g.n[2], (hsize_t)r->g.n[1], (hsize_t)r->g.n[0], 3};
     int rank = f->ncomp == 3 ? 4 : 3;
     if ((s = H5Screate_simple(rank, dims, NULL)) < 0 ||
-        (d = H5Dcreate2(sg, f->name, H5T_IEEE_F32LE, s, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT)) < 0 ||
+        (d = H5Dcreate2(sg, f->name, H5T_IEEE_F32LE, s, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT)) <
+            0 ||
         H5Dwrite(d, H5T_NATIVE_FLOAT, H5S_ALL, H5S_ALL, H5P_DEFAULT, f->data) < 0 ||
         sp__h5_attr_str(d, "axes", rank == 4 ? "z,y,x,component" : "z,y,x") < 0) {
-      rc = sp__h5_fail(err, SP_EHDF5, "cannot write /fields/%s/%s in %s", gname, f->name,
-                       r->h5path);
+      rc =
+          sp__h5_fail(err, SP_EHDF5, "cannot write /fields/%s/%s in %s", gname, f->name, r->h5path);
       goto done;
     }
     sp__h5_close(&d);
@@ -1147,7 +1171,8 @@ static int sp__h5_write_particles(sp_h5_result *r, int64_t step, double time,
     /* no orientation given: the identity quaternion (1, 0, 0, 0) */
     if (!(unitq = sp__calloc((size_t)r->np * 4, sizeof *unitq)))
       return sp__seterr(err, SP_ENOMEM, "", "out of memory writing %s", r->h5path);
-    for (int64_t i = 0; i < r->np; i++) unitq[4 * i] = 1.0;
+    for (int64_t i = 0; i < r->np; i++)
+      unitq[4 * i] = 1.0;
     src[SP__EL_QUAT] = unitq;
   }
   if ((cg = H5Gopen2(r->file, "particles/colloids", H5P_DEFAULT)) < 0) {
@@ -1162,15 +1187,14 @@ static int sp__h5_write_particles(sp_h5_result *r, int64_t step, double time,
     const void *buf = src[e] ? src[e] : r->zeros;
     if (sp__h5_series_put(cg, path, sp__els[e].is_int ? H5T_NATIVE_INT32 : H5T_NATIVE_DOUBLE, row,
                           buf) < 0) {
-      rc = sp__h5_fail(err, SP_EHDF5, "cannot write /particles/colloids/%s in %s", path,
-                       r->h5path);
+      rc = sp__h5_fail(err, SP_EHDF5, "cannot write /particles/colloids/%s in %s", path, r->h5path);
       goto done;
     }
   }
-  if ((p->species && sp__h5_put_1d(cg, "species", H5T_STD_I32LE, H5T_NATIVE_INT32,
-                                   (hsize_t)r->np, p->species) < 0) ||
-      (!p->species && sp__h5_put_1d(cg, "species", H5T_STD_I32LE, H5T_NATIVE_INT32,
-                                    (hsize_t)r->np, r->zeros) < 0) ||
+  if ((p->species && sp__h5_put_1d(cg, "species", H5T_STD_I32LE, H5T_NATIVE_INT32, (hsize_t)r->np,
+                                   p->species) < 0) ||
+      (!p->species && sp__h5_put_1d(cg, "species", H5T_STD_I32LE, H5T_NATIVE_INT32, (hsize_t)r->np,
+                                    r->zeros) < 0) ||
       sp__h5_put_1d(cg, "radius", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, (hsize_t)r->np,
                     p->radius ? (const void *)p->radius : r->zeros) < 0 ||
       sp__h5_series_put(cg, "position/step", H5T_NATIVE_INT64, row, &step) < 0 ||
@@ -1206,7 +1230,8 @@ int sp__h5_result_write(sp_h5_result *r, int64_t step, double time, const sp_io_
   }
   int with_parts = parts && r->np > 0;
   if (parts && (parts->n != r->np || (r->np > 0 && !parts->pos)))
-    return sp__seterr(err, SP_EINVAL, "", "particles: %lld given (positions %s), the file holds %lld",
+    return sp__seterr(err, SP_EINVAL, "",
+                      "particles: %lld given (positions %s), the file holds %lld",
                       (long long)parts->n, parts->pos ? "set" : "missing", (long long)r->np);
 
   sp__h5_guard gd;

@@ -55,7 +55,7 @@ typedef struct sp__pvd {
 } sp__pvd;
 
 struct sp_vtk_series {
-  char *vdir; /* dir/vtk */
+  char *vdir;     /* dir/vtk */
   sp__pvd pvd[2]; /* 0: fields, 1: particles */
 };
 
@@ -113,7 +113,10 @@ static int sp__xml_attr(const char *s, const char *end, const char *key, char *o
  * is an empty collection; lines we cannot read are skipped. */
 static int sp__pvd_load(sp__pvd *c, const char *vdir, int64_t keep, sp_error *err) {
   FILE *fp = fopen(c->path, "rb");
-  if (!fp) return errno == ENOENT ? SP_OK : sp__seterr(err, SP_EIO, "", "cannot read %s: %s", c->path, strerror(errno));
+  if (!fp)
+    return errno == ENOENT
+               ? SP_OK
+               : sp__seterr(err, SP_EIO, "", "cannot read %s: %s", c->path, strerror(errno));
   char *txt = NULL;
   size_t len = 0, cap = 0;
   int rc = SP_OK;
@@ -243,7 +246,8 @@ static void sp__varr_blocks(FILE *fp, const sp__varr *a, int n) {
 static int sp__astream_open(const char *path, FILE **fp, char **tmp, sp_error *err) {
   size_t n = strlen(path) + 8;
   *fp = NULL;
-  if (!(*tmp = sp__malloc(n))) return sp__seterr(err, SP_ENOMEM, "", "out of memory writing %s", path);
+  if (!(*tmp = sp__malloc(n)))
+    return sp__seterr(err, SP_ENOMEM, "", "out of memory writing %s", path);
   snprintf(*tmp, n, "%s.tmp", path);
   if (!(*fp = fopen(*tmp, "wb"))) {
     int rc = sp__seterr(err, SP_EIO, "", "cannot create %s: %s", *tmp, strerror(errno));
@@ -291,8 +295,12 @@ static int sp__vti_write(const char *path, const sp_io_grid *g, double time,
   uint64_t npts = (uint64_t)g->n[0] * (uint64_t)g->n[1] * (uint64_t)g->n[2];
   const char *scal = NULL, *vec = NULL;
   for (int i = 0; i < nfields; i++) {
-    a[i] = (sp__varr){fields[i].name, "Float32", fields[i].ncomp, fields[i].data,
-                      npts * (uint64_t)fields[i].ncomp * sizeof(float), 0};
+    a[i] = (sp__varr){fields[i].name,
+                      "Float32",
+                      fields[i].ncomp,
+                      fields[i].data,
+                      npts * (uint64_t)fields[i].ncomp * sizeof(float),
+                      0};
     if (fields[i].ncomp == 1 && !scal) scal = fields[i].name;
     if (fields[i].ncomp == 3 && !vec) vec = fields[i].name;
   }
@@ -317,7 +325,8 @@ static int sp__vti_write(const char *path, const sp_io_grid *g, double time,
   if (scal) fprintf(fp, " Scalars=\"%s\"", scal);
   if (vec) fprintf(fp, " Vectors=\"%s\"", vec);
   fputs(">\n", fp);
-  for (int i = 0; i < nfields; i++) sp__varr_xml(fp, "        ", &a[i]);
+  for (int i = 0; i < nfields; i++)
+    sp__varr_xml(fp, "        ", &a[i]);
   fputs("      </PointData>\n      <CellData/>\n    </Piece>\n  </ImageData>\n", fp);
   sp__varr_blocks(fp, a, nfields);
   sp__free(a);
@@ -368,7 +377,8 @@ static int sp__vtp_write(const char *path, double time, const sp_io_particles *p
           "      <PointData%s%s>\n",
           (unsigned long long)n, (unsigned long long)n, p->radius ? " Scalars=\"radius\"" : "",
           p->vel ? " Vectors=\"velocity\"" : "");
-  for (int i = 0; i < npd; i++) sp__varr_xml(fp, "        ", &a[i]);
+  for (int i = 0; i < npd; i++)
+    sp__varr_xml(fp, "        ", &a[i]);
   fputs("      </PointData>\n      <Points>\n", fp);
   sp__varr_xml(fp, "        ", &a[npd]);
   fputs("      </Points>\n      <Verts>\n", fp);

@@ -126,12 +126,13 @@ static inline void io_parts_make(io_parts *q, int64_t n, int frame) {
       q->torque[3 * i + c] = io_pval(frame, i, c, 4);
       q->image[3 * i + c] = (int32_t)(frame - c - i);
     }
-    for (int c = 0; c < 4; c++) q->quat[4 * i + c] = io_pval(frame, i, c, 5);
+    for (int c = 0; c < 4; c++)
+      q->quat[4 * i + c] = io_pval(frame, i, c, 5);
     q->radius[i] = 2.0 + 0.5 * (double)i;
     q->species[i] = (int32_t)(i % 2);
   }
-  q->p = (sp_io_particles){n,        q->pos,   q->image,  q->vel,     q->omega,
-                           q->quat,  q->force, q->torque, q->species, q->radius};
+  q->p = (sp_io_particles){n,       q->pos,   q->image,  q->vel,     q->omega,
+                           q->quat, q->force, q->torque, q->species, q->radius};
 }
 
 static inline void io_parts_free(io_parts *q) {
@@ -164,6 +165,25 @@ static inline const char *io_python_with(const char *modules) {
     if (io_sh(cmd) == 0) return cand[i];
   }
   return NULL;
+}
+
+/* Run a Python check script (argv[1] = dir) with a python3 that has
+ * `modules`; returns its exit status.  When no such python3 exists the
+ * test is skipped, loudly: exit(IO_SKIP) after naming the packages. */
+static inline int io_python_run(const char *modules, const char *apt, const char *dir,
+                                const char *script) {
+  const char *python = io_python_with(modules);
+  if (!python) {
+    fprintf(stderr, "SKIP: python3 modules %s not installed (apt-get install %s)\n", modules, apt);
+    exit(IO_SKIP);
+  }
+  char py[700], cmd[1600];
+  snprintf(py, sizeof py, "%s/check.py", dir);
+  FILE *fp = fopen(py, "w");
+  if (!fp || fputs(script, fp) < 0) return -1;
+  if (fclose(fp) != 0) return -1;
+  snprintf(cmd, sizeof cmd, "%s '%s' '%s'", python, py, dir);
+  return io_sh(cmd);
 }
 
 #endif

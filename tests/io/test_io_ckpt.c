@@ -19,19 +19,22 @@ typedef struct ck_state {
 
 static void ck_fill(ck_state *s, int seed) {
   double *u = &s->u[0][0][0][0];
-  for (int i = 0; i < 48; i++) u[i] = sin(seed + i * 0.37) * 1e3;
+  for (int i = 0; i < 48; i++)
+    u[i] = sin(seed + i * 0.37) * 1e3;
   u[0] = -0.0;
   u[1] = 4.9e-324;
   u[2] = INFINITY;
   uint64_t nanbits = 0x7ff8dead0000beefULL;
   memcpy(&u[3], &nanbits, sizeof nanbits);
-  for (int i = 0; i < 21; i++) (&s->pos[0][0])[i] = 1.0 / (i + seed + 1);
+  for (int i = 0; i < 21; i++)
+    (&s->pos[0][0])[i] = 1.0 / (i + seed + 1);
   s->step[0] = 123456789012LL + seed;
   s->rng[0] = UINT64_MAX;
   s->rng[1] = 0x9e3779b97f4a7c15ULL;
   s->rng[2] = (uint64_t)seed;
   s->rng[3] = 1;
-  for (int i = 0; i < 21; i++) (&s->image[0][0])[i] = i % 2 ? INT64_MIN + i : INT64_MAX - i;
+  for (int i = 0; i < 21; i++)
+    (&s->image[0][0])[i] = i % 2 ? INT64_MIN + i : INT64_MAX - i;
 }
 
 static int ck_items(ck_state *s, sp_ck_item *it) {
@@ -46,6 +49,23 @@ static int ck_items(ck_state *s, sp_ck_item *it) {
 static char *ck_path(const char *dir, char *buf, size_t n) {
   snprintf(buf, n, "%s/checkpoint.h5", dir);
   return buf;
+}
+
+/* A fresh directory with the reference checkpoint (seed 1) in it:
+ * returns the directory, fills path, *a, ia[5] and *n. */
+static char *ck_setup(const char *tag, char *path, size_t len, ck_state *a, sp_ck_item *ia,
+                      int *n) {
+  char *dir = io_tmpdir(tag);
+  sp_error err = {0};
+  if (!dir) return NULL;
+  ck_path(dir, path, len);
+  ck_fill(a, 1);
+  *n = ck_items(a, ia);
+  if (sp__ckpt_write(path, ia, *n, SPEC, &err) != SP_OK) {
+    fprintf(stderr, "ck_setup: %s\n", err.msg);
+    return NULL;
+  }
+  return dir;
 }
 
 /* Write and read back: every array bit for bit, the spec, no temp file. */
@@ -98,16 +118,14 @@ SP_TEST(round_trip) {
 
 /* Writing over an existing checkpoint replaces it whole. */
 SP_TEST(overwrite) {
-  char *dir = io_tmpdir("ck_over"), path[600];
-  ASSERT(dir);
-  ck_path(dir, path, sizeof path);
   ck_state a, b, c;
   sp_ck_item ia[5], ic[5];
   sp_error err;
-  ck_fill(&a, 1);
   ck_fill(&b, 2);
-  int n = ck_items(&a, ia);
-  ASSERT(sp__ckpt_write(path, ia, n, SPEC, &err) == SP_OK);
+  char path[600];
+  int n;
+  char *dir = ck_setup("ck_over", path, sizeof path, &a, ia, &n);
+  ASSERT(dir);
   ck_items(&b, ia);
   ASSERT(sp__ckpt_write(path, ia, n, "{\"v\":2}", &err) == SP_OK);
   ck_items(&c, ic);
@@ -124,15 +142,13 @@ SP_TEST(overwrite) {
 /* Other dims or rank: SP_EINVAL naming the item and both shapes, and no
  * buffer is touched (checks come before reads). */
 SP_TEST(dims_mismatch) {
-  char *dir = io_tmpdir("ck_dims"), path[600];
-  ASSERT(dir);
-  ck_path(dir, path, sizeof path);
   ck_state a, b, b0;
   sp_ck_item ia[5], ib[5];
   sp_error err = {0};
-  ck_fill(&a, 1);
-  int n = ck_items(&a, ia);
-  ASSERT(sp__ckpt_write(path, ia, n, SPEC, &err) == SP_OK);
+  char path[600];
+  int n;
+  char *dir = ck_setup("ck_dims", path, sizeof path, &a, ia, &n);
+  ASSERT(dir);
   memset(&b, 0x33, sizeof b);
   b0 = b;
   ck_items(&b, ib);
@@ -155,15 +171,13 @@ SP_TEST(dims_mismatch) {
 
 /* A float64 item read as int64 (or signed as unsigned) is refused. */
 SP_TEST(type_mismatch) {
-  char *dir = io_tmpdir("ck_type"), path[600];
-  ASSERT(dir);
-  ck_path(dir, path, sizeof path);
   ck_state a;
   sp_ck_item ia[5];
   sp_error err = {0};
-  ck_fill(&a, 1);
-  int n = ck_items(&a, ia);
-  ASSERT(sp__ckpt_write(path, ia, n, SPEC, &err) == SP_OK);
+  char path[600];
+  int n;
+  char *dir = ck_setup("ck_type", path, sizeof path, &a, ia, &n);
+  ASSERT(dir);
   ia[1].type = SP_CK_I64;
   ASSERT_EQ_INT(sp__ckpt_read(path, &ia[1], 1, NULL, &err), SP_EINVAL);
   ASSERT_MSG(strstr(err.msg, "particles/pos") && strstr(err.msg, "int64"), "%s", err.msg);
@@ -175,18 +189,16 @@ SP_TEST(type_mismatch) {
 
 /* A missing item, or one under a missing group, is named in the error. */
 SP_TEST(missing_item) {
-  char *dir = io_tmpdir("ck_miss"), path[600];
-  ASSERT(dir);
-  ck_path(dir, path, sizeof path);
   ck_state a;
   sp_ck_item ia[5];
   sp_error err = {0};
-  ck_fill(&a, 1);
-  int n = ck_items(&a, ia);
-  ASSERT(sp__ckpt_write(path, ia, n, SPEC, &err) == SP_OK);
+  char path[600];
+  int n;
+  char *dir = ck_setup("ck_miss", path, sizeof path, &a, ia, &n);
+  ASSERT(dir);
   double x[3];
-  sp_ck_item m1 = {"fluid/nope", SP_CK_F64, 1, {3}, x}, m2 = {"nogroup/deep/x", SP_CK_F64, 1, {3}, x},
-             m3 = {"fluid", SP_CK_F64, 1, {3}, x};
+  sp_ck_item m1 = {"fluid/nope", SP_CK_F64, 1, {3}, x},
+             m2 = {"nogroup/deep/x", SP_CK_F64, 1, {3}, x}, m3 = {"fluid", SP_CK_F64, 1, {3}, x};
   ASSERT_EQ_INT(sp__ckpt_read(path, &m1, 1, NULL, &err), SP_EINVAL);
   ASSERT_MSG(strstr(err.msg, "fluid/nope"), "%s", err.msg);
   ASSERT_STR_EQ(err.field, "fluid/nope");
@@ -233,16 +245,14 @@ SP_TEST(not_checkpoint) {
 /* A write that fails (a duplicate item name here; a full disk alike)
  * leaves the previous checkpoint intact and no temp file. */
 SP_TEST(failed_write_keeps_old) {
-  char *dir = io_tmpdir("ck_fail"), path[600];
-  ASSERT(dir);
-  ck_path(dir, path, sizeof path);
   ck_state a, b, c;
   sp_ck_item ia[6], ic[5];
   sp_error err = {0};
-  ck_fill(&a, 1);
   ck_fill(&b, 2);
-  int n = ck_items(&a, ia);
-  ASSERT(sp__ckpt_write(path, ia, n, SPEC, &err) == SP_OK);
+  char path[600];
+  int n;
+  char *dir = ck_setup("ck_fail", path, sizeof path, &a, ia, &n);
+  ASSERT(dir);
   ck_items(&b, ia);
   ia[5] = ia[2]; /* "step" twice */
   ASSERT_EQ_INT(sp__ckpt_write(path, ia, 6, SPEC, &err), SP_EHDF5);
@@ -266,9 +276,9 @@ SP_TEST(bad_items) {
   ck_path(dir, path, sizeof path);
   double x[3];
   sp_error err = {0};
-  sp_ck_item bad[] = {{"", SP_CK_F64, 1, {3}, x},         {"/abs", SP_CK_F64, 1, {3}, x},
-                      {"a//b", SP_CK_F64, 1, {3}, x},     {"x", 7, 1, {3}, x},
-                      {"x", SP_CK_F64, 0, {3}, x},        {"x", SP_CK_F64, 5, {3}, x},
+  sp_ck_item bad[] = {{"", SP_CK_F64, 1, {3}, x},     {"/abs", SP_CK_F64, 1, {3}, x},
+                      {"a//b", SP_CK_F64, 1, {3}, x}, {"x", 7, 1, {3}, x},
+                      {"x", SP_CK_F64, 0, {3}, x},    {"x", SP_CK_F64, 5, {3}, x},
                       {"x", SP_CK_F64, 1, {3}, NULL}};
   for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
     ASSERT_EQ_INT(sp__ckpt_write(path, &bad[i], 1, SPEC, &err), SP_EINVAL);

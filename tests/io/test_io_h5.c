@@ -116,8 +116,7 @@ static hid_t h5_open(const char *dir) {
 
 /* Write frame `frame` at step 10*frame: phi (scalar), u (vector) with
  * values offset by the frame, and particles. */
-static int write_frame(sp_h5_result *r, const sp_io_grid *g, int frame, int64_t np,
-                       sp_error *err) {
+static int write_frame(sp_h5_result *r, const sp_io_grid *g, int frame, int64_t np, sp_error *err) {
   float *phi = io_field(g, 1, (float)frame), *u = io_field(g, 3, (float)frame);
   sp_io_field fl[2] = {{"phi", 1, phi}, {"u", 3, u}};
   io_parts q;
@@ -159,7 +158,8 @@ static int check_fields(hid_t f, int frame) {
   ASSERT(h5_read(f, path, H5T_NATIVE_FLOAT, phi) == 0);
   snprintf(path, sizeof path, "fields/step_%08d/u", 10 * frame);
   ASSERT_EQ_INT(h5_dims(f, path, dims), 4);
-  ASSERT(dims[0] == (hsize_t)nz && dims[1] == (hsize_t)ny && dims[2] == (hsize_t)nx && dims[3] == 3);
+  ASSERT(dims[0] == (hsize_t)nz && dims[1] == (hsize_t)ny && dims[2] == (hsize_t)nx &&
+         dims[3] == 3);
   ASSERT(h5_type_is(f, path, H5T_IEEE_F32LE));
   ASSERT(h5_read(f, path, H5T_NATIVE_FLOAT, u) == 0);
   for (int k = 0; k < nz; k++)
@@ -234,18 +234,20 @@ static int check_particles(hid_t f, int n) {
     for (int t = 0; t < n; t++)
       for (int i = 0; i < NP; i++)
         for (int c = 0; c < 3; c++)
-          ASSERT_MSG(v[(t * NP + i) * 3 + c] == io_pval(t, i, c, what[e]), "%s[%d][%d][%d]",
-                     el[e], t, i, c);
+          ASSERT_MSG(v[(t * NP + i) * 3 + c] == io_pval(t, i, c, what[e]), "%s[%d][%d][%d]", el[e],
+                     t, i, c);
   }
   ASSERT(h5_read(f, "particles/colloids/orientation/value", H5T_NATIVE_DOUBLE, v) == 0);
   for (int t = 0; t < n; t++)
     for (int i = 0; i < NP; i++)
-      for (int c = 0; c < 4; c++) ASSERT(v[(t * NP + i) * 4 + c] == io_pval(t, i, c, 5));
+      for (int c = 0; c < 4; c++)
+        ASSERT(v[(t * NP + i) * 4 + c] == io_pval(t, i, c, 5));
   ASSERT(h5_type_is(f, "particles/colloids/image/value", H5T_STD_I32LE));
   ASSERT(h5_read(f, "particles/colloids/image/value", H5T_NATIVE_INT32, im) == 0);
   for (int t = 0; t < n; t++)
     for (int i = 0; i < NP; i++)
-      for (int c = 0; c < 3; c++) ASSERT_EQ_INT(im[(t * NP + i) * 3 + c], t - c - i);
+      for (int c = 0; c < 3; c++)
+        ASSERT_EQ_INT(im[(t * NP + i) * 3 + c], t - c - i);
   free(v);
   free(im);
   return 0;
@@ -274,7 +276,8 @@ SP_TEST(noncubic_fields) {
     ASSERT_EQ_INT(d[0], g.n[a]);
     ASSERT(h5_type_is(f, ax[a], H5T_IEEE_F64LE));
     ASSERT(h5_read(f, ax[a], H5T_NATIVE_DOUBLE, c) == 0);
-    for (int i = 0; i < g.n[a]; i++) ASSERT_NEAR(c[i], g.origin[a] + i * g.dx, 1e-15);
+    for (int i = 0; i < g.n[a]; i++)
+      ASSERT_NEAR(c[i], g.origin[a] + i * g.dx, 1e-15);
   }
   /* axis documentation, on / and /fields */
   static const char *objs[2] = {"/", "/fields"};
@@ -330,7 +333,8 @@ SP_TEST(h5md_structure) {
     ASSERT_EQ_INT(n, 3);
     ASSERT_EQ_INT(H5Tget_size(t), 8);
     ASSERT(H5Aread(a, t, bnd) >= 0);
-    for (int i = 0; i < 3; i++) ASSERT(strncmp(bnd[i], "periodic", 8) == 0);
+    for (int i = 0; i < 3; i++)
+      ASSERT(strncmp(bnd[i], "periodic", 8) == 0);
     H5Sclose(sp);
     H5Tclose(t);
     H5Aclose(a);
@@ -338,8 +342,8 @@ SP_TEST(h5md_structure) {
   double edges[3];
   ASSERT(h5_read(f, "particles/colloids/box/edges", H5T_NATIVE_DOUBLE, edges) == 0);
   ASSERT(edges[0] == 6 && edges[1] == 4 && edges[2] == 3);
-  static const char *el[] = {"position", "image", "velocity", "orientation", "omega", "force",
-                             "torque"};
+  static const char *el[] = {"position", "image", "velocity", "orientation",
+                             "omega",    "force", "torque"};
   H5O_info_t ps, pt;
   ASSERT(H5Oget_info_by_name2(f, "particles/colloids/position/step", &ps, H5O_INFO_BASIC,
                               H5P_DEFAULT) >= 0);
@@ -418,7 +422,8 @@ SP_TEST(shear_box_and_null_members) {
   ASSERT(h5_read(f, "particles/colloids/orientation/value", H5T_NATIVE_DOUBLE, q) == 0);
   ASSERT(q[0] == 1 && q[1] == 0 && q[2] == 0 && q[3] == 0 && q[4] == 1 && q[7] == 0);
   ASSERT(h5_read(f, "particles/colloids/velocity/value", H5T_NATIVE_DOUBLE, v) == 0);
-  for (int i = 0; i < 6; i++) ASSERT(v[i] == 0);
+  for (int i = 0; i < 6; i++)
+    ASSERT(v[i] == 0);
   /* fields were not written: the index is empty, no step group exists */
   if (check_index(f, 0, 0)) return 1;
   ASSERT(!h5_has(f, "fields/step_00000000"));
@@ -472,7 +477,8 @@ SP_TEST(rewrite_step) {
   sp_error err = {0};
   sp_h5_result *r = sp__h5_result_open(dir, &g, NP, SPEC, -1, &err);
   ASSERT(r);
-  for (int fr = 0; fr < 3; fr++) ASSERT(write_frame(r, &g, fr, NP, &err) == SP_OK);
+  for (int fr = 0; fr < 3; fr++)
+    ASSERT(write_frame(r, &g, fr, NP, &err) == SP_OK);
   ASSERT_MSG(write_frame(r, &g, 1, NP, &err) == SP_OK, "%s", err.msg);
   ASSERT_EQ_INT(sp__h5_result_close(r, &err), SP_OK);
   hid_t f = h5_open(dir);
@@ -557,6 +563,20 @@ static int xmf_refs_exist(const char *dir, const char *x, int *count) {
     memcpy(path, s, (size_t)(e - s));
     path[e - s] = '\0';
     ASSERT_MSG(h5_has(f, path), "result.xmf names %s, missing in result.h5", path);
+    /* the DataItem's Dimensions are the dataset's shape */
+    const char *tag = p;
+    while (tag > x && strncmp(tag, "<DataItem", 9) != 0)
+      tag--;
+    const char *dm = strstr(tag, "Dimensions=\"");
+    ASSERT(dm && dm < p);
+    hsize_t dims[4];
+    int rank = h5_dims(f, path, dims);
+    char want[96] = "";
+    for (int k = 0, l = 0; k < rank; k++)
+      l += snprintf(want + l, sizeof want - (size_t)l, "%s%llu", k ? " " : "",
+                    (unsigned long long)dims[k]);
+    ASSERT_MSG(strncmp(dm + 12, want, strlen(want)) == 0 && dm[12 + strlen(want)] == '"',
+               "%s: Dimensions %.20s, dataset shape %s", path, dm + 12, want);
     (*count)++;
   }
   H5Fclose(f);
@@ -565,8 +585,8 @@ static int xmf_refs_exist(const char *dir, const char *x, int *count) {
 
 static int xml_well_formed(const char *path) {
   char cmd[800];
-  snprintf(cmd, sizeof cmd, "python3 -c 'import sys, xml.dom.minidom as m; m.parse(sys.argv[1])' '%s'",
-           path);
+  snprintf(cmd, sizeof cmd,
+           "python3 -c 'import sys, xml.dom.minidom as m; m.parse(sys.argv[1])' '%s'", path);
   return io_sh(cmd);
 }
 
@@ -696,7 +716,8 @@ SP_TEST(two_threads) {
     ASSERT(mkdir(a[i].dir, 0755) == 0);
     ASSERT(pthread_create(&t[i], NULL, th_run, &a[i]) == 0);
   }
-  for (int i = 0; i < 2; i++) pthread_join(t[i], NULL);
+  for (int i = 0; i < 2; i++)
+    pthread_join(t[i], NULL);
   for (int i = 0; i < 2; i++) {
     ASSERT_EQ_INT(a[i].rc, SP_OK);
     hid_t f = h5_open(a[i].dir);
@@ -720,7 +741,8 @@ SP_TEST(oom_sweep) {
     sp__alloc_fail_after(k);
     sp_h5_result *r = sp__h5_result_open(dir, &g, NP, SPEC, k % 2 ? 0 : -1, &err);
     int rc = r ? SP_OK : err.code;
-    for (int fr = 0; r && fr < 2 && rc == SP_OK; fr++) rc = write_frame(r, &g, fr, NP, &err);
+    for (int fr = 0; r && fr < 2 && rc == SP_OK; fr++)
+      rc = write_frame(r, &g, fr, NP, &err);
     int crc = sp__h5_result_close(r, &err);
     sp__alloc_fail_after(0);
     ASSERT_MSG(rc == SP_OK || rc == SP_ENOMEM || rc == SP_EHDF5, "k=%ld rc=%d %s", k, rc, err.msg);
@@ -736,49 +758,59 @@ SP_TEST(oom_sweep) {
 
 /* What a Python user does: shapes, axis order, values, H5MD layout. */
 SP_TEST(h5py_readback) {
-  const char *python = io_python_with("h5py, numpy");
-  if (!python) {
-    fprintf(stderr, "SKIP: python3 h5py/numpy not installed (apt-get install python3-h5py "
-                    "python3-numpy)\n");
-    exit(IO_SKIP);
-  }
   char *dir = io_tmpdir("h5py");
   ASSERT(dir);
   if (write_run(dir, 3, NP)) return 1;
-  char py[700], cmd[1600];
-  snprintf(py, sizeof py, "%s/check.py", dir);
-  FILE *fp = fopen(py, "w");
-  ASSERT(fp);
-  fputs("import sys, h5py, numpy as np\n"
-        "f = h5py.File(sys.argv[1] + '/result.h5', 'r')\n"
-        "fl = f['fields']\n"
-        "assert fl.attrs['axes'] in (b'z,y,x', 'z,y,x'), fl.attrs['axes']\n"
-        "assert list(fl.attrs['n']) == [12, 8, 6]\n"
-        "phi = fl['step_00000020/phi'][...]\n"
-        "assert phi.shape == (6, 8, 12) and phi.dtype == np.dtype('<f4'), (phi.shape, phi.dtype)\n"
-        "k, j, i = np.meshgrid(np.arange(6), np.arange(8), np.arange(12), indexing='ij')\n"
-        "assert (phi == i + 100 * j + 10000 * k + 2).all()\n"
-        "u = fl['step_00000020/u'][...]\n"
-        "assert u.shape == (6, 8, 12, 3) and (u[..., 1] == -phi).all()\n"
-        "x, z = fl['x'][...], fl['z'][...]\n"
-        "assert np.allclose(x, 1 + 0.5 * np.arange(12)) and np.allclose(z, 3 + 0.5 * np.arange(6))\n"
-        "assert list(fl['index/step'][...]) == [0, 10, 20]\n"
-        "assert list(f['h5md'].attrs['version']) == [1, 1]\n"
-        "c = f['particles/colloids']\n"
-        "pos = c['position/value'][...]\n"
-        "assert pos.shape == (3, 5, 3) and pos[2, 4, 1] == 1000 * 0 + 100 * 2 + 40 + 1 + 0.25\n"
-        "assert c['orientation/value'].shape == (3, 5, 4)\n"
-        "assert c['image/value'].dtype == np.dtype('<i4')\n"
-        "assert list(c['velocity/step'][...]) == [0, 10, 20]\n"
-        "assert list(c['box/edges'][...]) == [6.0, 4.0, 3.0]\n"
-        "assert [b.decode() if isinstance(b, bytes) else b for b in c['box'].attrs['boundary']] == ['periodic'] * 3\n"
-        "assert list(c['id'][...]) == list(range(5))\n"
-        "import json; assert json.loads(f['parameters'].attrs['job_spec'])['steps'] == 30\n"
-        "print('h5py ok')\n",
-        fp);
-  fclose(fp);
-  snprintf(cmd, sizeof cmd, "%s '%s' '%s'", python, py, dir);
-  ASSERT_EQ_INT(io_sh(cmd), 0);
+  static const char script[] =
+      "import sys, h5py, numpy as np\n"
+      "f = h5py.File(sys.argv[1] + '/result.h5', 'r')\n"
+      "fl = f['fields']\n"
+      "assert fl.attrs['axes'] in (b'z,y,x', 'z,y,x'), fl.attrs['axes']\n"
+      "assert list(fl.attrs['n']) == [12, 8, 6]\n"
+      "phi = fl['step_00000020/phi'][...]\n"
+      "assert phi.shape == (6, 8, 12) and phi.dtype == np.dtype('<f4'), (phi.shape, phi.dtype)\n"
+      "k, j, i = np.meshgrid(np.arange(6), np.arange(8), np.arange(12), indexing='ij')\n"
+      "assert (phi == i + 100 * j + 10000 * k + 2).all()\n"
+      "u = fl['step_00000020/u'][...]\n"
+      "assert u.shape == (6, 8, 12, 3) and (u[..., 1] == -phi).all()\n"
+      "x, z = fl['x'][...], fl['z'][...]\n"
+      "assert np.allclose(x, 1 + 0.5 * np.arange(12)) and np.allclose(z, 3 + 0.5 * np.arange(6))\n"
+      "assert list(fl['index/step'][...]) == [0, 10, 20]\n"
+      "assert list(f['h5md'].attrs['version']) == [1, 1]\n"
+      "c = f['particles/colloids']\n"
+      "pos = c['position/value'][...]\n"
+      "assert pos.shape == (3, 5, 3) and pos[2, 4, 1] == 1000 * 0 + 100 * 2 + 40 + 1 + 0.25\n"
+      "assert c['orientation/value'].shape == (3, 5, 4)\n"
+      "assert c['image/value'].dtype == np.dtype('<i4')\n"
+      "assert list(c['velocity/step'][...]) == [0, 10, 20]\n"
+      "assert list(c['box/edges'][...]) == [6.0, 4.0, 3.0]\n"
+      "assert [b.decode() if isinstance(b, bytes) else b for b in c['box'].attrs['boundary']] == "
+      "['periodic'] * 3\n"
+      "assert list(c['id'][...]) == list(range(5))\n"
+      "import json; assert json.loads(f['parameters'].attrs['job_spec'])['steps'] == 30\n"
+      "# result.xmf: every HDF DataItem's Dimensions is its dataset's shape, and\n"
+      "# every HyperSlab (start; stride; count) lies inside its dataset\n"
+      "import xml.dom.minidom as m\n"
+      "doc = m.parse(sys.argv[1] + '/result.xmf')\n"
+      "nh = 0\n"
+      "for it in doc.getElementsByTagName('DataItem'):\n"
+      "    if it.getAttribute('Format') != 'HDF': continue\n"
+      "    fn, path = it.firstChild.data.strip().split(':')\n"
+      "    assert fn == 'result.h5'\n"
+      "    dims = tuple(int(v) for v in it.getAttribute('Dimensions').split())\n"
+      "    assert f[path].shape == dims, (path, f[path].shape, dims)\n"
+      "    nh += 1\n"
+      "    par = it.parentNode\n"
+      "    if par.getAttribute('ItemType') == 'HyperSlab':\n"
+      "        sel = [int(v) for v in "
+      "par.getElementsByTagName('DataItem')[0].firstChild.data.split()]\n"
+      "        start, stride, count = sel[0:3], sel[3:6], sel[6:9]\n"
+      "        assert all(a + (c - 1) * s < d for a, s, c, d in zip(start, stride, count, dims))\n"
+      "        assert tuple(int(v) for v in par.getAttribute('Dimensions').split()) == "
+      "tuple(count)\n"
+      "assert nh == 3 * 2 + 3 * 4, nh\n"
+      "print('h5py ok')\n";
+  ASSERT_EQ_INT(io_python_run("h5py, numpy", "python3-h5py python3-numpy", dir, script), 0);
   io_rmdir(dir);
   return 0;
 }

@@ -12,7 +12,8 @@ static int attr_of(const char *doc, const char *tagsig, const char *key, char *o
   const char *t = strstr(doc, tagsig);
   if (!t) return -1;
   const char *s = t;
-  while (s > doc && *s != '<') s--;
+  while (s > doc && *s != '<')
+    s--;
   const char *e = strchr(t, '>');
   char pat[64];
   snprintf(pat, sizeof pat, " %s=\"", key);
@@ -174,7 +175,8 @@ SP_TEST(vtp_layout) {
       memcpy(&x[2], om + 8 * (3 * i + k), 8);
       memcpy(&x[3], fo + 8 * (3 * i + k), 8);
       memcpy(&x[4], to + 8 * (3 * i + k), 8);
-      for (int w = 0; w < 5; w++) ASSERT(x[w] == io_pval(2, i, k, w));
+      for (int w = 0; w < 5; w++)
+        ASSERT(x[w] == io_pval(2, i, k, w));
     }
   }
   ASSERT(attr_of(d, "Name=\"species\"", "type", v, sizeof v) == 0);
@@ -212,8 +214,8 @@ static int pvd_entries(const char *dir, const char *pvd, int64_t *steps, int max
 
 static int xml_ok(const char *path) {
   char cmd[900];
-  snprintf(cmd, sizeof cmd, "python3 -c 'import sys, xml.dom.minidom as m; m.parse(sys.argv[1])' '%s'",
-           path);
+  snprintf(cmd, sizeof cmd,
+           "python3 -c 'import sys, xml.dom.minidom as m; m.parse(sys.argv[1])' '%s'", path);
   return io_sh(cmd) == 0;
 }
 
@@ -224,7 +226,8 @@ SP_TEST(pvd_series) {
   sp_error err = {0};
   sp_vtk_series *s = sp__vtk_series_open(dir, -1, &err);
   ASSERT(s);
-  for (int fr = 0; fr < 3; fr++) ASSERT_MSG(write_snap(s, fr, 3, &err) == SP_OK, "%s", err.msg);
+  for (int fr = 0; fr < 3; fr++)
+    ASSERT_MSG(write_snap(s, fr, 3, &err) == SP_OK, "%s", err.msg);
   sp__vtk_series_close(s);
   int64_t st[8];
   ASSERT_EQ_INT(pvd_entries(dir, "fields.pvd", st, 8), 3);
@@ -233,7 +236,8 @@ SP_TEST(pvd_series) {
   ASSERT(xml_ok(vpath(dir, "fields.pvd")) && xml_ok(vpath(dir, "particles.pvd")));
   char *d = io_slurp(vpath(dir, "fields.pvd"), NULL);
   ASSERT(d && strstr(d, "<VTKFile type=\"Collection\" version=\"0.1\""));
-  ASSERT(strstr(d, "<DataSet timestep=\"0.5\" group=\"\" part=\"0\" file=\"fields_00000010.vti\"/>"));
+  ASSERT(
+      strstr(d, "<DataSet timestep=\"0.5\" group=\"\" part=\"0\" file=\"fields_00000010.vti\"/>"));
   free(d);
   char vd[700];
   snprintf(vd, sizeof vd, "%s/vtk", dir);
@@ -257,7 +261,8 @@ SP_TEST(pvd_resume) {
   sp_error err = {0};
   sp_vtk_series *s = sp__vtk_series_open(dir, -1, &err);
   ASSERT(s);
-  for (int fr = 0; fr < 4; fr++) ASSERT(write_snap(s, fr, 2, &err) == SP_OK);
+  for (int fr = 0; fr < 4; fr++)
+    ASSERT(write_snap(s, fr, 2, &err) == SP_OK);
   sp__vtk_series_close(s);
   s = sp__vtk_series_open(dir, 10, &err);
   ASSERT_MSG(s, "%s", err.msg);
@@ -265,7 +270,8 @@ SP_TEST(pvd_resume) {
   ASSERT_EQ_INT(pvd_entries(dir, "fields.pvd", st, 8), 2);
   ASSERT_EQ_INT(pvd_entries(dir, "particles.pvd", st, 8), 2);
   ASSERT(st[0] == 0 && st[1] == 10);
-  ASSERT(!io_exists(vpath(dir, "fields_00000020.vti")) && !io_exists(vpath(dir, "particles_00000030.vtp")));
+  ASSERT(!io_exists(vpath(dir, "fields_00000020.vti")) &&
+         !io_exists(vpath(dir, "particles_00000030.vtp")));
   ASSERT(io_exists(vpath(dir, "fields_00000010.vti")));
   ASSERT(write_snap(s, 2, 2, &err) == SP_OK);
   ASSERT_EQ_INT(pvd_entries(dir, "fields.pvd", st, 8), 3);
@@ -327,7 +333,8 @@ SP_TEST(oom_sweep) {
     sp__alloc_fail_after(k);
     sp_vtk_series *s = sp__vtk_series_open(dir, k % 2 ? 10 : -1, &err);
     int rc = s ? SP_OK : err.code;
-    for (int fr = 0; s && fr < 3 && rc == SP_OK; fr++) rc = write_snap(s, fr, 3, &err);
+    for (int fr = 0; s && fr < 3 && rc == SP_OK; fr++)
+      rc = write_snap(s, fr, 3, &err);
     sp__vtk_series_close(s);
     sp__alloc_fail_after(0);
     ASSERT_MSG(rc == SP_OK || rc == SP_ENOMEM, "k=%ld rc=%d %s", k, rc, err.msg);
@@ -340,47 +347,38 @@ SP_TEST(oom_sweep) {
 
 /* VTK's own readers (python3-vtk9, VTK 9.1 = ParaView 5.10). */
 SP_TEST(vtk_readback) {
-  const char *python = io_python_with("vtk");
-  if (!python) {
-    fprintf(stderr, "SKIP: python3 vtk not installed (apt-get install python3-vtk9)\n");
-    exit(IO_SKIP);
-  }
   char *dir = io_tmpdir("vtkread");
   ASSERT(dir);
   sp_error err = {0};
   sp_vtk_series *s = sp__vtk_series_open(dir, -1, &err);
   ASSERT(s);
-  for (int fr = 0; fr < 2; fr++) ASSERT(write_snap(s, fr, 4, &err) == SP_OK);
+  for (int fr = 0; fr < 2; fr++)
+    ASSERT(write_snap(s, fr, 4, &err) == SP_OK);
   sp__vtk_series_close(s);
-  char py[700], cmd[1600];
-  snprintf(py, sizeof py, "%s/check.py", dir);
-  FILE *fp = fopen(py, "w");
-  ASSERT(fp);
-  fputs("import sys, vtk\n"
-        "from vtk.util.numpy_support import vtk_to_numpy as np_\n"
-        "d = sys.argv[1] + '/vtk/'\n"
-        "r = vtk.vtkXMLImageDataReader(); r.SetFileName(d + 'fields_00000010.vti'); r.Update()\n"
-        "im = r.GetOutput()\n"
-        "assert im.GetDimensions() == (12, 8, 6), im.GetDimensions()\n"
-        "assert im.GetOrigin() == (1.0, 2.0, 3.0) and im.GetSpacing() == (0.5, 0.5, 0.5)\n"
-        "phi = np_(im.GetPointData().GetArray('phi'))\n"
-        "for (i, j, k) in [(0, 0, 0), (11, 0, 0), (3, 7, 5), (11, 7, 5)]:\n"
-        "    pid = im.ComputePointId([i, j, k])\n"
-        "    assert phi[pid] == i + 100 * j + 10000 * k + 1, (i, j, k, phi[pid])\n"
-        "u = np_(im.GetPointData().GetArray('u'))\n"
-        "assert u.shape == (576, 3) and u[im.ComputePointId([2, 3, 4])][2] == 2 * (2 + 300 + 40000 + 1)\n"
-        "assert im.GetFieldData().GetArray('TimeValue').GetValue(0) == 0.5\n"
-        "p = vtk.vtkXMLPolyDataReader(); p.SetFileName(d + 'particles_00000010.vtp'); p.Update()\n"
-        "pd = p.GetOutput()\n"
-        "assert pd.GetNumberOfPoints() == 4 and pd.GetNumberOfVerts() == 4\n"
-        "assert pd.GetPoint(3)[1] == 100 + 30 + 1 + 0.25\n"
-        "assert np_(pd.GetPointData().GetArray('radius'))[1] == 2.5\n"
-        "assert list(np_(pd.GetPointData().GetArray('id'))) == [0, 1, 2, 3]\n"
-        "print('vtk ok')\n",
-        fp);
-  fclose(fp);
-  snprintf(cmd, sizeof cmd, "%s '%s' '%s'", python, py, dir);
-  ASSERT_EQ_INT(io_sh(cmd), 0);
+  static const char script[] =
+      "import sys, vtk\n"
+      "from vtk.util.numpy_support import vtk_to_numpy as np_\n"
+      "d = sys.argv[1] + '/vtk/'\n"
+      "r = vtk.vtkXMLImageDataReader(); r.SetFileName(d + 'fields_00000010.vti'); r.Update()\n"
+      "im = r.GetOutput()\n"
+      "assert im.GetDimensions() == (12, 8, 6), im.GetDimensions()\n"
+      "assert im.GetOrigin() == (1.0, 2.0, 3.0) and im.GetSpacing() == (0.5, 0.5, 0.5)\n"
+      "phi = np_(im.GetPointData().GetArray('phi'))\n"
+      "for (i, j, k) in [(0, 0, 0), (11, 0, 0), (3, 7, 5), (11, 7, 5)]:\n"
+      "    pid = im.ComputePointId([i, j, k])\n"
+      "    assert phi[pid] == i + 100 * j + 10000 * k + 1, (i, j, k, phi[pid])\n"
+      "u = np_(im.GetPointData().GetArray('u'))\n"
+      "assert u.shape == (576, 3) and u[im.ComputePointId([2, 3, 4])][2] == 2 * (2 + 300 + 40000 + "
+      "1)\n"
+      "assert im.GetFieldData().GetArray('TimeValue').GetValue(0) == 0.5\n"
+      "p = vtk.vtkXMLPolyDataReader(); p.SetFileName(d + 'particles_00000010.vtp'); p.Update()\n"
+      "pd = p.GetOutput()\n"
+      "assert pd.GetNumberOfPoints() == 4 and pd.GetNumberOfVerts() == 4\n"
+      "assert pd.GetPoint(3)[1] == 100 + 30 + 1 + 0.25\n"
+      "assert np_(pd.GetPointData().GetArray('radius'))[1] == 2.5\n"
+      "assert list(np_(pd.GetPointData().GetArray('id'))) == [0, 1, 2, 3]\n"
+      "print('vtk ok')\n";
+  ASSERT_EQ_INT(io_python_run("vtk", "python3-vtk9", dir, script), 0);
   io_rmdir(dir);
   return 0;
 }
