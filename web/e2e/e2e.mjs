@@ -1,0 +1,403 @@
+// End-to-end test of the web page in headless Chromium (Debian `chromium`),
+// driven by playwright-core (from web/package-lock.json; never a downloaded
+// browser).  It starts the daemon on a random loopback port with a fresh data
+// dir, signs in with the token, submits an example, watches the progress bar,
+// checks the plots and the slice viewer draw real pixels, cancels a second
+// job, and tries an invalid spec (error at its field, nothing submitted).
+//
+//   SPFLOWD=/path/to/spflowd node web/e2e/e2e.mjs
+// Environment:
+//   SPFLOWD                the daemon binary (required unless SPFLOW_E2E_SERVER=mock)
+//   SPFLOWD_ARGS           extra daemon arguments, space separated
+//   SPFLOW_E2E_SERVER=mock use web/e2e/mock_server.mjs instead (development only)
+//   SPFLOW_E2E_ARTIFACTS   where screenshots go (default ./artifacts/web)
+//   SPFLOW_E2E_EXAMPLE     example name to submit (default: the cheapest one)
+//   SPFLOW_E2E_STEPS       steps for the watched job (default 120)
+//   CHROMIUM               browser binary (default /usr/bin/chromium)
+//   SPFLOW_E2E_KEEP=1      keep the temp data dir
+
+import test from 'node:test';
+import assert from 'node:assert/strict';
+import { spawn } from 'node:child_process';
+import { mkdtempSync, mkdirSync, readFileSync, existsSync, rmSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join, dirname, resolve } from 'node:path';
+import { fileURLToPath } from 'node:url';
+import { chromium } from 'playwright-core';
+
+const HERE = dirname(fileURLToPath(import.meta.url));
+const WEB = resolve(HERE, '..');
+const ART = resolve(process.env.SPFLOW_E2E_ARTIFACTS || join(process.cwd(), 'artifacts', 'web'));
+const CHROME = process.env.CHROMIUM || '/usr/bin/chromium';
+const MOCK = process.env.SPFLOW_E2E_SERVER === 'mock';
+const STEPS = Number(process.env.SPFLOW_E2E_STEPS || 120);
+mkdirSync(ART, { recursive: true });
+
+const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+
+async function waitFor(what, fn, { timeout = 30000, every = 100 } = {}) {
+  const t0 = Date.now();
+  let last;
+  while (Date.now() - t0 < timeout) {
+    try { last = await fn(); if (last) return last; } catch (e) { last = e; }
+    await sleep(every);
+  }
+  throw new Error(`timed out after ${timeout} ms waiting for ${what}${last instanceof Error ? `: ${last.message}` : ''}`);
+}
+
+// ---- the daemon ------------------------------------------------------------------
+
+async function startDaemon() {
+  const data = mkdtempSync(join(tmpdir(), 'spflow-e2e-'));
+  let cmd, args;
+  if (MOCK) {
+    cmd = process.execPath;
+    args = [join(HERE, 'mock_server.mjs'), '--listen', '127.0.0.1:0', '--data', data];
+  } else {
+    cmd = process.env.SPFLOWD;
+    if (!cmd || !existsSync(cmd)) throw new Error(`SPFLOWD must name the spflowd binary (got ${cmd || 'nothing'})`);
+    args = ['--listen', '127.0.0.1:0', '--data', data, ...(process.env.SPFLOWD_ARGS || '').split(/\s+/).filter(Boolean)];
+  }
+  const child = spawn(cmd, args, { stdio: ['ignore', 'pipe', 'pipe'], detached: false });
+  let out = '', err = '';
+  child.stdout.on('data', (d) => { out += d; });
+  child.stderr.on('data', (d) => { err += d; });
+  let exited = null;
+  child.on('exit', (code, sig) => { exited = { code, sig }; });
+  const port = await waitFor('the daemon to report its port', () => {
+    if (exited) throw new Error(`daemon exited (${JSON.stringify(exited)}): ${err.slice(-2000)}`);
+    const first = out.split('\n')[0];
+    const m = out.includes('\n') && /(?:127\.0\.0\.1|localhost|\]):(\d+)/.exec(first);
+    if (m) return Number(m[1]);
+    const pf = join(data, 'port');
+    if (existsSync(pf)) { const p = Number(readFileSync(pf, 'utf8').trim()); if (p > 0) return p; }
+    return 0;
+  }, { timeout: 20000 });
+  const token = await waitFor('DATA/token', () => existsSync(join(data, 'token')) && readFileSync(join(data, 'token'), 'utf8').trim());
+  const stop = async () => {
+    if (!exited) {
+      child.kill('SIGTERM');
+      await waitFor('the daemon to exit', () => exited, { timeout: 15000 }).catch(() => child.kill('SIGKILL'));
+    }
+    if (process.env.SPFLOW_E2E_KEEP !== '1') rmSync(data, { recursive: true, force: true });
+  };
+  return { base: `http://127.0.0.1:${port}`, token, data, stop, logs: () => ({ out, err }) };
+}
+
+// ---- page helpers -------------------------------------------------------------------
+
+/** Count of pixels near an RGB colour in a canvas (in the page). */
+async function colourPixels(page, selector, rgb, tol = 40) {
+  return page.evaluate(([sel, c, t]) => {
+    const cv = document.querySelector(sel);
+    if (!cv || !cv.width || !cv.height) return -1;
+    const d = cv.getContext('2d').getImageData(0, 0, cv.width, cv.height).data;
+    let n = 0;
+    for (let i = 0; i < d.length; i += 4) {
+      if (d[i + 3] > 0 && Math.abs(d[i] - c[0]) <= t && Math.abs(d[i + 1] - c[1]) <= t && Math.abs(d[i + 2] - c[2]) <= t) n++;
+    }
+    return n;
+  }, [selector, rgb, tol]);
+}
+
+/** Distinct opaque colours in a canvas (quantised), and the opaque pixel count. */
+async function canvasStats(page, selector) {
+  return page.evaluate((sel) => {
+    const cv = document.querySelector(sel);
+    if (!cv || !cv.width || !cv.height) return { colours: 0, opaque: 0 };
+    const d = cv.getContext('2d').getImageData(0, 0, cv.width, cv.height).data;
+    const set = new Set();
+    let opaque = 0;
+    for (let i = 0; i < d.length; i += 4) {
+      if (d[i + 3] === 0) continue;
+      opaque++;
+      set.add(((d[i] >> 3) << 10) | ((d[i + 1] >> 3) << 5) | (d[i + 2] >> 3));
+    }
+    return { colours: set.size, opaque };
+  }, selector);
+}
+
+/** Jobs the daemon holds, through the page's own session cookie. */
+async function jobCount(page) {
+  return page.evaluate(async () => {
+    let n = 0, cursor = null;
+    do {
+      const r = await fetch('/api/v1/jobs?limit=200' + (cursor ? `&cursor=${encodeURIComponent(cursor)}` : ''));
+      if (!r.ok) throw new Error(`list: ${r.status}`);
+      const b = await r.json();
+      n += b.items.length;
+      cursor = b.next_cursor;
+    } while (cursor);
+    return n;
+  });
+}
+
+async function shot(page, name, locator) {
+  const file = join(ART, name);
+  if (locator) await locator.screenshot({ path: file });
+  else await page.screenshot({ path: file, fullPage: true });
+  return file;
+}
+
+/** Choose the cheapest example (grid points x steps), or the named one. */
+function pickExample(examples) {
+  const want = process.env.SPFLOW_E2E_EXAMPLE;
+  if (want) {
+    const k = examples.findIndex((e) => e.name === want);
+    assert.ok(k >= 0, `example ${want} not offered (have ${examples.map((e) => e.name).join(', ')})`);
+    return k;
+  }
+  const cost = (e) => {
+    const n = (e.spec.mesh && e.spec.mesh.n) || [64, 64, 64];
+    const parts = e.spec.particles ? e.spec.particles.species.reduce((a, s) => a + (s.count || 0), 0) : 0;
+    return n[0] * n[1] * n[2] * (e.spec.mode === 'electrolyte' ? 3 : 1) * (parts > 0 ? 1 : 10);
+  };
+  let best = 0;
+  examples.forEach((e, k) => { if (cost(e) < cost(examples[best])) best = k; });
+  return best;
+}
+
+/** Put a spec into the editor as the user would see it (pretty JSON) and fire input. */
+async function setSpec(page, spec) {
+  await page.evaluate((text) => {
+    const ta = document.getElementById('spec');
+    ta.value = text;
+    ta.dispatchEvent(new Event('input', { bubbles: true }));
+  }, JSON.stringify(spec, null, 2) + '\n');
+}
+
+// ---- the test --------------------------------------------------------------------------
+
+test('web page end to end against the daemon', { timeout: 540000 }, async (t) => {
+  const d = await startDaemon();
+  const userData = mkdtempSync(join(tmpdir(), 'spflow-chromium-'));
+  const ctx = await chromium.launchPersistentContext(userData, {
+    executablePath: CHROME,
+    headless: true,
+    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+      '--disable-background-networking', '--disable-component-update', '--disable-sync'],
+    viewport: { width: 1280, height: 900 },
+  });
+  const pageErrors = [];
+  try {
+    const page = ctx.pages()[0] || await ctx.newPage();
+    page.on('pageerror', (e) => pageErrors.push(String(e)));
+    page.on('console', (m) => { if (m.type() === 'error') console.log('[page console]', m.text()); });
+    // Count EventSource constructions: the page must open exactly one.
+    await page.addInitScript(() => {
+      const Orig = window.EventSource;
+      window.__esCount = 0;
+      window.EventSource = class extends Orig { constructor(...a) { super(...a); window.__esCount++; } };
+    });
+
+    let examples, exIndex, exampleSpec;
+
+    await t.test('sign in with the token', async () => {
+      await page.goto(d.base + '/');
+      await page.locator('#view-login').waitFor({ state: 'visible', timeout: 15000 });
+      await shot(page, '01-login.png');
+      // A wrong token is refused and the form stays.
+      await page.fill('#token', 'not-the-token');
+      await page.click('#login-form button[type=submit]');
+      await page.locator('#login-error').waitFor({ state: 'visible' });
+      await page.fill('#token', d.token);
+      await page.click('#login-form button[type=submit]');
+      await page.locator('#view-queue').waitFor({ state: 'visible', timeout: 15000 });
+      const stored = await page.evaluate(() => JSON.stringify(localStorage) + JSON.stringify(sessionStorage) + location.href + document.cookie);
+      assert.ok(!stored.includes(d.token), 'the token must not be kept in storage, the URL or a script-readable cookie');
+      assert.equal(await page.inputValue('#token'), '', 'token field is cleared');
+    });
+
+    let jobA;
+    await t.test('submit an example and watch its progress bar advance', async () => {
+      await page.click('a[data-nav=submit]');
+      await page.locator('#view-submit').waitFor({ state: 'visible' });
+      examples = await page.evaluate(async () => (await fetch('/api/v1/examples')).json());
+      assert.ok(Array.isArray(examples) && examples.length > 0, 'the daemon offers examples');
+      exIndex = pickExample(examples);
+      await page.selectOption('#example', String(exIndex));
+      const text = await page.inputValue('#spec');
+      exampleSpec = JSON.parse(text);
+      assert.equal(exampleSpec.mode, examples[exIndex].spec.mode, 'the example is in the editor');
+      // Keep the run short, with a few snapshots and several progress reports.
+      const spec = structuredClone(exampleSpec);
+      spec.name = 'e2e watched';
+      spec.steps = STEPS;
+      spec.output = { ...(spec.output || {}), every: Math.max(1, Math.floor(STEPS / 4)) };
+      delete spec.output.checkpoint_every;
+      await setSpec(page, spec);
+      await page.click('#validate');
+      await page.locator('#submit-status.ok').waitFor({ timeout: 20000 });
+      const before = await jobCount(page);
+      // Record every value the bar takes, from the page itself.
+      await page.click('#submit');
+      await page.waitForURL(/#\/job\//, { timeout: 20000 });
+      jobA = decodeURIComponent(page.url().split('#/job/')[1]);
+      assert.equal(await jobCount(page), before + 1, 'exactly one job was created');
+      await page.evaluate(() => {
+        window.__bar = [];
+        const bar = document.getElementById('job-bar');
+        const rec = () => window.__bar.push(Number(bar.getAttribute('aria-valuenow') || 0));
+        rec();
+        new MutationObserver(rec).observe(bar, { attributes: true, attributeFilter: ['aria-valuenow'] });
+      });
+      await waitFor('a progress value strictly between 0 and 100', async () => {
+        const v = await page.evaluate(() => window.__bar);
+        return v.some((x) => x > 0 && x < 100) || (await page.textContent('#job-state')) === 'completed';
+      }, { timeout: 120000, every: 50 });
+      await shot(page, '02-job-running.png');
+      await waitFor('the job to complete', async () => {
+        const st = await page.textContent('#job-state');
+        if (st === 'failed') throw new Error(`job failed: ${await page.textContent('#job-error')}`);
+        return st === 'completed';
+      }, { timeout: 300000, every: 250 });
+      const values = await page.evaluate(() => window.__bar);
+      const distinct = [...new Set(values)];
+      assert.ok(distinct.length >= 3, `the bar moved through several values (saw ${distinct.join(', ')})`);
+      for (let k = 1; k < values.length; k++) assert.ok(values[k] >= values[k - 1], `the bar never goes back (${values.join(', ')})`);
+      assert.equal(values[values.length - 1], 100, 'the bar ends full');
+    });
+
+    await t.test('plots are drawn with data', async () => {
+      await page.locator('#plot-kinetic_energy canvas').waitFor({ timeout: 20000 });
+      // The first series stroke is #0072b2.
+      const n = await waitFor('kinetic-energy line pixels', async () => {
+        const c = await colourPixels(page, '#plot-kinetic_energy canvas', [0, 114, 178], 50);
+        return c > 30 ? c : 0;
+      }, { timeout: 20000 });
+      assert.ok(n > 30, `plot has line pixels (${n})`);
+      const vp = await colourPixels(page, '#plot-vp canvas', [0, 114, 178], 50);
+      assert.ok(vp > 0, 'particle velocity plot has data');
+      const mode = exampleSpec.mode;
+      if (mode === 'shear') await page.locator('#plot-eta_eff canvas').waitFor();
+      if (mode === 'electrolyte') await page.locator('#plot-mobility canvas').waitFor();
+      await shot(page, '03-job-completed.png');
+      await shot(page, '04-plots.png', page.locator('#plots'));
+    });
+
+    await t.test('log tail and files are listed', async () => {
+      await waitFor('log text', async () => ((await page.textContent('#job-log')) || '').trim().length > 0, { timeout: 15000 });
+      await waitFor('files', async () => (await page.locator('#files-body tr').count()) > 0, { timeout: 15000 });
+      const href = await page.locator('#files-body a').first().getAttribute('href');
+      assert.match(href, /\/api\/v1\/jobs\/[^/]+\/files\//);
+      const status = await page.evaluate(async (u) => (await fetch(u, { method: 'HEAD' })).status, href);
+      assert.equal(status, 200, 'a listed file downloads');
+    });
+
+    await t.test('slice viewer draws a field with a colour bar', async () => {
+      await page.locator('#slice-canvas').scrollIntoViewIfNeeded();
+      const drawnBefore = await page.getAttribute('#slice-canvas', 'data-drawn');
+      await page.selectOption('#slice-field', 'phi');
+      await page.click('#slice-draw');
+      await waitFor('the slice to be drawn', async () => {
+        const v = await page.getAttribute('#slice-canvas', 'data-drawn');
+        const meta = await page.textContent('#slice-meta');
+        if (/failed|No snapshot/.test(meta)) throw new Error(meta);
+        return v && v !== drawnBefore;
+      }, { timeout: 30000 });
+      const s = await canvasStats(page, '#slice-canvas');
+      assert.ok(s.opaque > 0 && s.colours >= 3, `slice canvas shows a field (${JSON.stringify(s)})`);
+      const cb = await canvasStats(page, '#cbar');
+      assert.ok(cb.colours >= 20, `colour bar is a gradient (${JSON.stringify(cb)})`);
+      assert.notEqual((await page.textContent('#cbar-max')).trim(), '', 'max label');
+      assert.notEqual((await page.textContent('#cbar-min')).trim(), '', 'min label');
+      await shot(page, '05-slice.png', page.locator('.slice'));
+      // Velocity magnitude along another axis also draws.
+      await page.selectOption('#slice-field', 'u');
+      await page.selectOption('#slice-axis', 'y');
+      await waitFor('the velocity slice', async () => /u \(velocity\)/.test(await page.textContent('#slice-meta')), { timeout: 30000 });
+      const s2 = await canvasStats(page, '#slice-canvas');
+      assert.ok(s2.opaque > 0, 'velocity slice drawn');
+    });
+
+    await t.test('cancel a second job', async () => {
+      await page.click('a[data-nav=submit]');
+      await page.locator('#view-submit').waitFor({ state: 'visible' });
+      const spec = structuredClone(exampleSpec);
+      spec.name = 'e2e cancelled';
+      spec.steps = Math.max(100000, STEPS * 1000);
+      await setSpec(page, spec);
+      await page.click('#submit');
+      await page.waitForURL(/#\/job\//, { timeout: 20000 });
+      const jobB = decodeURIComponent(page.url().split('#/job/')[1]);
+      assert.notEqual(jobB, jobA);
+      await waitFor('job B to start', async () => ['running', 'queued'].includes(await page.textContent('#job-state')), { timeout: 30000 });
+      // Let it run a moment when it can, so the cancel exercises SIGTERM + checkpoint.
+      await waitFor('job B to make progress', async () => {
+        const st = await page.textContent('#job-state');
+        return st === 'running' && Number(await page.getAttribute('#job-bar', 'aria-valuenow')) >= 0 &&
+          /\d/.test(await page.textContent('#job-progress-text'));
+      }, { timeout: 60000 }).catch(() => {});
+      assert.equal(await page.isEnabled('#job-cancel'), true, 'cancel is enabled');
+      await page.click('#job-cancel');
+      await waitFor('job B cancelled', async () => (await page.textContent('#job-state')) === 'cancelled', { timeout: 90000 });
+      assert.equal(await page.isEnabled('#job-cancel'), false, 'cancel is disabled afterwards');
+      await shot(page, '06-job-cancelled.png');
+      // The queue shows both jobs live.
+      await page.click('a[data-nav=queue]');
+      await page.locator(`tr[data-job="${jobB}"] .badge`).waitFor();
+      assert.equal(await page.textContent(`tr[data-job="${jobB}"] .badge`), 'cancelled');
+      assert.equal(await page.textContent(`tr[data-job="${jobA}"] .badge`), 'completed');
+      // Filter by state.
+      await page.selectOption('#state-filter', 'cancelled');
+      await waitFor('the filter', async () => (await page.locator('#jobs-body tr').count()) === 1 &&
+        (await page.locator(`tr[data-job="${jobB}"]`).count()) === 1, { timeout: 10000 });
+      await page.selectOption('#state-filter', '');
+      await waitFor('all jobs again', async () => (await page.locator('#jobs-body tr').count()) >= 2, { timeout: 10000 });
+      await shot(page, '07-queue.png');
+    });
+
+    await t.test('an invalid spec shows the error at its field and submits nothing', async () => {
+      await page.click('a[data-nav=submit]');
+      await page.locator('#view-submit').waitFor({ state: 'visible' });
+      const before = await jobCount(page);
+      const spec = structuredClone(exampleSpec);
+      spec.name = 'e2e invalid';
+      spec.mesh = { ...spec.mesh, n: [7, ...spec.mesh.n.slice(1)] };
+      await setSpec(page, spec);
+      await page.click('#submit');
+      const item = page.locator('#errors-list li[data-pointer^="/mesh/n"]').first();
+      await item.waitFor({ timeout: 20000 });
+      const text = await page.inputValue('#spec');
+      const lines = text.split('\n');
+      const valueLine = lines.findIndex((l) => /^\s*7,?\s*$/.test(l)) + 1;
+      const keyLine = lines.findIndex((l) => /"n":\s*\[/.test(l)) + 1;
+      const errLine = Number(await item.getAttribute('data-line'));
+      assert.ok(errLine === valueLine || errLine === keyLine, `error placed on the field's line (${errLine}; value ${valueLine}, key ${keyLine})`);
+      // Highlight and message on that line, and the gutter marks it.
+      await page.locator(`#backdrop .note[data-line="${errLine}"]`).waitFor();
+      assert.ok((await page.locator('#backdrop mark').count()) > 0, 'the field is highlighted');
+      assert.equal(await page.locator(`#gutter .ln.bad`).nth(0).textContent(), String(Math.min(...(await page.locator('#errors-list li').evaluateAll((els) => els.map((e) => Number(e.dataset.line)))))));
+      assert.match(await page.textContent('#submit-status'), /Nothing was submitted/);
+      await sleep(1000);
+      assert.equal(await jobCount(page), before, 'no job was created');
+      assert.match(page.url(), /#\/submit/);
+      await shot(page, '08-submit-invalid.png');
+      // Clicking the message selects the field in the editor.
+      await item.locator('button').click();
+      const sel = await page.evaluate(() => { const ta = document.getElementById('spec'); return ta.value.slice(ta.selectionStart, ta.selectionEnd); });
+      assert.ok(sel.length > 0 && (sel.includes('7') || sel.includes('"n"')), `selection covers the field (${JSON.stringify(sel)})`);
+      // Broken JSON never reaches the daemon.
+      await page.evaluate(() => { const ta = document.getElementById('spec'); ta.value = ta.value.replace('{', '{,'); ta.dispatchEvent(new Event('input')); });
+      await page.click('#submit');
+      await page.locator('#submit-status.bad').waitFor();
+      assert.match(await page.textContent('#errors-list'), /JSON syntax/);
+      assert.equal(await jobCount(page), before, 'still no job');
+    });
+
+    await t.test('the page used exactly one EventSource', async () => {
+      assert.equal(await page.evaluate(() => window.__esCount), 1);
+      assert.equal(await page.getAttribute('#conn', 'data-status'), 'live');
+    });
+
+    assert.deepEqual(pageErrors, [], 'no uncaught errors in the page');
+  } finally {
+    await ctx.close().catch(() => {});
+    rmSync(userData, { recursive: true, force: true });
+    await d.stop();
+    if (process.exitCode) {
+      const { out, err } = d.logs();
+      console.log('daemon stdout (tail):\n' + out.slice(-3000) + '\ndaemon stderr (tail):\n' + err.slice(-3000));
+    }
+  }
+});

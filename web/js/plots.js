@@ -1,0 +1,129 @@
+// Which observables the job page plots, and the column store that merges the
+// initial GET /observables answer with the rows streamed in progress events.
+// uPlot draws; this module only decides what and keeps the numbers.
+//
+// Observable names: job-spec.md "Observables".  Pure, no DOM (web/test/plots.test.mjs).
+
+/**
+ * Plot panels for a job of `mode` given the observable names the run has.
+ * Returns [{id, title, series: [name, ...], ylabel}] — only panels with at
+ * least one series present.  The x axis is `time` when present, else `step`.
+ */
+export function plotPanels(mode, names) {
+  const have = new Set(names || []);
+  const pick = (list) => list.filter((n) => have.has(n));
+  const panels = [
+    { id: 'kinetic_energy', title: 'Kinetic energy', series: pick(['kinetic_energy']) },
+    { id: 'vp', title: 'Mean particle velocity', series: pick(['vp_x', 'vp_y', 'vp_z']) },
+  ];
+  if (mode === 'shear') {
+    panels.push({ id: 'eta_eff', title: 'Effective viscosity', series: pick(['eta_eff', 'eta_einstein']) });
+    panels.push({ id: 'stress_xy', title: 'Shear stress σxy', series: pick(['stress_xy']) });
+  } else if (mode === 'electrolyte') {
+    panels.push({ id: 'mobility', title: 'Mobility (vp_x / E_x)', series: [...have].filter((n) => /^mobility/.test(n)).sort() });
+    panels.push({ id: 'ions', title: 'Ion totals', series: ionSeries(have) });
+  }
+  return panels.filter((p) => p.series.length > 0);
+}
+
+/** Per-species ion totals (names like ion_total_0, ions_0, n_ion_1, total_ion_charge last). */
+function ionSeries(have) {
+  const per = [...have].filter((n) => /^(ion_total|ions?_\d|n_ion|ion_\d)/.test(n)).sort();
+  if (have.has('total_ion_charge')) per.push('total_ion_charge');
+  return per;
+}
+
+/** The x column: 'time' if the run reports it, else 'step'. */
+export function xName(names) {
+  return (names || []).includes('time') ? 'time' : 'step';
+}
+
+/**
+ * Columns of observables keyed by step, fed from both sources:
+ *   load({names, columns})   the GET /jobs/{id}/observables answer
+ *   addRow(step, time, obs)  one progress event (step, time, observables map)
+ * Rows are unique by step (the later write wins) and kept in step order.
+ * `maxRows` caps memory by thinning to every other row when exceeded.
+ */
+export class SeriesStore {
+  constructor({ maxRows = 20000 } = {}) {
+    this.maxRows = maxRows;
+    this.names = new Set(['step']);
+    this.rows = new Map();        // step -> {name: value}
+    this.sorted = null;           // cached sorted steps
+    this.version = 0;
+  }
+
+  get lastStep() {
+    const s = this.steps();
+    return s.length ? s[s.length - 1] : null;
+  }
+
+  steps() {
+    if (!this.sorted) this.sorted = [...this.rows.keys()].sort((a, b) => a - b);
+    return this.sorted;
+  }
+
+  _put(step, obj) {
+    if (!Number.isFinite(step)) return;
+    const prev = this.rows.get(step);
+    if (!prev) this.sorted = null;
+    this.rows.set(step, prev ? { ...prev, ...obj } : obj);
+    for (const k of Object.keys(obj)) this.names.add(k);
+    this.version++;
+  }
+
+  load(answer) {
+    if (!answer || !answer.columns) return;
+    const cols = answer.columns;
+    const names = answer.names || Object.keys(cols);
+    const stepCol = cols.step;
+    if (!Array.isArray(stepCol)) return;
+    for (let k = 0; k < stepCol.length; k++) {
+      const row = {};
+      for (const n of names) if (Array.isArray(cols[n])) row[n] = cols[n][k];
+      this._put(Number(stepCol[k]), row);
+    }
+    this._thin();
+  }
+
+  addRow(step, time, observables) {
+    const row = { ...(observables || {}) };
+    row.step = step;
+    if (time !== undefined && time !== null) row.time = time;
+    this._put(Number(step), row);
+    this._thin();
+  }
+
+  _thin() {
+    if (this.rows.size <= this.maxRows) return;
+    const s = this.steps();
+    for (let k = 1; k < s.length - 1; k += 2) this.rows.delete(s[k]);
+    this.sorted = null;
+  }
+
+  /** uPlot data [[x...], [y1...], ...] for the named series; missing values are null. */
+  data(xname, series) {
+    const s = this.steps();
+    const xs = new Array(s.length);
+    const ys = series.map(() => new Array(s.length));
+    for (let k = 0; k < s.length; k++) {
+      const row = this.rows.get(s[k]);
+      const xv = row[xname];
+      xs[k] = xv === undefined || xv === null ? null : Number(xv);
+      series.forEach((n, j) => {
+        const v = row[n];
+        ys[j][k] = v === undefined || v === null || !Number.isFinite(Number(v)) ? null : Number(v);
+      });
+    }
+    // uPlot needs a strictly usable x: drop rows whose x is missing.
+    if (xs.some((v) => v === null)) {
+      const keep = xs.map((v) => v !== null);
+      return [xs.filter((_, k) => keep[k]), ...ys.map((col) => col.filter((_, k) => keep[k]))];
+    }
+    return [xs, ...ys];
+  }
+}
+
+/** Series colours (Okabe–Ito, colour-blind safe). */
+export const SERIES_COLORS = ['#0072b2', '#d55e00', '#009e73', '#cc79a7', '#e69f00', '#56b4e9', '#000000'];
