@@ -48,6 +48,10 @@
  * 1.8 "dense" attribute storage lets @job_spec exceed the 64 KiB limit of
  * compact attributes (a spec with a user particle list can).
  *
+ * Readers during a run: the file is open only while a frame is written
+ * and without HDF5's file lock (see sp__h5_file_open), so the daemon and
+ * h5py can read it between writes, and no reader can stall the run.
+ *
  * Concurrency: HDF5 is not reentrant for us (the Debian build is
  * thread-safe, but we do not rely on it), and two simulations may share a
  * process, so every sequence of HDF5 calls in the engine runs under one
@@ -438,7 +442,7 @@ typedef struct sp__pframe {
 
 struct sp_h5_result {
   char *h5path, *xmfpath;
-  hid_t file;
+  hid_t file; /* open only during one operation (sp__h5_file_open) */
   sp_io_grid g;
   int64_t np;     /* particles per frame (0: no /particles) */
   sp__fframe *ff; /* field frames, ascending steps */
@@ -1024,6 +1028,37 @@ static int sp__h5_truncate(sp_h5_result *r, int64_t keep, sp_error *err) {
 
 /* ---- open / write / close -------------------------------------------------- */
 
+/* Open result.h5 for one operation (create: new, truncating; else
+ * read-write).  The file is open only while an operation runs, so readers
+ * (the daemon's slice viewer, h5py) can open it between writes; and the
+ * engine does not take HDF5's file lock, so a reader that keeps the file
+ * open can never make the run fail.  (HDF5 1.10 otherwise holds an
+ * exclusive flock for as long as a writer has the file open, and every
+ * other open fails with EAGAIN; a reader open across a write may see the
+ * old frames only, and should reopen.) */
+static int sp__h5_file_open(sp_h5_result *r, int create, sp_error *err) {
+  int rc = SP_OK;
+  hid_t fapl = sp__h5_fapl();
+  if (fapl < 0 || H5Pset_file_locking(fapl, 0, 1) < 0)
+    rc = sp__h5_fail(err, SP_EHDF5, "cannot set up HDF5 file access");
+  else if (create && (r->file = H5Fcreate(r->h5path, H5F_ACC_TRUNC, H5P_DEFAULT, fapl)) < 0)
+    rc = sp__h5_fail(err, SP_EHDF5, "cannot create %s", r->h5path);
+  else if (!create && (r->file = H5Fopen(r->h5path, H5F_ACC_RDWR, fapl)) < 0)
+    rc = sp__h5_fail(err, SP_EHDF5, "cannot open %s", r->h5path);
+  sp__h5_close(&fapl);
+  return rc;
+}
+
+/* End of an operation: closing writes everything out to the OS, so after
+ * it the file on disk is complete and consistent.  Returns rc, or the
+ * close error when rc was SP_OK. */
+static int sp__h5_file_close(sp_h5_result *r, int rc, sp_error *err) {
+  if (r->file >= 0 && H5Fclose(r->file) < 0 && rc == SP_OK)
+    rc = sp__h5_fail(err, SP_EHDF5, "cannot write %s", r->h5path);
+  r->file = H5I_INVALID_HID;
+  return rc;
+}
+
 static void sp__h5_free(sp_h5_result *r) {
   if (!r) return;
   sp__ff_trim(r, 0);
@@ -1062,37 +1097,19 @@ sp_h5_result *sp__h5_result_open(const char *dir, const sp_io_grid *g, int64_t n
   struct stat sb;
   int exists = stat(r->h5path, &sb) == 0;
   int resume = resume_step >= 0 && exists;
-  int rc = SP_OK;
   sp__h5_guard gd;
   sp__h5_lock(&gd);
-  hid_t fapl = sp__h5_fapl();
-  if (fapl < 0) {
-    rc = sp__h5_fail(err, SP_EHDF5, "cannot set up HDF5 file access");
-  } else if (resume) {
-    r->file = H5Fopen(r->h5path, H5F_ACC_RDWR, fapl);
-    if (r->file < 0) rc = sp__h5_fail(err, SP_EHDF5, "cannot open %s to resume", r->h5path);
-  } else {
-    r->file = H5Fcreate(r->h5path, H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
-    if (r->file < 0) rc = sp__h5_fail(err, SP_EHDF5, "cannot create %s", r->h5path);
-  }
-  sp__h5_close(&fapl);
+  int rc = sp__h5_file_open(r, !resume, err);
   if (rc == SP_OK && resume) rc = sp__h5_check_same(r, err);
   if (rc == SP_OK) rc = sp__h5_structure(r, spec_json, err);
   if (rc == SP_OK && resume) {
     rc = sp__h5_truncate_file(r, resume_step, err);
     if (rc == SP_OK) rc = sp__h5_load_frames(r, err);
   }
-  if (rc == SP_OK && H5Fflush(r->file, H5F_SCOPE_GLOBAL) < 0)
-    rc = sp__h5_fail(err, SP_EHDF5, "cannot flush %s", r->h5path);
-  if (rc != SP_OK) sp__h5_close(&r->file);
+  rc = sp__h5_file_close(r, rc, err);
   sp__h5_unlock(&gd);
   if (rc == SP_OK) rc = sp__xmf_write(r, err);
   if (rc != SP_OK) {
-    if (r->file >= 0) {
-      sp__h5_lock(&gd);
-      sp__h5_close(&r->file);
-      sp__h5_unlock(&gd);
-    }
     sp__h5_free(r);
     return NULL;
   }
@@ -1213,8 +1230,7 @@ done:
 
 int sp__h5_result_write(sp_h5_result *r, int64_t step, double time, const sp_io_field *fields,
                         int nfields, const sp_io_particles *parts, sp_error *err) {
-  if (!r || r->file < 0)
-    return sp__seterr(err, SP_ESTATE, "", "sp__h5_result_write: result file is not open");
+  if (!r) return sp__seterr(err, SP_ESTATE, "", "sp__h5_result_write: result file is not open");
   if (nfields < 0 || (nfields > 0 && !fields) || step < 0)
     return sp__seterr(err, SP_EINVAL, "", "sp__h5_result_write: bad arguments");
   for (int i = 0; i < nfields; i++) {
@@ -1236,30 +1252,22 @@ int sp__h5_result_write(sp_h5_result *r, int64_t step, double time, const sp_io_
 
   sp__h5_guard gd;
   sp__h5_lock(&gd);
-  int rc = SP_OK;
+  int rc = sp__h5_file_open(r, 0, err);
   /* A step at or before the last stored one (a re-run after a failure, or
    * the driver repeating its resume step) replaces it and what follows. */
-  if ((r->nff && step <= r->ff[r->nff - 1].step) || (r->npf && step <= r->pf[r->npf - 1].step))
+  if (rc == SP_OK &&
+      ((r->nff && step <= r->ff[r->nff - 1].step) || (r->npf && step <= r->pf[r->npf - 1].step)))
     rc = sp__h5_truncate(r, step - 1, err);
   if (rc == SP_OK && nfields > 0) rc = sp__h5_write_fields(r, step, time, fields, nfields, err);
   if (rc == SP_OK && with_parts) rc = sp__h5_write_particles(r, step, time, parts, err);
-  /* flush so that a reader (or a crash) sees a consistent file */
-  if (rc == SP_OK && H5Fflush(r->file, H5F_SCOPE_GLOBAL) < 0)
-    rc = sp__h5_fail(err, SP_EHDF5, "cannot flush %s", r->h5path);
+  rc = sp__h5_file_close(r, rc, err);
   sp__h5_unlock(&gd);
   if (rc == SP_OK) rc = sp__xmf_write(r, err);
   return rc;
 }
 
 int sp__h5_result_close(sp_h5_result *r, sp_error *err) {
-  if (!r) return SP_OK;
-  int rc = SP_OK;
-  sp__h5_guard gd;
-  sp__h5_lock(&gd);
-  if (r->file >= 0 && H5Fclose(r->file) < 0)
-    rc = sp__h5_fail(err, SP_EHDF5, "cannot close %s", r->h5path);
-  r->file = H5I_INVALID_HID;
-  sp__h5_unlock(&gd);
+  (void)err; /* every operation closed the file already: nothing can fail */
   sp__h5_free(r);
-  return rc;
+  return SP_OK;
 }

@@ -8,7 +8,8 @@ set(SP_IO_TEST_LIBS ${HDF5_C_LIBRARIES} ${HDF5_LIBRARIES})
 sp_add_tests(EXE test_io_h5 SOURCES test_io_h5.c LABELS "unit;io" TIMEOUT 120
   LIBS ${SP_IO_TEST_LIBS}
   TESTS noncubic_fields h5md_structure shear_box_and_null_members resume_truncation rewrite_step
-        open_errors xdmf_sidecar no_particles large_spec two_threads oom_sweep h5py_readback)
+        open_errors xdmf_sidecar no_particles large_spec two_threads reader_during_run
+        oom_sweep h5py_readback)
 sp_add_tests(EXE test_io_vtk SOURCES test_io_vtk.c LABELS "unit;io" TIMEOUT 120
   TESTS vti_layout vtp_layout pvd_series pvd_resume errors oom_sweep vtk_readback)
 sp_add_tests(EXE test_io_ckpt SOURCES test_io_ckpt.c LABELS "unit;io" TIMEOUT 60

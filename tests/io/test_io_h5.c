@@ -3,6 +3,7 @@
  * XDMF sidecar, and an h5py read-back. */
 #include <fcntl.h>
 #include <pthread.h>
+#include <time.h>
 
 #include <hdf5.h>
 
@@ -102,13 +103,10 @@ static int h5_has(hid_t f, const char *path) {
 static hid_t h5_open(const char *dir) {
   char p[600];
   snprintf(p, sizeof p, "%s/result.h5", dir);
-  /* the same close degree as the engine's: HDF5 refuses to open a file
-   * twice in one process with different ones */
-  hid_t f, fapl = H5Pcreate(H5P_FILE_ACCESS);
-  H5Pset_fclose_degree(fapl, H5F_CLOSE_STRONG);
-  H5E_BEGIN_TRY { f = H5Fopen(p, H5F_ACC_RDONLY, fapl); }
+  /* a plain reader: default access, with HDF5's file locking */
+  hid_t f;
+  H5E_BEGIN_TRY { f = H5Fopen(p, H5F_ACC_RDONLY, H5P_DEFAULT); }
   H5E_END_TRY;
-  H5Pclose(fapl);
   return f;
 }
 
@@ -728,6 +726,51 @@ SP_TEST(two_threads) {
   return 0;
 }
 
+/* A reader in another process can open result.h5 between writes, and
+ * one that keeps it open does not stop the run from writing. */
+SP_TEST(reader_during_run) {
+  char *dir = io_tmpdir("reader");
+  ASSERT(dir);
+  sp_io_grid g = io_grid();
+  sp_error err = {0};
+  sp_h5_result *r = sp__h5_result_open(dir, &g, NP, SPEC, -1, &err);
+  ASSERT(r);
+  ASSERT(write_frame(r, &g, 0, NP, &err) == SP_OK);
+  int pfd[2];
+  ASSERT(pipe(pfd) == 0);
+  fflush(stderr);
+  pid_t pid = fork();
+  ASSERT(pid >= 0);
+  if (pid == 0) {
+    /* child: open (with the default shared lock), report, hold it open */
+    close(pfd[0]);
+    hid_t f = h5_open(dir);
+    hsize_t dims[1] = {0};
+    char ok = (f >= 0 && h5_dims(f, "fields/index/step", dims) == 1 && dims[0] == 1) ? 'y' : 'n';
+    if (write(pfd[1], &ok, 1) != 1) _exit(3);
+    nanosleep(&(struct timespec){0, 500000000L}, NULL);
+    if (f >= 0) H5Fclose(f);
+    _exit(0);
+  }
+  close(pfd[1]);
+  char ok = 0;
+  ASSERT(read(pfd[0], &ok, 1) == 1);
+  close(pfd[0]);
+  ASSERT_MSG(ok == 'y', "the reader could not open result.h5 between writes");
+  /* the child still holds the file open */
+  int rc = write_frame(r, &g, 1, NP, &err);
+  int st = 0;
+  waitpid(pid, &st, 0);
+  ASSERT_MSG(rc == SP_OK, "write while a reader holds the file: %s", err.msg);
+  ASSERT(WIFEXITED(st) && WEXITSTATUS(st) == 0);
+  ASSERT_EQ_INT(sp__h5_result_close(r, &err), SP_OK);
+  hid_t f = h5_open(dir);
+  if (check_index(f, 2, NP) || check_fields(f, 1)) return 1;
+  H5Fclose(f);
+  io_rmdir(dir);
+  return 0;
+}
+
 /* Out-of-memory sweep: every allocation failure is reported as SP_ENOMEM
  * (or an HDF5 error) and the run goes on once allocations succeed (leaks
  * are checked in the ASan build). */
@@ -817,4 +860,5 @@ SP_TEST(h5py_readback) {
 
 SP_TEST_MAIN(T(noncubic_fields), T(h5md_structure), T(shear_box_and_null_members),
              T(resume_truncation), T(rewrite_step), T(open_errors), T(xdmf_sidecar),
-             T(no_particles), T(large_spec), T(two_threads), T(oom_sweep), T(h5py_readback))
+             T(no_particles), T(large_spec), T(two_threads), T(reader_during_run), T(oom_sweep),
+             T(h5py_readback))
