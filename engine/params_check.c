@@ -1,0 +1,492 @@
+/* spflow engine: cross-field rules of a job and its derived quantities.
+ *
+ * Source: shared design job-spec.md ("A configuration that cannot be built
+ * ... is an error at validation time"), sp-method.md section 5 (time step,
+ * units, salt concentration) and section 6 (initial configurations),
+ * style.md rule 18.
+ *
+ * Rules (rule id in brackets; each skipped when a section it reads already
+ * had a per-field error, so one mistake is not reported twice):
+ *   [resolution] every species radius a >= 2 dx; xi >= 2 dx in mode
+ *                electrolyte; salt.debye_length >= dx.
+ *   [box]        particle diameter 2a <= L_d / 2 on every axis (minimum
+ *                image pair forces; KAPSEL requires the same); user
+ *                positions inside [0, L_d).
+ *   [channel]    mode shear: a particle with its interface fits between the
+ *                walls, 2 a + 2 xi <= L_y; user positions keep a <= y <= L_y - a.
+ *   [count]      init.particles has one entry per particle.
+ *   [overlap]    user particles do not overlap: |r_i - r_j| >= a_i + a_j
+ *                (minimum image; no image in y in mode shear).
+ *   [packing]    fcc / random_walk: the lattice constant of N sites in the
+ *                volume, (4 V / N)^(1/3), is >= sqrt(2) sigma_max (KAPSEL:
+ *                "beyond close packing"); bcc: (sqrt(3)/2) (2 V / N)^(1/3)
+ *                >= sigma_max; random: the volume fraction of the exclusion
+ *                spheres (random sequential addition rejects centres closer
+ *                than 1.05 sigma, i.e. spheres of radius 1.05 a) is at most
+ *                0.30, safely below the RSA jamming limit 0.38 where
+ *                placement stalls.  V is the volume available to centres
+ *                (mode shear: L_x (L_y - 2 a_max) L_z).  These are necessary
+ *                conditions; init.c still detects the rest at run time.
+ *   [mode]       output.fields charge/potential/ions and a non-zero species
+ *                charge only in mode electrolyte.
+ *   [neutrality] salt-free: colloid charges all of one sign (sp-method 5.3).
+ *   [stability]  mode electrolyte, numeric dt: dt <= 2 T, T the smaller of
+ *                the viscous and ion-diffusion limits (explicit terms).
+ */
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "params.h"
+
+/* ---- error helper ------------------------------------------------------- */
+
+typedef struct sp__xctx {
+  sp_spec_errors *errs;
+  int *nerr;
+  int oom;
+} sp__xctx;
+
+__attribute__((format(printf, 4, 5))) static void xerr(sp__xctx *x, const char *ptr,
+                                                       const char *rule, const char *fmt, ...) {
+  char msg[384];
+  va_list ap;
+  va_start(ap, fmt);
+  vsnprintf(msg, sizeof msg, fmt, ap);
+  va_end(ap);
+  (*x->nerr)++;
+  if (sp__spec_error_add(x->errs, ptr, rule, "%s", msg) != SP_OK) x->oom = 1;
+}
+
+static const char *g(double v, char *buf) {
+  sp__fmt_double(v, buf, 32);
+  return buf;
+}
+
+unsigned sp__sections_of(const sp_spec_errors *e, int from) {
+  static const struct {
+    const char *name;
+    unsigned bit;
+  } map[] = {{"mode", SP__SEC_MODE},         {"mesh", SP__SEC_MESH},
+             {"fluid", SP__SEC_FLUID},       {"shear", SP__SEC_SHEAR},
+             {"electrolyte", SP__SEC_ELECTROLYTE}, {"particles", SP__SEC_PARTICLES},
+             {"gravity", SP__SEC_GRAVITY},   {"time", SP__SEC_TIME},
+             {"steps", SP__SEC_STEPS},       {"output", SP__SEC_OUTPUT}};
+  unsigned m = 0;
+  if (!e) return 0;
+  for (int i = from; i < e->count; i++) {
+    const char *p = e->items[i].pointer;
+    if (p[0] != '/') {
+      m |= SP__SEC_ALL; /* whole document */
+      continue;
+    }
+    size_t n = strcspn(p + 1, "/");
+    unsigned bit = SP__SEC_OTHER;
+    for (size_t k = 0; k < sizeof map / sizeof map[0]; k++)
+      if (strlen(map[k].name) == n && strncmp(p + 1, map[k].name, n) == 0) bit = map[k].bit;
+    m |= bit;
+  }
+  return m;
+}
+
+/* ---- geometry shared by the rules and the derived numbers --------------- */
+
+static double species_radius(const sp_params *p, int s) { return sp_params_species_radius(p, s); }
+
+static int nspecies(const sp_params *p) {
+  int ns = p->particles.nspecies;
+  return ns < 0 ? 0 : ns > SP_MAX_SPECIES ? SP_MAX_SPECIES : ns;
+}
+
+/* Largest radius among species with particles; 0 without particles. */
+static double max_radius(const sp_params *p) {
+  double a = 0;
+  for (int s = 0; s < nspecies(p); s++)
+    if (p->particles.species[s].count > 0 && species_radius(p, s) > a) a = species_radius(p, s);
+  return a;
+}
+
+/* Pointer of species s's radius: the species' own key if it differs from
+ * particles.radius, else particles.radius. */
+static void radius_ptr(const sp_params *p, int s, char *buf, size_t n) {
+  if (species_radius(p, s) == p->particles.radius)
+    snprintf(buf, n, "/particles/radius");
+  else
+    snprintf(buf, n, "/particles/species/%d/radius", s);
+}
+
+static const char *mode_name(int m) {
+  return m == SP_MODE_SHEAR ? "shear" : m == SP_MODE_ELECTROLYTE ? "electrolyte" : "navier_stokes";
+}
+
+/* K^2_max = sum_d (2 pi TRN_d / L_d)^2, TRN_d = floor((N_d + 2) / 3). */
+static double k2max(const sp_params *p) {
+  double k2 = 0;
+  for (int d = 0; d < 3; d++) {
+    double L = p->mesh.n[d] * p->mesh.dx;
+    double k = 2.0 * M_PI * (double)((p->mesh.n[d] + 2) / 3) / L;
+    k2 += k * k;
+  }
+  return k2;
+}
+
+/* Ion-diffusion limit 1/(kT Gamma_max K^2_max) of mode electrolyte. */
+static double dt_diffusion(const sp_params *p) {
+  double gmax = p->electrolyte.has_salt
+                    ? fmax(p->electrolyte.salt_onsager[0], p->electrolyte.salt_onsager[1])
+                    : p->electrolyte.counterion_onsager;
+  return 1.0 / (p->electrolyte.kT * gmax * k2max(p));
+}
+
+/* ---- rules --------------------------------------------------------------- */
+
+static void check_sizes(const sp_params *p, sp__xctx *x) {
+  const double dx = p->mesh.dx;
+  char b1[32], b2[32], b3[32], ptr[64];
+  int base_done_res = 0, base_done_box = 0;
+  for (int s = 0; s < nspecies(p); s++) {
+    if (p->particles.species[s].count <= 0) continue;
+    const double a = species_radius(p, s);
+    const int is_base = a == p->particles.radius;
+    radius_ptr(p, s, ptr, sizeof ptr);
+    if (a < 2 * dx && !(is_base && base_done_res)) {
+      xerr(x, ptr, "resolution",
+           "must be at least 2 grid spacings (2 dx = %s) to resolve the particle (got %s)",
+           g(2 * dx, b1), g(a, b2));
+      base_done_res |= is_base;
+    }
+    for (int d = 0; d < 3; d++) {
+      const double L = p->mesh.n[d] * dx;
+      if (2 * a > L / 2 && !(is_base && base_done_box)) {
+        xerr(x, ptr, "box", "particle larger than L/2: diameter %s > L_%c/2 = %s", g(2 * a, b1),
+             "xyz"[d], g(L / 2, b3));
+        base_done_box |= is_base;
+        break;
+      }
+    }
+  }
+  if (p->mode == SP_MODE_ELECTROLYTE && nspecies(p) > 0 && p->particles.xi < 2 * dx)
+    xerr(x, "/particles/xi", "resolution", "must be >= 2 dx = %s in mode electrolyte (got %s)",
+         g(2 * dx, b1), g(p->particles.xi, b2));
+  if (p->mode == SP_MODE_SHEAR && nspecies(p) > 0) {
+    const double a = max_radius(p), Ly = p->mesh.n[1] * dx;
+    if (a > 0 && 2 * a + 2 * p->particles.xi > Ly)
+      xerr(x, "/particles/radius", "channel",
+           "particles must fit in the channel: 2 a + 2 xi = %s > L_y = %s", 
+           g(2 * a + 2 * p->particles.xi, b1), g(Ly, b2));
+  }
+}
+
+static void check_mode_only(const sp_params *p, sp__xctx *x) {
+  char b[32], ptr[64];
+  if (p->mode == SP_MODE_ELECTROLYTE) return;
+  static const struct {
+    int bit;
+    const char *name;
+  } ef[] = {{SP_OUT_CHARGE, "charge"}, {SP_OUT_POTENTIAL, "potential"}, {SP_OUT_IONS, "ions"}};
+  for (size_t i = 0; i < sizeof ef / sizeof ef[0]; i++)
+    if (p->output.fields & ef[i].bit)
+      xerr(x, "/output/fields", "mode",
+           "\"%s\" is only available in mode electrolyte (mode is \"%s\")", ef[i].name,
+           mode_name(p->mode));
+  for (int s = 0; s < nspecies(p); s++)
+    if (p->particles.species[s].charge != 0) {
+      snprintf(ptr, sizeof ptr, "/particles/species/%d/charge", s);
+      xerr(x, ptr, "mode", "is only used in mode electrolyte; must be 0 with mode \"%s\" (got %s)",
+           mode_name(p->mode), g(p->particles.species[s].charge, b));
+    }
+}
+
+static void check_electrolyte(const sp_params *p, sp__xctx *x) {
+  char b1[32], b2[32], b3[32];
+  if (p->mode != SP_MODE_ELECTROLYTE) return;
+  if (!p->electrolyte.has_salt) {
+    int pos = -1, neg = -1;
+    for (int s = 0; s < nspecies(p); s++) {
+      if (p->particles.species[s].count <= 0) continue;
+      if (p->particles.species[s].charge > 0 && pos < 0) pos = s;
+      if (p->particles.species[s].charge < 0 && neg < 0) neg = s;
+    }
+    if (pos >= 0 && neg >= 0)
+      xerr(x, "/particles/species", "neutrality",
+           "salt-free electrolyte needs colloid charges of one sign, the counter-ions have one "
+           "valence (species %d has %s, species %d has %s); add electrolyte.salt",
+           pos, g(p->particles.species[pos].charge, b1), neg,
+           g(p->particles.species[neg].charge, b2));
+  } else if (p->electrolyte.salt_debye_length < p->mesh.dx) {
+    xerr(x, "/electrolyte/salt/debye_length", "resolution",
+         "must be >= dx = %s to resolve the double layer (got %s)", g(p->mesh.dx, b1),
+         g(p->electrolyte.salt_debye_length, b2));
+  }
+  if (!p->time.dt_auto) {
+    const double T = fmin(1.0 / (p->fluid.eta / p->fluid.rho * k2max(p)), dt_diffusion(p));
+    if (p->time.dt > 2 * T)
+      xerr(x, "/time/dt", "stability",
+           "must be <= 2 T = %s in mode electrolyte, T = min(1/(nu K2max), 1/(kT Gamma_max "
+           "K2max)), the explicit viscous and ion-diffusion limits (got %s; T = %s)",
+           g(2 * T, b1), g(p->time.dt, b2), g(T, b3));
+  }
+}
+
+/* Volume available to particle centres; 0 if none. */
+static double centre_volume(const sp_params *p, double L[3]) {
+  for (int d = 0; d < 3; d++) L[d] = p->mesh.n[d] * p->mesh.dx;
+  double Ly = L[1];
+  if (p->mode == SP_MODE_SHEAR) Ly -= 2 * max_radius(p);
+  return Ly > 0 ? L[0] * Ly * L[2] : 0;
+}
+
+static void check_packing(const sp_params *p, sp__xctx *x) {
+  char b1[32], b2[32], b3[32];
+  const int64_t N = sp_params_nparticles(p);
+  if (N <= 0 || p->particles.init.type == SP_INIT_USER) return;
+  double L[3];
+  const double V = centre_volume(p, L);
+  if (V <= 0) return; /* reported by the channel rule */
+  const double sigma = 2 * max_radius(p);
+  const char *where = p->mode == SP_MODE_SHEAR ? "the channel" : "the box";
+  switch (p->particles.init.type) {
+  case SP_INIT_FCC:
+  case SP_INIT_RANDOM_WALK: {
+    const double alat = cbrt(4 * V / (double)N);
+    if (alat < sqrt(2.0) * sigma)
+      xerr(x, "/particles/init/type", "packing",
+           "fcc lattice denser than close packing: %lld particles in %s give a lattice "
+           "constant (4 V/N)^(1/3) = %s < sqrt(2) sigma = %s (sigma = 2 a_max)",
+           (long long)N, where, g(alat, b1), g(sqrt(2.0) * sigma, b2));
+    break;
+  }
+  case SP_INIT_BCC: {
+    const double alat = cbrt(2 * V / (double)N), nn = 0.5 * sqrt(3.0) * alat;
+    if (nn < sigma)
+      xerr(x, "/particles/init/type", "packing",
+           "bcc lattice denser than close packing: %lld particles in %s give a "
+           "nearest-neighbour distance (sqrt(3)/2) (2 V/N)^(1/3) = %s < sigma = %s",
+           (long long)N, where, g(nn, b1), g(sigma, b2));
+    break;
+  }
+  case SP_INIT_RANDOM: {
+    double vex = 0;
+    for (int s = 0; s < nspecies(p); s++) {
+      if (p->particles.species[s].count <= 0) continue;
+      const double r = 1.05 * species_radius(p, s);
+      vex += (double)p->particles.species[s].count * 4.0 / 3.0 * M_PI * r * r * r;
+    }
+    const double phi_ex = vex / V;
+    if (phi_ex > 0.30)
+      xerr(x, "/particles/init/type", "packing",
+           "random placement infeasible: the volume fraction of the exclusion spheres (radius "
+           "1.05 a, random sequential addition) in %s is %s > 0.30, too close to the jamming "
+           "limit 0.38 (nominal volume fraction %s); use fcc, bcc or random_walk",
+           where, g(phi_ex, b1), g(phi_ex / (1.05 * 1.05 * 1.05), b2));
+    (void)b3;
+    break;
+  }
+  default: break;
+  }
+}
+
+typedef struct {
+  double x;
+  int64_t i;
+} sp__xsort;
+
+static int cmp_x(const void *a, const void *b) {
+  double u = ((const sp__xsort *)a)->x, v = ((const sp__xsort *)b)->x;
+  return u < v ? -1 : u > v ? 1 : 0;
+}
+
+/* Minimum-image separation of user particles i and j (no image in y with
+ * walls). */
+static double user_dist(const sp_params *p, const double L[3], int64_t i, int64_t j) {
+  const sp_user_particle *u = p->particles.init.user;
+  double r2 = 0;
+  for (int d = 0; d < 3; d++) {
+    double dd = u[i].r[d] - u[j].r[d];
+    if (!(p->mode == SP_MODE_SHEAR && d == 1)) dd -= L[d] * nearbyint(dd / L[d]);
+    r2 += dd * dd;
+  }
+  return sqrt(r2);
+}
+
+/* Report user particles i and j if they overlap (the first 10 pairs in
+ * full, the rest counted in *more). */
+static void overlap_pair(const sp_params *p, sp__xctx *x, const double L[3], const double *rad,
+                         int64_t i, int64_t j, int64_t *reported, int64_t *more) {
+  if (i > j) {
+    int64_t t = i;
+    i = j;
+    j = t;
+  }
+  const double dist = user_dist(p, L, i, j);
+  if (!(dist < rad[i] + rad[j])) return;
+  if (*reported >= 10) {
+    (*more)++;
+    return;
+  }
+  char ptr[96], b1[32], b2[32];
+  snprintf(ptr, sizeof ptr, "/particles/init/particles/%lld", (long long)j);
+  xerr(x, ptr, "overlap", "overlaps particle %lld: distance %s < a_i + a_j = %s", (long long)i,
+       g(dist, b1), g(rad[i] + rad[j], b2));
+  (*reported)++;
+}
+
+static int check_user(const sp_params *p, sp__xctx *x) {
+  char b1[32], b2[32], b3[32], ptr[96];
+  if (p->particles.init.type != SP_INIT_USER || nspecies(p) == 0) return SP_OK;
+  const int64_t N = sp_params_nparticles(p), nu = p->particles.init.nuser;
+  if (nu != N) {
+    xerr(x, "/particles/init/particles", "count",
+         "must have one entry per particle: %lld particles (sum of species counts), got %lld "
+         "entries",
+         (long long)N, (long long)nu);
+    return SP_OK;
+  }
+  if (N == 0 || !p->particles.init.user) return SP_OK;
+  const sp_user_particle *u = p->particles.init.user;
+  double L[3];
+  centre_volume(p, L);
+  double *rad = sp__malloc((size_t)N * sizeof *rad);
+  sp__xsort *xs = sp__malloc((size_t)N * sizeof *xs);
+  if (!rad || !xs) {
+    sp__free(rad);
+    sp__free(xs);
+    return SP_ENOMEM;
+  }
+  int64_t k = 0;
+  for (int s = 0; s < nspecies(p); s++)
+    for (int64_t c = 0; c < p->particles.species[s].count && k < N; c++) rad[k++] = species_radius(p, s);
+
+  int inside = 1;
+  for (int64_t i = 0; i < N; i++) {
+    snprintf(ptr, sizeof ptr, "/particles/init/particles/%lld/r", (long long)i);
+    int out = 0;
+    for (int d = 0; d < 3; d++) out |= !(u[i].r[d] >= 0 && u[i].r[d] < L[d]);
+    if (out) {
+      xerr(x, ptr, "box", "must lie inside the box [0, L) with L = [%s, %s, %s] (got [%s, %s, %s])",
+           g(L[0], b1), g(L[1], b2), g(L[2], b3), g(u[i].r[0], (char[32]){0}),
+           g(u[i].r[1], (char[32]){0}), g(u[i].r[2], (char[32]){0}));
+      inside = 0;
+    } else if (p->mode == SP_MODE_SHEAR && (u[i].r[1] < rad[i] || u[i].r[1] > L[1] - rad[i])) {
+      xerr(x, ptr, "channel", "must keep the particle between the walls: a <= y <= L_y - a = %s "
+           "(a = %s, got y = %s)", g(L[1] - rad[i], b1), g(rad[i], b2), g(u[i].r[1], b3));
+      inside = 0;
+    }
+    xs[i].x = u[i].r[0];
+    xs[i].i = i;
+  }
+
+  /* Overlaps by sort and sweep along x (cutoff 2 a_max <= L_x/2, so the
+   * direct and the wrapped-around neighbours are distinct pairs). */
+  const double cut = 2 * max_radius(p);
+  if (inside && cut <= L[0] / 2) {
+    qsort(xs, (size_t)N, sizeof *xs, cmp_x);
+    int64_t reported = 0, more = 0;
+    for (int64_t a = 0; a < N; a++) {
+      for (int64_t b = a + 1; b < N && xs[b].x - xs[a].x < cut; b++)
+        overlap_pair(p, x, L, rad, xs[a].i, xs[b].i, &reported, &more);
+      /* wrapped pairs: xs[a] near 0, xs[b] near L_x */
+      for (int64_t b = N - 1; b > a && xs[a].x + L[0] - xs[b].x < cut; b--)
+        overlap_pair(p, x, L, rad, xs[a].i, xs[b].i, &reported, &more);
+    }
+    if (more)
+      xerr(x, "/particles/init/particles", "overlap", "%lld more overlapping pairs not listed",
+           (long long)more);
+  }
+  sp__free(rad);
+  sp__free(xs);
+  return SP_OK;
+}
+
+int sp__params_cross_check(const sp_params *p, unsigned skip, sp_spec_errors *errs, int *nerr) {
+  int dummy = 0;
+  sp__xctx x = {errs, nerr ? nerr : &dummy, 0};
+  const unsigned geo = SP__SEC_MODE | SP__SEC_MESH | SP__SEC_PARTICLES;
+  if (!(skip & geo)) check_sizes(p, &x);
+  if (!(skip & (SP__SEC_MODE | SP__SEC_OUTPUT | SP__SEC_PARTICLES))) check_mode_only(p, &x);
+  if (!(skip & (geo | SP__SEC_ELECTROLYTE | SP__SEC_FLUID | SP__SEC_TIME)))
+    check_electrolyte(p, &x);
+  /* Placement rules assume sizes are sane: run them only if those passed. */
+  int before = *x.nerr;
+  if (!(skip & geo) && before == 0) {
+    check_packing(p, &x);
+    if (check_user(p, &x) != SP_OK) x.oom = 1;
+  } else if (!(skip & geo) && p->particles.init.type == SP_INIT_USER && nspecies(p) > 0 &&
+             p->particles.init.nuser != sp_params_nparticles(p)) {
+    xerr(&x, "/particles/init/particles", "count",
+         "must have one entry per particle: %lld particles (sum of species counts), got %lld "
+         "entries",
+         (long long)sp_params_nparticles(p), (long long)p->particles.init.nuser);
+  }
+  return x.oom ? SP_ENOMEM : SP_OK;
+}
+
+/* ---- derived quantities ------------------------------------------------ */
+
+sp_derived sp_params_derived(const sp_params *p0) {
+  sp_derived d;
+  memset(&d, 0, sizeof d);
+  sp_params p = *p0; /* shallow; resolved species radii */
+  sp__params_resolve(&p);
+  const double dx = p.mesh.dx, rho = p.fluid.rho, eta = p.fluid.eta, nu = eta / rho;
+  for (int k = 0; k < 3; k++) d.box[k] = p.mesh.n[k] * dx;
+  const double V = d.box[0] * d.box[1] * d.box[2];
+  const double K2 = k2max(&p);
+  d.dt_viscous = 1.0 / (nu * K2);
+
+  double T = d.dt_viscous;
+  if (p.mode == SP_MODE_SHEAR && p.shear.rate != 0) {
+    const double S = fabs(p.shear.rate), Ly = d.box[1];
+    T = fmin(T, dx / (S * Ly));
+    if (nspecies(&p) > 0 && p.particles.xi > 0) T = fmin(T, p.particles.xi / (S * Ly / 2));
+  }
+  if (p.mode == SP_MODE_ELECTROLYTE) {
+    T = fmin(T, dt_diffusion(&p));
+    if (p.electrolyte.field_type == SP_FIELD_AC && p.electrolyte.field_frequency > 0)
+      T = fmin(T, 0.01 / p.electrolyte.field_frequency);
+  }
+  d.dt = p.time.dt_auto ? p.time.factor * T : p.time.dt;
+
+  /* Volume fraction, particle volume and charge; Reynolds number from the
+   * largest velocity scale of any species. */
+  double vp = 0, q = 0;
+  const int gd = p.gravity.direction % 3;
+  const double gs = p.gravity.direction >= 3 ? 1.0 : -1.0;
+  for (int s = 0; s < nspecies(&p); s++) {
+    const sp_species *sp = &p.particles.species[s];
+    if (sp->count <= 0) continue;
+    const double a = species_radius(&p, s), vol = 4.0 / 3.0 * M_PI * a * a * a;
+    vp += (double)sp->count * vol;
+    q += (double)sp->count * sp->charge;
+    double U = 0;
+    if (sp->motion == SP_MOTION_FIXED) {
+      U = sqrt(sp->velocity[0] * sp->velocity[0] + sp->velocity[1] * sp->velocity[1] +
+               sp->velocity[2] * sp->velocity[2]);
+    } else {
+      double F[3] = {sp->force[0], sp->force[1], sp->force[2]};
+      F[gd] += gs * p.gravity.g * rho * (sp->mass_ratio - 1.0) * vol;
+      U = sqrt(F[0] * F[0] + F[1] * F[1] + F[2] * F[2]) / (6 * M_PI * eta * a);
+    }
+    if (p.mode == SP_MODE_SHEAR) U = fmax(U, fabs(p.shear.rate) * a);
+    d.reynolds = fmax(d.reynolds, 2 * a * U * rho / eta);
+  }
+  d.volume_fraction = V > 0 ? vp / V : 0;
+
+  if (p.mode == SP_MODE_ELECTROLYTE) {
+    const double kT = p.electrolyte.kT, eps = p.electrolyte.dielectric;
+    d.bjerrum_length = 1.0 / (4 * M_PI * eps * kT);
+    if (p.electrolyte.has_salt) {
+      d.debye_length = p.electrolyte.salt_debye_length;
+    } else {
+      const double z = p.electrolyte.counterion_valence;
+      const double c = fabs(q) / z / (V - vp);
+      d.debye_length = c > 0 ? 1.0 / sqrt(4 * M_PI * d.bjerrum_length * z * z * c) : INFINITY;
+    }
+    d.kappa_a = (nspecies(&p) > 0 && isfinite(d.debye_length) && d.debye_length > 0)
+                    ? p.particles.radius / d.debye_length
+                    : 0;
+  }
+  return d;
+}
