@@ -163,7 +163,7 @@ int sp__ckpt_write(const char *path, const sp_ck_item *items, int nitems, const 
              sp__h5_attr_str(f, "spec_json", spec_json ? spec_json : "") < 0) {
     rc = sp__h5_fail(err, SP_EHDF5, "cannot write the attributes of %s", tmp);
   } else {
-    rc = sp__ck_write_items(f, tmp, items, nitems, err);
+    rc = sp__ck_write_items(f, path, items, nitems, err);
   }
   sp__h5_close(&fapl);
   /* closing flushes everything to the OS; its failure is a write error */

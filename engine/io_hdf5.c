@@ -132,9 +132,12 @@ int sp__h5_fail(sp_error *err, int code, const char *fmt, ...) {
 }
 
 /* Close any HDF5 identifier by its type and reset it; invalid ids are
- * ignored, so every function can close all its ids on every exit path. */
+ * ignored, so every function can close all its ids on every exit path.
+ * The error stack of an earlier failure survives (every API call clears
+ * it on entry), so that sp__h5_fail can still report the cause. */
 void sp__h5_close(hid_t *id) {
   if (*id < 0) return;
+  hid_t es = H5Eget_current_stack();
   switch (H5Iget_type(*id)) {
   case H5I_FILE: H5Fclose(*id); break;
   case H5I_GROUP: H5Gclose(*id); break;
@@ -145,6 +148,7 @@ void sp__h5_close(hid_t *id) {
   case H5I_GENPROP_LST: H5Pclose(*id); break;
   default: break;
   }
+  if (es >= 0) H5Eset_current_stack(es); /* restores and releases es */
   *id = H5I_INVALID_HID;
 }
 
