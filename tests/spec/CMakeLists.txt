@@ -10,6 +10,7 @@ sp_add_tests(EXE test_spec SOURCES test_spec.c LABELS "unit;spec" TIMEOUT 60
         duplicate_key unknown_key out_of_range missing_required bad_enum schema_and_name
         mode_sections output_fields_mode user_particles electrolyte_rules impossible_configs
         many_errors malformed_json derived_values round_trip derived_key_ignored schema_valid
-        validate_struct oom_sweep cli_validate cli_schema)
-# The CLI tests run the built program.
+        schema_jsonschema validate_struct oom_sweep cli_validate cli_schema)
+# The CLI tests run the built program; schema_jsonschema needs python3 jsonschema.
 add_dependencies(test_spec spflow)
+set_tests_properties(test_spec.schema_jsonschema PROPERTIES SKIP_RETURN_CODE 77)

@@ -197,6 +197,22 @@ static const char *EXAMPLE =
     "  \"output\": {\"every\": 500, \"formats\": [\"hdf5\", \"vtk\"]}\n"
     "}\n";
 
+/* Every key of every section with a non-default value. */
+static const char *FULL =
+    "{\"schema\":\"spflow/job/1\",\"name\":\"all \\\"keys\\\" \\u00e9\",\"mode\":\"electrolyte\","
+    "\"mesh\":{\"n\":[32,48,64],\"dx\":0.5},"
+    "\"fluid\":{\"rho\":2,\"eta\":3,\"advection\":false,\"fix_cell\":[true,false,true]},"
+    "\"electrolyte\":{\"kT\":0.5,\"dielectric\":2,\"init_profile\":\"poisson_boltzmann\",\"salt\":null,"
+    "\"counterion\":{\"valence\":2,\"onsager\":0.25},\"field\":{\"type\":\"ac\",\"E\":[0.1,0,0],\"frequency\":0.001}},"
+    "\"particles\":{\"radius\":3,\"xi\":1.5,\"rotation\":false,"
+    "\"species\":[{\"count\":1,\"mass_ratio\":2,\"charge\":-5,\"radius\":2.5,\"force\":[1,2,3],"
+    "\"torque\":[4,5,6],\"motion\":\"fixed\",\"velocity\":[0.1,0.2,0.3],\"omega\":[0,0,1]},{\"count\":1,\"charge\":-1}],"
+    "\"lj\":{\"epsilon\":0.5,\"powers\":\"36:18\",\"truncate\":\"attractive\"},"
+    "\"init\":{\"type\":\"user\",\"iterations\":7,\"particles\":[{\"r\":[1,8,1],\"v\":[1,2,3],\"omega\":[3,2,1]},{\"r\":[8,20,9]}]}},"
+    "\"gravity\":{\"g\":9.8,\"direction\":\"+x\"},\"time\":{\"dt\":0.001,\"factor\":0.3},\"steps\":77,"
+    "\"output\":{\"every\":7,\"fields\":[\"ions\",\"velocity\"],\"formats\":[\"vtk\"],\"checkpoint_every\":0,"
+    "\"observables_every\":3},\"seed\":123456789}";
+
 /* ---- documents that parse -------------------------------------------------- */
 
 SP_TEST(example_parses) {
@@ -927,21 +943,7 @@ SP_TEST(round_trip) {
   free(e);
   if (rc) return 1;
   /* electrolyte without salt, with an AC field, everything non-default */
-  const char *full =
-      "{\"schema\":\"spflow/job/1\",\"name\":\"all \\\"keys\\\" \\u00e9\",\"mode\":\"electrolyte\","
-      "\"mesh\":{\"n\":[32,48,64],\"dx\":0.5},"
-      "\"fluid\":{\"rho\":2,\"eta\":3,\"advection\":false,\"fix_cell\":[true,false,true]},"
-      "\"electrolyte\":{\"kT\":0.5,\"dielectric\":2,\"init_profile\":\"poisson_boltzmann\",\"salt\":null,"
-      "\"counterion\":{\"valence\":2,\"onsager\":0.25},\"field\":{\"type\":\"ac\",\"E\":[0.1,0,0],\"frequency\":0.001}},"
-      "\"particles\":{\"radius\":3,\"xi\":1.5,\"rotation\":false,"
-      "\"species\":[{\"count\":1,\"mass_ratio\":2,\"charge\":-5,\"radius\":2.5,\"force\":[1,2,3],"
-      "\"torque\":[4,5,6],\"motion\":\"fixed\",\"velocity\":[0.1,0.2,0.3],\"omega\":[0,0,1]},{\"count\":1,\"charge\":-1}],"
-      "\"lj\":{\"epsilon\":0.5,\"powers\":\"36:18\",\"truncate\":\"attractive\"},"
-      "\"init\":{\"type\":\"user\",\"iterations\":7,\"particles\":[{\"r\":[1,8,1],\"v\":[1,2,3],\"omega\":[3,2,1]},{\"r\":[8,20,9]}]}},"
-      "\"gravity\":{\"g\":9.8,\"direction\":\"+x\"},\"time\":{\"dt\":0.001,\"factor\":0.3},\"steps\":77,"
-      "\"output\":{\"every\":7,\"fields\":[\"ions\",\"velocity\"],\"formats\":[\"vtk\"],\"checkpoint_every\":0,"
-      "\"observables_every\":3},\"seed\":123456789}";
-  if (round_trip_one(full)) return 1;
+  if (round_trip_one(FULL)) return 1;
   return 0;
 }
 
@@ -1143,13 +1145,6 @@ SP_TEST(oom_sweep) {
   return 0;
 }
 
-/* ---- the command line ----------------------------------------------------------- */
-
-static int run(const char *cmd) {
-  int st = system(cmd);
-  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-}
-
 static char *slurp(const char *path) {
   FILE *f = fopen(path, "rb");
   if (!f) return NULL;
@@ -1166,6 +1161,82 @@ static void write_file(const char *path, const char *text) {
     fputs(text, f);
     fclose(f);
   }
+}
+
+/* The schema is a valid draft 2020-12 schema, the resolved documents
+ * satisfy it and documents breaking a per-field rule do not (python3
+ * jsonschema; skipped, exit 77, when it is not installed). */
+SP_TEST(schema_jsonschema) {
+  if (system("python3 -c 'import jsonschema' >/dev/null 2>&1") != 0) {
+    fprintf(stderr, "python3 jsonschema not installed: skipped\n");
+    exit(77);
+  }
+  char dir[] = "/tmp/sp_spec_js_XXXXXX";
+  ASSERT(mkdtemp(dir));
+  char path[512];
+  char *schema = sp_spec_schema();
+  ASSERT(schema);
+  snprintf(path, sizeof path, "%s/schema.json", dir);
+  write_file(path, schema);
+  free(schema);
+  const char *valid[] = {BASE_NS, BASE_P, BASE_SHEAR, BASE_EL, BASE_USER, EXAMPLE, FULL};
+  for (int i = 0; i < 7; i++) {
+    sp_params p;
+    EXPECT_OK(valid[i], &p);
+    char *j = sp_spec_to_json(&p);
+    sp_params_free(&p);
+    ASSERT(j);
+    snprintf(path, sizeof path, "%s/valid_%d.json", dir, i);
+    write_file(path, j);
+    free(j);
+    snprintf(path, sizeof path, "%s/valid_in_%d.json", dir, i);
+    write_file(path, valid[i]);
+  }
+  static const char *bad[][3] = {
+      {"mesh/n/1", "33", NULL},          {"mesh/dx", "0", NULL},
+      {"steps", "2.5", NULL},            {"mode", "\"stokes\"", NULL},
+      {"fluid/colour", "1", NULL},       {"shear", "{\"rate\":1}", NULL},
+      {"output/fields", "[\"charge\"]", NULL}, {"time/factor", "3", NULL},
+      {"time/dt", "\"fast\"", NULL},   {"particles/species", "[]", NULL},
+      {"name", "7", NULL},               {"particles/init/particles", "[]", NULL},
+  };
+  const int nbad = (int)(sizeof bad / sizeof bad[0]);
+  for (int i = 0; i < nbad; i++) {
+    char *d = edit(BASE_P, bad[i][0], bad[i][1]);
+    ASSERT(d);
+    snprintf(path, sizeof path, "%s/invalid_%d.json", dir, i);
+    write_file(path, d);
+    free(d);
+  }
+  snprintf(path, sizeof path, "%s/check.py", dir);
+  write_file(path,
+             "import glob, json, sys, jsonschema\n"
+             "d = sys.argv[1]\n"
+             "s = json.load(open(d + '/schema.json'))\n"
+             "jsonschema.Draft202012Validator.check_schema(s)\n"
+             "v = jsonschema.Draft202012Validator(s)\n"
+             "bad = 0\n"
+             "for f in sorted(glob.glob(d + '/valid_*.json')):\n"
+             "    for e in v.iter_errors(json.load(open(f))):\n"
+             "        print(f, 'should be valid:', e.message); bad = 1\n"
+             "for f in sorted(glob.glob(d + '/invalid_*.json')):\n"
+             "    if v.is_valid(json.load(open(f))):\n"
+             "        print(f, 'should be invalid'); bad = 1\n"
+             "sys.exit(bad)\n");
+  char cmd[1200];
+  snprintf(cmd, sizeof cmd, "python3 %s/check.py %s", dir, dir);
+  int rc = system(cmd);
+  snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
+  if (system(cmd) != 0) fprintf(stderr, "could not remove %s\n", dir);
+  ASSERT_EQ_INT(rc, 0);
+  return 0;
+}
+
+/* ---- the command line ----------------------------------------------------------- */
+
+static int run(const char *cmd) {
+  int st = system(cmd);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
 }
 
 SP_TEST(cli_validate) {
@@ -1239,5 +1310,5 @@ SP_TEST_MAIN(T(example_parses), T(defaults_filled), T(params_default), T(wrong_t
              T(missing_required), T(bad_enum), T(schema_and_name), T(mode_sections),
              T(output_fields_mode), T(user_particles), T(electrolyte_rules), T(impossible_configs),
              T(many_errors), T(malformed_json), T(derived_values), T(round_trip),
-             T(derived_key_ignored), T(schema_valid), T(validate_struct), T(oom_sweep),
+             T(derived_key_ignored), T(schema_valid), T(schema_jsonschema), T(validate_struct), T(oom_sweep),
              T(cli_validate), T(cli_schema))
