@@ -11,15 +11,18 @@
 //   SPFLOWD_ARGS           extra daemon arguments, space separated
 //   SPFLOW_E2E_SERVER=mock use web/e2e/mock_server.mjs instead (development only)
 //   SPFLOW_E2E_ARTIFACTS   where screenshots go (default ./artifacts/web)
-//   SPFLOW_E2E_EXAMPLE     example name to submit (default: the cheapest one)
-//   SPFLOW_E2E_STEPS       steps for the watched job (default 120)
+//   SPFLOW_EXAMPLES_DIR    the repository's examples/ (default ../../examples); the test
+//                          serves copies of them plus one tiny example of its own
+//                          ("e2e-tiny", a 16^3 sediment run), so that it stays fast
+//   SPFLOW_E2E_EXAMPLE     example name to submit (default e2e-tiny)
+//   SPFLOW_E2E_STEPS       steps for the watched job (default 300)
 //   CHROMIUM               browser binary (default /usr/bin/chromium)
 //   SPFLOW_E2E_KEEP=1      keep the temp data dir
 
 import test from 'node:test';
 import assert from 'node:assert/strict';
 import { spawn } from 'node:child_process';
-import { mkdtempSync, mkdirSync, readFileSync, existsSync, rmSync } from 'node:fs';
+import { mkdtempSync, mkdirSync, readFileSync, writeFileSync, existsSync, rmSync, readdirSync, copyFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join, dirname, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
@@ -30,7 +33,32 @@ const WEB = resolve(HERE, '..');
 const ART = resolve(process.env.SPFLOW_E2E_ARTIFACTS || join(process.cwd(), 'artifacts', 'web'));
 const CHROME = process.env.CHROMIUM || '/usr/bin/chromium';
 const MOCK = process.env.SPFLOW_E2E_SERVER === 'mock';
-const STEPS = Number(process.env.SPFLOW_E2E_STEPS || 120);
+const STEPS = Number(process.env.SPFLOW_E2E_STEPS || 300);
+const EXAMPLE = process.env.SPFLOW_E2E_EXAMPLE || 'e2e-tiny';
+
+/** A small, quick run: two heavy particles settling in a 16^3 box. */
+const TINY = {
+  schema: 'spflow/job/1', name: 'e2e tiny sediment', mode: 'navier_stokes', mesh: { n: [16, 16, 16] },
+  fluid: { fix_cell: [false, true, false] },
+  particles: { radius: 3, xi: 1, species: [{ count: 2, mass_ratio: 2 }] }, gravity: { g: 0.05 },
+  steps: 300, output: { every: 100 },
+};
+
+/** The examples the daemon serves in the test: the repository's, plus e2e-tiny. */
+function examplesDir(data) {
+  const dir = join(data, '..', `${data.split('/').pop()}-examples`);
+  mkdirSync(dir, { recursive: true });
+  const repo = resolve(process.env.SPFLOW_EXAMPLES_DIR || join(WEB, '..', 'examples'));
+  if (existsSync(repo)) {
+    for (const name of readdirSync(repo)) {
+      const spec = join(repo, name, 'spec.json');
+      if (existsSync(spec)) { mkdirSync(join(dir, name), { recursive: true }); copyFileSync(spec, join(dir, name, 'spec.json')); }
+    }
+  }
+  mkdirSync(join(dir, 'e2e-tiny'), { recursive: true });
+  writeFileSync(join(dir, 'e2e-tiny', 'spec.json'), JSON.stringify(TINY, null, 2) + '\n');
+  return dir;
+}
 mkdirSync(ART, { recursive: true });
 
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
@@ -56,7 +84,11 @@ async function startDaemon() {
   } else {
     cmd = process.env.SPFLOWD;
     if (!cmd || !existsSync(cmd)) throw new Error(`SPFLOWD must name the spflowd binary (got ${cmd || 'nothing'})`);
-    args = ['--listen', '127.0.0.1:0', '--data', data, ...(process.env.SPFLOWD_ARGS || '').split(/\s+/).filter(Boolean)];
+    const extra = (process.env.SPFLOWD_ARGS || '').split(/\s+/).filter(Boolean);
+    // Our examples dir replaces any --examples given (it holds copies of those too).
+    const k = extra.indexOf('--examples');
+    if (k >= 0) { process.env.SPFLOW_EXAMPLES_DIR ||= extra[k + 1]; extra.splice(k, 2); }
+    args = ['--listen', '127.0.0.1:0', '--data', data, '--examples', examplesDir(data), ...extra];
   }
   const child = spawn(cmd, args, { stdio: ['ignore', 'pipe', 'pipe'], detached: false });
   let out = '', err = '';
@@ -79,7 +111,10 @@ async function startDaemon() {
       child.kill('SIGTERM');
       await waitFor('the daemon to exit', () => exited, { timeout: 15000 }).catch(() => child.kill('SIGKILL'));
     }
-    if (process.env.SPFLOW_E2E_KEEP !== '1') rmSync(data, { recursive: true, force: true });
+    if (process.env.SPFLOW_E2E_KEEP !== '1') {
+      rmSync(data, { recursive: true, force: true });
+      rmSync(join(data, '..', `${data.split('/').pop()}-examples`), { recursive: true, force: true });
+    }
   };
   return { base: `http://127.0.0.1:${port}`, token, data, stop, logs: () => ({ out, err }) };
 }
@@ -141,12 +176,9 @@ async function shot(page, name, locator) {
 
 /** Choose the cheapest example (grid points x steps), or the named one. */
 function pickExample(examples) {
-  const want = process.env.SPFLOW_E2E_EXAMPLE;
-  if (want) {
-    const k = examples.findIndex((e) => e.name === want);
-    assert.ok(k >= 0, `example ${want} not offered (have ${examples.map((e) => e.name).join(', ')})`);
-    return k;
-  }
+  const k = examples.findIndex((e) => e.name === EXAMPLE);
+  if (k >= 0) return k;
+  assert.ok(MOCK || !process.env.SPFLOW_E2E_EXAMPLE, `example ${EXAMPLE} not offered (have ${examples.map((e) => e.name).join(', ')})`);
   const cost = (e) => {
     const n = (e.spec.mesh && e.spec.mesh.n) || [64, 64, 64];
     const parts = e.spec.particles ? e.spec.particles.species.reduce((a, s) => a + (s.count || 0), 0) : 0;
@@ -208,7 +240,7 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
       assert.equal(await page.inputValue('#token'), '', 'token field is cleared');
     });
 
-    let jobA;
+    let jobA, watchedRows = STEPS;
     await t.test('submit an example and watch its progress bar advance', async () => {
       await page.click('a[data-nav=submit]');
       await page.locator('#view-submit').waitFor({ state: 'visible' });
@@ -225,6 +257,7 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
       spec.steps = STEPS;
       spec.output = { ...(spec.output || {}), every: Math.max(1, Math.floor(STEPS / 4)) };
       delete spec.output.checkpoint_every;
+      watchedRows = Math.floor(STEPS / (spec.output.observables_every || 1));
       await setSpec(page, spec);
       await page.click('#validate');
       await page.locator('#submit-status.ok').waitFor({ timeout: 20000 });
@@ -261,6 +294,12 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
     await t.test('plots are drawn with data', async () => {
       await page.locator('#plot-kinetic_energy canvas').waitFor({ timeout: 20000 });
       // The first series stroke is #0072b2.
+      // Every observables row is plotted, not only the samples in progress events.
+      const rows = await waitFor('all rows in the plot', async () => {
+        const k = await page.evaluate(() => window.spflow.app.page.store.rows.size);
+        return k >= watchedRows ? k : 0;
+      }, { timeout: 15000 }).catch(async () => page.evaluate(() => window.spflow.app.page.store.rows.size));
+      assert.ok(rows >= watchedRows, `the plot holds every observables row (${rows}, want ${watchedRows}+)`);
       const n = await waitFor('kinetic-energy line pixels', async () => {
         const c = await colourPixels(page, '#plot-kinetic_energy canvas', [0, 114, 178], 50);
         return c > 30 ? c : 0;
@@ -321,12 +360,13 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
       await page.waitForURL(/#\/job\//, { timeout: 20000 });
       const jobB = decodeURIComponent(page.url().split('#/job/')[1]);
       assert.notEqual(jobB, jobA);
+      assert.equal(await page.getAttribute('#slice-canvas', 'data-drawn'), null, 'the slice of the last job is not shown');
       await waitFor('job B to start', async () => ['running', 'queued'].includes(await page.textContent('#job-state')), { timeout: 30000 });
       // Let it run a moment when it can, so the cancel exercises SIGTERM + checkpoint.
       await waitFor('job B to make progress', async () => {
         const st = await page.textContent('#job-state');
-        return st === 'running' && Number(await page.getAttribute('#job-bar', 'aria-valuenow')) >= 0 &&
-          /\d/.test(await page.textContent('#job-progress-text'));
+        const m = /·\s*([\d\u202f]+)\s*\//.exec(await page.textContent('#job-progress-text'));
+        return st === 'running' && m && Number(m[1].replace(/\u202f/g, '')) > 0;
       }, { timeout: 60000 }).catch(() => {});
       assert.equal(await page.isEnabled('#job-cancel'), true, 'cancel is enabled');
       await page.click('#job-cancel');

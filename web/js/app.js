@@ -186,6 +186,31 @@ hub.on('*', async (ev) => {
 
 // ---- queue view ------------------------------------------------------------
 
+// List items carry no spec; when they carry no mode either, fetch each job's
+// record once (a few at a time) to fill in the Mode column.
+const detailQueue = [];
+const detailWanted = new Set();
+let detailActive = 0;
+function fetchDetail(id) {
+  if (detailWanted.has(id)) return;
+  detailWanted.add(id);
+  detailQueue.push(id);
+  pumpDetails();
+}
+function pumpDetails() {
+  while (detailActive < 4 && detailQueue.length) {
+    const id = detailQueue.shift();
+    detailActive++;
+    client.job(id).then((full) => {
+      const known = app.jobs.get(id);
+      const merged = known ? { ...known, spec: full.spec, mode: full.mode } : full;
+      app.jobs.set(id, merged);
+      const row = app.rows.get(id);
+      if (row) row.mode.textContent = jobMode(merged);
+    }).catch(() => {}).finally(() => { detailActive--; pumpDetails(); });
+  }
+}
+
 function matchesFilter(job) { return !app.filter || job.state === app.filter; }
 
 async function loadQueue(append = false) {
@@ -243,6 +268,7 @@ function upsertRow(job, isNew, appendAtEnd = false) {
   }
   row.link.textContent = jobName(job);
   row.mode.textContent = jobMode(job);
+  if (!job.mode && !job.spec) fetchDetail(id);
   badge(row.stateEl, job.state);
   setBar(row.bar, job);
   row.bar.setAttribute('aria-label', `Progress of ${jobName(job)}`);
@@ -442,6 +468,8 @@ class JobPage {
     this.filesTimer = null;
     this.lastFilesAt = 0;
     this.slice = null;
+    this.obsUpTo = null;      // highest step of the rows fetched with GET /observables
+    this.lastObsAt = 0;
     this.unsub = hub.onJob(id, (ev) => this.onEvent(ev));
     this.onResize = () => this.resizePlots();
     window.addEventListener('resize', this.onResize);
@@ -466,11 +494,27 @@ class JobPage {
     el.addEventListener(type, fn);
   }
 
-  async load() {
+  /** The view's elements are shared by all jobs: clear what the last one left. */
+  resetView() {
     $('job-title').textContent = jobName(this.job);
     $('plots').replaceChildren(h('p', { class: 'muted', id: 'plots-empty' }, 'Loading…'));
     $('job-log').textContent = '';
     $('files-body').replaceChildren();
+    $('files-empty').hidden = true;
+    $('resume-steps').value = '';
+    const canvas = $('slice-canvas');
+    canvas.width = 256; canvas.height = 256;
+    delete canvas.dataset.drawn;
+    const cb = $('cbar');
+    cb.getContext('2d').clearRect(0, 0, cb.width, cb.height);
+    $('cbar-max').textContent = '';
+    $('cbar-min').textContent = '';
+    $('slice-meta').textContent = 'Choose a field and press Draw.';
+    $('slice-hover').textContent = '';
+  }
+
+  async load() {
+    this.resetView();
     this.renderHeader();
     try {
       const job = await client.job(this.id);
@@ -497,7 +541,7 @@ class JobPage {
       const before = this.job.state;
       this.job = job;
       this.renderHeader();
-      await this.loadObservables(this.store.lastStep);
+      await this.loadObservables();
       await this.loadLog();
       if (before !== job.state) await this.loadFiles();
     } catch { /* the poller reports */ }
@@ -516,6 +560,8 @@ class JobPage {
         this.ensurePanels();
         this.schedulePlot();
       }
+      // Progress events carry a sample of the rows; fetch the rows in between now and then.
+      if (Date.now() - this.lastObsAt > 3000) this.loadObservables();
       // Snapshot files appear while running: refresh the manifest now and then.
       if (Date.now() - this.lastFilesAt > 10000) this.loadFiles();
     } else if (ev.type === 'state' && before !== this.job.state) {
@@ -528,7 +574,7 @@ class JobPage {
         this.updateSnapshots();
       }).catch(() => {});
       this.loadFiles();
-      this.loadObservables(this.store.lastStep);
+      this.loadObservables();
       if (fmt.isTerminal(this.job.state)) {
         this.loadLog();
         if (this.job.state === 'completed') this.drawSlice(true);
@@ -596,7 +642,7 @@ class JobPage {
     $('job-resume').title = j.has_checkpoint === false ? 'no checkpoint to resume from' : '';
     $('job-delete').disabled = !(fmt.canDelete(j.state) || j.state === 'interrupted');
     if (j.spec && j.spec.steps) {
-      $('resume-steps').placeholder = String(j.spec.steps);
+      $('resume-steps').placeholder = `steps (${j.spec.steps})`;
       $('resume-steps').title = `Run up to this step (now ${j.spec.steps}); empty keeps it`;
     }
     const facts = [
@@ -616,15 +662,24 @@ class JobPage {
 
   // -- plots
 
-  async loadObservables(sinceStep) {
+  /** Fetch the rows after the last fetched one (all of them the first time). */
+  async loadObservables() {
+    if (this.obsLoading) { this.obsAgain = true; return; }
+    this.obsLoading = true;
+    this.lastObsAt = Date.now();
     try {
-      const ans = await client.observables(this.id, sinceStep !== undefined && sinceStep !== null ? { sinceStep } : {});
+      const ans = await client.observables(this.id, this.obsUpTo !== null ? { sinceStep: this.obsUpTo } : {});
       if (this.dead) return;
       this.store.load(ans);
+      const steps = ans && ans.columns && ans.columns.step;
+      if (Array.isArray(steps) && steps.length) this.obsUpTo = Math.max(this.obsUpTo ?? -Infinity, ...steps.map(Number));
       this.ensurePanels();
       this.schedulePlot();
     } catch (e) {
       if (!(e instanceof AuthError) && !(e instanceof HttpError && e.status === 404)) console.warn('observables', e);
+    } finally {
+      this.obsLoading = false;
+      if (this.obsAgain && !this.dead) { this.obsAgain = false; this.loadObservables(); }
     }
   }
 
@@ -755,12 +810,20 @@ class JobPage {
   }
 
   updateSnapshots() {
-    let steps = snapshotSteps(this.job, this.files);
-    if (!steps.length && this.job.spec && this.job.spec.output) {
-      // No listed snapshots: the ones the spec implies up to the current step.
-      const every = Number(this.job.spec.output.every) || 0;
-      const upto = this.job.state === 'completed' ? Number(this.job.spec.steps) : Number(this.job.progress && this.job.progress.step);
-      if (every > 0 && Number.isFinite(upto)) for (let s = 0; s <= upto && steps.length < 500; s += every) steps.push(s);
+    // Snapshots: the job's list when the daemon gives one, else the steps the
+    // spec implies (0, every, 2 every, ... and the last step) up to the
+    // current step, plus any per-snapshot (vtk/) files.
+    let steps = [];
+    if (Array.isArray(this.job.snapshots)) steps = snapshotSteps(this.job, null);
+    else {
+      const spec = this.job.spec;
+      const every = spec && spec.output ? Number(spec.output.every) || 0 : 0;
+      const upto = this.job.state === 'completed' ? Number(spec && spec.steps) : Number(this.job.progress && this.job.progress.step);
+      if (every > 0 && Number.isFinite(upto)) {
+        for (let s = 0; s <= upto && steps.length < 500; s += every) steps.push(s);
+        if (this.job.state === 'completed' && steps[steps.length - 1] !== upto) steps.push(upto);
+      }
+      steps = snapshotSteps({ snapshots: [...steps, ...snapshotSteps(null, this.files.filter((f) => /^vtk\//.test(f.name)))] }, null);
     }
     const sel = $('slice-step');
     const prev = sel.value;
