@@ -1,0 +1,709 @@
+/* spflowd: the scheduler and the engine children.
+ *
+ * One scheduler thread starts queued jobs (priority DESC, then submission
+ * order) while fewer than --max-running engines run.  Each engine is
+ *   ENGINE run DIR/job.json --out DIR --progress ndjson:3 [--resume DIR/checkpoint.h5]
+ * in its own process group (setpgid), stdout to /dev/null, stderr appended to
+ * DIR/stderr.txt, and fd 3 the write end of a pipe carrying NDJSON progress.
+ * A monitor thread per engine reads the pipe, publishes progress/log events,
+ * enforces the disk quota and the cancel grace period, reaps the child and
+ * records the final state.  A crashing engine only fails its job.
+ *
+ * Exit status -> state: 0 completed; 143/SIGTERM after a cancel -> cancelled,
+ * during daemon shutdown -> interrupted; anything else -> failed with a
+ * reason (the engine's "done" error, else its last stderr line).
+ */
+#define _DEFAULT_SOURCE
+#include <ctype.h>
+#include <dirent.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/resource.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "srv.h"
+
+static const char *terminal_states[] = {"completed", "failed", "cancelled", "interrupted"};
+
+int srv_is_terminal(const char *state) {
+  for (size_t i = 0; i < sizeof terminal_states / sizeof terminal_states[0]; i++)
+    if (!strcmp(state, terminal_states[i])) return 1;
+  return 0;
+}
+
+void srv_job_dir(const char *id, char *out, size_t n) {
+  snprintf(out, n, "%s/%s", g_srv.jobs_dir, id);
+}
+
+int srv_job_has_checkpoint(const char *id) {
+  char p[4400];
+  srv_job_dir(id, p, sizeof p);
+  strncat(p, "/checkpoint.h5", sizeof p - strlen(p) - 1);
+  struct stat st;
+  return lstat(p, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0;
+}
+
+static void sleep_s(double s) {
+  struct timespec ts = {(time_t)s, (long)((s - (double)(time_t)s) * 1e9)};
+  while (nanosleep(&ts, &ts) != 0 && errno == EINTR) {
+  }
+}
+
+/* /proc/<pid>/stat field 22 (start time in clock ticks), 0 if gone. */
+static int64_t proc_start_time(pid_t pid) {
+  char p[64];
+  snprintf(p, sizeof p, "/proc/%d/stat", (int)pid);
+  size_t n;
+  char *s = srv_read_file(p, 4096, &n);
+  if (!s) return 0;
+  char *rp = strrchr(s, ')'); /* the command name may hold spaces */
+  int64_t v = 0;
+  if (rp) {
+    char *tok = rp + 2;
+    for (int field = 3; field < 22 && tok; field++) {
+      tok = strchr(tok, ' ');
+      if (tok) tok++;
+    }
+    if (tok) v = strtoll(tok, NULL, 10);
+  }
+  free(s);
+  return v;
+}
+
+/* ---- manifest ------------------------------------------------------------ */
+
+static int64_t step_from_name(const char *name) {
+  const char *dot = strrchr(name, '.');
+  const char *end = dot ? dot : name + strlen(name);
+  const char *b = end;
+  while (b > name && isdigit((unsigned char)b[-1])) b--;
+  if (b == end || strchr(b, '/')) return -1;
+  return strtoll(b, NULL, 10);
+}
+
+typedef struct scanned {
+  srv_file f;
+} scanned;
+
+static void scan_dir(const char *dir, const char *prefix, int vtk_only, scanned **arr, int *n,
+                     int *cap) {
+  DIR *d = opendir(dir);
+  if (!d) return;
+  struct dirent *e;
+  while ((e = readdir(d))) {
+    const char *nm = e->d_name;
+    if (nm[0] == '.') continue;
+    size_t l = strlen(nm);
+    if (l > 4 && !strcmp(nm + l - 4, ".tmp")) continue;
+    if (!prefix[0] && (!strcmp(nm, "job.json"))) continue;
+    char path[4400];
+    snprintf(path, sizeof path, "%s/%s", dir, nm);
+    struct stat st;
+    if (lstat(path, &st) != 0) continue;
+    if (S_ISDIR(st.st_mode)) {
+      if (!prefix[0] && !strcmp(nm, "vtk")) scan_dir(path, "vtk/", vtk_only, arr, n, cap);
+      continue;
+    }
+    if (!S_ISREG(st.st_mode)) continue; /* symlinks, fifos: never published */
+    if (vtk_only && (!prefix[0] || (l > 4 && !strcmp(nm + l - 4, ".pvd")))) continue;
+    char name[256];
+    if (snprintf(name, sizeof name, "%s%s", prefix, nm) >= (int)sizeof name) continue;
+    if (*n == *cap) {
+      *cap = *cap ? *cap * 2 : 16;
+      *arr = realloc(*arr, (size_t)*cap * sizeof **arr);
+    }
+    srv_file *f = &(*arr)[*n].f;
+    memset(f, 0, sizeof *f);
+    snprintf(f->name, sizeof f->name, "%s", name);
+    if (srv_sha256_file(path, f->sha256, &f->size) != 0) continue;
+    snprintf(f->media_type, sizeof f->media_type, "%s", srv_media_type(name));
+    f->step = prefix[0] ? step_from_name(nm) : -1;
+    (*n)++;
+  }
+  closedir(d);
+}
+
+/* final: every file of the job dir (the manifest is replaced); otherwise the
+ * finished VTK snapshots only (added).  Hashing runs without the lock. */
+void srv_manifest_scan(const char *id, int final) {
+  char dir[4400];
+  srv_job_dir(id, dir, sizeof dir);
+  scanned *arr = NULL;
+  int n = 0, cap = 0;
+  scan_dir(dir, "", !final, &arr, &n, &cap);
+  pthread_mutex_lock(&g_srv.lock);
+  if (final) {
+    /* keep the step recorded for a checkpoint */
+    srv_file old;
+    for (int i = 0; i < n; i++)
+      if (srv_store_get_file(id, arr[i].f.name, &old) == 0 && old.step >= 0 && arr[i].f.step < 0)
+        arr[i].f.step = old.step;
+    srv_store_clear_files(id);
+  }
+  for (int i = 0; i < n; i++) srv_store_put_file(id, &arr[i].f);
+  pthread_mutex_unlock(&g_srv.lock);
+  free(arr);
+}
+
+static void manifest_add_one(const char *id, const char *name, int64_t step) {
+  char path[4400];
+  srv_job_dir(id, path, sizeof path);
+  size_t l = strlen(path);
+  snprintf(path + l, sizeof path - l, "/%s", name);
+  struct stat st;
+  if (lstat(path, &st) != 0 || !S_ISREG(st.st_mode)) return;
+  srv_file f;
+  memset(&f, 0, sizeof f);
+  snprintf(f.name, sizeof f.name, "%s", name);
+  if (srv_sha256_file(path, f.sha256, &f.size) != 0) return;
+  snprintf(f.media_type, sizeof f.media_type, "%s", srv_media_type(name));
+  f.step = step;
+  pthread_mutex_lock(&g_srv.lock);
+  srv_store_put_file(id, &f);
+  pthread_mutex_unlock(&g_srv.lock);
+}
+
+/* ---- engine events -------------------------------------------------------- */
+
+static void add_num(cJSON *dst, cJSON *src, const char *key) {
+  cJSON *v = cJSON_GetObjectItemCaseSensitive(src, key);
+  if (cJSON_IsNumber(v)) cJSON_AddNumberToObject(dst, key, v->valuedouble);
+}
+
+static void handle_line(srv_run *R, const char *line, double *last_persist) {
+  cJSON *o = cJSON_Parse(line);
+  if (!cJSON_IsObject(o)) {
+    cJSON_Delete(o);
+    return;
+  }
+  cJSON *ev = cJSON_GetObjectItemCaseSensitive(o, "event");
+  const char *type = cJSON_IsString(ev) ? ev->valuestring : "";
+  cJSON *stepj = cJSON_GetObjectItemCaseSensitive(o, "step");
+  int64_t step = cJSON_IsNumber(stepj) ? (int64_t)stepj->valuedouble : -1;
+  if (!strcmp(type, "progress") || !strcmp(type, "start")) {
+    cJSON *p = cJSON_CreateObject();
+    cJSON_AddStringToObject(p, "job", R->id);
+    static const char *keys[] = {"step", "steps", "time", "fraction", "steps_per_s", "eta_s"};
+    for (size_t i = 0; i < sizeof keys / sizeof keys[0]; i++) add_num(p, o, keys[i]);
+    if (!strcmp(type, "start") && !cJSON_GetObjectItemCaseSensitive(p, "fraction")) {
+      cJSON *s = cJSON_GetObjectItemCaseSensitive(o, "steps");
+      double f = (cJSON_IsNumber(s) && s->valuedouble > 0 && step >= 0)
+                     ? (double)step / s->valuedouble
+                     : 0;
+      cJSON_AddNumberToObject(p, "fraction", f);
+    }
+    cJSON *obs = cJSON_GetObjectItemCaseSensitive(o, "observables");
+    cJSON_AddItemToObject(p, "observables",
+                          cJSON_IsObject(obs) ? cJSON_Duplicate(obs, 1) : cJSON_CreateObject());
+    char *data = srv_json_print(p);
+    cJSON_DeleteItemFromObjectCaseSensitive(p, "job");
+    char *stored = srv_json_print(p);
+    cJSON_Delete(p);
+    pthread_mutex_lock(&g_srv.lock);
+    free(R->progress_json);
+    R->progress_json = stored;
+    if (step >= 0) R->last_step = step;
+    double now = srv_now_mono();
+    if (now - *last_persist > 2.0) {
+      srv_store_set_progress(R->id, stored);
+      *last_persist = now;
+    }
+    pthread_mutex_unlock(&g_srv.lock);
+    srv_event_publish(R->id, "progress", data);
+    free(data);
+  } else if (!strcmp(type, "snapshot")) {
+    srv_manifest_scan(R->id, 0);
+  } else if (!strcmp(type, "checkpoint")) {
+    cJSON *pj = cJSON_GetObjectItemCaseSensitive(o, "path");
+    const char *name = cJSON_IsString(pj) ? pj->valuestring : "checkpoint.h5";
+    const char *base = strrchr(name, '/');
+    base = base ? base + 1 : name;
+    if (base[0] && base[0] != '.') manifest_add_one(R->id, base, step);
+  } else if (!strcmp(type, "done")) {
+    cJSON *st = cJSON_GetObjectItemCaseSensitive(o, "state");
+    cJSON *er = cJSON_GetObjectItemCaseSensitive(o, "error");
+    R->done_seen = 1;
+    snprintf(R->done_state, sizeof R->done_state, "%s", cJSON_IsString(st) ? st->valuestring : "");
+    snprintf(R->done_error, sizeof R->done_error, "%s", cJSON_IsString(er) ? er->valuestring : "");
+  }
+  cJSON_Delete(o);
+}
+
+/* Publish new complete lines of DIR/stderr.txt as `log` events. */
+static void tail_stderr(srv_run *R, const char *path, off_t *off, char *last_line, size_t lln) {
+  int fd = open(path, O_RDONLY | O_CLOEXEC | O_NOFOLLOW);
+  if (fd < 0) return;
+  char buf[8192];
+  int lines = 0;
+  for (;;) {
+    ssize_t k = pread(fd, buf, sizeof buf - 1, *off);
+    if (k <= 0) break;
+    buf[k] = 0;
+    char *p = buf;
+    char *nl;
+    int consumed = 0;
+    while ((nl = memchr(p, '\n', (size_t)(buf + k - p)))) {
+      *nl = 0;
+      if (nl > p && lines < 200) {
+        snprintf(last_line, lln, "%.*s", (int)lln - 1, p);
+        cJSON *o = cJSON_CreateObject();
+        cJSON_AddStringToObject(o, "job", R->id);
+        cJSON_AddStringToObject(o, "line", p);
+        char *s = srv_json_print(o);
+        srv_event_publish(R->id, "log", s);
+        free(s);
+        cJSON_Delete(o);
+        lines++;
+      }
+      p = nl + 1;
+      consumed = 1;
+    }
+    if (!consumed) {
+      if (k == (ssize_t)sizeof buf - 1) *off += k; /* an over-long line: skip it */
+      break;
+    }
+    *off += p - buf;
+  }
+  close(fd);
+}
+
+/* One read() of the progress pipe; every complete line is handled, a
+ * partial one kept in buf.  Returns what read() returned. */
+static ssize_t read_events(srv_run *R, char *buf, size_t *len, size_t cap, double *last_persist) {
+  ssize_t k = read(R->pipe_fd, buf + *len, cap - *len - 1);
+  if (k <= 0) return k;
+  *len += (size_t)k;
+  buf[*len] = 0;
+  char *p = buf, *nl;
+  while ((nl = memchr(p, '\n', (size_t)(buf + *len - p)))) {
+    *nl = 0;
+    handle_line(R, p, last_persist);
+    p = nl + 1;
+  }
+  *len -= (size_t)(p - buf);
+  memmove(buf, p, *len);
+  if (*len >= cap - 1) *len = 0; /* a line over 64 KiB: dropped */
+  return k;
+}
+
+static void finish_run(srv_run *R, int status, const char *last_stderr) {
+  char state[16] = "failed";
+  char err[700] = "";
+  int has_exit = 0, code = 0;
+  int shutting = atomic_load(&g_srv.shutting_down);
+  if (WIFEXITED(status)) {
+    has_exit = 1;
+    code = WEXITSTATUS(status);
+  } else if (WIFSIGNALED(status)) {
+    has_exit = 1;
+    code = 128 + WTERMSIG(status);
+  }
+  const char *detail = R->done_error[0] ? R->done_error : last_stderr;
+  int stopped = (WIFEXITED(status) && code == 143) ||
+                (WIFSIGNALED(status) && (WTERMSIG(status) == SIGTERM || WTERMSIG(status) == SIGINT));
+  if (R->quota_exceeded) {
+    snprintf(err, sizeof err, "disk quota exceeded: the job directory grew beyond %lld bytes",
+             (long long)g_srv.cfg.disk_quota);
+  } else if (R->cancel_requested) {
+    snprintf(state, sizeof state, "cancelled");
+  } else if (WIFEXITED(status) && code == 0) {
+    snprintf(state, sizeof state, "completed");
+  } else if (shutting && (stopped || WIFSIGNALED(status))) {
+    snprintf(state, sizeof state, "interrupted");
+    snprintf(err, sizeof err, "daemon shutdown");
+  } else if (WIFEXITED(status) && code == 1) {
+    snprintf(err, sizeof err, "engine failed: %s", detail[0] ? detail : "exit status 1");
+  } else if (WIFEXITED(status) && code == 2) {
+    snprintf(err, sizeof err, "engine rejected the job (exit 2): %s",
+             detail[0] ? detail : "invalid spec or usage");
+  } else if (stopped) {
+    snprintf(err, sizeof err, "engine stopped by SIGTERM (not requested by spflowd)");
+  } else if (WIFSIGNALED(status)) {
+    snprintf(err, sizeof err, "engine killed by signal %d (%s)", WTERMSIG(status),
+             strsignal(WTERMSIG(status)));
+  } else {
+    snprintf(err, sizeof err, "engine exited with status %d%s%s", code, detail[0] ? ": " : "",
+             detail);
+  }
+  srv_manifest_scan(R->id, 1);
+  char now[32];
+  srv_now_iso(now);
+  pthread_mutex_lock(&g_srv.lock);
+  srv_job j;
+  if (srv_store_get(R->id, &j) == 0) {
+    snprintf(j.state, sizeof j.state, "%s", state);
+    free(j.error);
+    j.error = err[0] ? strdup(err) : NULL;
+    j.has_exit = has_exit;
+    j.exit_code = code;
+    j.pid = 0;
+    j.pid_start = 0;
+    snprintf(j.finished_at, sizeof j.finished_at, "%s", now);
+    if (R->progress_json) {
+      free(j.progress);
+      j.progress = strdup(R->progress_json);
+    }
+    srv_store_update(&j);
+    srv_job_free(&j);
+  }
+  /* unlink from the runs list */
+  for (srv_run **pp = &g_srv.runs; *pp; pp = &(*pp)->next)
+    if (*pp == R) {
+      *pp = R->next;
+      break;
+    }
+  g_srv.nrunning--;
+  pthread_cond_broadcast(&g_srv.sched_cv);
+  pthread_mutex_unlock(&g_srv.lock);
+  srv_log("job %s %s%s%s", R->id, state, err[0] ? ": " : "", err);
+  srv_event_state(R->id, state, err[0] ? err : NULL);
+}
+
+static void *monitor(void *arg) {
+  srv_run *R = arg;
+  char dir[4400], errpath[4500];
+  srv_job_dir(R->id, dir, sizeof dir);
+  snprintf(errpath, sizeof errpath, "%s/stderr.txt", dir);
+  struct stat st0;
+  off_t err_off = stat(errpath, &st0) == 0 ? st0.st_size : 0;
+  char last_line[512] = "";
+  size_t cap = 1 << 16, len = 0;
+  char *buf = malloc(cap);
+  int eof = 0, reaped = 0, status = 0;
+  double next_quota = srv_now_mono() + g_srv.cfg.quota_check_s;
+  double last_persist = 0;
+  while (!reaped) {
+    if (!eof) {
+      struct pollfd pfd = {R->pipe_fd, POLLIN, 0};
+      int pr = poll(&pfd, 1, 200);
+      if (pr > 0) {
+        ssize_t k = read_events(R, buf, &len, cap, &last_persist);
+        if (k == 0 || (k < 0 && errno != EINTR && errno != EAGAIN)) eof = 1;
+      }
+    } else {
+      sleep_s(0.05);
+    }
+    tail_stderr(R, errpath, &err_off, last_line, sizeof last_line);
+    pid_t w = waitpid(R->pid, &status, WNOHANG);
+    if (w == R->pid) {
+      reaped = 1;
+      /* drain what is left in the pipe */
+      int fl = fcntl(R->pipe_fd, F_GETFL);
+      fcntl(R->pipe_fd, F_SETFL, fl | O_NONBLOCK);
+      while (!eof && read_events(R, buf, &len, cap, &last_persist) > 0) {
+      }
+      kill(-R->pid, SIGKILL); /* whatever is left of the process group */
+      break;
+    }
+    double now = srv_now_mono();
+    pthread_mutex_lock(&g_srv.lock);
+    if (g_srv.cfg.disk_quota > 0 && now >= next_quota && !R->quota_exceeded) {
+      pthread_mutex_unlock(&g_srv.lock);
+      int64_t used = srv_dir_size(dir);
+      pthread_mutex_lock(&g_srv.lock);
+      next_quota = now + g_srv.cfg.quota_check_s;
+      if (used > g_srv.cfg.disk_quota) {
+        R->quota_exceeded = 1;
+        kill(-R->pid, SIGTERM);
+        if (!R->kill_deadline) R->kill_deadline = now + g_srv.cfg.cancel_grace_s;
+        srv_log("job %s: disk quota exceeded (%lld > %lld bytes), stopping", R->id,
+                (long long)used, (long long)g_srv.cfg.disk_quota);
+      }
+    }
+    if (R->kill_deadline > 0 && now >= R->kill_deadline) {
+      kill(-R->pid, SIGKILL);
+      R->kill_deadline = -1; /* sent */
+    }
+    pthread_mutex_unlock(&g_srv.lock);
+  }
+  tail_stderr(R, errpath, &err_off, last_line, sizeof last_line);
+  free(buf);
+  close(R->pipe_fd);
+  finish_run(R, status, last_line);
+  free(R->progress_json);
+  free(R);
+  return NULL;
+}
+
+/* ---- starting an engine ------------------------------------------------------ */
+
+/* Called with the lock held. */
+static int start_job(srv_job *j) {
+  char dir[4400], spec[4500], ckpt[4500], errpath[4500];
+  srv_job_dir(j->id, dir, sizeof dir);
+  snprintf(spec, sizeof spec, "%s/job.json", dir);
+  snprintf(ckpt, sizeof ckpt, "%s/checkpoint.h5", dir);
+  snprintf(errpath, sizeof errpath, "%s/stderr.txt", dir);
+  srv_mkdirs(dir, 0755);
+  struct stat st;
+  if (stat(spec, &st) != 0)
+    srv_write_file_atomic(spec, j->spec_raw, strlen(j->spec_raw), 0644);
+  int resume = j->resume && srv_job_has_checkpoint(j->id);
+
+  char threads[32];
+  snprintf(threads, sizeof threads, "%d", g_srv.cfg.threads);
+  const char *argv[16];
+  int a = 0;
+  argv[a++] = g_srv.cfg.engine;
+  argv[a++] = "run";
+  argv[a++] = spec;
+  argv[a++] = "--out";
+  argv[a++] = dir;
+  argv[a++] = "--progress";
+  argv[a++] = "ndjson:3";
+  if (resume) {
+    argv[a++] = "--resume";
+    argv[a++] = ckpt;
+  }
+  if (g_srv.cfg.threads > 0) {
+    argv[a++] = "--threads";
+    argv[a++] = threads;
+  }
+  argv[a] = NULL;
+
+  int fds[2];
+  if (pipe(fds) != 0) return -1;
+  fcntl(fds[0], F_SETFD, FD_CLOEXEC);
+  int errfd = open(errpath, O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  int nullfd = open("/dev/null", O_RDWR | O_CLOEXEC);
+  pid_t pid = fork();
+  if (pid < 0) {
+    close(fds[0]);
+    close(fds[1]);
+    if (errfd >= 0) close(errfd);
+    if (nullfd >= 0) close(nullfd);
+    return -1;
+  }
+  if (pid == 0) {
+    /* child: own process group, clean signal state, fds 0-3 only */
+    setpgid(0, 0);
+    sigset_t none;
+    sigemptyset(&none);
+    sigprocmask(SIG_SETMASK, &none, NULL);
+    signal(SIGPIPE, SIG_DFL);
+    signal(SIGTERM, SIG_DFL);
+    signal(SIGINT, SIG_DFL);
+    int p = fcntl(fds[1], F_DUPFD, 10);
+    int e = errfd >= 0 ? fcntl(errfd, F_DUPFD, 10) : -1;
+    int nu = fcntl(nullfd, F_DUPFD, 10);
+    dup2(nu, 0);
+    dup2(nu, 1);
+    dup2(e >= 0 ? e : nu, 2);
+    dup2(p, 3);
+    struct rlimit rl;
+    int maxfd = getrlimit(RLIMIT_NOFILE, &rl) == 0 && rl.rlim_cur < 65536 ? (int)rl.rlim_cur : 65536;
+    for (int fd = 4; fd < maxfd; fd++) close(fd);
+    execv(argv[0], (char *const *)argv);
+    dprintf(2, "spflowd: cannot execute %s: %s\n", argv[0], strerror(errno));
+    _exit(127);
+  }
+  setpgid(pid, pid); /* both sides, so a kill(-pid) right away works */
+  close(fds[1]);
+  if (errfd >= 0) close(errfd);
+  if (nullfd >= 0) close(nullfd);
+
+  srv_run *R = calloc(1, sizeof *R);
+  snprintf(R->id, sizeof R->id, "%s", j->id);
+  R->pid = pid;
+  R->pipe_fd = fds[0];
+  R->last_step = -1;
+  R->next = g_srv.runs;
+  g_srv.runs = R;
+  g_srv.nrunning++;
+
+  snprintf(j->state, sizeof j->state, "running");
+  j->attempt++;
+  j->resume = 0;
+  j->pid = pid;
+  j->pid_start = proc_start_time(pid);
+  j->has_exit = 0;
+  free(j->error);
+  j->error = NULL;
+  srv_now_iso(j->started_at);
+  j->finished_at[0] = 0;
+  free(j->progress);
+  j->progress = NULL;
+  srv_store_update(j);
+  srv_log("job %s started (pid %d, attempt %d%s)", j->id, (int)pid, j->attempt,
+          resume ? ", resuming from checkpoint" : "");
+
+  pthread_attr_t at;
+  pthread_attr_init(&at);
+  pthread_attr_setdetachstate(&at, PTHREAD_CREATE_DETACHED);
+  pthread_attr_setstacksize(&at, 1 << 20);
+  pthread_create(&R->thread, &at, monitor, R);
+  pthread_attr_destroy(&at);
+  return 0;
+}
+
+static void *scheduler(void *arg) {
+  (void)arg;
+  pthread_mutex_lock(&g_srv.lock);
+  while (!atomic_load(&g_srv.shutting_down)) {
+    while (g_srv.nrunning < g_srv.cfg.max_running && !atomic_load(&g_srv.shutting_down)) {
+      srv_job j;
+      if (srv_store_next_queued(&j) != 0) break;
+      char id[SRV_ID_LEN + 1];
+      snprintf(id, sizeof id, "%s", j.id);
+      int rc = start_job(&j);
+      if (rc != 0) {
+        srv_store_set_state(id, "failed", "could not start the engine");
+      }
+      srv_job_free(&j);
+      pthread_mutex_unlock(&g_srv.lock);
+      srv_event_state(id, rc == 0 ? "running" : "failed",
+                      rc == 0 ? NULL : "could not start the engine");
+      pthread_mutex_lock(&g_srv.lock);
+    }
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    ts.tv_sec += 1;
+    pthread_cond_timedwait(&g_srv.sched_cv, &g_srv.lock, &ts);
+  }
+  pthread_mutex_unlock(&g_srv.lock);
+  return NULL;
+}
+
+int srv_queue_start(void) {
+  return pthread_create(&g_srv.sched_thread, NULL, scheduler, NULL) == 0 ? 0 : -1;
+}
+
+void srv_queue_kick(void) {
+  pthread_mutex_lock(&g_srv.lock);
+  pthread_cond_broadcast(&g_srv.sched_cv);
+  pthread_mutex_unlock(&g_srv.lock);
+}
+
+void srv_queue_stop(void) {
+  pthread_mutex_lock(&g_srv.lock);
+  pthread_cond_broadcast(&g_srv.sched_cv);
+  pthread_mutex_unlock(&g_srv.lock);
+  pthread_join(g_srv.sched_thread, NULL);
+  double now = srv_now_mono();
+  pthread_mutex_lock(&g_srv.lock);
+  for (srv_run *R = g_srv.runs; R; R = R->next) {
+    kill(-R->pid, SIGTERM);
+    if (R->kill_deadline <= 0) R->kill_deadline = now + g_srv.cfg.cancel_grace_s;
+  }
+  double until = now + g_srv.cfg.cancel_grace_s + 5;
+  while (g_srv.nrunning > 0 && srv_now_mono() < until) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    ts.tv_nsec += 100000000L;
+    if (ts.tv_nsec >= 1000000000L) {
+      ts.tv_sec++;
+      ts.tv_nsec -= 1000000000L;
+    }
+    pthread_cond_timedwait(&g_srv.sched_cv, &g_srv.lock, &ts);
+  }
+  pthread_mutex_unlock(&g_srv.lock);
+}
+
+int srv_queue_cancel(const char *id, int *was_running) {
+  *was_running = 0;
+  pthread_mutex_lock(&g_srv.lock);
+  srv_job j;
+  int rc = srv_store_get(id, &j);
+  if (rc != 0) {
+    pthread_mutex_unlock(&g_srv.lock);
+    return 1;
+  }
+  const char *publish = NULL;
+  if (!strcmp(j.state, "queued")) {
+    snprintf(j.state, sizeof j.state, "cancelled");
+    srv_now_iso(j.finished_at);
+    srv_store_update(&j);
+    publish = "cancelled";
+  } else if (!strcmp(j.state, "running") || !strcmp(j.state, "cancelling")) {
+    *was_running = 1;
+    for (srv_run *R = g_srv.runs; R; R = R->next) {
+      if (strcmp(R->id, id) != 0) continue;
+      if (!R->cancel_requested) {
+        R->cancel_requested = 1;
+        kill(-R->pid, SIGTERM);
+        if (R->kill_deadline == 0) R->kill_deadline = srv_now_mono() + g_srv.cfg.cancel_grace_s;
+      }
+    }
+    if (!strcmp(j.state, "running")) {
+      srv_store_set_state(id, "cancelling", NULL);
+      publish = "cancelling";
+    }
+  }
+  srv_job_free(&j);
+  pthread_mutex_unlock(&g_srv.lock);
+  if (publish) srv_event_state(id, publish, NULL);
+  return 0;
+}
+
+char *srv_queue_progress(const char *id) {
+  char *s = NULL;
+  pthread_mutex_lock(&g_srv.lock);
+  for (srv_run *R = g_srv.runs; R; R = R->next)
+    if (!strcmp(R->id, id) && R->progress_json) s = strdup(R->progress_json);
+  pthread_mutex_unlock(&g_srv.lock);
+  return s;
+}
+
+/* Crash recovery, before the scheduler and the HTTP server start: engines
+ * of jobs recorded running are stopped (SIGTERM: they checkpoint; SIGKILL
+ * after the grace period) since their progress pipe died with the old
+ * daemon; the jobs become interrupted and are re-queued, resuming from
+ * checkpoint.h5 when there is one and from step 0 otherwise. */
+void srv_queue_recover(void) {
+  static const char *states[] = {"running", "cancelling", "interrupted"};
+  for (int s = 0; s < 3; s++) {
+    char(*ids)[SRV_ID_LEN + 1] = NULL;
+    int n = 0;
+    pthread_mutex_lock(&g_srv.lock);
+    srv_store_ids_in_state(states[s], &ids, &n);
+    pthread_mutex_unlock(&g_srv.lock);
+    for (int i = 0; i < n; i++) {
+      srv_job j;
+      pthread_mutex_lock(&g_srv.lock);
+      int rc = srv_store_get(ids[i], &j);
+      pthread_mutex_unlock(&g_srv.lock);
+      if (rc != 0) continue;
+      pid_t pid = (pid_t)j.pid;
+      if (pid > 0 && j.pid_start > 0 && proc_start_time(pid) == j.pid_start) {
+        srv_log("job %s: engine pid %d still running from the previous daemon; stopping it",
+                j.id, (int)pid);
+        kill(-pid, SIGTERM);
+        double until = srv_now_mono() + g_srv.cfg.cancel_grace_s;
+        while (proc_start_time(pid) == j.pid_start && srv_now_mono() < until) sleep_s(0.05);
+        if (proc_start_time(pid) == j.pid_start) {
+          kill(-pid, SIGKILL);
+          while (proc_start_time(pid) == j.pid_start && srv_now_mono() < until + 5) sleep_s(0.05);
+        }
+      }
+      srv_manifest_scan(j.id, 1);
+      pthread_mutex_lock(&g_srv.lock);
+      j.pid = 0;
+      j.pid_start = 0;
+      free(j.error);
+      j.error = NULL;
+      if (!strcmp(states[s], "cancelling")) {
+        snprintf(j.state, sizeof j.state, "cancelled");
+        srv_now_iso(j.finished_at);
+      } else {
+        j.resume = srv_job_has_checkpoint(j.id);
+        snprintf(j.state, sizeof j.state, "queued");
+        srv_log("job %s interrupted; re-queued to %s", j.id,
+                j.resume ? "resume from its checkpoint" : "restart from step 0");
+      }
+      srv_store_update(&j);
+      pthread_mutex_unlock(&g_srv.lock);
+      if (strcmp(j.state, "queued") == 0) srv_event_state(j.id, "interrupted", "daemon restart");
+      srv_event_state(j.id, j.state, NULL);
+      srv_job_free(&j);
+    }
+    free(ids);
+  }
+}

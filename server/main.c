@@ -1,0 +1,336 @@
+/* spflowd: the job daemon — flags, start-up, crash recovery, signals and
+ * graceful shutdown.
+ *
+ *   spflowd --listen 127.0.0.1:8080 --data DIR [options]   (see usage())
+ *
+ * Start-up: lock DATA/lock (one daemon per data dir), open DATA/jobs.db,
+ * load or create the token (DATA/token, 0600), recover jobs left running by
+ * a previous daemon, start the scheduler and the HTTP server, print
+ * "listening on http://HOST:PORT" as the first line of stdout and write the
+ * port to DATA/port.  SIGTERM/SIGINT: stop accepting, end SSE streams,
+ * SIGTERM every engine (they checkpoint; their jobs become interrupted and
+ * resume at the next start), then exit.
+ */
+#define _DEFAULT_SOURCE
+#include <errno.h>
+#include <fcntl.h>
+#include <libgen.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/file.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "spflow/sp.h"
+#include "srv.h"
+
+#ifndef SP_SOURCE_DIR
+#define SP_SOURCE_DIR "."
+#endif
+
+srv g_srv;
+
+static void usage(FILE *f) {
+  fprintf(f,
+          "usage: spflowd [options]\n"
+          "  --listen HOST:PORT     bind address (default 127.0.0.1:8080; port 0 = any)\n"
+          "  --data DIR             state directory (default ./spflow-data)\n"
+          "  --token-file F         bearer token file (default DATA/token, created 0600)\n"
+          "  --max-running N        engines at once (1)\n"
+          "  --max-queued N         queued jobs before 503 (100)\n"
+          "  --engine PATH          engine executable (the spflow next to spflowd)\n"
+          "  --threads N            --threads passed to the engine (not passed)\n"
+          "  --examples DIR         example specs (source examples/)\n"
+          "  --web DIR              static web page (source web/)\n"
+          "  --max-body BYTES       request body limit (65536)\n"
+          "  --header-memory BYTES  header/URI memory per connection (32768)\n"
+          "  --conn-timeout S       idle connection timeout (30)\n"
+          "  --conn-limit N         connections in total (64)\n"
+          "  --per-ip-limit N       connections per client address (16)\n"
+          "  --max-grid-points N    nx*ny*nz per job (16777216)\n"
+          "  --max-particles N      particles per job (1000000)\n"
+          "  --disk-quota BYTES     job directory size limit, K/M/G suffix, 0 = none (10G)\n"
+          "  --quota-check S        seconds between quota checks (2)\n"
+          "  --heartbeat S          SSE heartbeat interval (15)\n"
+          "  --cancel-grace S       SIGTERM -> SIGKILL grace period (10)\n");
+}
+
+static int parse_size(const char *s, int64_t *out) {
+  char *end;
+  double v = strtod(s, &end);
+  if (end == s || v < 0) return -1;
+  double mul = 1;
+  if (*end == 'K' || *end == 'k') mul = 1024.0, end++;
+  else if (*end == 'M' || *end == 'm') mul = 1048576.0, end++;
+  else if (*end == 'G' || *end == 'g') mul = 1073741824.0, end++;
+  if (*end) return -1;
+  *out = (int64_t)(v * mul);
+  return 0;
+}
+
+static int is_loopback(const char *h) {
+  return !strcmp(h, "localhost") || !strncmp(h, "127.", 4) || !strcmp(h, "::1");
+}
+
+static int load_token(int *explicit_token) {
+  char path[4400];
+  *explicit_token = 0;
+  const char *env = getenv("SPFLOWD_TOKEN");
+  char *text = NULL;
+  if (g_srv.cfg.token_file[0]) {
+    text = srv_read_file(g_srv.cfg.token_file, 4096, NULL);
+    if (!text) {
+      srv_log("cannot read token file %s: %s", g_srv.cfg.token_file, strerror(errno));
+      return -1;
+    }
+    *explicit_token = 1;
+  } else if (env && env[0]) {
+    text = strdup(env);
+    *explicit_token = 1;
+  } else {
+    snprintf(path, sizeof path, "%s/token", g_srv.cfg.data_dir);
+    text = srv_read_file(path, 4096, NULL);
+    if (!text) {
+      unsigned char rnd[32];
+      if (srv_random_bytes(rnd, sizeof rnd) != 0) return -1;
+      text = malloc(65);
+      for (int i = 0; i < 32; i++) snprintf(text + 2 * i, 3, "%02x", rnd[i]);
+      int fd = open(path, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+      if (fd < 0 || write(fd, text, 64) != 64 || write(fd, "\n", 1) != 1 || fsync(fd) != 0) {
+        srv_log("cannot write %s: %s", path, strerror(errno));
+        if (fd >= 0) close(fd);
+        free(text);
+        return -1;
+      }
+      close(fd);
+      srv_log("generated a new token in %s", path);
+    }
+  }
+  size_t n = strlen(text);
+  while (n > 0 && (text[n - 1] == '\n' || text[n - 1] == '\r' || text[n - 1] == ' ')) text[--n] = 0;
+  if (n < 16 || n >= sizeof g_srv.token) {
+    srv_log("the token must be 16 to 127 characters");
+    free(text);
+    return -1;
+  }
+  snprintf(g_srv.token, sizeof g_srv.token, "%s", text);
+  free(text);
+  char seed[200];
+  snprintf(seed, sizeof seed, "spflow-session\n%s", g_srv.token);
+  srv_sha256_hex(seed, strlen(seed), g_srv.session_value);
+  return 0;
+}
+
+static void default_engine(char *out, size_t n) {
+  char exe[4096];
+  ssize_t k = readlink("/proc/self/exe", exe, sizeof exe - 1);
+  if (k <= 0) {
+    snprintf(out, n, "spflow");
+    return;
+  }
+  exe[k] = 0;
+  snprintf(out, n, "%s/spflow", dirname(exe));
+}
+
+static int parse_args(int argc, char **argv) {
+  srv_config *c = &g_srv.cfg;
+  snprintf(c->listen_host, sizeof c->listen_host, "127.0.0.1");
+  c->listen_port = 8080;
+  snprintf(c->data_dir, sizeof c->data_dir, "spflow-data");
+  default_engine(c->engine, sizeof c->engine);
+  snprintf(c->examples_dir, sizeof c->examples_dir, "%s/examples", SP_SOURCE_DIR);
+  snprintf(c->web_dir, sizeof c->web_dir, "%s/web", SP_SOURCE_DIR);
+  c->max_running = 1;
+  c->max_queued = 100;
+  c->max_body = 64 * 1024;
+  c->header_memory = 32 * 1024;
+  c->conn_timeout_s = 30;
+  c->conn_limit = 64;
+  c->per_ip_limit = 16;
+  c->max_grid_points = 256LL * 256 * 256;
+  c->max_particles = 1000000;
+  c->disk_quota = 10LL << 30;
+  c->quota_check_s = 2;
+  c->heartbeat_s = 15;
+  c->cancel_grace_s = 10;
+  for (int i = 1; i < argc; i++) {
+    const char *a = argv[i];
+    if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
+      usage(stdout);
+      exit(0);
+    }
+    if (i + 1 >= argc) {
+      fprintf(stderr, "spflowd: %s needs a value (or is unknown)\n", a);
+      return -1;
+    }
+    const char *v = argv[++i];
+    int64_t x = 0;
+    double d = 0;
+    char *end = NULL;
+    int bad = 0;
+#define NUM(field, lo)                                     \
+  do {                                                     \
+    bad = parse_size(v, &x) != 0 || x < (lo);              \
+    if (!bad) field = x;                                   \
+  } while (0)
+#define SEC(field)                                         \
+  do {                                                     \
+    d = strtod(v, &end);                                   \
+    bad = end == v || *end || !(d > 0);                    \
+    if (!bad) field = d;                                   \
+  } while (0)
+    if (!strcmp(a, "--listen")) {
+      const char *colon = strrchr(v, ':');
+      if (!colon) return fprintf(stderr, "spflowd: --listen HOST:PORT\n"), -1;
+      size_t hl = (size_t)(colon - v);
+      const char *h = v;
+      if (hl >= 2 && v[0] == '[' && v[hl - 1] == ']') h++, hl -= 2;
+      if (hl == 0 || hl >= sizeof c->listen_host) return fprintf(stderr, "spflowd: bad host\n"), -1;
+      memcpy(c->listen_host, h, hl);
+      c->listen_host[hl] = 0;
+      int64_t port;
+      if (srv_parse_int64(colon + 1, &port) != 0 || port < 0 || port > 65535)
+        return fprintf(stderr, "spflowd: bad port\n"), -1;
+      c->listen_port = (int)port;
+    } else if (!strcmp(a, "--data")) {
+      snprintf(c->data_dir, sizeof c->data_dir, "%s", v);
+    } else if (!strcmp(a, "--token-file")) {
+      snprintf(c->token_file, sizeof c->token_file, "%s", v);
+    } else if (!strcmp(a, "--engine")) {
+      snprintf(c->engine, sizeof c->engine, "%s", v);
+    } else if (!strcmp(a, "--examples")) {
+      snprintf(c->examples_dir, sizeof c->examples_dir, "%s", v);
+    } else if (!strcmp(a, "--web")) {
+      snprintf(c->web_dir, sizeof c->web_dir, "%s", v);
+    } else if (!strcmp(a, "--max-running")) {
+      NUM(c->max_running, 1);
+    } else if (!strcmp(a, "--max-queued")) {
+      NUM(c->max_queued, 0);
+    } else if (!strcmp(a, "--threads")) {
+      NUM(c->threads, 0);
+    } else if (!strcmp(a, "--max-body")) {
+      NUM(c->max_body, 1);
+    } else if (!strcmp(a, "--header-memory")) {
+      NUM(c->header_memory, 4096);
+    } else if (!strcmp(a, "--conn-timeout")) {
+      NUM(c->conn_timeout_s, 1);
+    } else if (!strcmp(a, "--conn-limit")) {
+      NUM(c->conn_limit, 1);
+    } else if (!strcmp(a, "--per-ip-limit")) {
+      NUM(c->per_ip_limit, 0);
+    } else if (!strcmp(a, "--max-grid-points")) {
+      NUM(c->max_grid_points, 1);
+    } else if (!strcmp(a, "--max-particles")) {
+      NUM(c->max_particles, 0);
+    } else if (!strcmp(a, "--disk-quota")) {
+      NUM(c->disk_quota, 0);
+    } else if (!strcmp(a, "--quota-check")) {
+      SEC(c->quota_check_s);
+    } else if (!strcmp(a, "--heartbeat")) {
+      SEC(c->heartbeat_s);
+    } else if (!strcmp(a, "--cancel-grace")) {
+      SEC(c->cancel_grace_s);
+    } else {
+      fprintf(stderr, "spflowd: unknown option %s\n", a);
+      usage(stderr);
+      return -1;
+    }
+#undef NUM
+#undef SEC
+    if (bad) {
+      fprintf(stderr, "spflowd: bad value for %s: %s\n", a, v);
+      return -1;
+    }
+  }
+  return 0;
+}
+
+int main(int argc, char **argv) {
+  if (parse_args(argc, argv) != 0) return 2;
+  srv_config *c = &g_srv.cfg;
+
+  /* signals: SIGPIPE ignored; SIGTERM/SIGINT taken by sigwait in main, so
+   * every thread created below inherits the blocked mask */
+  signal(SIGPIPE, SIG_IGN);
+  sigset_t sigs;
+  sigemptyset(&sigs);
+  sigaddset(&sigs, SIGTERM);
+  sigaddset(&sigs, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &sigs, NULL);
+
+  if (srv_mkdirs(c->data_dir, 0700) != 0) {
+    srv_log("cannot create %s: %s", c->data_dir, strerror(errno));
+    return 1;
+  }
+  char abs[4096];
+  if (realpath(c->data_dir, abs)) snprintf(c->data_dir, sizeof c->data_dir, "%s", abs);
+  snprintf(g_srv.jobs_dir, sizeof g_srv.jobs_dir, "%s/jobs", c->data_dir);
+  srv_mkdirs(g_srv.jobs_dir, 0755);
+
+  char path[4400];
+  snprintf(path, sizeof path, "%s/lock", c->data_dir);
+  int lockfd = open(path, O_RDWR | O_CREAT | O_CLOEXEC, 0600);
+  if (lockfd < 0 || flock(lockfd, LOCK_EX | LOCK_NB) != 0) {
+    srv_log("another spflowd uses %s", c->data_dir);
+    return 1;
+  }
+  int explicit_token = 0;
+  if (load_token(&explicit_token) != 0) return 1;
+  if (!is_loopback(c->listen_host) && !explicit_token) {
+    srv_log("refusing to bind %s (not loopback) without --token-file or SPFLOWD_TOKEN",
+            c->listen_host);
+    return 2;
+  }
+  if (strchr(c->engine, '/') && realpath(c->engine, abs))
+    snprintf(c->engine, sizeof c->engine, "%s", abs);
+  if (access(c->engine, X_OK) != 0) srv_log("warning: engine %s is not executable", c->engine);
+
+  pthread_mutex_init(&g_srv.lock, NULL);
+  pthread_condattr_t ca;
+  pthread_condattr_init(&ca);
+  pthread_condattr_setclock(&ca, CLOCK_MONOTONIC);
+  pthread_cond_init(&g_srv.sched_cv, &ca);
+  pthread_condattr_destroy(&ca);
+  srv_events_init();
+  g_srv.start_time = srv_now_mono();
+
+  snprintf(path, sizeof path, "%s/jobs.db", c->data_dir);
+  if (srv_store_open(path) != 0) return 1;
+  srv_queue_recover();
+  if (srv_queue_start() != 0) return 1;
+  if (srv_http_start() != 0) {
+    srv_log("cannot listen on %s:%d: %s", c->listen_host, c->listen_port, strerror(errno));
+    atomic_store(&g_srv.shutting_down, 1);
+    srv_queue_stop();
+    return 1;
+  }
+  int port = srv_http_port();
+  const char *fmt = strchr(c->listen_host, ':') ? "listening on http://[%s]:%d\n"
+                                                : "listening on http://%s:%d\n";
+  char pbuf[32];
+  snprintf(pbuf, sizeof pbuf, "%d\n", port);
+  snprintf(path, sizeof path, "%s/port", c->data_dir);
+  srv_write_file_atomic(path, pbuf, strlen(pbuf), 0644);
+  printf(fmt, c->listen_host, port);
+  fflush(stdout);
+  srv_log("spflowd %s: data %s, engine %s, max running %d", SP_VERSION_STRING, c->data_dir,
+          c->engine, c->max_running);
+
+  int sig = 0;
+  while (sigwait(&sigs, &sig) != 0) {
+  }
+  srv_log("signal %d: shutting down", sig);
+  atomic_store(&g_srv.shutting_down, 1);
+  srv_http_quiesce();
+  srv_events_shutdown();
+  srv_queue_stop();
+  srv_http_stop();
+  pthread_mutex_lock(&g_srv.lock);
+  srv_store_close();
+  pthread_mutex_unlock(&g_srv.lock);
+  srv_log("stopped");
+  close(lockfd);
+  return 0;
+}

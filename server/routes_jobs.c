@@ -1,0 +1,520 @@
+/* spflowd: /api/v1/jobs — submit, list, get, delete, cancel, resume, and the
+ * SSE streams. */
+#include <inttypes.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include "spflow/sp_spec.h"
+#include "srv.h"
+
+static const char *all_states[] = {"queued",    "running",     "cancelling", "completed",
+                                   "failed",    "cancelled",   "interrupted"};
+#define NSTATES ((int)(sizeof all_states / sizeof all_states[0]))
+
+static void add_str_or_null(cJSON *o, const char *k, const char *v) {
+  if (v && v[0])
+    cJSON_AddStringToObject(o, k, v);
+  else
+    cJSON_AddNullToObject(o, k);
+}
+
+cJSON *srv_job_to_json(const srv_job *j, int full) {
+  cJSON *o = cJSON_CreateObject();
+  cJSON_AddStringToObject(o, "id", j->id);
+  cJSON_AddStringToObject(o, "name", j->name);
+  cJSON_AddStringToObject(o, "state", j->state);
+  add_str_or_null(o, "error", j->error);
+  cJSON_AddNumberToObject(o, "priority", j->priority);
+  cJSON_AddNumberToObject(o, "attempt", j->attempt);
+  if (j->has_exit)
+    cJSON_AddNumberToObject(o, "exit_code", j->exit_code);
+  else
+    cJSON_AddNullToObject(o, "exit_code");
+  add_str_or_null(o, "created_at", j->created_at);
+  add_str_or_null(o, "started_at", j->started_at);
+  add_str_or_null(o, "finished_at", j->finished_at);
+  add_str_or_null(o, "updated_at", j->updated_at);
+  cJSON_AddBoolToObject(o, "has_checkpoint", srv_job_has_checkpoint(j->id));
+  char *live = srv_queue_progress(j->id);
+  cJSON *prog = cJSON_Parse(live ? live : (j->progress ? j->progress : "null"));
+  free(live);
+  cJSON_AddItemToObject(o, "progress", prog ? prog : cJSON_CreateNull());
+  if (full) {
+    cJSON *spec = cJSON_Parse(j->spec_resolved ? j->spec_resolved : j->spec_raw);
+    cJSON_AddItemToObject(o, "spec", spec ? spec : cJSON_CreateNull());
+  }
+  cJSON *l = cJSON_AddObjectToObject(o, "links");
+  static const char *rel[] = {"events", "files",  "log",       "observables",
+                              "cancel", "resume", "slice",     "particles"};
+  char href[128];
+  snprintf(href, sizeof href, "/api/v1/jobs/%s", j->id);
+  cJSON_AddStringToObject(l, "self", href);
+  for (size_t i = 0; i < sizeof rel / sizeof rel[0]; i++) {
+    snprintf(href, sizeof href, "/api/v1/jobs/%s/%s", j->id, rel[i]);
+    cJSON_AddStringToObject(l, rel[i], href);
+  }
+  return o;
+}
+
+/* Look the job up; replies 404 itself when it is missing. */
+static int load_job(srv_req *r, srv_job *j, enum MHD_Result *ret) {
+  const char *id = r->params[0];
+  int rc = 1;
+  if (srv_valid_id(id)) {
+    pthread_mutex_lock(&g_srv.lock);
+    rc = srv_store_get(id, j);
+    pthread_mutex_unlock(&g_srv.lock);
+  }
+  if (rc != 0) {
+    *ret = srv_reply_problem(r, MHD_HTTP_NOT_FOUND, "not-found", "No such job", id);
+    return -1;
+  }
+  return 0;
+}
+
+static enum MHD_Result reply_job(srv_req *r, unsigned status, const srv_job *j, int location) {
+  cJSON *o = srv_job_to_json(j, 1);
+  char *s = srv_json_print(o);
+  cJSON_Delete(o);
+  struct MHD_Response *resp = MHD_create_response_from_buffer(strlen(s), s, MHD_RESPMEM_MUST_FREE);
+  MHD_add_response_header(resp, "Content-Type", "application/json; charset=utf-8");
+  if (location) {
+    char loc[96];
+    snprintf(loc, sizeof loc, "/api/v1/jobs/%s", j->id);
+    MHD_add_response_header(resp, "Location", loc);
+  }
+  return srv_queue(r, status, resp);
+}
+
+/* A job just (re-)queued: announce it, wake the scheduler, answer 201. */
+static enum MHD_Result reply_queued(srv_req *r, srv_job *j) {
+  srv_event_state(j->id, "queued", NULL);
+  srv_queue_kick();
+  enum MHD_Result ret = reply_job(r, MHD_HTTP_CREATED, j, 1);
+  srv_job_free(j);
+  return ret;
+}
+
+static cJSON *spec_errors_json(const sp_spec_errors *e) {
+  cJSON *arr = cJSON_CreateArray();
+  for (int i = 0; i < e->count; i++) {
+    cJSON *x = cJSON_CreateObject();
+    cJSON_AddStringToObject(x, "pointer", e->items[i].pointer);
+    cJSON_AddStringToObject(x, "rule", e->items[i].rule);
+    cJSON_AddStringToObject(x, "detail", e->items[i].msg);
+    cJSON_AddItemToArray(arr, x);
+  }
+  return arr;
+}
+
+static void add_error(cJSON *arr, const char *pointer, const char *rule, const char *detail) {
+  cJSON *x = cJSON_CreateObject();
+  cJSON_AddStringToObject(x, "pointer", pointer);
+  cJSON_AddStringToObject(x, "rule", rule);
+  cJSON_AddStringToObject(x, "detail", detail);
+  cJSON_AddItemToArray(arr, x);
+}
+
+/* Validate a spec text: on success *resolved (malloc) and *name are set and
+ * 0 is returned; otherwise a reply has been queued (*ret) and -1 returned. */
+static int validate_spec(srv_req *r, const char *text, size_t len, char **resolved, char *name,
+                         size_t namen, enum MHD_Result *ret) {
+  sp_params p;
+  sp_spec_errors errs = {0, 0, NULL};
+  int rc = sp_spec_parse(text, len, &p, &errs);
+  if (rc == SP_EINVAL) {
+    char d[64];
+    snprintf(d, sizeof d, "%d field%s failed validation", errs.count, errs.count == 1 ? "" : "s");
+    *ret = srv_reply_problem_errors(r, MHD_HTTP_UNPROCESSABLE_CONTENT, d, spec_errors_json(&errs));
+    sp_spec_errors_free(&errs);
+    return -1;
+  }
+  sp_spec_errors_free(&errs);
+  if (rc != SP_OK) {
+    *ret = srv_reply_problem(r, MHD_HTTP_INTERNAL_SERVER_ERROR, "internal", "Internal error",
+                             "the spec parser failed");
+    return -1;
+  }
+  cJSON *lim = cJSON_CreateArray();
+  int64_t grid = (int64_t)p.mesh.n[0] * p.mesh.n[1] * p.mesh.n[2];
+  char d[160];
+  if (g_srv.cfg.max_grid_points > 0 && grid > g_srv.cfg.max_grid_points) {
+    snprintf(d, sizeof d, "%d x %d x %d = %lld grid points exceed this daemon's limit of %lld",
+             p.mesh.n[0], p.mesh.n[1], p.mesh.n[2], (long long)grid,
+             (long long)g_srv.cfg.max_grid_points);
+    add_error(lim, "/mesh/n", "limit", d);
+  }
+  int64_t np = sp_params_nparticles(&p);
+  if (g_srv.cfg.max_particles >= 0 && np > g_srv.cfg.max_particles) {
+    snprintf(d, sizeof d, "%lld particles exceed this daemon's limit of %lld", (long long)np,
+             (long long)g_srv.cfg.max_particles);
+    add_error(lim, "/particles/species", "limit", d);
+  }
+  if (cJSON_GetArraySize(lim) > 0) {
+    sp_params_free(&p);
+    *ret = srv_reply_problem_errors(r, MHD_HTTP_UNPROCESSABLE_CONTENT,
+                                    "the job exceeds this daemon's limits", lim);
+    return -1;
+  }
+  cJSON_Delete(lim);
+  snprintf(name, namen, "%s", p.name);
+  *resolved = sp_spec_to_json(&p);
+  sp_params_free(&p);
+  return 0;
+}
+
+static cJSON *parse_body(srv_req *r, enum MHD_Result *ret) {
+  const char *end = NULL;
+  if (!r->body || r->body_len == 0) {
+    *ret = srv_reply_problem(r, MHD_HTTP_BAD_REQUEST, "bad-request", "Malformed JSON",
+                             "empty body");
+    return NULL;
+  }
+  if (strlen(r->body) != r->body_len) {
+    *ret = srv_reply_problem(r, MHD_HTTP_BAD_REQUEST, "bad-request", "Malformed JSON",
+                             "NUL byte in the body");
+    return NULL;
+  }
+  cJSON *j = cJSON_ParseWithOpts(r->body, &end, 1);
+  if (!j || !cJSON_IsObject(j)) {
+    char d[96];
+    if (!j)
+      snprintf(d, sizeof d, "syntax error at byte %ld", end ? (long)(end - r->body) : 0L);
+    else
+      snprintf(d, sizeof d, "the body must be a JSON object");
+    cJSON_Delete(j);
+    *ret = srv_reply_problem(r, MHD_HTTP_BAD_REQUEST, "bad-request", "Malformed JSON", d);
+    return NULL;
+  }
+  return j;
+}
+
+enum MHD_Result srv_h_jobs_post(srv_req *r) {
+  enum MHD_Result ret;
+  if (atomic_load(&g_srv.shutting_down))
+    return srv_reply_problem(r, MHD_HTTP_SERVICE_UNAVAILABLE, "unavailable", "Shutting down",
+                             NULL);
+  cJSON *body = parse_body(r, &ret);
+  if (!body) return ret;
+  cJSON_Delete(body);
+  int64_t prio = 0;
+  const char *pa = srv_arg(r, "priority");
+  if (pa && srv_parse_int64(pa, &prio) != 0)
+    return srv_reply_problem(r, MHD_HTTP_BAD_REQUEST, "bad-request", "Bad priority",
+                             "priority must be an integer");
+  if (prio > 100) prio = 100; /* documented range -100..100, clamped */
+  if (prio < -100) prio = -100;
+  char *resolved = NULL;
+  char name[160];
+  if (validate_spec(r, r->body, r->body_len, &resolved, name, sizeof name, &ret) != 0) return ret;
+  const char *dry = srv_arg(r, "dry_run");
+  if (dry && strcmp(dry, "0") && strcmp(dry, "false")) {
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddBoolToObject(o, "valid", 1);
+    cJSON *spec = cJSON_Parse(resolved ? resolved : "null");
+    cJSON_AddItemToObject(o, "spec", spec ? spec : cJSON_CreateNull());
+    free(resolved);
+    return srv_reply_json(r, MHD_HTTP_OK, o);
+  }
+  const char *idem = srv_header(r, "Idempotency-Key");
+  if (idem && (strlen(idem) == 0 || strlen(idem) > 200)) {
+    free(resolved);
+    return srv_reply_problem(r, MHD_HTTP_BAD_REQUEST, "bad-request", "Bad Idempotency-Key",
+                             "1 to 200 characters");
+  }
+  srv_job j;
+  memset(&j, 0, sizeof j);
+  srv_sha256_hex(r->body, r->body_len, j.idem_hash);
+
+  pthread_mutex_lock(&g_srv.lock);
+  if (idem) {
+    srv_job old;
+    if (srv_store_find_idem(idem, &old) == 0) {
+      pthread_mutex_unlock(&g_srv.lock);
+      free(resolved);
+      if (strcmp(old.idem_hash, j.idem_hash) != 0) {
+        srv_job_free(&old);
+        cJSON *e = cJSON_CreateArray();
+        add_error(e, "", "idempotency", "Idempotency-Key was used before with a different body");
+        return srv_reply_problem_errors(r, MHD_HTTP_UNPROCESSABLE_CONTENT,
+                                        "Idempotency-Key reused", e);
+      }
+      ret = reply_job(r, MHD_HTTP_OK, &old, 1);
+      srv_job_free(&old);
+      return ret;
+    }
+  }
+  int queued = srv_store_count_state("queued");
+  if (queued >= g_srv.cfg.max_queued) {
+    pthread_mutex_unlock(&g_srv.lock);
+    free(resolved);
+    return srv_reply_problem(r, MHD_HTTP_SERVICE_UNAVAILABLE, "queue-full", "Queue full",
+                             "too many queued jobs; retry later");
+  }
+  srv_new_id(j.id);
+  snprintf(j.state, sizeof j.state, "queued");
+  snprintf(j.name, sizeof j.name, "%s", name);
+  j.priority = (int)prio;
+  srv_now_iso(j.created_at);
+  j.spec_raw = strdup(r->body);
+  j.spec_resolved = resolved;
+  j.idem_key = idem ? strdup(idem) : NULL;
+  char dir[4400], spec[4500];
+  srv_job_dir(j.id, dir, sizeof dir);
+  snprintf(spec, sizeof spec, "%s/job.json", dir);
+  int rc = -1;
+  if (srv_mkdirs(dir, 0755) == 0 && srv_write_file_atomic(spec, r->body, r->body_len, 0644) == 0)
+    rc = srv_store_insert(&j);
+  pthread_mutex_unlock(&g_srv.lock);
+  if (rc != 0) {
+    srv_job_free(&j);
+    return srv_reply_problem(r, MHD_HTTP_INTERNAL_SERVER_ERROR, "internal", "Internal error",
+                             "could not store the job");
+  }
+  pthread_mutex_lock(&g_srv.lock);
+  srv_job stored;
+  if (srv_store_get(j.id, &stored) == 0) {
+    srv_job_free(&j);
+    j = stored;
+  }
+  pthread_mutex_unlock(&g_srv.lock);
+  srv_log("job %s queued (%s)", j.id, j.name);
+  return reply_queued(r, &j);
+}
+
+enum MHD_Result srv_h_jobs_list(srv_req *r) {
+  const char *states[NSTATES];
+  int nstates = 0;
+  const char *sa = srv_arg(r, "state");
+  char sbuf[256];
+  if (sa && sa[0]) {
+    snprintf(sbuf, sizeof sbuf, "%s", sa);
+    char *save = NULL;
+    for (char *t = strtok_r(sbuf, ",", &save); t; t = strtok_r(NULL, ",", &save)) {
+      int k = -1;
+      for (int i = 0; i < NSTATES; i++)
+        if (!strcmp(t, all_states[i])) k = i;
+      if (k < 0 || nstates >= NSTATES)
+        return srv_reply_problem(r, MHD_HTTP_BAD_REQUEST, "bad-request", "Bad state filter", t);
+      states[nstates++] = all_states[k];
+    }
+  }
+  int64_t limit = 50;
+  const char *la = srv_arg(r, "limit");
+  if (la && (srv_parse_int64(la, &limit) != 0 || limit < 1 || limit > 200))
+    return srv_reply_problem(r, MHD_HTTP_BAD_REQUEST, "bad-request", "Bad limit",
+                             "limit must be an integer in 1..200");
+  int64_t before = 0;
+  const char *ca = srv_arg(r, "cursor");
+  if (ca && ca[0]) {
+    char *end = NULL;
+    if (ca[0] != 'c' || !ca[1]) goto bad_cursor;
+    unsigned long long v = strtoull(ca + 1, &end, 16);
+    if (*end || v == 0 || v > (unsigned long long)INT64_MAX) goto bad_cursor;
+    before = (int64_t)v;
+  }
+  srv_job *items = NULL;
+  int n = 0;
+  pthread_mutex_lock(&g_srv.lock);
+  int rc = srv_store_list(states, nstates, before, (int)limit + 1, &items, &n);
+  pthread_mutex_unlock(&g_srv.lock);
+  if (rc != 0)
+    return srv_reply_problem(r, MHD_HTTP_INTERNAL_SERVER_ERROR, "internal", "Internal error", NULL);
+  cJSON *o = cJSON_CreateObject();
+  cJSON *arr = cJSON_AddArrayToObject(o, "items");
+  int shown = n > limit ? (int)limit : n;
+  for (int i = 0; i < shown; i++) cJSON_AddItemToArray(arr, srv_job_to_json(&items[i], 0));
+  if (n > limit) {
+    char cur[32];
+    snprintf(cur, sizeof cur, "c%llx", (unsigned long long)items[shown - 1].seq);
+    cJSON_AddStringToObject(o, "next_cursor", cur);
+  } else {
+    cJSON_AddNullToObject(o, "next_cursor");
+  }
+  for (int i = 0; i < n; i++) srv_job_free(&items[i]);
+  free(items);
+  return srv_reply_json(r, MHD_HTTP_OK, o);
+bad_cursor:
+  return srv_reply_problem(r, MHD_HTTP_BAD_REQUEST, "bad-request", "Bad cursor", NULL);
+}
+
+enum MHD_Result srv_h_job_get(srv_req *r) {
+  srv_job j;
+  enum MHD_Result ret;
+  if (load_job(r, &j, &ret) != 0) return ret;
+  ret = reply_job(r, MHD_HTTP_OK, &j, 0);
+  srv_job_free(&j);
+  return ret;
+}
+
+enum MHD_Result srv_h_job_delete(srv_req *r) {
+  srv_job j;
+  enum MHD_Result ret;
+  if (load_job(r, &j, &ret) != 0) return ret;
+  pthread_mutex_lock(&g_srv.lock);
+  srv_job cur;
+  int rc = srv_store_get(j.id, &cur);
+  int ok = rc == 0 && srv_is_terminal(cur.state);
+  if (ok) srv_store_delete(j.id);
+  pthread_mutex_unlock(&g_srv.lock);
+  if (rc == 0 && !ok) {
+    char d[96];
+    snprintf(d, sizeof d, "the job is %s; cancel it first", cur.state);
+    srv_job_free(&cur);
+    srv_job_free(&j);
+    return srv_reply_problem(r, MHD_HTTP_CONFLICT, "conflict-state", "Job not finished", d);
+  }
+  srv_job_free(&cur);
+  char dir[4400];
+  srv_job_dir(j.id, dir, sizeof dir);
+  srv_rmtree(dir);
+  char data[96];
+  snprintf(data, sizeof data, "{\"job\":\"%s\"}", j.id);
+  srv_event_publish(j.id, "deleted", data);
+  srv_job_free(&j);
+  struct MHD_Response *resp = MHD_create_response_from_buffer(0, (void *)"", MHD_RESPMEM_PERSISTENT);
+  return srv_queue(r, MHD_HTTP_NO_CONTENT, resp);
+}
+
+enum MHD_Result srv_h_job_cancel(srv_req *r) {
+  srv_job j;
+  enum MHD_Result ret;
+  if (load_job(r, &j, &ret) != 0) return ret;
+  int was_running = 0;
+  srv_queue_cancel(j.id, &was_running);
+  srv_job_free(&j);
+  pthread_mutex_lock(&g_srv.lock);
+  int rc = srv_store_get(r->params[0], &j);
+  pthread_mutex_unlock(&g_srv.lock);
+  if (rc != 0) return srv_reply_problem(r, MHD_HTTP_NOT_FOUND, "not-found", "No such job", NULL);
+  ret = reply_job(r, was_running ? MHD_HTTP_ACCEPTED : MHD_HTTP_OK, &j, 0);
+  srv_job_free(&j);
+  return ret;
+}
+
+enum MHD_Result srv_h_job_resume(srv_req *r) {
+  srv_job j;
+  enum MHD_Result ret;
+  if (load_job(r, &j, &ret) != 0) return ret;
+  int64_t steps = -1;
+  if (r->body_len > 0) {
+    cJSON *b = parse_body(r, &ret);
+    if (!b) {
+      srv_job_free(&j);
+      return ret;
+    }
+    cJSON *it;
+    cJSON *errs = cJSON_CreateArray();
+    cJSON_ArrayForEach(it, b) {
+      if (strcmp(it->string, "steps") != 0) {
+        char p[160];
+        snprintf(p, sizeof p, "/%s", it->string);
+        add_error(errs, p, "unknown", "unknown key (only \"steps\" may be given)");
+      } else if (!cJSON_IsNumber(it) || it->valuedouble != (double)(int64_t)it->valuedouble ||
+                 it->valuedouble < 1 || it->valuedouble > 9e15) {
+        add_error(errs, "/steps", "type", "must be an integer >= 1");
+      } else {
+        steps = (int64_t)it->valuedouble;
+      }
+    }
+    cJSON_Delete(b);
+    if (cJSON_GetArraySize(errs) > 0) {
+      srv_job_free(&j);
+      return srv_reply_problem_errors(r, MHD_HTTP_UNPROCESSABLE_CONTENT, "bad resume request",
+                                      errs);
+    }
+    cJSON_Delete(errs);
+  }
+  if (!srv_is_terminal(j.state) || !srv_job_has_checkpoint(j.id)) {
+    char d[128];
+    snprintf(d, sizeof d, "%s", !srv_is_terminal(j.state) ? "the job has not finished"
+                                                          : "the job has no checkpoint");
+    srv_job_free(&j);
+    return srv_reply_problem(r, MHD_HTTP_CONFLICT, "conflict-state", "Cannot resume", d);
+  }
+  char *new_raw = NULL, *new_resolved = NULL;
+  if (steps > 0) {
+    cJSON *spec = cJSON_Parse(j.spec_raw);
+    if (!spec) {
+      srv_job_free(&j);
+      return srv_reply_problem(r, MHD_HTTP_INTERNAL_SERVER_ERROR, "internal", "Bad stored spec",
+                               NULL);
+    }
+    cJSON_DeleteItemFromObjectCaseSensitive(spec, "steps");
+    cJSON_AddNumberToObject(spec, "steps", (double)steps);
+    new_raw = srv_json_print(spec);
+    cJSON_Delete(spec);
+    char name[160];
+    if (validate_spec(r, new_raw, strlen(new_raw), &new_resolved, name, sizeof name, &ret) != 0) {
+      free(new_raw);
+      srv_job_free(&j);
+      return ret;
+    }
+    char path[4500];
+    srv_job_dir(j.id, path, sizeof path);
+    strncat(path, "/job.json", sizeof path - strlen(path) - 1);
+    srv_write_file_atomic(path, new_raw, strlen(new_raw), 0644);
+  }
+  pthread_mutex_lock(&g_srv.lock);
+  srv_job cur;
+  int rc = srv_store_get(j.id, &cur);
+  int ok = rc == 0 && srv_is_terminal(cur.state);
+  if (ok) {
+    snprintf(cur.state, sizeof cur.state, "queued");
+    cur.resume = 1;
+    free(cur.error);
+    cur.error = NULL;
+    cur.finished_at[0] = 0;
+    cur.has_exit = 0;
+    if (new_raw) {
+      free(cur.spec_raw);
+      cur.spec_raw = new_raw;
+      free(cur.spec_resolved);
+      cur.spec_resolved = new_resolved;
+      new_raw = new_resolved = NULL;
+    }
+    srv_store_update(&cur);
+  }
+  pthread_mutex_unlock(&g_srv.lock);
+  free(new_raw);
+  free(new_resolved);
+  srv_job_free(&j);
+  if (!ok) {
+    srv_job_free(&cur);
+    return srv_reply_problem(r, MHD_HTTP_CONFLICT, "conflict-state", "Cannot resume",
+                             "the job changed state");
+  }
+  srv_log("job %s re-queued to resume%s", cur.id, steps > 0 ? " with new steps" : "");
+  return reply_queued(r, &cur);
+}
+
+static int64_t last_event_id(srv_req *r) {
+  const char *h = srv_header(r, "Last-Event-ID");
+  int64_t v = 0;
+  if (h && srv_parse_int64(h, &v) == 0 && v > 0) return v;
+  return 0;
+}
+
+enum MHD_Result srv_h_job_events(srv_req *r) {
+  int64_t cur = srv_events_current();
+  srv_job j;
+  enum MHD_Result ret;
+  if (load_job(r, &j, &ret) != 0) return ret;
+  cJSON *o = cJSON_CreateObject();
+  cJSON_AddStringToObject(o, "job", j.id);
+  cJSON_AddStringToObject(o, "state", j.state);
+  add_str_or_null(o, "error", j.error);
+  char *initial = srv_json_print(o);
+  cJSON_Delete(o);
+  struct MHD_Response *resp = srv_sse_response(j.id, last_event_id(r), initial, cur);
+  free(initial);
+  srv_job_free(&j);
+  return srv_queue(r, MHD_HTTP_OK, resp);
+}
+
+enum MHD_Result srv_h_events(srv_req *r) {
+  int64_t cur = srv_events_current();
+  return srv_queue(r, MHD_HTTP_OK, srv_sse_response(NULL, last_event_id(r), NULL, cur));
+}

@@ -1,0 +1,149 @@
+/* spflowd: health, info, schema, examples, the browser session cookie and
+ * the static web page. */
+#define _DEFAULT_SOURCE
+#include <dirent.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "spflow/sp.h"
+#include "spflow/sp_spec.h"
+#include "srv.h"
+
+enum MHD_Result srv_h_health(srv_req *r) {
+  cJSON *o = cJSON_CreateObject();
+  cJSON_AddStringToObject(o, "status", atomic_load(&g_srv.shutting_down) ? "stopping" : "ok");
+  cJSON_AddStringToObject(o, "version", SP_VERSION_STRING);
+  return srv_reply_json(r, MHD_HTTP_OK, o);
+}
+
+enum MHD_Result srv_h_info(srv_req *r) {
+  const srv_config *c = &g_srv.cfg;
+  cJSON *o = cJSON_CreateObject();
+  cJSON_AddStringToObject(o, "version", SP_VERSION_STRING);
+  cJSON_AddStringToObject(o, "api", "v1");
+  cJSON *l = cJSON_AddObjectToObject(o, "limits");
+  cJSON_AddNumberToObject(l, "max_body", (double)c->max_body);
+  cJSON_AddNumberToObject(l, "header_memory", (double)c->header_memory);
+  cJSON_AddNumberToObject(l, "max_running", c->max_running);
+  cJSON_AddNumberToObject(l, "max_queued", c->max_queued);
+  cJSON_AddNumberToObject(l, "max_grid_points", (double)c->max_grid_points);
+  cJSON_AddNumberToObject(l, "max_particles", (double)c->max_particles);
+  cJSON_AddNumberToObject(l, "disk_quota_bytes", (double)c->disk_quota);
+  cJSON_AddNumberToObject(l, "connection_timeout_s", c->conn_timeout_s);
+  cJSON_AddNumberToObject(l, "connection_limit", c->conn_limit);
+  cJSON_AddNumberToObject(l, "per_ip_connection_limit", c->per_ip_limit);
+  cJSON_AddNumberToObject(l, "heartbeat_s", c->heartbeat_s);
+  cJSON_AddNumberToObject(l, "cancel_grace_s", c->cancel_grace_s);
+  cJSON *f = cJSON_AddObjectToObject(o, "features");
+  cJSON_AddBoolToObject(f, "hdf5", 1);
+  cJSON_AddBoolToObject(f, "vtk", 1);
+  cJSON_AddNumberToObject(f, "mpi_ranks", 1);
+  cJSON_AddBoolToObject(f, "sse", 1);
+  cJSON_AddBoolToObject(f, "tls", 0);
+  cJSON *q = cJSON_AddObjectToObject(o, "queue");
+  pthread_mutex_lock(&g_srv.lock);
+  cJSON_AddNumberToObject(q, "queued", srv_store_count_state("queued"));
+  cJSON_AddNumberToObject(q, "running", g_srv.nrunning);
+  pthread_mutex_unlock(&g_srv.lock);
+  return srv_reply_json(r, MHD_HTTP_OK, o);
+}
+
+enum MHD_Result srv_h_schema(srv_req *r) {
+  char *s = sp_spec_schema();
+  if (!s)
+    return srv_reply_problem(r, MHD_HTTP_INTERNAL_SERVER_ERROR, "internal", "No schema", NULL);
+  struct MHD_Response *resp = MHD_create_response_from_buffer(strlen(s), s, MHD_RESPMEM_MUST_FREE);
+  MHD_add_response_header(resp, "Content-Type", "application/schema+json");
+  return srv_queue(r, MHD_HTTP_OK, resp);
+}
+
+static int cmp_str(const void *a, const void *b) {
+  return strcmp(*(char *const *)a, *(char *const *)b);
+}
+
+enum MHD_Result srv_h_examples(srv_req *r) {
+  cJSON *arr = cJSON_CreateArray();
+  DIR *d = opendir(g_srv.cfg.examples_dir);
+  char *names[256];
+  int n = 0;
+  struct dirent *e;
+  while (d && (e = readdir(d)) && n < 256)
+    if (e->d_name[0] != '.') names[n++] = strdup(e->d_name);
+  if (d) closedir(d);
+  qsort(names, (size_t)n, sizeof names[0], cmp_str);
+  for (int i = 0; i < n; i++) {
+    char rel[600];
+    snprintf(rel, sizeof rel, "%s/spec.json", names[i]);
+    struct stat st;
+    int fd = srv_open_beneath(g_srv.cfg.examples_dir, rel, &st);
+    if (fd >= 0) {
+      close(fd);
+      char path[4800];
+      snprintf(path, sizeof path, "%s/%s", g_srv.cfg.examples_dir, rel);
+      char *text = srv_read_file(path, 1 << 20, NULL);
+      cJSON *spec = text ? cJSON_Parse(text) : NULL;
+      free(text);
+      if (spec) {
+        cJSON *x = cJSON_CreateObject();
+        cJSON_AddStringToObject(x, "name", names[i]);
+        cJSON_AddItemToObject(x, "spec", spec);
+        cJSON_AddItemToArray(arr, x);
+      }
+    }
+    free(names[i]);
+  }
+  return srv_reply_json(r, MHD_HTTP_OK, arr);
+}
+
+static enum MHD_Result session_reply(srv_req *r, const char *cookie) {
+  struct MHD_Response *resp = MHD_create_response_from_buffer(0, (void *)"", MHD_RESPMEM_PERSISTENT);
+  MHD_add_response_header(resp, "Set-Cookie", cookie);
+  return srv_queue(r, MHD_HTTP_NO_CONTENT, resp);
+}
+
+enum MHD_Result srv_h_session_post(srv_req *r) {
+  /* only the bearer header may open a session (not the cookie itself) */
+  if (!srv_header(r, "Authorization"))
+    return srv_reply_problem(r, MHD_HTTP_UNAUTHORIZED, "unauthorized", "Unauthorized",
+                             "POST /session needs the bearer token");
+  char c[160];
+  snprintf(c, sizeof c, "spflow_session=%s; HttpOnly; SameSite=Strict; Path=/",
+           g_srv.session_value);
+  return session_reply(r, c);
+}
+
+enum MHD_Result srv_h_session_delete(srv_req *r) {
+  return session_reply(r, "spflow_session=; HttpOnly; SameSite=Strict; Path=/; Max-Age=0");
+}
+
+enum MHD_Result srv_h_static(srv_req *r) {
+  char rel[600];
+  if (r->nparams == 0) {
+    snprintf(rel, sizeof rel, "index.html");
+  } else {
+    const char *p = r->params[0];
+    if (!strncmp(p, "ui/", 3)) p += 3;
+    else if (!strcmp(p, "ui")) p = "index.html";
+    snprintf(rel, sizeof rel, "%s", p);
+  }
+  struct stat st;
+  int fd = srv_open_beneath(g_srv.cfg.web_dir, rel, &st);
+  if (fd < 0) return srv_reply_problem(r, MHD_HTTP_NOT_FOUND, "not-found", "Not found", NULL);
+  struct MHD_Response *resp;
+  if (st.st_size == 0) {
+    close(fd);
+    resp = MHD_create_response_from_buffer(0, (void *)"", MHD_RESPMEM_PERSISTENT);
+  } else {
+    resp = MHD_create_response_from_fd64((uint64_t)st.st_size, fd);
+    if (!resp) {
+      close(fd);
+      return MHD_NO;
+    }
+  }
+  MHD_add_response_header(resp, "Content-Type", srv_media_type(rel));
+  MHD_add_response_header(resp, "Cache-Control", "no-cache");
+  return srv_queue(r, MHD_HTTP_OK, resp);
+}

@@ -1,0 +1,269 @@
+/* spflowd: internal interfaces shared by the daemon's modules.
+ *
+ *   main.c        flags, start-up, signals, shutdown
+ *   http.c        libmicrohttpd, the route table, auth, request bodies
+ *   routes_*.c    the handlers
+ *   store.c       SQLite job records and file manifests
+ *   jobqueue.c    scheduler, engine children, NDJSON progress, quota
+ *   events.c      the numbered event ring and SSE streams
+ *   slice.c       HDF5 reads for /slice and /particles
+ *   jsonutil.c    small cJSON, time, hashing and file helpers
+ *
+ * Locking: one mutex (srv.lock) protects the store and the in-memory job
+ * table; the event ring has its own mutex + condvar; HDF5 calls take
+ * slice.c's mutex.  No lock is held while calling into MHD or waiting on a
+ * child process.
+ */
+#ifndef SPFLOWD_SRV_H
+#define SPFLOWD_SRV_H
+
+#include <pthread.h>
+#include <stdatomic.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <sys/types.h>
+
+#include <cjson/cJSON.h>
+#include <microhttpd.h>
+
+#define SRV_ID_LEN 26 /* ULID text */
+
+/* ---- configuration (flags) ---------------------------------------------- */
+typedef struct srv_config {
+  char listen_host[64];
+  int listen_port;
+  char data_dir[4096];
+  char token_file[4096];
+  char engine[4096];
+  char examples_dir[4096];
+  char web_dir[4096];
+  int max_running;
+  int max_queued;
+  size_t max_body;
+  size_t header_memory;
+  unsigned conn_timeout_s;
+  unsigned conn_limit;
+  unsigned per_ip_limit;
+  int64_t max_grid_points;
+  int64_t max_particles;
+  int64_t disk_quota; /* bytes per job directory; 0 = unlimited */
+  double heartbeat_s;
+  double cancel_grace_s;
+  double quota_check_s;
+  int threads;        /* --threads passed to the engine; 0 = not passed */
+} srv_config;
+
+/* ---- the in-memory view of a running engine ---------------------------- */
+typedef struct srv_run {
+  char id[SRV_ID_LEN + 1];
+  pid_t pid;
+  int pipe_fd;
+  int cancel_requested;
+  int quota_exceeded;
+  double kill_deadline; /* monotonic s; 0 = none */
+  int done_seen;
+  char done_state[16];
+  char done_error[512];
+  char *progress_json; /* latest progress object text (malloc), or NULL */
+  int64_t last_step;
+  pthread_t thread;
+  struct srv_run *next;
+} srv_run;
+
+typedef struct srv {
+  srv_config cfg;
+  char token[128];
+  char session_value[65]; /* hex sha256 derived from the token */
+  void *db;               /* sqlite3* */
+  pthread_mutex_t lock;   /* store + runs list */
+  pthread_cond_t sched_cv;
+  srv_run *runs;
+  int nrunning;
+  atomic_int shutting_down;
+  struct MHD_Daemon *mhd;
+  pthread_t sched_thread;
+  char jobs_dir[4200];
+  double start_time;
+} srv;
+
+extern srv g_srv;
+
+/* ---- jsonutil.c ---------------------------------------------------------- */
+double srv_now_mono(void);
+void srv_now_iso(char out[32]);
+void srv_new_id(char out[SRV_ID_LEN + 1]);
+int srv_valid_id(const char *s);
+int srv_random_bytes(void *buf, size_t n);
+void srv_sha256_hex(const void *data, size_t n, char out[65]);
+int srv_sha256_file(const char *path, char out[65], int64_t *size);
+char *srv_read_file(const char *path, size_t max, size_t *len); /* malloc'ed, NUL-terminated */
+int srv_write_file_atomic(const char *path, const char *data, size_t len, int mode);
+int srv_mkdirs(const char *path, int mode);
+int srv_rmtree(const char *path);
+int64_t srv_dir_size(const char *path);
+int srv_ct_equal(const char *a, const char *b); /* constant-time for equal lengths */
+char *srv_json_print(const cJSON *j);           /* unformatted, malloc'ed */
+void srv_log(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+const char *srv_media_type(const char *name);
+int srv_parse_int64(const char *s, int64_t *out); /* strict decimal */
+struct stat;
+int srv_open_beneath(const char *root, const char *rel, struct stat *st);
+
+/* ---- store.c ----------------------------------------------------------------- */
+typedef struct srv_job {
+  int64_t seq;
+  char id[SRV_ID_LEN + 1];
+  char state[16];
+  int priority;
+  int attempt;
+  int resume; /* next run resumes from checkpoint.h5 */
+  int64_t pid;
+  int64_t pid_start; /* /proc/<pid>/stat starttime */
+  int has_exit;
+  int exit_code;
+  char name[160];
+  char created_at[32], started_at[32], finished_at[32], updated_at[32];
+  char *error;         /* malloc'ed or NULL */
+  char *spec_raw;      /* malloc'ed */
+  char *spec_resolved; /* malloc'ed or NULL */
+  char *progress;      /* malloc'ed JSON or NULL */
+  char *idem_key;
+  char idem_hash[65];
+} srv_job;
+
+void srv_job_free(srv_job *j);
+int srv_store_open(const char *path);
+void srv_store_close(void);
+/* All store calls expect g_srv.lock held. */
+int srv_store_insert(const srv_job *j);
+int srv_store_get(const char *id, srv_job *out); /* 0 found, 1 not found, <0 error */
+int srv_store_find_idem(const char *key, srv_job *out);
+int srv_store_set_state(const char *id, const char *state, const char *error);
+int srv_store_update(const srv_job *j); /* writes every mutable column */
+int srv_store_set_progress(const char *id, const char *progress_json);
+int srv_store_delete(const char *id);
+int srv_store_count_state(const char *state);
+/* Next queued job: priority DESC, seq ASC.  0 found, 1 none. */
+int srv_store_next_queued(srv_job *out);
+/* List newest first; states: NULL or array of n names; before_seq: 0 = none. */
+int srv_store_list(const char *const *states, int nstates, int64_t before_seq, int limit,
+                   srv_job **items, int *count);
+/* Ids of jobs in a state (malloc'ed array of ids). */
+int srv_store_ids_in_state(const char *state, char (**ids)[SRV_ID_LEN + 1], int *count);
+
+typedef struct srv_file {
+  char name[256];
+  int64_t size;
+  char sha256[65];
+  char media_type[64];
+  int64_t step; /* -1 = none */
+} srv_file;
+int srv_store_put_file(const char *id, const srv_file *f);
+int srv_store_get_file(const char *id, const char *name, srv_file *out); /* 0 found, 1 not */
+int srv_store_list_files(const char *id, srv_file **items, int *count);
+int srv_store_clear_files(const char *id);
+
+/* ---- jobqueue.c ------------------------------------------------------------- */
+int srv_queue_start(void);
+void srv_queue_stop(void);                 /* SIGTERM engines, wait, join */
+void srv_queue_recover(void);              /* at start, before the scheduler runs */
+void srv_queue_kick(void);                 /* wake the scheduler */
+int srv_queue_cancel(const char *id, int *was_running); /* 0 ok, 1 not found */
+char *srv_queue_progress(const char *id);  /* live progress JSON (malloc) or NULL */
+void srv_job_dir(const char *id, char *out, size_t n);
+int srv_job_has_checkpoint(const char *id);
+int srv_is_terminal(const char *state);
+void srv_manifest_scan(const char *id, int final);
+
+/* ---- events.c ----------------------------------------------------------------- */
+void srv_events_init(void);
+void srv_events_shutdown(void); /* wakes every stream; they end */
+/* Publish an event; data is a JSON object text.  Returns the event id. */
+int64_t srv_event_publish(const char *job, const char *type, const char *data);
+void srv_event_state(const char *job, const char *state, const char *error);
+/* Id of the latest event (take it before reading the state a stream starts
+ * from, so nothing published in between is missed). */
+int64_t srv_events_current(void);
+/* An SSE response for one job (job != NULL) or all jobs: replays after
+ * last_id (> 0) or starts after cur_id with `initial` (a state event's data)
+ * as its first event. */
+struct MHD_Response *srv_sse_response(const char *job, int64_t last_id, const char *initial,
+                                      int64_t cur_id);
+
+/* ---- http.c --------------------------------------------------------------------- */
+typedef struct srv_req {
+  struct MHD_Connection *conn;
+  const char *method;
+  const char *url;
+  char request_id[17];
+  char *body;
+  size_t body_len;
+  size_t body_cap;
+  int too_large;
+  int route;              /* index into the route table, -1 none */
+  char params[4][512];    /* {x} captures in order */
+  int nparams;
+  int head;               /* HEAD request */
+  int replied;            /* a response was queued */
+} srv_req;
+
+typedef enum MHD_Result (*srv_handler)(srv_req *r);
+
+int srv_http_start(void);
+void srv_http_quiesce(void);
+void srv_http_stop(void);
+int srv_http_port(void);
+
+/* Response helpers; each queues the response and returns MHD's result. */
+enum MHD_Result srv_reply_json(srv_req *r, unsigned status, cJSON *body); /* consumes body */
+enum MHD_Result srv_reply_text(srv_req *r, unsigned status, const char *ctype, const char *text,
+                               size_t len);
+enum MHD_Result srv_reply_problem(srv_req *r, unsigned status, const char *type,
+                                  const char *title, const char *detail);
+enum MHD_Result srv_reply_problem_errors(srv_req *r, unsigned status, const char *detail,
+                                         cJSON *errors); /* consumes errors */
+enum MHD_Result srv_queue(srv_req *r, unsigned status, struct MHD_Response *resp);
+const char *srv_arg(srv_req *r, const char *name);
+const char *srv_header(srv_req *r, const char *name);
+
+/* ---- routes ------------------------------------------------------------------------ */
+enum MHD_Result srv_h_health(srv_req *r);
+enum MHD_Result srv_h_info(srv_req *r);
+enum MHD_Result srv_h_schema(srv_req *r);
+enum MHD_Result srv_h_examples(srv_req *r);
+enum MHD_Result srv_h_session_post(srv_req *r);
+enum MHD_Result srv_h_session_delete(srv_req *r);
+enum MHD_Result srv_h_static(srv_req *r);
+enum MHD_Result srv_h_jobs_post(srv_req *r);
+enum MHD_Result srv_h_jobs_list(srv_req *r);
+enum MHD_Result srv_h_job_get(srv_req *r);
+enum MHD_Result srv_h_job_delete(srv_req *r);
+enum MHD_Result srv_h_job_cancel(srv_req *r);
+enum MHD_Result srv_h_job_resume(srv_req *r);
+enum MHD_Result srv_h_job_events(srv_req *r);
+enum MHD_Result srv_h_events(srv_req *r);
+enum MHD_Result srv_h_job_observables(srv_req *r);
+enum MHD_Result srv_h_job_log(srv_req *r);
+enum MHD_Result srv_h_job_files(srv_req *r);
+enum MHD_Result srv_h_job_file(srv_req *r);
+enum MHD_Result srv_h_job_slice(srv_req *r);
+enum MHD_Result srv_h_job_particles(srv_req *r);
+
+/* Job -> JSON (full: with spec). Expects no lock held; reads live progress. */
+cJSON *srv_job_to_json(const srv_job *j, int full);
+
+/* ---- slice.c ------------------------------------------------------------------------ */
+typedef struct srv_slice {
+  float *data;
+  int rows, cols;
+  int64_t step;
+  double time;
+  float min, max;
+} srv_slice;
+/* 0 ok; otherwise an HTTP status with msg filled. */
+int srv_slice_read(const char *h5path, const char *field, int component, char axis, int64_t index,
+                   int64_t step, int has_step, srv_slice *out, char *msg, size_t msgn);
+int srv_particles_read(const char *h5path, int64_t step, int has_step, cJSON **out, char *msg,
+                       size_t msgn);
+
+#endif

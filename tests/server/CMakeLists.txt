@@ -1,0 +1,27 @@
+# spflowd tests: a python3 driver (stdlib only) starts the daemon on
+# 127.0.0.1 port 0 with a temporary data dir for each test.  Most tests use
+# the fake engine (fake_engine.py, the NDJSON contract of `spflow run`);
+# real_engine runs the real `spflow` and is skipped (77) while that is a stub.
+find_package(Python3 COMPONENTS Interpreter)
+if(NOT Python3_FOUND OR NOT TARGET spflowd)
+  return()
+endif()
+
+add_executable(spflowd_mkh5 mkh5.c)
+target_include_directories(spflowd_mkh5 PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
+target_compile_definitions(spflowd_mkh5 PRIVATE ${HDF5_C_DEFINITIONS} ${HDF5_DEFINITIONS})
+target_link_libraries(spflowd_mkh5 PRIVATE ${HDF5_C_LIBRARIES} ${HDF5_LIBRARIES})
+
+set(SP_SERVER_TESTS basic errors session cancel resume sse kill9 crash quota traversal
+    concurrent slice shutdown queue_limits examples client real_engine)
+foreach(t ${SP_SERVER_TESTS})
+  add_test(NAME server.${t}
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_server.py ${t})
+  set(timeout 90)
+  if(t STREQUAL "concurrent" OR t STREQUAL "real_engine")
+    set(timeout 180)
+  endif()
+  set_tests_properties(server.${t} PROPERTIES TIMEOUT ${timeout} LABELS server
+    SKIP_RETURN_CODE 77
+    ENVIRONMENT "SPFLOWD=$<TARGET_FILE:spflowd>;SPFLOW=$<TARGET_FILE:spflow>;FAKE_ENGINE=${CMAKE_CURRENT_SOURCE_DIR}/fake_engine.py;MKH5=$<TARGET_FILE:spflowd_mkh5>")
+endforeach()
