@@ -942,7 +942,14 @@ static int sp__h5_load_frames(sp_h5_result *r, sp_error *err) {
     char gname[40];
     snprintf(gname, sizeof gname, "step_%08lld", (long long)st[i]);
     if ((sg = H5Gopen2(fg, gname, H5P_DEFAULT)) < 0) goto h5err;
-    if (H5Literate(sg, H5_INDEX_NAME, H5_ITER_INC, NULL, sp__collect_cb, &nm) < 0) {
+    /* creation order (tracked by sp__h5_write_fields); name order for a
+     * group written without it */
+    hid_t gcpl = H5Gget_create_plist(sg);
+    unsigned crt = 0;
+    if (gcpl >= 0) H5Pget_link_creation_order(gcpl, &crt);
+    sp__h5_close(&gcpl);
+    H5_index_t by = (crt & H5P_CRT_ORDER_INDEXED) ? H5_INDEX_CRT_ORDER : H5_INDEX_NAME;
+    if (H5Literate(sg, by, H5_ITER_INC, NULL, sp__collect_cb, &nm) < 0) {
       e = nm.oom ? -2 : -1;
       goto fail;
     }
@@ -1124,7 +1131,7 @@ sp_h5_result *sp__h5_result_open(const char *dir, const sp_io_grid *g, int64_t n
  * an earlier failure), its datasets, then the index entry. */
 static int sp__h5_write_fields(sp_h5_result *r, int64_t step, double time,
                                const sp_io_field *fields, int nfields, sp_error *err) {
-  hid_t fg = -1, sg = -1, s = -1, d = -1;
+  hid_t fg = -1, sg = -1, s = -1, d = -1, gcpl = -1;
   int rc = SP_EHDF5;
   char gname[40];
   sp__fmeta *meta = sp__calloc((size_t)nfields, sizeof *meta);
@@ -1133,9 +1140,13 @@ static int sp__h5_write_fields(sp_h5_result *r, int64_t step, double time,
     return sp__seterr(err, SP_ENOMEM, "", "out of memory writing %s", r->h5path);
   }
   snprintf(gname, sizeof gname, "step_%08lld", (long long)step);
+  /* track creation order, so a resumed run lists the fields of the kept
+   * frames in their original order (result.xmf comes out identical) */
   if ((fg = H5Gopen2(r->file, "fields", H5P_DEFAULT)) < 0 ||
       (H5Lexists(fg, gname, H5P_DEFAULT) > 0 && H5Ldelete(fg, gname, H5P_DEFAULT) < 0) ||
-      (sg = H5Gcreate2(fg, gname, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT)) < 0 ||
+      (gcpl = H5Pcreate(H5P_GROUP_CREATE)) < 0 ||
+      H5Pset_link_creation_order(gcpl, H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED) < 0 ||
+      (sg = H5Gcreate2(fg, gname, H5P_DEFAULT, gcpl, H5P_DEFAULT)) < 0 ||
       sp__h5_attr_num(sg, "step", H5T_STD_I64LE, H5T_NATIVE_INT64, 0, &step) < 0 ||
       sp__h5_attr_num(sg, "time", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 0, &time) < 0) {
     rc = sp__h5_fail(err, SP_EHDF5, "cannot create /fields/%s in %s", gname, r->h5path);
@@ -1170,6 +1181,7 @@ static int sp__h5_write_fields(sp_h5_result *r, int64_t step, double time,
   rc = SP_OK;
 done:
   sp__free(meta);
+  sp__h5_close(&gcpl);
   sp__h5_close(&d);
   sp__h5_close(&s);
   sp__h5_close(&sg);

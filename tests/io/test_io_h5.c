@@ -462,6 +462,16 @@ SP_TEST(resume_truncation) {
   for (int fr = 0; fr < 4; fr++)
     if (check_fields(f, fr)) return 1;
   H5Fclose(f);
+  /* the sidecar equals that of a run that was never interrupted */
+  char dir2[600], xmf2[700];
+  snprintf(dir2, sizeof dir2, "%s/straight", dir);
+  ASSERT(mkdir(dir2, 0755) == 0);
+  if (write_run(dir2, 4, NP)) return 1;
+  snprintf(xmf2, sizeof xmf2, "%s/result.xmf", dir2);
+  char *x1 = io_slurp(xmf, NULL), *x2 = io_slurp(xmf2, NULL);
+  ASSERT(x1 && x2 && strcmp(x1, x2) == 0);
+  free(x1);
+  free(x2);
   io_rmdir(dir);
   return 0;
 }
