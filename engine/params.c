@@ -614,6 +614,25 @@ __attribute__((format(printf, 3, 4))) static void perr(sp__pctx *c, const char *
   if (sp__spec_error_add(c->errs, c->ptr, rule, "%s", msg) != SP_OK) c->oom = 1;
 }
 
+/* Copy at most max bytes of src for a message: control characters, quotes
+ * and backslashes become '?', a cut never splits a UTF-8 sequence, and a
+ * cut text ends in "...". */
+static void safe_text(char *dst, size_t n, const char *src, size_t max) {
+  size_t len = strlen(src), k = 0;
+  if (max + 4 > n) max = n > 4 ? n - 4 : 0;
+  size_t take = len < max ? len : max;
+  while (take < len && take > 0 && ((unsigned char)src[take] & 0xC0) == 0x80) take--;
+  for (size_t i = 0; i < take; i++) {
+    unsigned char ch = (unsigned char)src[i];
+    dst[k++] = (ch < 0x20 || ch == '"' || ch == '\\' || ch == 0x7f) ? '?' : (char)ch;
+  }
+  if (take < len) {
+    memcpy(dst + k, "...", 3);
+    k += 3;
+  }
+  dst[k] = '\0';
+}
+
 /* Short text of a received JSON value for messages. */
 static void describe(const cJSON *v, char *buf, size_t n) {
   if (cJSON_IsNumber(v)) {
@@ -622,18 +641,9 @@ static void describe(const cJSON *v, char *buf, size_t n) {
     else
       sp__fmt_double(v->valuedouble, buf, n);
   } else if (cJSON_IsString(v)) {
-    size_t len = strlen(v->valuestring), k = 0;
-    buf[k++] = '"';
-    for (size_t i = 0; i < len && k + 5 < n && i < 48; i++) {
-      unsigned char ch = (unsigned char)v->valuestring[i];
-      buf[k++] = (ch < 0x20 || ch == '"' || ch == '\\') ? '?' : (char)ch;
-    }
-    if (len > 48 && k + 5 < n) {
-      memcpy(buf + k, "...", 3);
-      k += 3;
-    }
-    buf[k++] = '"';
-    buf[k] = '\0';
+    char t[64];
+    safe_text(t, sizeof t, v->valuestring, 48);
+    snprintf(buf, n, "\"%s\"", t);
   } else if (cJSON_IsBool(v)) {
     snprintf(buf, n, "%s", cJSON_IsTrue(v) ? "true" : "false");
   } else if (cJSON_IsNull(v)) {
@@ -940,7 +950,9 @@ static int parse_object(sp__pctx *c, const sp__field *tab, const cJSON *obj, cha
         if (w < 0) break;
         k += (size_t)w;
       }
-      perr(c, "unknown", "unknown key \"%s\" (allowed: %s)", key, allowed);
+      char k64[80];
+      safe_text(k64, sizeof k64, key, 64);
+      perr(c, "unknown", "unknown key \"%s\" (allowed: %s)", k64, allowed);
       anybad = 1;
     } else if (items[i]) {
       perr(c, "duplicate", "duplicate key \"%s\" (each key may appear once)", key);
@@ -1010,8 +1022,10 @@ static void parse_error(sp__pctx *c, const char *json, size_t len, size_t off, c
   line_col(json, off, &line, &col);
   char near[40];
   size_t k = 0;
-  for (size_t i = off; i < len && k < 24; i++)
-    near[k++] = (json[i] < 0x20 || json[i] == '"' || json[i] == '\\') ? ' ' : json[i];
+  for (size_t i = off; i < len && k < 24; i++) {
+    const unsigned char ch = (unsigned char)json[i];
+    near[k++] = (ch < 0x20 || ch >= 0x7f || ch == '"' || ch == '\\') ? ' ' : (char)ch;
+  }
   near[k] = '\0';
   const char *hint = "";
   const char *at = json + off;
@@ -1021,6 +1035,99 @@ static void parse_error(sp__pctx *c, const char *json, size_t len, size_t off, c
     hint = "; NaN and Infinity are not numbers in JSON, and non-finite values are not allowed";
   perr(c, "parse", "%s at byte %zu (line %d, column %d)%s%s%s%s", what, off, line, col,
        k ? ", near \"" : "", near, k ? "\"" : "", hint);
+}
+
+/* Length of the valid UTF-8 sequence at s (max n bytes), 0 if invalid
+ * (overlong forms, surrogates and code points above U+10FFFF included). */
+static size_t utf8_len(const unsigned char *s, size_t n) {
+  unsigned c = s[0];
+  if (c < 0x80) return 1;
+  size_t k = c >= 0xF0 ? 4 : c >= 0xE0 ? 3 : c >= 0xC2 ? 2 : 0;
+  if (k == 0 || c > 0xF4 || k > n) return 0;
+  for (size_t i = 1; i < k; i++)
+    if ((s[i] & 0xC0) != 0x80) return 0;
+  if (c == 0xE0 && s[1] < 0xA0) return 0; /* overlong */
+  if (c == 0xED && s[1] >= 0xA0) return 0; /* surrogate */
+  if (c == 0xF0 && s[1] < 0x90) return 0; /* overlong */
+  if (c == 0xF4 && s[1] >= 0x90) return 0; /* > U+10FFFF */
+  return k;
+}
+
+static int is_digit(char c) { return c >= '0' && c <= '9'; }
+
+/* What cJSON lets through but RFC 8259 does not: numbers such as 01, 1.
+ * or 1.e5, raw control characters inside strings, whitespace other than
+ * space, tab, CR and LF, and invalid UTF-8.  Run on a text cJSON accepted.
+ * Returns 0, or 1 with *off and *what describing the first problem. */
+static int strict_scan(const char *s, size_t len, size_t *off, const char **what) {
+  size_t i = 0;
+  while (i < len) {
+    const unsigned char c = (unsigned char)s[i];
+    if (c >= 0x80) {
+      size_t k = utf8_len((const unsigned char *)s + i, len - i);
+      if (!k) {
+        *off = i, *what = "invalid UTF-8";
+        return 1;
+      }
+      i += k;
+    } else if (c == '"') {
+      for (i++; i < len && s[i] != '"'; i++) {
+        if ((unsigned char)s[i] < 0x20) {
+          *off = i, *what = "invalid JSON: control character in a string (escape it)";
+          return 1;
+        }
+        if ((unsigned char)s[i] >= 0x80) {
+          size_t k = utf8_len((const unsigned char *)s + i, len - i);
+          if (!k) {
+            *off = i, *what = "invalid UTF-8";
+            return 1;
+          }
+          i += k - 1;
+        } else if (s[i] == '\\') {
+          i++;
+        }
+      }
+      i++;
+    } else if (c == '-' || is_digit((char)c)) {
+      const size_t start = i;
+      if (s[i] == '-') i++;
+      if (i < len && s[i] == '0') {
+        i++;
+      } else if (i < len && is_digit(s[i])) {
+        while (i < len && is_digit(s[i])) i++;
+      } else {
+        *off = start, *what = "invalid JSON number: a digit must follow '-'";
+        return 1;
+      }
+      if (i < len && is_digit(s[i])) {
+        *off = start, *what = "invalid JSON number: leading zero";
+        return 1;
+      }
+      if (i < len && s[i] == '.') {
+        i++;
+        if (!(i < len && is_digit(s[i]))) {
+          *off = start, *what = "invalid JSON number: a digit must follow '.'";
+          return 1;
+        }
+        while (i < len && is_digit(s[i])) i++;
+      }
+      if (i < len && (s[i] == 'e' || s[i] == 'E')) {
+        i++;
+        if (i < len && (s[i] == '+' || s[i] == '-')) i++;
+        if (!(i < len && is_digit(s[i]))) {
+          *off = start, *what = "invalid JSON number: a digit must follow the exponent";
+          return 1;
+        }
+        while (i < len && is_digit(s[i])) i++;
+      }
+    } else if (c <= 0x20 && c != ' ' && c != '\t' && c != '\n' && c != '\r') {
+      *off = i, *what = "invalid JSON: control character outside a string";
+      return 1;
+    } else {
+      i++;
+    }
+  }
+  return 0;
 }
 
 int sp_spec_parse(const char *json, size_t len, sp_params *out, sp_spec_errors *errs) {
@@ -1051,6 +1158,13 @@ int sp_spec_parse(const char *json, size_t len, sp_params *out, sp_spec_errors *
     parse_error(&c, json, len, off, "invalid JSON: text after the document");
     goto done;
   }
+  size_t bad_off = 0;
+  const char *bad_what = NULL;
+  if (strict_scan(json, off, &bad_off, &bad_what)) {
+    cJSON_Delete(root);
+    parse_error(&c, json, len, bad_off, bad_what);
+    goto done;
+  }
   if (!cJSON_IsObject(root)) {
     char got[96];
     describe(root, got, sizeof got);
@@ -1071,11 +1185,11 @@ done:
     rc = SP_ENOMEM;
   else if (c.nerr == 0)
     rc = SP_OK;
-  if (rc == SP_OK) {
+  if (rc == SP_OK && out) {
     *out = p;
   } else {
     sp_params_free(&p);
-    *out = sp_params_default();
+    if (out) *out = sp_params_default();
   }
   return rc;
 }

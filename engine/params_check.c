@@ -403,14 +403,16 @@ static int check_user(const sp_params *p, sp__xctx *x) {
 int sp__params_cross_check(const sp_params *p, unsigned skip, sp_spec_errors *errs, int *nerr) {
   int dummy = 0;
   sp__xctx x = {errs, nerr ? nerr : &dummy, 0};
+  const int start = *x.nerr;
   const unsigned geo = SP__SEC_MODE | SP__SEC_MESH | SP__SEC_PARTICLES;
   if (!(skip & geo)) check_sizes(p, &x);
   if (!(skip & (SP__SEC_MODE | SP__SEC_OUTPUT | SP__SEC_PARTICLES))) check_mode_only(p, &x);
   if (!(skip & (geo | SP__SEC_ELECTROLYTE | SP__SEC_FLUID | SP__SEC_TIME)))
     check_electrolyte(p, &x);
-  /* Placement rules assume sizes are sane: run them only if those passed. */
-  int before = *x.nerr;
-  if (!(skip & geo) && before == 0) {
+  /* Placement rules assume sizes are sane: run them only if the rules
+   * above passed. */
+  const int failed = *x.nerr - start;
+  if (!(skip & geo) && failed == 0) {
     check_packing(p, &x);
     if (check_user(p, &x) != SP_OK) x.oom = 1;
   } else if (!(skip & geo) && p->particles.init.type == SP_INIT_USER && nspecies(p) > 0 &&

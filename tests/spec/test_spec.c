@@ -707,6 +707,20 @@ SP_TEST(impossible_configs) {
   EXPECT_EDIT_OK(BASE_P, "particles/species/0/count", "31");
   EXPECT_EDIT(BASE_P, "particles/species/0/count", "32", "/particles/init/type", "packing",
               "random placement infeasible");
+  /* an error in an unrelated section does not hide the placement rule */
+  EXPECT_EDIT2(BASE_P, "particles/species/0/count", "32", "output/formats", "[\"png\"]",
+               "/particles/init/type", "packing", NULL);
+  /* ... but one in the particles section does (no rule on half-parsed input) */
+  {
+    char *d = edit2(BASE_P, "particles/species/0/count", "32", "particles/xi", "\"1\"");
+    sp_spec_errors e = {0, 0, NULL};
+    sp_params p;
+    ASSERT_EQ_INT(sp_spec_parse(d, strlen(d), &p, &e), SP_EINVAL);
+    free(d);
+    ASSERT_EQ_INT(e.count, 1);
+    ASSERT_STR_EQ(e.items[0].pointer, "/particles/xi");
+    sp_spec_errors_free(&e);
+  }
   /* the job-spec example at phi 0.29 is fine as fcc but not as random */
   {
     char *d = edit(EXAMPLE, "particles/init/type", "\"random\"");
@@ -779,6 +793,24 @@ SP_TEST(malformed_json) {
   EXPECT_ERR("[1,2]", "", "type", "must be a JSON object");
   EXPECT_ERR("\"x\"", "", "type", NULL);
   EXPECT_ERR("{'mode': 'shear'}", "", "parse", "invalid JSON at byte");
+  /* what cJSON accepts but JSON does not */
+  EXPECT_ERR("{\"steps\": 01}", "", "parse", "leading zero at byte 10");
+  EXPECT_ERR("{\"steps\": 1.}", "", "parse", "digit must follow '.'");
+  EXPECT_ERR("{\"steps\": 1.e5}", "", "parse", "digit must follow '.'");
+  EXPECT_ERR("{\"steps\": -01.5}", "", "parse", "leading zero");
+  EXPECT_ERR("{\"name\": \"a\tb\"}", "", "parse", "control character in a string");
+  EXPECT_ERR("{\"steps\":\v1}", "", "parse", "control character outside a string");
+  EXPECT_ERR("{\"name\": \"\xc3\x28\"}", "", "parse", "invalid UTF-8 at byte 10");
+  EXPECT_ERR("{\"name\": \"\xed\xa0\x80\"}", "", "parse", "invalid UTF-8"); /* surrogate */
+  EXPECT_ERR("{\"name\": \"\xc0\xaf\"}", "", "parse", "invalid UTF-8");     /* overlong */
+  EXPECT_ERR("{\"\xff\": 1}", "", "parse", "invalid UTF-8");
+  /* valid UTF-8 (2, 3 and 4 byte sequences, escapes) and number forms pass */
+  EXPECT_OK("{\"mode\":\"navier_stokes\",\"mesh\":{\"n\":[32,32,32],\"dx\":0.5E+0},\"steps\":1,"
+            "\"name\":\"\xc3\xa9t\xc3\xa9 \xe2\x82\xac \xf0\x9f\x98\x80 \\u00e9\",\"seed\":0}",
+            NULL);
+  /* an unknown UTF-8 key is quoted whole in the message */
+  EXPECT_ERR("{\"mode\":\"navier_stokes\",\"mesh\":{\"n\":[32,32,32]},\"steps\":1,\"\xc3\xa9\":1}",
+             "/\xc3\xa9", "unknown", "unknown key \"\xc3\xa9\"");
   /* exactly one error for a malformed text */
   const char *doc = "{\"a\": tru}";
   sp_params p;
