@@ -24,7 +24,8 @@
  *     creator              @name "spflow"  @version SP_VERSION_STRING
  *   /particles/colloids    (only when the run has particles)
  *     box                  @dimension int32 = 3  @boundary string[3]
- *       edges              float64[3] = {Lx,Ly,Lz}
+ *                          ("periodic" x3; y is "none" in mode shear: walls)
+ *       edges              float64[3] = {Lx,Ly,Lz} = n dx
  *     position             step int64[NT], time float64[NT],
  *                          value float64[NT][N][3] (wrapped into the box)
  *     image                value int32[NT][N][3]
@@ -37,6 +38,15 @@
  * position's (H5MD 1.1 allows this for elements sampled together), so one
  * H5Dset_extent resizes them all and they can never disagree.  Values are
  * chunked one frame per chunk and grow along axis 0.
+ *
+ * Members of sp_io_particles left NULL are stored as zeros (orientation:
+ * the identity quaternion), so every frame has every element.
+ *
+ * Frames and resume: fields and particles keep separate, ascending series
+ * (a write may carry either).  Opening with resume_step >= 0 deletes the
+ * step groups and shrinks every series to the frames with step <=
+ * resume_step; a write at or before the last stored step does the same
+ * for steps >= its own first, so a re-run writes identical frames.
  *
  * Index order: the engine hands us float32 fields already in VTK order
  * (x fastest), which in C/HDF5 row-major terms is [nz][ny][nx]: data[k][j][i]
