@@ -4,4 +4,3 @@
 #include "cli.h"
 
 int sp_cli_run(int argc, char **argv) { (void)argc; (void)argv; fprintf(stderr, "not yet\n"); return 2; }
-int sp_cli_client(const char *cmd, int argc, char **argv) { (void)cmd; (void)argc; (void)argv; fprintf(stderr, "not yet\n"); return 2; }

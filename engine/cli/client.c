@@ -1,0 +1,518 @@
+/* spflow submit|status|watch|fetch: a thin client of spflowd (libcurl).
+ *
+ * curl is always enough (see the README); this is convenience.  The daemon
+ * address comes from --url or $SPFLOW_URL (default http://127.0.0.1:8080),
+ * the bearer token from --token, $SPFLOW_TOKEN, --token-file F, or
+ * --data DIR (DIR/token; default ./spflow-data/token).
+ *
+ *   spflow submit JOB.json [--priority N] [--dry-run] [--wait]   prints the job id
+ *   spflow status [ID] [--json]                                  one job or the list
+ *   spflow watch ID                                              live progress (SSE)
+ *   spflow fetch ID [NAME...] [-o DIR]                           download + verify sha256
+ *
+ * Exit status: 0 ok (watch: the job completed), 1 failure (watch: failed or
+ * cancelled), 2 usage or an invalid spec (the errors are listed).
+ */
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <time.h>
+
+#include <cjson/cJSON.h>
+#include <curl/curl.h>
+#include <openssl/evp.h>
+
+#include "cli.h"
+
+typedef struct client {
+  char url[1024];
+  char auth[300];
+} client;
+
+typedef struct buf {
+  char *data;
+  size_t len;
+} buf;
+
+static size_t buf_write(char *p, size_t size, size_t n, void *ud) {
+  buf *b = ud;
+  size_t k = size * n;
+  char *nd = realloc(b->data, b->len + k + 1);
+  if (!nd) return 0;
+  b->data = nd;
+  memcpy(b->data + b->len, p, k);
+  b->len += k;
+  b->data[b->len] = 0;
+  return k;
+}
+
+static char *read_text(const char *path, size_t *len) {
+  FILE *f = fopen(path, "rb");
+  if (!f) return NULL;
+  buf b = {NULL, 0};
+  char chunk[8192];
+  size_t k;
+  while ((k = fread(chunk, 1, sizeof chunk, f)) > 0) buf_write(chunk, 1, k, &b);
+  fclose(f);
+  if (!b.data) b.data = calloc(1, 1);
+  if (len) *len = b.len;
+  return b.data;
+}
+
+static int setup(client *c, int *argc, char **argv) {
+  const char *url = getenv("SPFLOW_URL");
+  const char *token = getenv("SPFLOW_TOKEN");
+  const char *token_file = NULL;
+  const char *data = NULL;
+  int out = 1;
+  for (int i = 1; i < *argc; i++) {
+    const char *a = argv[i];
+    if (i + 1 < *argc && !strcmp(a, "--url")) {
+      url = argv[++i];
+    } else if (i + 1 < *argc && !strcmp(a, "--token")) {
+      token = argv[++i];
+    } else if (i + 1 < *argc && !strcmp(a, "--token-file")) {
+      token_file = argv[++i];
+    } else if (i + 1 < *argc && !strcmp(a, "--data")) {
+      data = argv[++i];
+    } else {
+      argv[out++] = argv[i];
+    }
+  }
+  *argc = out;
+  snprintf(c->url, sizeof c->url, "%s", url && url[0] ? url : "http://127.0.0.1:8080");
+  size_t ul = strlen(c->url);
+  while (ul > 0 && c->url[ul - 1] == '/') c->url[--ul] = 0;
+  char path[4200];
+  char *tok = NULL;
+  if (token_file || !token || !token[0]) {
+    if (!token_file) {
+      snprintf(path, sizeof path, "%s/token", data ? data : "spflow-data");
+      token_file = path;
+    }
+    tok = read_text(token_file, NULL);
+    if (!tok && (token_file != path || data)) {
+      fprintf(stderr, "spflow: cannot read the token from %s: %s\n", token_file, strerror(errno));
+      return -1;
+    }
+  } else {
+    tok = strdup(token);
+  }
+  c->auth[0] = 0;
+  if (tok) {
+    size_t n = strlen(tok);
+    while (n > 0 && (tok[n - 1] == '\n' || tok[n - 1] == '\r' || tok[n - 1] == ' ')) tok[--n] = 0;
+    snprintf(c->auth, sizeof c->auth, "Authorization: Bearer %s", tok);
+    free(tok);
+  }
+  return 0;
+}
+
+/* One request; the body of the answer in *out.  Returns the HTTP status or
+ * -1 (transport error, printed). */
+static long request(const client *c, const char *method, const char *path, const char *body,
+                    size_t body_len, buf *out) {
+  CURL *h = curl_easy_init();
+  if (!h) return -1;
+  char url[2048];
+  snprintf(url, sizeof url, "%s%s", c->url, path);
+  struct curl_slist *hdr = NULL;
+  if (c->auth[0]) hdr = curl_slist_append(hdr, c->auth);
+  if (body) hdr = curl_slist_append(hdr, "Content-Type: application/json");
+  hdr = curl_slist_append(hdr, "Expect:");
+  curl_easy_setopt(h, CURLOPT_URL, url);
+  curl_easy_setopt(h, CURLOPT_HTTPHEADER, hdr);
+  curl_easy_setopt(h, CURLOPT_CUSTOMREQUEST, method);
+  curl_easy_setopt(h, CURLOPT_WRITEFUNCTION, buf_write);
+  curl_easy_setopt(h, CURLOPT_WRITEDATA, out);
+  curl_easy_setopt(h, CURLOPT_CONNECTTIMEOUT, 10L);
+  curl_easy_setopt(h, CURLOPT_TIMEOUT, 120L);
+  if (body) {
+    curl_easy_setopt(h, CURLOPT_POSTFIELDS, body);
+    curl_easy_setopt(h, CURLOPT_POSTFIELDSIZE, (long)body_len);
+  }
+  CURLcode rc = curl_easy_perform(h);
+  long status = -1;
+  if (rc == CURLE_OK)
+    curl_easy_getinfo(h, CURLINFO_RESPONSE_CODE, &status);
+  else
+    fprintf(stderr, "spflow: %s: %s\n", url, curl_easy_strerror(rc));
+  curl_slist_free_all(hdr);
+  curl_easy_cleanup(h);
+  if (!out->data) out->data = calloc(1, 1);
+  return status;
+}
+
+/* Print a problem+json answer: title, detail and every validation error. */
+static void print_problem(long status, const buf *b) {
+  cJSON *p = cJSON_Parse(b->data ? b->data : "");
+  cJSON *t = cJSON_GetObjectItemCaseSensitive(p, "title");
+  cJSON *d = cJSON_GetObjectItemCaseSensitive(p, "detail");
+  fprintf(stderr, "spflow: HTTP %ld%s%s%s%s\n", status, cJSON_IsString(t) ? ": " : "",
+          cJSON_IsString(t) ? t->valuestring : "", cJSON_IsString(d) ? " — " : "",
+          cJSON_IsString(d) ? d->valuestring : "");
+  cJSON *errs = cJSON_GetObjectItemCaseSensitive(p, "errors");
+  cJSON *e;
+  cJSON_ArrayForEach(e, errs) {
+    cJSON *ptr = cJSON_GetObjectItemCaseSensitive(e, "pointer");
+    cJSON *det = cJSON_GetObjectItemCaseSensitive(e, "detail");
+    fprintf(stderr, "  %s: %s\n", cJSON_IsString(ptr) && ptr->valuestring[0] ? ptr->valuestring : "/",
+            cJSON_IsString(det) ? det->valuestring : "?");
+  }
+  cJSON_Delete(p);
+}
+
+static const char *jstr(const cJSON *o, const char *k) {
+  const cJSON *v = cJSON_GetObjectItemCaseSensitive(o, k);
+  return cJSON_IsString(v) ? v->valuestring : NULL;
+}
+
+static double jnum(const cJSON *o, const char *k, double dflt) {
+  const cJSON *v = cJSON_GetObjectItemCaseSensitive(o, k);
+  return cJSON_IsNumber(v) ? v->valuedouble : dflt;
+}
+
+static void print_job_line(const cJSON *j) {
+  const cJSON *p = cJSON_GetObjectItemCaseSensitive(j, "progress");
+  const char *err = jstr(j, "error");
+  printf("%s  %-11s", jstr(j, "id") ? jstr(j, "id") : "?", jstr(j, "state") ? jstr(j, "state") : "?");
+  if (cJSON_IsObject(p))
+    printf("  step %.0f/%.0f (%.1f%%)", jnum(p, "step", 0), jnum(p, "steps", 0),
+           100 * jnum(p, "fraction", 0));
+  const char *name = jstr(j, "name");
+  if (name && name[0]) printf("  %s", name);
+  if (err) printf("  error: %s", err);
+  printf("\n");
+}
+
+static int is_terminal(const char *s) {
+  return s && (!strcmp(s, "completed") || !strcmp(s, "failed") || !strcmp(s, "cancelled") ||
+               !strcmp(s, "interrupted"));
+}
+
+/* ---- watch (SSE) ---------------------------------------------------------- */
+
+typedef struct watch {
+  buf line;
+  char event[32];
+  char last_id[32];
+  char final[16];
+} watch;
+
+static void watch_event(watch *w, const char *data) {
+  cJSON *d = cJSON_Parse(data);
+  if (!strcmp(w->event, "progress")) {
+    printf("step %.0f/%.0f  t=%g  %.1f%%  %.1f steps/s  eta %.0fs\n", jnum(d, "step", 0),
+           jnum(d, "steps", 0), jnum(d, "time", 0), 100 * jnum(d, "fraction", 0),
+           jnum(d, "steps_per_s", 0), jnum(d, "eta_s", 0));
+  } else if (!strcmp(w->event, "state")) {
+    const char *s = jstr(d, "state");
+    const char *e = jstr(d, "error");
+    printf("state: %s%s%s\n", s ? s : "?", e ? " — " : "", e ? e : "");
+    if (is_terminal(s)) snprintf(w->final, sizeof w->final, "%s", s);
+  } else if (!strcmp(w->event, "log")) {
+    const char *l = jstr(d, "line");
+    if (l) printf("| %s\n", l);
+  }
+  fflush(stdout);
+  cJSON_Delete(d);
+}
+
+static size_t watch_write(char *p, size_t size, size_t n, void *ud) {
+  watch *w = ud;
+  size_t k = size * n;
+  for (size_t i = 0; i < k; i++) {
+    if (p[i] != '\n') {
+      char c = p[i];
+      buf_write(&c, 1, 1, &w->line);
+      continue;
+    }
+    char *l = w->line.data ? w->line.data : "";
+    if (!strncmp(l, "event: ", 7))
+      snprintf(w->event, sizeof w->event, "%s", l + 7);
+    else if (!strncmp(l, "id: ", 4))
+      snprintf(w->last_id, sizeof w->last_id, "%s", l + 4);
+    else if (!strncmp(l, "data: ", 6))
+      watch_event(w, l + 6);
+    else if (!l[0])
+      w->event[0] = 0;
+    w->line.len = 0;
+    if (w->line.data) w->line.data[0] = 0;
+  }
+  return k;
+}
+
+static int cmd_watch(const client *c, const char *id) {
+  watch w;
+  memset(&w, 0, sizeof w);
+  for (int attempt = 0; attempt < 100 && !w.final[0]; attempt++) {
+    CURL *h = curl_easy_init();
+    char url[2048], lei[64];
+    snprintf(url, sizeof url, "%s/api/v1/jobs/%s/events", c->url, id);
+    struct curl_slist *hdr = NULL;
+    if (c->auth[0]) hdr = curl_slist_append(hdr, c->auth);
+    hdr = curl_slist_append(hdr, "Accept: text/event-stream");
+    if (w.last_id[0]) {
+      snprintf(lei, sizeof lei, "Last-Event-ID: %s", w.last_id);
+      hdr = curl_slist_append(hdr, lei);
+    }
+    curl_easy_setopt(h, CURLOPT_URL, url);
+    curl_easy_setopt(h, CURLOPT_HTTPHEADER, hdr);
+    curl_easy_setopt(h, CURLOPT_WRITEFUNCTION, watch_write);
+    curl_easy_setopt(h, CURLOPT_WRITEDATA, &w);
+    curl_easy_setopt(h, CURLOPT_CONNECTTIMEOUT, 10L);
+    curl_easy_setopt(h, CURLOPT_FAILONERROR, 1L);
+    CURLcode rc = curl_easy_perform(h);
+    long status = 0;
+    curl_easy_getinfo(h, CURLINFO_RESPONSE_CODE, &status);
+    curl_slist_free_all(hdr);
+    curl_easy_cleanup(h);
+    if (rc == CURLE_HTTP_RETURNED_ERROR) {
+      fprintf(stderr, "spflow: HTTP %ld watching %s\n", status, id);
+      free(w.line.data);
+      return 1;
+    }
+    if (!w.final[0]) {
+      struct timespec ts = {1, 0};
+      nanosleep(&ts, NULL); /* the daemon restarted or the stream dropped */
+    }
+  }
+  free(w.line.data);
+  return !strcmp(w.final, "completed") ? 0 : 1;
+}
+
+/* ---- fetch ------------------------------------------------------------------ */
+
+typedef struct dl {
+  FILE *f;
+  EVP_MD_CTX *md;
+} dl;
+
+static size_t dl_write(char *p, size_t size, size_t n, void *ud) {
+  dl *d = ud;
+  size_t k = size * n;
+  EVP_DigestUpdate(d->md, p, k);
+  return fwrite(p, 1, k, d->f);
+}
+
+static int mkparents(char *path) {
+  for (char *p = path + 1; *p; p++) {
+    if (*p != '/') continue;
+    *p = 0;
+    int rc = mkdir(path, 0755);
+    *p = '/';
+    if (rc != 0 && errno != EEXIST) return -1;
+  }
+  return 0;
+}
+
+static int download(const client *c, const char *id, const cJSON *f, const char *dir) {
+  const char *name = jstr(f, "name");
+  const char *sha = jstr(f, "sha256");
+  if (!name || !sha || name[0] == '/' || strstr(name, "..")) return -1;
+  char path[4200], tmp[4300], url[2048];
+  snprintf(path, sizeof path, "%s/%s", dir, name);
+  snprintf(tmp, sizeof tmp, "%s.part", path);
+  if (mkparents(path) != 0) return -1;
+  dl d = {fopen(tmp, "wb"), EVP_MD_CTX_new()};
+  if (!d.f) {
+    fprintf(stderr, "spflow: %s: %s\n", tmp, strerror(errno));
+    EVP_MD_CTX_free(d.md);
+    return -1;
+  }
+  EVP_DigestInit_ex(d.md, EVP_sha256(), NULL);
+  CURL *h = curl_easy_init();
+  snprintf(url, sizeof url, "%s/api/v1/jobs/%s/files/%s", c->url, id, name);
+  struct curl_slist *hdr = NULL;
+  if (c->auth[0]) hdr = curl_slist_append(hdr, c->auth);
+  curl_easy_setopt(h, CURLOPT_URL, url);
+  curl_easy_setopt(h, CURLOPT_HTTPHEADER, hdr);
+  curl_easy_setopt(h, CURLOPT_WRITEFUNCTION, dl_write);
+  curl_easy_setopt(h, CURLOPT_WRITEDATA, &d);
+  curl_easy_setopt(h, CURLOPT_FAILONERROR, 1L);
+  CURLcode rc = curl_easy_perform(h);
+  curl_slist_free_all(hdr);
+  curl_easy_cleanup(h);
+  int bad = fclose(d.f) != 0 || rc != CURLE_OK;
+  unsigned char md[EVP_MAX_MD_SIZE];
+  unsigned int mdlen = 0;
+  EVP_DigestFinal_ex(d.md, md, &mdlen);
+  EVP_MD_CTX_free(d.md);
+  char hex[2 * EVP_MAX_MD_SIZE + 1];
+  for (unsigned i = 0; i < mdlen; i++) snprintf(hex + 2 * i, 3, "%02x", md[i]);
+  if (!bad && strcmp(hex, sha) != 0) {
+    fprintf(stderr, "spflow: %s: sha256 mismatch\n", name);
+    bad = 1;
+  }
+  if (bad) {
+    if (rc != CURLE_OK) fprintf(stderr, "spflow: %s: %s\n", name, curl_easy_strerror(rc));
+    remove(tmp);
+    return -1;
+  }
+  if (rename(tmp, path) != 0) return -1;
+  printf("%s  %.0f bytes\n", path, jnum(f, "size", 0));
+  return 0;
+}
+
+static int cmd_fetch(const client *c, int argc, char **argv) {
+  const char *id = NULL, *dir = NULL;
+  const char *names[256];
+  int nn = 0;
+  for (int i = 1; i < argc; i++) {
+    if ((!strcmp(argv[i], "-o") || !strcmp(argv[i], "--out")) && i + 1 < argc)
+      dir = argv[++i];
+    else if (!id)
+      id = argv[i];
+    else if (nn < 256)
+      names[nn++] = argv[i];
+  }
+  if (!id) {
+    fprintf(stderr, "usage: spflow fetch ID [NAME...] [-o DIR]\n");
+    return SP_EXIT_USAGE;
+  }
+  if (!dir) dir = id;
+  char path[600];
+  snprintf(path, sizeof path, "/api/v1/jobs/%s/files", id);
+  buf b = {NULL, 0};
+  long st = request(c, "GET", path, NULL, 0, &b);
+  if (st != 200) {
+    if (st > 0) print_problem(st, &b);
+    free(b.data);
+    return SP_EXIT_FAILED;
+  }
+  cJSON *m = cJSON_Parse(b.data);
+  free(b.data);
+  mkdir(dir, 0755);
+  int rc = 0, got = 0;
+  const cJSON *f;
+  cJSON_ArrayForEach(f, cJSON_GetObjectItemCaseSensitive(m, "items")) {
+    const char *name = jstr(f, "name");
+    int want = nn == 0;
+    for (int i = 0; i < nn; i++)
+      if (name && !strcmp(names[i], name)) want = 1;
+    if (!want) continue;
+    got++;
+    if (download(c, id, f, dir) != 0) rc = SP_EXIT_FAILED;
+  }
+  cJSON_Delete(m);
+  if (nn > 0 && got < nn) {
+    fprintf(stderr, "spflow: some names are not in the manifest\n");
+    rc = SP_EXIT_FAILED;
+  }
+  return rc;
+}
+
+/* ---- submit / status ------------------------------------------------------------ */
+
+static int cmd_submit(const client *c, int argc, char **argv) {
+  const char *file = NULL;
+  int dry = 0, wait = 0;
+  char query[64] = "";
+  for (int i = 1; i < argc; i++) {
+    if (!strcmp(argv[i], "--priority") && i + 1 < argc)
+      snprintf(query, sizeof query, "?priority=%d", atoi(argv[++i]));
+    else if (!strcmp(argv[i], "--dry-run"))
+      dry = 1;
+    else if (!strcmp(argv[i], "--wait"))
+      wait = 1;
+    else if (!file)
+      file = argv[i];
+  }
+  if (!file) {
+    fprintf(stderr, "usage: spflow submit JOB.json [--priority N] [--dry-run] [--wait]\n");
+    return SP_EXIT_USAGE;
+  }
+  size_t len;
+  char *body = read_text(file, &len);
+  if (!body) {
+    fprintf(stderr, "spflow: %s: %s\n", file, strerror(errno));
+    return SP_EXIT_USAGE;
+  }
+  char path[128];
+  snprintf(path, sizeof path, "/api/v1/jobs%s%s", query,
+           dry ? (query[0] ? "&dry_run=1" : "?dry_run=1") : "");
+  buf b = {NULL, 0};
+  long st = request(c, "POST", path, body, len, &b);
+  free(body);
+  int rc = SP_EXIT_OK;
+  if (st == 201 || st == 200) {
+    cJSON *j = cJSON_Parse(b.data);
+    if (dry)
+      printf("%s: valid\n", file);
+    else
+      printf("%s\n", jstr(j, "id") ? jstr(j, "id") : "?");
+    fflush(stdout);
+    if (wait && !dry && jstr(j, "id")) rc = cmd_watch(c, jstr(j, "id"));
+    cJSON_Delete(j);
+  } else {
+    if (st > 0) print_problem(st, &b);
+    rc = st == 422 || st == 400 ? SP_EXIT_USAGE : SP_EXIT_FAILED;
+  }
+  free(b.data);
+  return rc;
+}
+
+static int cmd_status(const client *c, int argc, char **argv) {
+  const char *id = NULL;
+  int as_json = 0;
+  for (int i = 1; i < argc; i++) {
+    if (!strcmp(argv[i], "--json"))
+      as_json = 1;
+    else if (!id)
+      id = argv[i];
+  }
+  char path[256];
+  if (id)
+    snprintf(path, sizeof path, "/api/v1/jobs/%s", id);
+  else
+    snprintf(path, sizeof path, "/api/v1/jobs?limit=200");
+  buf b = {NULL, 0};
+  long st = request(c, "GET", path, NULL, 0, &b);
+  if (st != 200) {
+    if (st > 0) print_problem(st, &b);
+    free(b.data);
+    return SP_EXIT_FAILED;
+  }
+  if (as_json) {
+    printf("%s\n", b.data);
+  } else {
+    cJSON *j = cJSON_Parse(b.data);
+    if (id) {
+      print_job_line(j);
+    } else {
+      const cJSON *it;
+      cJSON_ArrayForEach(it, cJSON_GetObjectItemCaseSensitive(j, "items")) print_job_line(it);
+    }
+    cJSON_Delete(j);
+  }
+  free(b.data);
+  return SP_EXIT_OK;
+}
+
+int sp_cli_client(const char *cmd, int argc, char **argv) {
+  client c;
+  if (setup(&c, &argc, argv) != 0) return SP_EXIT_USAGE;
+  curl_global_init(CURL_GLOBAL_DEFAULT);
+  int rc;
+  if (!strcmp(cmd, "submit")) {
+    rc = cmd_submit(&c, argc, argv);
+  } else if (!strcmp(cmd, "status")) {
+    rc = cmd_status(&c, argc, argv);
+  } else if (!strcmp(cmd, "watch")) {
+    if (argc < 2) {
+      fprintf(stderr, "usage: spflow watch ID\n");
+      rc = SP_EXIT_USAGE;
+    } else {
+      rc = cmd_watch(&c, argv[1]);
+    }
+  } else if (!strcmp(cmd, "fetch")) {
+    rc = cmd_fetch(&c, argc, argv);
+  } else {
+    fprintf(stderr, "spflow: unknown client command %s\n", cmd);
+    rc = SP_EXIT_USAGE;
+  }
+  curl_global_cleanup();
+  return rc;
+}
