@@ -1063,7 +1063,7 @@ static int sp__h5_file_open(sp_h5_result *r, int create, sp_error *err) {
   if (fapl < 0 || H5Pset_file_locking(fapl, 0, 1) < 0)
     rc = sp__h5_fail(err, SP_EHDF5, "cannot set up HDF5 file access");
   else if (create && (r->file = H5Fcreate(r->h5path, H5F_ACC_TRUNC, H5P_DEFAULT, fapl)) < 0)
-    rc = sp__h5_fail(err, SP_EHDF5, "cannot create %s", r->h5path);
+    rc = sp__h5_fail(err, SP_EIO, "cannot create %s", r->h5path); /* a file-system matter */
   else if (!create && (r->file = H5Fopen(r->h5path, H5F_ACC_RDWR, fapl)) < 0)
     rc = sp__h5_fail(err, SP_EHDF5, "cannot open %s", r->h5path);
   sp__h5_close(&fapl);

@@ -316,6 +316,7 @@ SP_TEST(oom_sweep) {
     ASSERT_EQ_INT(io_count_suffix(dir, ".tmp"), 0);
     if (rc == SP_OK) {
       ASSERT(memcmp(&a, &b, sizeof a) == 0 && spec && strcmp(spec, SPEC) == 0);
+      ASSERT_MSG(k > 3, "only %ld allocations: the sweep tested nothing", k);
       done = 1;
     }
     sp__free(spec);

@@ -534,7 +534,7 @@ SP_TEST(open_errors) {
   ASSERT(ok_create);
   ASSERT(!r2 && code_grid == SP_EINVAL);
   ASSERT(!r3 && code_np == SP_EINVAL && strstr(msg_np, "particles"));
-  ASSERT(!r4 && code_dir == SP_EHDF5 && strstr(msg_dir, "no/such/dir"));
+  ASSERT(!r4 && code_dir == SP_EIO && strstr(msg_dir, "no/such/dir"));
   size_t n = 1;
   char *captured = io_slurp(errpath, &n);
   ASSERT_MSG(captured && n == 0, "the engine printed: %s", captured ? captured : "?");
@@ -801,6 +801,7 @@ SP_TEST(oom_sweep) {
     ASSERT_MSG(rc == SP_OK || rc == SP_ENOMEM || rc == SP_EHDF5, "k=%ld rc=%d %s", k, rc, err.msg);
     ASSERT_EQ_INT(crc, SP_OK);
     done = rc == SP_OK;
+    if (done) ASSERT_MSG(k > 10, "only %ld allocations: the sweep tested nothing", k);
   }
   ASSERT(done);
   io_rmdir(dir);

@@ -339,6 +339,7 @@ SP_TEST(oom_sweep) {
     sp__alloc_fail_after(0);
     ASSERT_MSG(rc == SP_OK || rc == SP_ENOMEM, "k=%ld rc=%d %s", k, rc, err.msg);
     done = rc == SP_OK;
+    if (done) ASSERT_MSG(k > 10, "only %ld allocations: the sweep tested nothing", k);
   }
   ASSERT(done);
   io_rmdir(dir);
