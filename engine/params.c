@@ -16,6 +16,13 @@
  * Cross-field rules (sizes vs box, packing, electrolyte, ...) and derived
  * quantities live in params_check.c.
  *
+ * Rule ids (sp_spec_error.rule): parse (malformed JSON; pointer ""), type,
+ * finite, integer (not whole, or beyond 2^53), even, range, enum, unique
+ * (repeated entry of a list), schema (wrong schema id), length, items
+ * (array size), unknown, duplicate, required, condition (key not allowed
+ * here: section for another mode, ...); from params_check.c: resolution,
+ * box, channel, count, overlap, packing, mode, neutrality, stability.
+ *
  * Conventions of the parser that the spec leaves open:
  *   - a top-level "derived" object (written by sp_spec_to_json) is accepted
  *     and ignored, so the resolved echo parses back to the same params;
@@ -428,15 +435,12 @@ void sp__fmt_double(double v, char *buf, size_t n) {
   }
 }
 
-static void fmt_bound(double v, char *buf, size_t n) { sp__fmt_double(v, buf, n); }
-
-void sp__field_rule(const sp__field *f, int kind, const sp__bound *b, char *buf, size_t n) {
-  (void)f;
+void sp__field_rule(int kind, const sp__bound *b, char *buf, size_t n) {
   const char *what = kind == SP__T_INT ? ((b->flags & SP__B_EVEN) ? "an even integer" : "an integer")
                                        : "a number";
   char lo[32], hi[32];
-  fmt_bound(b->lo, lo, sizeof lo);
-  fmt_bound(b->hi, hi, sizeof hi);
+  sp__fmt_double(b->lo, lo, sizeof lo);
+  sp__fmt_double(b->hi, hi, sizeof hi);
   int haslo = (b->flags & SP__B_LO) != 0, hashi = (b->flags & SP__B_HI) != 0;
   if (haslo && hashi)
     snprintf(buf, n, "%s in %c%s, %s%c", what, (b->flags & SP__B_LO_OPEN) ? '(' : '[', lo, hi,
@@ -666,10 +670,10 @@ static void fmt_value(double v, int kind, char *buf, size_t n) {
 
 /* Range, parity and integrality of a number already known to be a number
  * (kind SP__T_INT or SP__T_NUMBER).  got: text of the received value. */
-static int check_number(sp__pctx *c, const sp__field *f, int kind, const sp__bound *b, double v,
+static int check_number(sp__pctx *c, int kind, const sp__bound *b, double v,
                         const char *got) {
   char rule[96];
-  sp__field_rule(f, kind, b, rule, sizeof rule);
+  sp__field_rule(kind, b, rule, sizeof rule);
   if (!isfinite(v)) {
     perr(c, "finite", "must be %s; non-finite values are not allowed (got %s)", rule, got);
     return 1;
@@ -726,11 +730,11 @@ static int parse_scalar(sp__pctx *c, const sp__field *f, int kind, const sp__bou
   }
   if (!cJSON_IsNumber(it)) {
     char rule[96];
-    sp__field_rule(f, kind, b, rule, sizeof rule);
+    sp__field_rule(kind, b, rule, sizeof rule);
     perr(c, "type", "must be %s (got %s)", rule, got);
     return 1;
   }
-  if (check_number(c, f, kind, b, it->valuedouble, got)) return 1;
+  if (check_number(c, kind, b, it->valuedouble, got)) return 1;
   sp__field_set(addr, f->store, it->valuedouble);
   return 0;
 }
@@ -833,7 +837,7 @@ static int parse_value(sp__pctx *c, const sp__field *f, const cJSON *it, char *b
       perr(c, "type", "must be \"auto\" or a number > 0 (got %s)", got);
       return 1;
     }
-    if (check_number(c, f, SP__T_NUMBER, &f->b[0], it->valuedouble, got)) return 1;
+    if (check_number(c, SP__T_NUMBER, &f->b[0], it->valuedouble, got)) return 1;
     *(int *)(base + f->aux) = 0;
     *(double *)a = it->valuedouble;
     return 0;
@@ -1210,7 +1214,7 @@ static void check_struct(sp__pctx *c, const sp__field *tab, char *base) {
     case SP__T_NUMBER: {
       double v = sp__field_get(a, f->store);
       fmt_value(v, f->type, got, sizeof got);
-      check_number(c, f, f->type, &f->b[0], v, got);
+      check_number(c, f->type, &f->b[0], v, got);
       break;
     }
     case SP__T_ENUM: {
@@ -1239,7 +1243,7 @@ static void check_struct(sp__pctx *c, const sp__field *tab, char *base) {
         push_index(c, i);
         double v = sp__field_get(a + (size_t)i * store_size(f->store), f->store);
         fmt_value(v, f->elem, got, sizeof got);
-        check_number(c, f, f->elem, elem_bound(f, i), v, got);
+        check_number(c, f->elem, elem_bound(f, i), v, got);
         pop_to(c, l2);
       }
       break;

@@ -115,8 +115,9 @@ int64_t sp__array_count(const sp__field *f, const char *base);
 char *sp__array_elem(const sp__field *f, char *base, int64_t i);
 /* Name of the enum value v, NULL if none. */
 const char *sp__enum_name(const sp__enumval *e, int v);
-/* "a number > 0", "an even integer in [8, 1024]" for f's bound b. */
-void sp__field_rule(const sp__field *f, int kind, const sp__bound *b, char *buf, size_t n);
+/* "a number > 0", "an even integer in [8, 1024]": the rule of kind
+ * (SP__T_INT or SP__T_NUMBER) with bound b. */
+void sp__field_rule(int kind, const sp__bound *b, char *buf, size_t n);
 /* The shortest "%.*g" text (15..17 digits) that reads back to v exactly. */
 void sp__fmt_double(double v, char *buf, size_t n);
 
