@@ -7,6 +7,7 @@
  * Format "spflow-checkpoint-1", one HDF5 file:
  *
  *   /            @format "spflow-checkpoint-1"   @spec_json (JSON text)
+ *                @engine_version (SP_VERSION_STRING of the writer)
  *   <name>       one dataset per item: float64, int64 or uint64 (little-
  *                endian), rank 1..4, contiguous; a name with '/' lives in
  *                intermediate groups created on the way ("fluid/u_k").
@@ -160,7 +161,8 @@ int sp__ckpt_write(const char *path, const sp_ck_item *items, int nitems, const 
   if (fapl < 0 || (f = H5Fcreate(tmp, H5F_ACC_TRUNC, H5P_DEFAULT, fapl)) < 0) {
     rc = sp__h5_fail(err, SP_EIO, "cannot create %s", tmp);
   } else if (sp__h5_attr_str(f, "format", SP__CK_FORMAT) < 0 ||
-             sp__h5_attr_str(f, "spec_json", spec_json ? spec_json : "") < 0) {
+             sp__h5_attr_str(f, "spec_json", spec_json ? spec_json : "") < 0 ||
+             sp__h5_attr_str(f, "engine_version", SP_VERSION_STRING) < 0) {
     rc = sp__h5_fail(err, SP_EHDF5, "cannot write the attributes of %s", tmp);
   } else {
     rc = sp__ck_write_items(f, path, items, nitems, err);

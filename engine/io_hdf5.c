@@ -33,6 +33,7 @@
  *     orientation          value float64[NT][N][4] (quaternion w,x,y,z)
  *     id int64[N], species int32[N], radius float64[N]
  *   /parameters            @job_spec (the resolved job document, JSON)
+ *                          @engine_version SP_VERSION_STRING
  *
  * The step and time datasets of every particle element are hard links to
  * position's (H5MD 1.1 allows this for elements sampled together), so one
@@ -678,7 +679,8 @@ static int sp__h5_structure(sp_h5_result *r, const char *spec_json, sp_error *er
   }
   sp__h5_close(&eg);
   if ((sg = sp__h5_group(f, "parameters")) < 0 ||
-      sp__h5_attr_str(sg, "job_spec", spec_json ? spec_json : "") < 0) {
+      sp__h5_attr_str(sg, "job_spec", spec_json ? spec_json : "") < 0 ||
+      sp__h5_attr_str(sg, "engine_version", SP_VERSION_STRING) < 0) {
     rc = sp__h5_fail(err, SP_EHDF5, "cannot write /parameters@job_spec in %s", r->h5path);
     goto done;
   }

@@ -388,6 +388,8 @@ SP_TEST(h5md_structure) {
   char spec[256];
   ASSERT(h5_attr_str(f, "/parameters", "job_spec", spec, sizeof spec) == 0);
   ASSERT_STR_EQ(spec, SPEC);
+  ASSERT(h5_attr_str(f, "/parameters", "engine_version", spec, sizeof spec) == 0);
+  ASSERT_STR_EQ(spec, SP_VERSION_STRING);
   H5Fclose(f);
   io_rmdir(dir);
   return 0;
