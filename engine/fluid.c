@@ -25,7 +25,8 @@
 
 #include "sp_core.h"
 
-void sp__fluid_project(const sp_grid *g, sp_cplx *u[3], double *ke_sum, double *div_sum) {
+void sp__fluid_project(const sp_grid *g, sp_cplx *u[3], int dealias, double *ke_sum,
+                       double *div_sum) {
   const int ny = g->n[1], nzc = g->nzc;
   double *ke_plane = NULL, *div_plane = NULL;
   /* Per-plane partial sums, added in plane order afterwards: the result
@@ -44,7 +45,7 @@ void sp__fluid_project(const sp_grid *g, sp_cplx *u[3], double *ke_sum, double *
       const int kyk = g->keep[1][j];
       size_t c = sp__cidx(g, il, j, 0);
       for (int k = 0; k < nzc; k++, c++) {
-        if (!(kxk && kyk && g->keep[2][k])) {
+        if (dealias && !(kxk && kyk && g->keep[2][k])) {
           u[0][c] = u[1][c] = u[2][c] = 0;
           continue;
         }
@@ -123,7 +124,7 @@ void sp__fluid_nonlinear(const sp_grid *g, sp_fft *f, double *const ur[3], sp_cp
     sp__fft_r2c(f, work_r, work_c);
     sp__accumulate(g, nk, work_c, a, b, q == 0);
   }
-  sp__fluid_project(g, nk, NULL, NULL);
+  sp__fluid_project(g, nk, 1, NULL, NULL);
 }
 
 void sp__fluid_viscous(const sp_grid *g, sp_cplx *u[3], sp_cplx *const nk[3], double nu,

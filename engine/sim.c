@@ -24,6 +24,10 @@
  *  6. Constraint: u <- u* + phi (u_p - u*) with
  *     phi u_p = sum_i phit_i (V_i + W_i x r); then u_k = P[FFT u]
  *     (3 forward), truncated to the 2/3 mask.
+ * The state is kept truncated, as in KAPSEL (its u* comes from a truncated
+ * zeta), so u* and the products are alias-free.  Keeping the modes beyond
+ * the mask in the state instead was tried: it changes the drag of a sphere
+ * by -1 to -3 % (a = 4, xi = 2, default dt) and was not kept.
  * 14 FFTs per step (KAPSEL v3 uses 20; the projection of the correction is
  * redundant, sp-method.md §10.4); 6 in the Stokes approximation
  * (fluid.advection = false drops the nonlinear term).
@@ -34,13 +38,15 @@
  * count only through FFTW's own work split.
  */
 #include <math.h>
+#include <omp.h>
+#include <stdarg.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "sp_sim.h"
 
 static int sp__fail(sp_sim *s, int code, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
-#include <stdarg.h>
 static int sp__fail(sp_sim *s, int code, const char *fmt, ...) {
   va_list ap;
   va_start(ap, fmt);
@@ -262,7 +268,7 @@ static void sp__advance_velocities(sp_sim *s, int first) {
 /* u_k = P[FFT ur], truncated; refreshes the spectral sums. */
 static void sp__to_spectral(sp_sim *s) {
   for (int d = 0; d < 3; d++) sp__fft_r2c(s->fft, s->ur[d], s->uk[d]);
-  sp__fluid_project(&s->g, s->uk, &s->ke_sum, &s->div_sum);
+  sp__fluid_project(&s->g, s->uk, 1, &s->ke_sum, &s->div_sum);
 }
 
 static void sp__fix_cell(sp_sim *s) {
@@ -312,7 +318,7 @@ static int sp__step_ns(sp_sim *s) {
     sp__constraint(s);
     sp__to_spectral(s);
   } else {
-    sp__fluid_project(&s->g, s->uk, &s->ke_sum, &s->div_sum);
+    sp__fluid_project(&s->g, s->uk, 1, &s->ke_sum, &s->div_sum);
   }
   s->step++;
   s->time += s->dt;
@@ -321,6 +327,9 @@ static int sp__step_ns(sp_sim *s) {
 
 int sp_sim_step(sp_sim *s, int64_t n) {
   if (!s) return SP_EINVAL;
+  /* the thread count is a per-thread OpenMP setting: set it for the caller's
+   * thread on every call, so simulations with different counts coexist */
+  omp_set_num_threads(s->threads);
   for (int64_t t = 0; t < n; t++) {
     int rc;
     switch (s->p.mode) {
@@ -435,8 +444,6 @@ void sp_sim_destroy(sp_sim *s) {
   sp_params_free(&s->p);
   sp__free(s);
 }
-
-#include <omp.h>
 
 static double sp__time_step(const sp_params *p) {
   sp_derived d = sp_params_derived(p);
@@ -574,7 +581,7 @@ sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err
     sp__constraint(s);
     sp__to_spectral(s);
     sp__fix_cell(s);
-    sp__fluid_project(&s->g, s->uk, &s->ke_sum, &s->div_sum);
+    sp__fluid_project(&s->g, s->uk, 1, &s->ke_sum, &s->div_sum);
   }
   rc = sp__setup_observables(s);
   if (rc) goto oom;
@@ -588,4 +595,146 @@ fail_rc:
   (void)rc;
   sp_sim_destroy(s);
   return NULL;
+}
+
+/* ---- checkpoints ------------------------------------------------------------ *
+ * Everything the next step reads: u_k, the particles with their previous
+ * velocities, quaternion rates and non-hydrodynamic forces (AB2 and the
+ * trapezoidal rule need them), image counters, step, time and the RNG.
+ * F^H and N^H are stored too, so the particle state is complete. */
+#define SP__CK_MAX 32
+static int sp__ck_items(sp_sim *s, sp_ck_item *it, int64_t *meta_i, double *meta_d, int64_t *img64,
+                        uint64_t *rngw) {
+  int n = 0;
+  const uint64_t np = (uint64_t)s->np;
+  it[n++] = (sp_ck_item){"meta/step", SP_CK_I64, 1, {1}, meta_i};
+  it[n++] = (sp_ck_item){"meta/time_dt_sums", SP_CK_F64, 1, {4}, meta_d};
+  it[n++] = (sp_ck_item){"meta/rng", SP_CK_U64, 1, {4}, rngw};
+  static const char *const un[3] = {"fluid/u_x", "fluid/u_y", "fluid/u_z"};
+  for (int d = 0; d < 3; d++)
+    it[n++] = (sp_ck_item){un[d], SP_CK_F64, 4,
+                           {(uint64_t)s->g.n[0], (uint64_t)s->g.n[1], (uint64_t)s->g.nzc, 2},
+                           s->uk[d]};
+  if (np) {
+    struct {
+      const char *name;
+      double *p;
+      int w;
+    } pa[] = {{"particles/position", s->pos, 3},      {"particles/velocity", s->vel, 3},
+              {"particles/omega", s->omg, 3},         {"particles/quaternion", s->q, 4},
+              {"particles/velocity_old", s->vel_old, 3}, {"particles/omega_old", s->omg_old, 3},
+              {"particles/qdot_old", s->qdot_old, 4}, {"particles/force_other_old", s->fr_old, 3},
+              {"particles/torque_other_old", s->tr_old, 3}, {"particles/force_h", s->fh, 3},
+              {"particles/torque_h", s->th, 3}};
+    for (size_t i = 0; i < sizeof pa / sizeof *pa; i++)
+      it[n++] = (sp_ck_item){pa[i].name, SP_CK_F64, 2, {np, (uint64_t)pa[i].w}, pa[i].p};
+    it[n++] = (sp_ck_item){"particles/image", SP_CK_I64, 2, {np, 3}, img64};
+  }
+  return n;
+}
+
+int sp_sim_save_checkpoint(sp_sim *s, const char *path) {
+  sp_ck_item it[SP__CK_MAX];
+  int64_t meta_i[1] = {s->step};
+  double meta_d[4] = {s->time, s->dt, s->ke_sum, s->div_sum};
+  uint64_t rngw[4];
+  memcpy(rngw, s->rng.s, sizeof rngw);
+  int64_t *img64 = sp__malloc(((size_t)s->np * 3 + 1) * sizeof(int64_t));
+  if (!img64) return sp__fail(s, SP_ENOMEM, "out of memory writing a checkpoint");
+  for (int64_t i = 0; i < 3 * s->np; i++) img64[i] = s->img[i];
+  int n = sp__ck_items(s, it, meta_i, meta_d, img64, rngw);
+  char *spec = sp_spec_to_json(&s->p);
+  sp_error err = {0};
+  int rc = spec ? sp__ckpt_write(path, it, n, spec, &err) : SP_ENOMEM;
+  free(spec);
+  sp__free(img64);
+  if (rc) return sp__fail(s, rc, "checkpoint %s: %s", path, err.msg);
+  return SP_OK;
+}
+
+/* The physics of two specs must agree for a resume: everything but steps,
+ * output and name. */
+static const char *sp__resume_mismatch(const sp_params *a, const sp_params *b) {
+  if (a->mode != b->mode) return "mode";
+  if (memcmp(a->mesh.n, b->mesh.n, sizeof a->mesh.n) || a->mesh.dx != b->mesh.dx) return "mesh";
+  if (a->fluid.rho != b->fluid.rho || a->fluid.eta != b->fluid.eta ||
+      a->fluid.advection != b->fluid.advection ||
+      memcmp(a->fluid.fix_cell, b->fluid.fix_cell, sizeof a->fluid.fix_cell))
+    return "fluid";
+  if (a->particles.nspecies != b->particles.nspecies || a->particles.radius != b->particles.radius ||
+      a->particles.xi != b->particles.xi || a->particles.rotation != b->particles.rotation)
+    return "particles";
+  for (int i = 0; i < a->particles.nspecies; i++) {
+    const sp_species *x = &a->particles.species[i], *y = &b->particles.species[i];
+    if (x->count != y->count || x->mass_ratio != y->mass_ratio || x->charge != y->charge ||
+        x->radius != y->radius || x->motion != y->motion || memcmp(x->force, y->force, 24) ||
+        memcmp(x->torque, y->torque, 24) || memcmp(x->velocity, y->velocity, 24) ||
+        memcmp(x->omega, y->omega, 24))
+      return "particles.species";
+  }
+  if (a->particles.lj.epsilon != b->particles.lj.epsilon ||
+      a->particles.lj.powers != b->particles.lj.powers ||
+      a->particles.lj.truncate != b->particles.lj.truncate)
+    return "particles.lj";
+  if (a->gravity.g != b->gravity.g || a->gravity.direction != b->gravity.direction)
+    return "gravity";
+  if (a->shear.rate != b->shear.rate) return "shear";
+  if (memcmp(&a->electrolyte, &b->electrolyte, sizeof a->electrolyte)) return "electrolyte";
+  return NULL;
+}
+
+int sp_sim_load_checkpoint(sp_sim *s, const char *path) {
+  sp_ck_item it[SP__CK_MAX];
+  int64_t meta_i[1];
+  double meta_d[4];
+  uint64_t rngw[4];
+  int64_t *img64 = sp__malloc(((size_t)s->np * 3 + 1) * sizeof(int64_t));
+  if (!img64) return sp__fail(s, SP_ENOMEM, "out of memory reading a checkpoint");
+  /* The spec is checked before any state is read; a failure after that
+   * leaves the simulation half-restored, and the caller must destroy it. */
+  int n = sp__ck_items(s, it, meta_i, meta_d, img64, rngw);
+  char *spec = NULL;
+  sp_error err = {0};
+  int rc = sp__ckpt_read(path, it, 0, &spec, &err);
+  if (rc) {
+    sp__free(img64);
+    return sp__fail(s, rc, "checkpoint %s: %s", path, err.msg);
+  }
+  sp_params old;
+  sp_spec_errors errs = {0};
+  rc = spec ? sp_spec_parse(spec, strlen(spec), &old, &errs) : SP_EINVAL;
+  sp__free(spec);
+  sp_spec_errors_free(&errs);
+  if (rc) {
+    sp__free(img64);
+    return sp__fail(s, SP_EINVAL, "checkpoint %s: its stored spec does not parse", path);
+  }
+  const char *mm = sp__resume_mismatch(&old, &s->p);
+  sp_params_free(&old);
+  if (mm) {
+    sp__free(img64);
+    return sp__fail(s, SP_EINVAL,
+                    "checkpoint %s was written for a different %s; a resumed spec may differ "
+                    "only in steps and output",
+                    path, mm);
+  }
+  rc = sp__ckpt_read(path, it, n, NULL, &err);
+  if (rc == SP_OK) {
+    for (int64_t i = 0; i < 3 * s->np; i++) s->img[i] = (int32_t)img64[i];
+    s->step = meta_i[0];
+    s->time = meta_d[0];
+    if (meta_d[1] != s->dt) rc = SP_EINVAL;
+    memcpy(s->rng.s, rngw, sizeof rngw);
+    s->ke_sum = meta_d[2];
+    s->div_sum = meta_d[3];
+  }
+  sp__free(img64);
+  if (rc == SP_EINVAL && err.msg[0] == 0)
+    return sp__fail(s, rc, "checkpoint %s: time step differs (%.17g vs %.17g)", path, meta_d[1],
+                    s->dt);
+  if (rc) return sp__fail(s, rc, "checkpoint %s: %s", path, err.msg);
+  /* derived state: the profiles at the restored positions (u_k is used as
+   * stored: re-projecting it would change its last bits) */
+  if (s->np > 0) sp__build_profiles(s);
+  return SP_OK;
 }

@@ -62,10 +62,12 @@ void sp__field_free(void *p);
 int64_t sp__fft_count(const sp_fft *f);
 
 /* ---- fluid (fluid.c) -------------------------------------------------------- */
-/* Leray projection u_k <- u_k - k (k.u_k)/K^2, zeroing dealiased modes;
+/* Leray projection u_k <- u_k - k (k.u_k)/K^2, zeroing the modes outside
+ * the 2/3 mask when `dealias`;
  * accumulates, when non-NULL, the kinetic-energy sum sum_k w |u_k|^2 and the
  * divergence bound sum_k w |k.u_k| of the result.  k = 0 untouched. */
-void sp__fluid_project(const sp_grid *g, sp_cplx *u[3], double *ke_sum, double *div_sum);
+void sp__fluid_project(const sp_grid *g, sp_cplx *u[3], int dealias, double *ke_sum,
+                       double *div_sum);
 /* The nonlinear term N_k = -P[i k.(u u)] of the real field ur (3
  * components), dealiased, into nk[3]; uses one real and one complex work
  * field. 5 forward FFTs. */

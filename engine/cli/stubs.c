@@ -3,4 +3,3 @@
 
 #include "cli.h"
 
-int sp_cli_run(int argc, char **argv) { (void)argc; (void)argv; fprintf(stderr, "not yet\n"); return 2; }

@@ -117,7 +117,7 @@ SP_TEST(projection_divergence) {
     sp__fft_r2c(x.f, r, u[d]);
   }
   double ke, dv;
-  sp__fluid_project(g, u, &ke, &dv);
+  sp__fluid_project(g, u, 1, &ke, &dv);
   /* real-space divergence */
   sp_cplx *dk = sp__cfield_alloc(g);
   for (size_t q = 0; q < g->ncplx; q++) dk[q] = 0;
@@ -140,7 +140,7 @@ SP_TEST(projection_divergence) {
   ASSERT_MSG(maxdiv < 1e-12, "max |div u| = %g", maxdiv);
   ASSERT_MSG(dv / g->ntot < 1e-12, "divergence bound %g", dv / g->ntot);
   for (int d = 0; d < 3; d++) memcpy(v[d], u[d], g->ncplx * sizeof(sp_cplx));
-  sp__fluid_project(g, v, NULL, NULL);
+  sp__fluid_project(g, v, 1, NULL, NULL);
   double diff = 0;
   for (int d = 0; d < 3; d++)
     for (size_t q = 0; q < g->ncplx; q++) diff = fmax(diff, cabs(v[d][q] - u[d][q]));

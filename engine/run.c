@@ -1,0 +1,531 @@
+/* spflow engine: the run driver behind `spflow run` (job-spec.md "output",
+ * "Observables", "Resuming"; service.md "Results of a run").
+ *
+ * Writes into the output directory:
+ *   spec.json        the resolved spec with its "derived" block
+ *   log.txt          human-readable log (appended on resume)
+ *   observables.csv  one row per output.observables_every steps, %.17g
+ *   result.h5/.xmf   snapshots every output.every steps (fields + H5MD particles)
+ *   vtk/             .vti/.vtp per snapshot and .pvd series, when asked
+ *   checkpoint.h5    every output.checkpoint_every steps, at the end, on stop
+ *   summary.json     averages over the last three quarters of the run
+ *                    (KAPSEL: "excluding the initial one fourth") with a
+ *                    block-average standard error, and the final values
+ *
+ * Resume: the checkpoint restores the state at step S; rows and frames
+ * after S are dropped and rewritten, so the files of a resumed run equal
+ * those of an uninterrupted one.
+ */
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <time.h>
+
+#include "sp_sim.h"
+
+typedef struct sp_runner {
+  const sp_run_opts *o;
+  sp_sim *sim;
+  FILE *log;
+  FILE *csv;
+  char *dir;
+  char *spec_json;
+  sp_h5_result *h5;
+  sp_vtk_series *vtk;
+  float *fbuf;  /* transposed field buffer, [nz][ny][nx][3] */
+  double *obs;  /* current observables row */
+  const char **obs_names;
+} sp_runner;
+
+static double sp__now(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static void sp__rlog(sp_runner *r, int level, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+static void sp__rlog(sp_runner *r, int level, const char *fmt, ...) {
+  char line[1024];
+  va_list ap;
+  va_start(ap, fmt);
+  vsnprintf(line, sizeof line, fmt, ap);
+  va_end(ap);
+  if (r->log) {
+    time_t t = time(NULL);
+    struct tm tm;
+    gmtime_r(&t, &tm);
+    char ts[32];
+    strftime(ts, sizeof ts, "%Y-%m-%dT%H:%M:%SZ", &tm);
+    fprintf(r->log, "%s %s\n", ts, line);
+    fflush(r->log);
+  }
+  if (r->o->log) r->o->log(level, line, r->o->log_ud);
+}
+
+static char *sp__path(const sp_runner *r, const char *name) {
+  size_t n = strlen(r->dir) + strlen(name) + 2;
+  char *p = sp__malloc(n);
+  if (p) snprintf(p, n, "%s/%s", r->dir, name);
+  return p;
+}
+
+/* ---- observables.csv ---------------------------------------------------- */
+
+/* Open observables.csv: a new file with its header, or on resume the old
+ * file cut after the row of step `keep_step`. */
+static int sp__csv_open(sp_runner *r, int64_t keep_step, sp_error *err) {
+  char *path = sp__path(r, "observables.csv");
+  if (!path) return sp__seterr(err, SP_ENOMEM, "", "out of memory");
+  const int nobs = sp_sim_observable_count(r->sim);
+  char *kept = NULL;
+  size_t kept_len = 0;
+  if (keep_step >= 0) {
+    FILE *f = fopen(path, "r");
+    if (f) {
+      size_t cap = 1 << 16;
+      kept = sp__malloc(cap);
+      char line[1 << 14];
+      int first = 1;
+      while (kept && fgets(line, sizeof line, f)) {
+        if (!first) {
+          long long st = strtoll(line, NULL, 10);
+          if (st > keep_step) break;
+        }
+        first = 0;
+        size_t l = strlen(line);
+        if (kept_len + l + 1 > cap) {
+          cap = 2 * (kept_len + l + 1);
+          char *nk = sp__realloc(kept, cap);
+          if (!nk) {
+            sp__free(kept);
+            kept = NULL;
+            break;
+          }
+          kept = nk;
+        }
+        memcpy(kept + kept_len, line, l);
+        kept_len += l;
+      }
+      fclose(f);
+    }
+  }
+  r->csv = fopen(path, "w");
+  sp__free(path);
+  if (!r->csv) {
+    sp__free(kept);
+    return sp__seterr(err, SP_EIO, "output", "cannot write %s/observables.csv: %s", r->dir,
+                      strerror(errno));
+  }
+  if (kept && kept_len) {
+    fwrite(kept, 1, kept_len, r->csv);
+  } else {
+    for (int i = 0; i < nobs; i++)
+      fprintf(r->csv, "%s%s", sp_sim_observable_name(r->sim, i), i + 1 < nobs ? "," : "\n");
+  }
+  sp__free(kept);
+  fflush(r->csv);
+  return SP_OK;
+}
+
+static int sp__csv_row(sp_runner *r) {
+  const int nobs = sp_sim_observable_count(r->sim);
+  for (int i = 0; i < nobs; i++) {
+    if (i == 0)
+      fprintf(r->csv, "%lld", (long long)r->obs[0]);
+    else
+      fprintf(r->csv, ",%.17g", r->obs[i]);
+  }
+  fputc('\n', r->csv);
+  return ferror(r->csv) ? SP_EIO : SP_OK;
+}
+
+/* ---- snapshots ------------------------------------------------------------- */
+
+/* Transpose a real field (component stride ncomp) from the engine's
+ * [x][y][z] padded layout into VTK order [z][y][x][ncomp]. */
+static void sp__transpose(const sp_grid *g, const double *src, int comp, int ncomp, float *dst,
+                          int clip01) {
+  const int nx = g->n[0], ny = g->n[1], nz = g->n[2];
+#pragma omp parallel for schedule(static)
+  for (int k = 0; k < nz; k++)
+    for (int j = 0; j < ny; j++)
+      for (int i = 0; i < nx; i++) {
+        double v = src[sp__ridx(g, i, j, k)];
+        if (clip01 && v > 1.0) v = 1.0;
+        dst[(((size_t)k * ny + j) * nx + i) * ncomp + comp] = (float)v;
+      }
+}
+
+static int sp__snapshot(sp_runner *r, sp_error *err) {
+  sp_sim *s = r->sim;
+  const sp_params *p = &s->p;
+  const sp_grid *g = &s->g;
+  const size_t npts = (size_t)g->ntot;
+  sp_io_field fields[4];
+  int nf = 0;
+  float *buf = r->fbuf;
+  if (p->output.fields & SP_OUT_VELOCITY) {
+    for (int d = 0; d < 3; d++) {
+      sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);
+      sp__transpose(g, s->ur[d], d, 3, buf, 0);
+    }
+    fields[nf++] = (sp_io_field){"u", 3, buf};
+    buf += 3 * npts;
+  }
+  if (p->output.fields & SP_OUT_PHI) {
+    sp__transpose(g, s->phisum, 0, 1, buf, 1);
+    fields[nf++] = (sp_io_field){"phi", 1, buf};
+    buf += npts;
+  }
+  sp_io_grid iog = {{g->n[0], g->n[1], g->n[2]}, g->dx, {0, 0, 0}};
+  sp_io_particles parts = {s->np,  s->pos, s->img, s->vel,   s->omg,   s->q,
+                           s->fh,  s->th,  s->spec, s->rad};
+  int rc = SP_OK;
+  if (r->h5) rc = sp__h5_result_write(r->h5, s->step, s->time, fields, nf, &parts, err);
+  if (!rc && r->vtk) rc = sp__vtk_write(r->vtk, &iog, s->step, s->time, fields, nf, &parts, err);
+  return rc;
+}
+
+/* ---- summary.json ------------------------------------------------------------ *
+ * Averages over the rows with step > steps/4; the standard error comes from
+ * 10 block averages (blocks longer than the correlation time make the
+ * estimate honest for correlated series). */
+static int sp__write_summary(sp_runner *r, double wall_s, const char *state, sp_error *err) {
+  char *path = sp__path(r, "observables.csv");
+  if (!path) return sp__seterr(err, SP_ENOMEM, "", "out of memory");
+  FILE *f = fopen(path, "r");
+  sp__free(path);
+  const int nobs = sp_sim_observable_count(r->sim);
+  const int64_t steps = r->sim->p.steps, start = steps / 4;
+  size_t nrows = 0, cap = 0;
+  double *rows = NULL;
+  if (f) {
+    char line[1 << 14];
+    int first = 1;
+    while (fgets(line, sizeof line, f)) {
+      if (first) {
+        first = 0;
+        continue;
+      }
+      if (nrows == cap) {
+        cap = cap ? 2 * cap : 1024;
+        double *nr = sp__realloc(rows, cap * (size_t)nobs * sizeof(double));
+        if (!nr) {
+          fclose(f);
+          sp__free(rows);
+          return sp__seterr(err, SP_ENOMEM, "", "out of memory");
+        }
+        rows = nr;
+      }
+      char *q = line;
+      for (int i = 0; i < nobs; i++) {
+        rows[nrows * nobs + i] = strtod(q, &q);
+        if (*q == ',') q++;
+      }
+      nrows++;
+    }
+    fclose(f);
+  }
+  size_t buflen = 4096 + (size_t)nobs * 200;
+  char *out = sp__malloc(buflen);
+  if (!out) {
+    sp__free(rows);
+    return sp__seterr(err, SP_ENOMEM, "", "out of memory");
+  }
+  size_t n = 0;
+#define SP__W(...) n += (size_t)snprintf(out + n, buflen - n, __VA_ARGS__)
+  SP__W("{\n  \"schema\": \"spflow/summary/1\",\n  \"state\": \"%s\",\n", state);
+  SP__W("  \"step\": %lld,\n  \"steps\": %lld,\n  \"time\": %.17g,\n  \"dt\": %.17g,\n",
+        (long long)r->sim->step, (long long)steps, r->sim->time, r->sim->dt);
+  SP__W("  \"wall_seconds\": %.6g,\n  \"average_from_step\": %lld,\n", wall_s, (long long)start);
+  /* rows in the averaging window */
+  size_t first = 0;
+  while (first < nrows && rows[first * nobs] <= (double)start) first++;
+  const size_t m = nrows - first;
+  SP__W("  \"average_rows\": %zu,\n  \"averages\": {", m);
+  for (int i = 2; i < nobs; i++) {
+    double mean = 0;
+    for (size_t k = first; k < nrows; k++) mean += rows[k * nobs + i];
+    mean = m ? mean / (double)m : NAN;
+    double se = NAN;
+    const int nb = 10;
+    if (m >= (size_t)nb) {
+      double bm[10], bmean = 0;
+      const size_t bl = m / nb;
+      for (int b = 0; b < nb; b++) {
+        double sum = 0;
+        for (size_t k = 0; k < bl; k++) sum += rows[(first + b * bl + k) * nobs + i];
+        bm[b] = sum / (double)bl;
+        bmean += bm[b] / nb;
+      }
+      double var = 0;
+      for (int b = 0; b < nb; b++) var += (bm[b] - bmean) * (bm[b] - bmean);
+      se = sqrt(var / (nb * (nb - 1)));
+    }
+    SP__W("%s\n    \"%s\": {\"mean\": ", i > 2 ? "," : "", sp_sim_observable_name(r->sim, i));
+    if (isfinite(mean)) SP__W("%.17g", mean); else SP__W("null");
+    SP__W(", \"stderr\": ");
+    if (isfinite(se)) SP__W("%.6g", se); else SP__W("null");
+    SP__W("}");
+  }
+  SP__W("\n  },\n  \"final\": {");
+  for (int i = 0; i < nobs; i++) {
+    double v = nrows ? rows[(nrows - 1) * nobs + i] : NAN;
+    SP__W("%s\n    \"%s\": ", i ? "," : "", sp_sim_observable_name(r->sim, i));
+    if (isfinite(v)) SP__W("%.17g", v); else SP__W("null");
+  }
+  SP__W("\n  }\n}\n");
+#undef SP__W
+  sp__free(rows);
+  char *sp = sp__path(r, "summary.json");
+  int rc = sp ? sp__write_file_atomic(sp, out, n, err) : SP_ENOMEM;
+  sp__free(sp);
+  sp__free(out);
+  return rc;
+}
+
+static int sp__checkpoint(sp_runner *r, sp_error *err) {
+  char *path = sp__path(r, "checkpoint.h5");
+  if (!path) return sp__seterr(err, SP_ENOMEM, "", "out of memory");
+  int rc = sp_sim_save_checkpoint(r->sim, path);
+  sp__free(path);
+  if (rc) return sp__seterr(err, rc, "", "%s", sp_sim_errmsg(r->sim));
+  sp__rlog(r, 1, "checkpoint at step %lld", (long long)r->sim->step);
+  return SP_OK;
+}
+
+static void sp__progress(sp_runner *r, const char *event, int64_t step0, double t0) {
+  if (!r->o->progress) return;
+  const sp_sim *s = r->sim;
+  const double el = sp__now() - t0;
+  const int64_t done = s->step - step0, left = s->p.steps - s->step;
+  sp_progress pr = {0};
+  pr.step = s->step;
+  pr.steps = s->p.steps;
+  pr.time = s->time;
+  pr.fraction = s->p.steps ? (double)s->step / (double)s->p.steps : 1.0;
+  pr.steps_per_s = (el > 0 && done > 0) ? (double)done / el : 0;
+  pr.eta_s = pr.steps_per_s > 0 ? (double)left / pr.steps_per_s : -1;
+  pr.nobs = sp_sim_observable_count(s);
+  pr.obs_names = r->obs_names;
+  pr.obs = r->obs;
+  pr.event = event;
+  if (r->o->progress(&pr, r->o->progress_ud)) {
+    if (r->o->stop) atomic_store(r->o->stop, 1);
+  }
+}
+
+static int sp__mkdir_p(const char *dir) {
+  char buf[4096];
+  snprintf(buf, sizeof buf, "%s", dir);
+  for (char *q = buf + 1; *q; q++) {
+    if (*q == '/') {
+      *q = 0;
+      if (mkdir(buf, 0755) != 0 && errno != EEXIST) return -1;
+      *q = '/';
+    }
+  }
+  if (mkdir(buf, 0755) != 0 && errno != EEXIST) return -1;
+  return 0;
+}
+
+static void sp__runner_free(sp_runner *r) {
+  if (r->csv) fclose(r->csv);
+  if (r->h5) sp__h5_result_close(r->h5, NULL);
+  if (r->vtk) sp__vtk_series_close(r->vtk);
+  if (r->log) fclose(r->log);
+  sp_sim_destroy(r->sim);
+  free(r->spec_json);
+  sp__free(r->dir);
+  sp__free(r->fbuf);
+  sp__free(r->obs);
+  sp__free(r->obs_names);
+}
+
+int sp_run(const sp_params *p, const sp_run_opts *o, sp_error *err) {
+  sp_error lerr = {0};
+  if (!err) err = &lerr;
+  sp_runner r = {0};
+  r.o = o;
+  int rc = SP_OK;
+  const char *state = "failed";
+  if (!o || !o->out_dir || !*o->out_dir)
+    return sp__seterr(err, SP_EINVAL, "out", "an output directory is required");
+  if (sp__mkdir_p(o->out_dir) != 0)
+    return sp__seterr(err, SP_EIO, "out", "cannot create output directory %s: %s", o->out_dir,
+                      strerror(errno));
+  r.dir = sp__strdup(o->out_dir);
+  char *lp = r.dir ? sp__path(&r, "log.txt") : NULL;
+  if (!lp) return sp__seterr(err, SP_ENOMEM, "", "out of memory");
+  r.log = fopen(lp, o->resume ? "a" : "w");
+  sp__free(lp);
+  if (!r.log) {
+    rc = sp__seterr(err, SP_EIO, "out", "cannot write %s/log.txt: %s", o->out_dir,
+                    strerror(errno));
+    goto done;
+  }
+  sp__rlog(&r, 1, "spflow %s: %s run of \"%s\" into %s", SP_VERSION_STRING,
+           o->resume ? "resumed" : "new", p->name, o->out_dir);
+  r.sim = sp_sim_create(p, &o->sim, err);
+  if (!r.sim) {
+    rc = err->code ? err->code : SP_EINVAL;
+    sp__rlog(&r, 3, "error: %s", err->msg);
+    goto done;
+  }
+  sp_sim *s = r.sim;
+  if (o->resume) {
+    rc = sp_sim_load_checkpoint(s, o->resume);
+    if (rc) {
+      sp__seterr(err, rc, "resume", "%s", sp_sim_errmsg(s));
+      sp__rlog(&r, 3, "error: %s", err->msg);
+      goto done;
+    }
+    sp__rlog(&r, 1, "resumed from %s at step %lld (t = %.6g)", o->resume, (long long)s->step,
+             s->time);
+  }
+  {
+    sp_derived d = sp_params_derived(&s->p);
+    sp__rlog(&r, 1,
+             "mesh %dx%dx%d dx=%g  L=(%g, %g, %g)  nu=%g  dt=%.6g (viscous limit %.6g)  "
+             "particles=%lld  volume fraction=%.5g  Re=%.3g  steps=%lld",
+             s->g.n[0], s->g.n[1], s->g.n[2], s->g.dx, s->g.L[0], s->g.L[1], s->g.L[2], s->nu,
+             s->dt, d.dt_viscous, (long long)s->np, d.volume_fraction, d.reynolds,
+             (long long)s->p.steps);
+    if (s->np > 0) {
+      const double kmin = 2 * M_PI * fmin(fmin(s->g.trn[0] / s->g.L[0], s->g.trn[1] / s->g.L[1]),
+                                          s->g.trn[2] / s->g.L[2]);
+      sp__rlog(&r, 1, "resolution k_max min(a, xi) = %.3g (should exceed pi)",
+               kmin * fmin(s->p.particles.radius, s->p.particles.xi));
+    }
+  }
+  /* spec.json */
+  r.spec_json = sp_spec_to_json(&s->p);
+  {
+    char *sp = sp__path(&r, "spec.json");
+    rc = (r.spec_json && sp) ? sp__write_file_atomic(sp, r.spec_json, strlen(r.spec_json), err)
+                             : sp__seterr(err, SP_ENOMEM, "", "out of memory");
+    sp__free(sp);
+    if (rc) goto fail_log;
+  }
+  const int nobs = sp_sim_observable_count(s);
+  r.obs = sp__calloc((size_t)nobs, sizeof(double));
+  r.obs_names = sp__calloc((size_t)nobs, sizeof(char *));
+  if (!r.obs || !r.obs_names) {
+    rc = sp__seterr(err, SP_ENOMEM, "", "out of memory");
+    goto fail_log;
+  }
+  {
+    /* 3 (velocity) + 1 (phi) float components per point */
+    size_t nfl = (size_t)s->g.ntot * 4;
+    r.fbuf = sp__malloc(nfl * sizeof(float));
+    if (!r.fbuf) {
+      rc = sp__seterr(err, SP_ENOMEM, "", "out of memory (snapshot buffer)");
+      goto fail_log;
+    }
+  }
+  for (int i = 0; i < nobs; i++) r.obs_names[i] = sp_sim_observable_name(s, i);
+  const int64_t step0 = s->step;
+  const int64_t resume_step = o->resume ? step0 : -1;
+  rc = sp__csv_open(&r, resume_step, err);
+  if (rc) goto fail_log;
+  if (s->p.output.formats & SP_FMT_HDF5) {
+    sp_io_grid iog = {{s->g.n[0], s->g.n[1], s->g.n[2]}, s->g.dx, {0, 0, 0}};
+    r.h5 = sp__h5_result_open(r.dir, &iog, s->np, r.spec_json, resume_step, err);
+    if (!r.h5) {
+      rc = err->code ? err->code : SP_EHDF5;
+      goto fail_log;
+    }
+  }
+  if (s->p.output.formats & SP_FMT_VTK) {
+    r.vtk = sp__vtk_series_open(r.dir, resume_step, err);
+    if (!r.vtk) {
+      rc = err->code ? err->code : SP_EIO;
+      goto fail_log;
+    }
+  }
+  const int64_t every = s->p.output.every > 0 ? s->p.output.every
+                                              : (s->p.steps / 100 > 1 ? s->p.steps / 100 : 1);
+  const int64_t ck_every = s->p.output.checkpoint_every < 0 ? 10 * every
+                                                            : s->p.output.checkpoint_every;
+  const int64_t obs_every = s->p.output.observables_every > 0 ? s->p.output.observables_every : 1;
+  const double t0 = sp__now();
+  double last_progress = -1e300;
+  sp_sim_observe(s, r.obs);
+  if (!o->resume) {
+    if ((rc = sp__csv_row(&r))) goto io_fail;
+    if ((rc = sp__snapshot(&r, err))) goto fail_log;
+  }
+  sp__progress(&r, "start", step0, t0);
+  while (s->step < s->p.steps) {
+    if (o->stop && atomic_load(o->stop)) {
+      sp__rlog(&r, 2, "stop requested at step %lld: writing a checkpoint", (long long)s->step);
+      fflush(r.csv);
+      rc = sp__checkpoint(&r, err);
+      if (rc) goto fail_log;
+      sp__progress(&r, "checkpoint", step0, t0);
+      rc = SP_ECANCELED;
+      state = "cancelled";
+      sp__seterr(err, SP_ECANCELED, "", "stopped at step %lld", (long long)s->step);
+      goto done_summary;
+    }
+    rc = sp_sim_step(s, 1);
+    if (rc) {
+      sp__seterr(err, rc, "", "%s", sp_sim_errmsg(s));
+      goto fail_log;
+    }
+    const int64_t st = s->step;
+    const int last = st == s->p.steps;
+    if (st % obs_every == 0 || last) {
+      sp_sim_observe(s, r.obs);
+      if ((rc = sp__csv_row(&r))) goto io_fail;
+    }
+    if (st % every == 0 || last) {
+      if ((rc = sp__snapshot(&r, err))) goto fail_log;
+      fflush(r.csv);
+      sp__progress(&r, "snapshot", step0, t0);
+    }
+    if ((ck_every > 0 && st % ck_every == 0) || last) {
+      fflush(r.csv);
+      if ((rc = sp__checkpoint(&r, err))) goto fail_log;
+      sp__progress(&r, "checkpoint", step0, t0);
+    }
+    const double now = sp__now();
+    if (now - last_progress >= o->progress_interval_s || last) {
+      last_progress = now;
+      if (st % obs_every) sp_sim_observe(s, r.obs);
+      fflush(r.csv);
+      sp__progress(&r, "progress", step0, t0);
+    }
+  }
+  state = "completed";
+  rc = SP_OK;
+  sp__rlog(&r, 1, "completed %lld steps in %.3f s (%.3f ms/step)", (long long)(s->step - step0),
+           sp__now() - t0, 1e3 * (sp__now() - t0) / (double)(s->step > step0 ? s->step - step0 : 1));
+done_summary:
+  fflush(r.csv);
+  {
+    sp_error e2 = {0};
+    if (sp__write_summary(&r, sp__now() - t0, state, &e2) && rc == SP_OK) {
+      *err = e2;
+      rc = e2.code;
+    }
+  }
+  goto done;
+io_fail:
+  sp__seterr(err, SP_EIO, "output", "cannot write %s/observables.csv", r.dir);
+fail_log:
+  sp__rlog(&r, 3, "error: %s", err->msg);
+  if (r.csv) {
+    fflush(r.csv);
+    sp_error e2 = {0};
+    sp__write_summary(&r, 0, "failed", &e2);
+  }
+done:
+  sp__runner_free(&r);
+  return rc;
+}

@@ -1,0 +1,102 @@
+/* Helpers for the physics tests: reference tables from shared/validation
+ * and hand-built parameter sets (independent of the JSON parser). */
+#ifndef SPFLOW_PHYS_UTIL_H
+#define SPFLOW_PHYS_UTIL_H
+
+#include <math.h>
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "spflow/sp.h"
+#include "spflow/sp_spec.h"
+
+/* Read columns x_col and y_col of a validation CSV (comment lines start
+ * with '#', one header line).  Returns the row count (<= max). */
+static int ref_read(const char *name, int x_col, int y_col, double *x, double *y, int max) {
+  char path[1024];
+  snprintf(path, sizeof path, "%s/validation/%s", SP_SHARED_DIR, name);
+  FILE *f = fopen(path, "r");
+  if (!f) {
+    fprintf(stderr, "cannot open reference %s\n", path);
+    return 0;
+  }
+  char line[4096];
+  int n = 0, header = 1;
+  while (fgets(line, sizeof line, f) && n < max) {
+    if (line[0] == '#') continue;
+    if (header) {
+      header = 0;
+      continue;
+    }
+    double v[32];
+    int nc = 0;
+    char *q = line;
+    while (nc < 32) {
+      char *e;
+      v[nc] = strtod(q, &e);
+      if (e == q) v[nc] = NAN; /* non-numeric column */
+      nc++;
+      q = strchr(q, ',');
+      if (!q) break;
+      q++;
+    }
+    if (x_col < nc && y_col < nc && isfinite(v[x_col]) && isfinite(v[y_col])) {
+      x[n] = v[x_col];
+      y[n] = v[y_col];
+      n++;
+    }
+  }
+  fclose(f);
+  return n;
+}
+
+/* 4-point Lagrange interpolation of y(x) on a sorted table. */
+static double ref_interp(const double *x, const double *y, int n, double xv) {
+  int i = 1;
+  while (i < n - 2 && x[i + 1] < xv) i++;
+  int i0 = i - 1;
+  if (i0 < 0) i0 = 0;
+  if (i0 > n - 4) i0 = n - 4;
+  double s = 0;
+  for (int a = i0; a < i0 + 4; a++) {
+    double w = 1;
+    for (int b = i0; b < i0 + 4; b++)
+      if (b != a) w *= (xv - x[b]) / (x[a] - x[b]);
+    s += w * y[a];
+  }
+  return s;
+}
+
+/* Tests run one per core under ctest -j: one thread each unless
+ * SP_TEST_THREADS says otherwise. */
+static int test_threads(void) {
+  const char *e = getenv("SP_TEST_THREADS");
+  return e ? atoi(e) : 1;
+}
+
+/* One sphere of radius a, interface xi, in a periodic cube of n^3 points. */
+static sp_params one_sphere(int n, double a, double xi) {
+  sp_params p = sp_params_default();
+  p.mode = SP_MODE_NAVIER_STOKES;
+  p.mesh.n[0] = p.mesh.n[1] = p.mesh.n[2] = n;
+  p.mesh.dx = 1;
+  p.fluid.advection = 0;
+  p.fluid.fix_cell[0] = p.fluid.fix_cell[1] = p.fluid.fix_cell[2] = 1;
+  p.particles.nspecies = 1;
+  p.particles.radius = a;
+  p.particles.xi = xi;
+  p.particles.species[0].count = 1;
+  p.particles.species[0].mass_ratio = 1;
+  p.particles.init.type = SP_INIT_USER;
+  p.particles.init.nuser = 1;
+  p.particles.init.user = calloc(1, sizeof(sp_user_particle));
+  for (int d = 0; d < 3; d++) p.particles.init.user[0].r[d] = 0.5 * n;
+  p.steps = 1000000;
+  return p;
+}
+
+#endif
