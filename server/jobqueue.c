@@ -220,6 +220,11 @@ static void handle_line(srv_run *R, const char *line, double *last_persist) {
     srv_event_publish(R->id, "progress", data);
     free(data);
   } else if (!strcmp(type, "snapshot")) {
+    if (step >= 0) {
+      pthread_mutex_lock(&g_srv.lock);
+      srv_store_add_snapshot(R->id, step);
+      pthread_mutex_unlock(&g_srv.lock);
+    }
     srv_manifest_scan(R->id, 0);
   } else if (!strcmp(type, "checkpoint")) {
     cJSON *pj = cJSON_GetObjectItemCaseSensitive(o, "path");

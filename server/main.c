@@ -250,6 +250,8 @@ static int parse_args(int argc, char **argv) {
 int main(int argc, char **argv) {
   if (parse_args(argc, argv) != 0) return 2;
   srv_config *c = &g_srv.cfg;
+  /* an SSE stream must send something before the idle timeout closes it */
+  if (c->heartbeat_s >= (double)c->conn_timeout_s) c->heartbeat_s = c->conn_timeout_s / 2.0;
 
   /* signals: SIGPIPE ignored; SIGTERM/SIGINT taken by sigwait in main, so
    * every thread created below inherits the blocked mask */

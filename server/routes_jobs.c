@@ -24,6 +24,7 @@ cJSON *srv_job_to_json(const srv_job *j, int full) {
   cJSON *o = cJSON_CreateObject();
   cJSON_AddStringToObject(o, "id", j->id);
   cJSON_AddStringToObject(o, "name", j->name);
+  cJSON_AddStringToObject(o, "mode", j->mode);
   cJSON_AddStringToObject(o, "state", j->state);
   add_str_or_null(o, "error", j->error);
   cJSON_AddNumberToObject(o, "priority", j->priority);
@@ -41,6 +42,8 @@ cJSON *srv_job_to_json(const srv_job *j, int full) {
   cJSON *prog = cJSON_Parse(live ? live : (j->progress ? j->progress : "null"));
   free(live);
   cJSON_AddItemToObject(o, "progress", prog ? prog : cJSON_CreateNull());
+  cJSON *snaps = cJSON_Parse(j->snapshots ? j->snapshots : "[]");
+  cJSON_AddItemToObject(o, "snapshots", snaps ? snaps : cJSON_CreateArray());
   if (full) {
     cJSON *spec = cJSON_Parse(j->spec_resolved ? j->spec_resolved : j->spec_raw);
     cJSON_AddItemToObject(o, "spec", spec ? spec : cJSON_CreateNull());
@@ -119,8 +122,13 @@ static void add_error(cJSON *arr, const char *pointer, const char *rule, const c
 
 /* Validate a spec text: on success *resolved (malloc) and *name are set and
  * 0 is returned; otherwise a reply has been queued (*ret) and -1 returned. */
+static const char *mode_name(int mode) {
+  return mode == SP_MODE_SHEAR ? "shear" : mode == SP_MODE_ELECTROLYTE ? "electrolyte"
+                                                                       : "navier_stokes";
+}
+
 static int validate_spec(srv_req *r, const char *text, size_t len, char **resolved, char *name,
-                         size_t namen, enum MHD_Result *ret) {
+                         size_t namen, char *mode, enum MHD_Result *ret) {
   sp_params p;
   sp_spec_errors errs = {0, 0, NULL};
   int rc = sp_spec_parse(text, len, &p, &errs);
@@ -160,6 +168,7 @@ static int validate_spec(srv_req *r, const char *text, size_t len, char **resolv
   }
   cJSON_Delete(lim);
   snprintf(name, namen, "%s", p.name);
+  snprintf(mode, 24, "%s", mode_name(p.mode));
   *resolved = sp_spec_to_json(&p);
   sp_params_free(&p);
   return 0;
@@ -207,8 +216,9 @@ enum MHD_Result srv_h_jobs_post(srv_req *r) {
   if (prio > 100) prio = 100; /* documented range -100..100, clamped */
   if (prio < -100) prio = -100;
   char *resolved = NULL;
-  char name[160];
-  if (validate_spec(r, r->body, r->body_len, &resolved, name, sizeof name, &ret) != 0) return ret;
+  char name[160], mode[24];
+  if (validate_spec(r, r->body, r->body_len, &resolved, name, sizeof name, mode, &ret) != 0)
+    return ret;
   const char *dry = srv_arg(r, "dry_run");
   if (dry && strcmp(dry, "0") && strcmp(dry, "false")) {
     cJSON *o = cJSON_CreateObject();
@@ -256,6 +266,7 @@ enum MHD_Result srv_h_jobs_post(srv_req *r) {
   srv_new_id(j.id);
   snprintf(j.state, sizeof j.state, "queued");
   snprintf(j.name, sizeof j.name, "%s", name);
+  snprintf(j.mode, sizeof j.mode, "%s", mode);
   j.priority = (int)prio;
   srv_now_iso(j.created_at);
   j.spec_raw = strdup(r->body);
@@ -446,8 +457,9 @@ enum MHD_Result srv_h_job_resume(srv_req *r) {
     cJSON_AddNumberToObject(spec, "steps", (double)steps);
     new_raw = srv_json_print(spec);
     cJSON_Delete(spec);
-    char name[160];
-    if (validate_spec(r, new_raw, strlen(new_raw), &new_resolved, name, sizeof name, &ret) != 0) {
+    char name[160], mode[24];
+    if (validate_spec(r, new_raw, strlen(new_raw), &new_resolved, name, sizeof name, mode,
+                      &ret) != 0) {
       free(new_raw);
       srv_job_free(&j);
       return ret;

@@ -129,6 +129,8 @@ typedef struct srv_job {
   char *progress;      /* malloc'ed JSON or NULL */
   char *idem_key;
   char idem_hash[65];
+  char mode[24];       /* spec mode, for lists */
+  char *snapshots;     /* JSON array of snapshot steps (malloc) or NULL */
 } srv_job;
 
 void srv_job_free(srv_job *j);
@@ -141,6 +143,8 @@ int srv_store_find_idem(const char *key, srv_job *out);
 int srv_store_set_state(const char *id, const char *state, const char *error);
 int srv_store_update(const srv_job *j); /* writes every mutable column */
 int srv_store_set_progress(const char *id, const char *progress_json);
+/* Record a snapshot step (kept sorted, unique). */
+int srv_store_add_snapshot(const char *id, int64_t step);
 int srv_store_delete(const char *id);
 int srv_store_count_state(const char *state);
 /* Next queued job: priority DESC, seq ASC.  0 found, 1 none. */

@@ -35,7 +35,9 @@ static const char *schema_sql =
     " spec_resolved TEXT,"
     " progress TEXT,"
     " idem_key TEXT UNIQUE,"
-    " idem_hash TEXT NOT NULL DEFAULT '');"
+    " idem_hash TEXT NOT NULL DEFAULT '',"
+    " mode TEXT NOT NULL DEFAULT '',"
+    " snapshots TEXT);"
     "CREATE INDEX IF NOT EXISTS jobs_state ON jobs(state, priority, seq);"
     "CREATE TABLE IF NOT EXISTS files("
     " job_id TEXT NOT NULL, name TEXT NOT NULL, size INTEGER NOT NULL,"
@@ -72,6 +74,7 @@ void srv_job_free(srv_job *j) {
   free(j->spec_resolved);
   free(j->progress);
   free(j->idem_key);
+  free(j->snapshots);
   memset(j, 0, sizeof *j);
 }
 
@@ -88,7 +91,7 @@ static void copy_col(sqlite3_stmt *st, int i, char *dst, size_t n) {
 #define JOB_COLS                                                                        \
   "seq,id,state,priority,attempt,resume,pid,pid_start,exit_code,name,created_at,"      \
   "started_at,finished_at,updated_at,error,spec_raw,spec_resolved,progress,idem_key,"  \
-  "idem_hash"
+  "idem_hash,mode,snapshots"
 
 static void row_to_job(sqlite3_stmt *st, srv_job *j, int with_spec) {
   memset(j, 0, sizeof *j);
@@ -115,6 +118,8 @@ static void row_to_job(sqlite3_stmt *st, srv_job *j, int with_spec) {
   j->progress = dup_col(st, 17);
   j->idem_key = dup_col(st, 18);
   copy_col(st, 19, j->idem_hash, sizeof j->idem_hash);
+  copy_col(st, 20, j->mode, sizeof j->mode);
+  j->snapshots = dup_col(st, 21);
 }
 
 static int step_done(sqlite3_stmt *st) {
@@ -138,8 +143,8 @@ int srv_store_insert(const srv_job *j) {
   sqlite3_stmt *st;
   if (sqlite3_prepare_v2(db,
                          "INSERT INTO jobs(id,state,priority,attempt,resume,name,created_at,"
-                         "updated_at,spec_raw,spec_resolved,idem_key,idem_hash)"
-                         " VALUES(?,?,?,?,?,?,?,?,?,?,?,?)",
+                         "updated_at,spec_raw,spec_resolved,idem_key,idem_hash,mode)"
+                         " VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?)",
                          -1, &st, NULL) != SQLITE_OK)
     return -1;
   sqlite3_bind_text(st, 1, j->id, -1, SQLITE_TRANSIENT);
@@ -154,6 +159,7 @@ int srv_store_insert(const srv_job *j) {
   bind_text_or_null(st, 10, j->spec_resolved);
   bind_text_or_null(st, 11, j->idem_key);
   sqlite3_bind_text(st, 12, j->idem_hash, -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(st, 13, j->mode, -1, SQLITE_TRANSIENT);
   return step_done(st);
 }
 
@@ -237,6 +243,39 @@ int srv_store_set_progress(const char *id, const char *progress_json) {
   bind_text_or_null(st, 1, progress_json);
   sqlite3_bind_text(st, 2, id, -1, SQLITE_TRANSIENT);
   return step_done(st);
+}
+
+int srv_store_add_snapshot(const char *id, int64_t step) {
+  srv_job j;
+  if (srv_store_get(id, &j) != 0) return -1;
+  cJSON *arr = cJSON_Parse(j.snapshots ? j.snapshots : "[]");
+  if (!cJSON_IsArray(arr)) {
+    cJSON_Delete(arr);
+    arr = cJSON_CreateArray();
+  }
+  int pos = 0, dup = 0;
+  cJSON *it;
+  cJSON_ArrayForEach(it, arr) {
+    if ((int64_t)it->valuedouble == step) dup = 1;
+    if ((int64_t)it->valuedouble < step) pos++;
+  }
+  int rc = 0;
+  if (!dup) {
+    cJSON_InsertItemInArray(arr, pos, cJSON_CreateNumber((double)step));
+    char *text = srv_json_print(arr);
+    sqlite3_stmt *st;
+    rc = -1;
+    if (sqlite3_prepare_v2(db, "UPDATE jobs SET snapshots=? WHERE id=?", -1, &st, NULL) ==
+        SQLITE_OK) {
+      sqlite3_bind_text(st, 1, text, -1, SQLITE_TRANSIENT);
+      sqlite3_bind_text(st, 2, id, -1, SQLITE_TRANSIENT);
+      rc = step_done(st);
+    }
+    free(text);
+  }
+  cJSON_Delete(arr);
+  srv_job_free(&j);
+  return rc;
 }
 
 int srv_store_delete(const char *id) {

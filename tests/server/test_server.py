@@ -241,6 +241,8 @@ def t_basic(d):
     check(j["exit_code"] == 0 and j["attempt"] == 1, "exit/attempt %s" % j)
     check(j["progress"]["step"] == 20 and j["progress"]["fraction"] == 1, "progress %s" % j)
     check(j["spec"]["mesh"]["n"] == [8, 8, 8], "resolved spec in job")
+    check(j["mode"] == "navier_stokes" and j["snapshots"] == [5, 10, 15, 20], "mode/snapshots %s"
+          % j)
     files = d.req("GET", "/api/v1/jobs/%s/files" % jid).json()["items"]
     names = {f["name"] for f in files}
     for want in ["spec.json", "observables.csv", "summary.json", "log.txt", "result.h5",
@@ -796,7 +798,25 @@ def t_real_engine(d):
     check(r.status in (200, 404), "slice from the real result.h5: %d %s" % (r.status, r.body))
     if r.status == 200:
         rows, cols = map(int, r.header("X-Shape").split(","))
-        check(len(r.body) == 4 * rows * cols, "slice size")
+        check(len(r.body) == 4 * rows * cols and (rows, cols) == (8, 8), "slice size")
+    # cancel a longer real run (SIGTERM -> checkpoint, exit 143) and resume it
+    s2 = dict(s, name="real-engine-resume", steps=100000, mesh={"n": [16, 16, 16]})
+    s2["output"] = {"every": 1000, "checkpoint_every": 0}
+    b = d.submit(s2)
+    d.wait_step(b, 3, timeout=60)
+    check(d.req("POST", "/api/v1/jobs/%s/cancel" % b).status == 202, "cancel real run")
+    j = d.wait(b, ["cancelled", "failed", "completed"], timeout=60)
+    check(j["state"] == "cancelled" and j["exit_code"] == 143 and j["has_checkpoint"],
+          "real cancel -> checkpoint: %s" % j)
+    stopped = j["progress"]["step"]
+    r = d.req("POST", "/api/v1/jobs/%s/resume" % b, {"steps": stopped + 15})
+    check(r.status == 201, "resume real run %d %s" % (r.status, r.body))
+    j = d.wait(b, ["completed", "failed"], timeout=120)
+    check(j["state"] == "completed" and j["attempt"] == 2, "real resume: %s %s" % (
+        j["state"], j["error"]))
+    steps = d.req("GET", "/api/v1/jobs/%s/observables?names=step" % b).json()["columns"]["step"]
+    check(steps[-1] == stopped + 15 and len(steps) == len(set(steps)),
+          "resumed observables end at %d, no duplicates" % (stopped + 15))
 
 
 TESTS = {
