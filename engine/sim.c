@@ -46,8 +46,7 @@
 
 #include "sp_sim.h"
 
-static int sp__fail(sp_sim *s, int code, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
-static int sp__fail(sp_sim *s, int code, const char *fmt, ...) {
+int sp__fail(sp_sim *s, int code, const char *fmt, ...) {
   va_list ap;
   va_start(ap, fmt);
   vsnprintf(s->errmsg, sizeof s->errmsg, fmt, ap);
@@ -93,7 +92,7 @@ int sp_sim_get_particles(const sp_sim *s, double *pos, double *vel, double *omeg
 
 /* Profiles at the current positions: stencil entries (parallel, disjoint
  * per particle) and phi_sum (serial scatter, fixed order). */
-static void sp__build_profiles(sp_sim *s) {
+void sp__build_profiles(sp_sim *s) {
   const sp_params *p = &s->p;
 #pragma omp parallel for schedule(dynamic, 4)
   for (int64_t i = 0; i < s->np; i++) {
@@ -109,7 +108,7 @@ static void sp__build_profiles(sp_sim *s) {
 }
 
 /* Hydrodynamic force and torque from the fluid velocity ur (u*). */
-static void sp__hydro_force(sp_sim *s) {
+void sp__hydro_force(sp_sim *s) {
   const double c = s->p.fluid.rho * s->g.dV / s->dt;
   const int rot = s->p.particles.rotation;
 #pragma omp parallel for schedule(dynamic, 4)
@@ -140,7 +139,7 @@ static void sp__hydro_force(sp_sim *s) {
 
 /* Other forces at the current positions: pair forces (LJ family), gravity
  * with buoyancy, and each species' constant force and torque. */
-static int sp__other_forces(sp_sim *s) {
+int sp__other_forces(sp_sim *s) {
   const sp_params *p = &s->p;
   s->epot = 0;
   if (s->np == 0) return SP_OK;
@@ -169,7 +168,7 @@ static int sp__other_forces(sp_sim *s) {
 }
 
 /* Rigidity constraint: ur <- ur (1 - phi) + sum_i phit_i (V_i + W_i x r). */
-static void sp__constraint(sp_sim *s) {
+void sp__constraint(sp_sim *s) {
   const sp_grid *g = &s->g;
   const int ny = g->n[1], nz = g->n[2];
 #pragma omp parallel for schedule(static)
@@ -201,7 +200,7 @@ static void sp__constraint(sp_sim *s) {
 
 /* R^{n+1} (AB2; Euler at the first step), wrapped with image counters;
  * quaternions likewise, renormalised. */
-static void sp__advance_positions(sp_sim *s, int first) {
+void sp__advance_positions(sp_sim *s, int first) {
   const double dt = s->dt;
   const int rot = s->p.particles.rotation;
   for (int64_t i = 0; i < s->np; i++) {
@@ -238,7 +237,7 @@ static void sp__advance_positions(sp_sim *s, int first) {
 
 /* V^{n+1}, W^{n+1} from F^H (this step) and F^r at the new (fr) and old
  * (fr_old) positions. */
-static void sp__advance_velocities(sp_sim *s, int first) {
+void sp__advance_velocities(sp_sim *s, int first) {
   const double dt = s->dt;
   const int rot = s->p.particles.rotation;
   for (int64_t i = 0; i < s->np; i++) {
@@ -266,19 +265,19 @@ static void sp__advance_velocities(sp_sim *s, int first) {
 }
 
 /* u_k = P[FFT ur], truncated; refreshes the spectral sums. */
-static void sp__to_spectral(sp_sim *s) {
+void sp__to_spectral(sp_sim *s) {
   for (int d = 0; d < 3; d++) sp__fft_r2c(s->fft, s->ur[d], s->uk[d]);
   sp__fluid_project(&s->g, s->uk, 1, &s->ke_sum, &s->div_sum);
 }
 
-static void sp__fix_cell(sp_sim *s) {
+void sp__fix_cell(sp_sim *s) {
   if (s->g.x0 != 0) return; /* k = 0 lives on the first slab */
   for (int d = 0; d < 3; d++)
     if (s->p.fluid.fix_cell[d]) s->uk[d][0] = 0;
 }
 
 /* ---- the step ---------------------------------------------------------------- */
-static int sp__check_finite(sp_sim *s) {
+int sp__check_finite(sp_sim *s) {
   if (!isfinite(s->ke_sum))
     return sp__fail(s, SP_ENUMERIC, "step %lld: kinetic_energy is %g (the fluid blew up)",
                     (long long)s->step, s->ke_sum);
@@ -334,6 +333,8 @@ int sp_sim_step(sp_sim *s, int64_t n) {
     int rc;
     switch (s->p.mode) {
     case SP_MODE_NAVIER_STOKES: rc = sp__step_ns(s); break;
+    case SP_MODE_SHEAR: rc = s->mode_ops ? s->mode_ops->step(s) : SP_ENOTSUP; break;
+    case SP_MODE_ELECTROLYTE: rc = s->mode_ops ? s->mode_ops->step(s) : SP_ENOTSUP; break;
     default: rc = sp__fail(s, SP_ENOTSUP, "mode %d is not implemented", s->p.mode);
     }
     if (rc) return rc;
@@ -342,7 +343,7 @@ int sp_sim_step(sp_sim *s, int64_t n) {
 }
 
 /* ---- observables -------------------------------------------------------------- */
-static int sp__add_obs(sp_sim *s, const char *name, const char *suffix) {
+int sp__add_obs(sp_sim *s, const char *name, const char *suffix) {
   if (s->nobs >= SP_MAX_OBS) return SP_ENOMEM;
   char buf[64];
   snprintf(buf, sizeof buf, "%s%s", name, suffix);
@@ -417,12 +418,14 @@ int sp_sim_observe(sp_sim *s, double *v) {
       sp__particle_means(s, sp, m);
       for (int c = 0; c < 12; c++) v[n++] = m[c];
     }
+  if (s->mode_ops && s->mode_ops->observe) return s->mode_ops->observe(s, v + n);
   return SP_OK;
 }
 
 /* ---- creation ---------------------------------------------------------------- */
 void sp_sim_destroy(sp_sim *s) {
   if (!s) return;
+  if (s->mode_ops && s->mode_ops->destroy) s->mode_ops->destroy(s);
   for (int d = 0; d < 3; d++) {
     sp__field_free(s->uk[d]);
     sp__field_free(s->ur[d]);
@@ -451,10 +454,13 @@ static double sp__time_step(const sp_params *p) {
 }
 
 sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err) {
-  if (p->mode != SP_MODE_NAVIER_STOKES) {
+  const sp_mode_ops *ops = NULL;
+  if (p->mode == SP_MODE_SHEAR && sp__shear_ops.step) ops = &sp__shear_ops;
+  if (p->mode == SP_MODE_ELECTROLYTE && sp__electrolyte_ops.step) ops = &sp__electrolyte_ops;
+  if (p->mode != SP_MODE_NAVIER_STOKES && !ops) {
     static const char *const names[] = {"navier_stokes", "shear", "electrolyte"};
     sp__seterr(err, SP_ENOTSUP, "mode",
-               "mode: \"%s\" is not implemented yet in this version (only \"navier_stokes\" runs)",
+               "mode: \"%s\" is not implemented yet in this version",
                (p->mode >= 0 && p->mode < 3) ? names[p->mode] : "?");
     return NULL;
   }
@@ -469,6 +475,7 @@ sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err
     return NULL;
   }
   p = &s->p;
+  s->mode_ops = ops;
   s->threads = (opts && opts->threads > 0) ? opts->threads : omp_get_num_procs();
   omp_set_num_threads(s->threads);
   int rc = sp__grid_init(&s->g, p->mesh.n, p->mesh.dx, err);
@@ -583,7 +590,12 @@ sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err
     sp__fix_cell(s);
     sp__fluid_project(&s->g, s->uk, 1, &s->ke_sum, &s->div_sum);
   }
+  if (s->mode_ops && s->mode_ops->init) {
+    rc = s->mode_ops->init(s, err);
+    if (rc) goto fail;
+  }
   rc = sp__setup_observables(s);
+  if (!rc && s->mode_ops && s->mode_ops->obs_setup) rc = s->mode_ops->obs_setup(s);
   if (rc) goto oom;
   return s;
 oom:
@@ -602,7 +614,7 @@ fail_rc:
  * velocities, quaternion rates and non-hydrodynamic forces (AB2 and the
  * trapezoidal rule need them), image counters, step, time and the RNG.
  * F^H and N^H are stored too, so the particle state is complete. */
-#define SP__CK_MAX 32
+#define SP__CK_MAX 48
 static int sp__ck_items(sp_sim *s, sp_ck_item *it, int64_t *meta_i, double *meta_d, int64_t *img64,
                         uint64_t *rngw) {
   int n = 0;
@@ -630,6 +642,7 @@ static int sp__ck_items(sp_sim *s, sp_ck_item *it, int64_t *meta_i, double *meta
       it[n++] = (sp_ck_item){pa[i].name, SP_CK_F64, 2, {np, (uint64_t)pa[i].w}, pa[i].p};
     it[n++] = (sp_ck_item){"particles/image", SP_CK_I64, 2, {np, 3}, img64};
   }
+  if (s->mode_ops && s->mode_ops->ck_items) n += s->mode_ops->ck_items(s, it + n);
   return n;
 }
 
@@ -736,5 +749,6 @@ int sp_sim_load_checkpoint(sp_sim *s, const char *path) {
   /* derived state: the profiles at the restored positions (u_k is used as
    * stored: re-projecting it would change its last bits) */
   if (s->np > 0) sp__build_profiles(s);
+  if (s->mode_ops && s->mode_ops->after_load) return s->mode_ops->after_load(s);
   return SP_OK;
 }

@@ -6,6 +6,26 @@
 
 #define SP_MAX_OBS 256
 
+/* Mode-specific parts (shear.c, electrolyte.c) plug in through this table;
+ * the navier_stokes step is sim.c's own.  Each hook returns SP_OK or an
+ * error (with sp__fail for a message). */
+typedef struct sp_mode_ops {
+  /* after the common creation (grid, FFT, particles, initial constraint) */
+  int (*init)(sp_sim *s, sp_error *err);
+  /* one full time step, including s->step++ and s->time += dt */
+  int (*step)(sp_sim *s);
+  /* release s->mode_data */
+  void (*destroy)(sp_sim *s);
+  /* observables: append names with sp__add_obs at setup; write values
+   * after the common ones */
+  int (*obs_setup)(sp_sim *s);
+  int (*observe)(sp_sim *s, double *v);
+  /* extra checkpoint items (at most 8) appended to it[]; returns how many */
+  int (*ck_items)(sp_sim *s, sp_ck_item *it);
+  /* after a checkpoint was loaded (rebuild derived state) */
+  int (*after_load)(sp_sim *s);
+} sp_mode_ops;
+
 struct sp_sim {
   sp_params p;      /* copy of the caller's parameters (owned) */
   char errmsg[512]; /* message of the last failure */
@@ -46,6 +66,32 @@ struct sp_sim {
   /* observables */
   int nobs;
   char *obs_names[SP_MAX_OBS];
+
+  /* mode plug-in (NULL for navier_stokes) and its private state */
+  const sp_mode_ops *mode_ops;
+  void *mode_data;
 };
+
+/* ---- building blocks of a step (sim.c), for the mode plug-ins ---------- */
+int sp__fail(sp_sim *s, int code, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+/* profiles phi_i at the current positions, phisum */
+void sp__build_profiles(sp_sim *s);
+/* F^H, N^H from the velocity field in s->ur (u*) */
+void sp__hydro_force(sp_sim *s);
+/* F^r, N^r at the current positions into s->fr, s->tr */
+int sp__other_forces(sp_sim *s);
+/* ur <- ur (1 - phi) + sum_i phit_i (V_i + W_i x r) */
+void sp__constraint(sp_sim *s);
+void sp__advance_positions(sp_sim *s, int first);
+void sp__advance_velocities(sp_sim *s, int first);
+/* u_k = P[FFT ur] (dealiased) and the spectral sums */
+void sp__to_spectral(sp_sim *s);
+void sp__fix_cell(sp_sim *s);
+int sp__check_finite(sp_sim *s);
+int sp__add_obs(sp_sim *s, const char *name, const char *suffix);
+
+/* the plug-ins (shear.c, electrolyte.c); a NULL step = not implemented */
+extern const sp_mode_ops sp__shear_ops;
+extern const sp_mode_ops sp__electrolyte_ops;
 
 #endif
