@@ -188,7 +188,12 @@ static void handle_line(srv_run *R, const char *line, double *last_persist) {
   const char *type = cJSON_IsString(ev) ? ev->valuestring : "";
   cJSON *stepj = cJSON_GetObjectItemCaseSensitive(o, "step");
   int64_t step = cJSON_IsNumber(stepj) ? (int64_t)stepj->valuedouble : -1;
-  if (!strcmp(type, "progress") || !strcmp(type, "start")) {
+  /* every event but done carries the progress fields (engine contract);
+   * checkpoint and snapshot ones keep the recorded step exact at the end */
+  int is_progress = !strcmp(type, "progress") || !strcmp(type, "start") ||
+                    (cJSON_IsNumber(cJSON_GetObjectItemCaseSensitive(o, "steps")) &&
+                     (!strcmp(type, "checkpoint") || !strcmp(type, "snapshot")));
+  if (is_progress) {
     cJSON *p = cJSON_CreateObject();
     cJSON_AddStringToObject(p, "job", R->id);
     static const char *keys[] = {"step", "steps", "time", "fraction", "steps_per_s", "eta_s"};
@@ -219,7 +224,8 @@ static void handle_line(srv_run *R, const char *line, double *last_persist) {
     pthread_mutex_unlock(&g_srv.lock);
     srv_event_publish(R->id, "progress", data);
     free(data);
-  } else if (!strcmp(type, "snapshot")) {
+  }
+  if (!strcmp(type, "snapshot")) {
     if (step >= 0) {
       pthread_mutex_lock(&g_srv.lock);
       srv_store_add_snapshot(R->id, step);

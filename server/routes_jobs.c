@@ -446,6 +446,19 @@ enum MHD_Result srv_h_job_resume(srv_req *r) {
     return srv_reply_problem(r, MHD_HTTP_CONFLICT, "conflict-state", "Cannot resume", d);
   }
   char *new_raw = NULL, *new_resolved = NULL;
+  srv_file ck;
+  pthread_mutex_lock(&g_srv.lock);
+  int have_ck = srv_store_get_file(j.id, "checkpoint.h5", &ck) == 0 && ck.step >= 0;
+  pthread_mutex_unlock(&g_srv.lock);
+  if (steps > 0 && have_ck && steps <= ck.step) {
+    char d[96];
+    snprintf(d, sizeof d, "must exceed the checkpoint's step %lld (got %lld)", (long long)ck.step,
+             (long long)steps);
+    cJSON *errs = cJSON_CreateArray();
+    add_error(errs, "/steps", "range", d);
+    srv_job_free(&j);
+    return srv_reply_problem_errors(r, MHD_HTTP_UNPROCESSABLE_CONTENT, "bad resume request", errs);
+  }
   if (steps > 0) {
     cJSON *spec = cJSON_Parse(j.spec_raw);
     if (!spec) {

@@ -809,6 +809,11 @@ def t_real_engine(d):
     check(j["state"] == "cancelled" and j["exit_code"] == 143 and j["has_checkpoint"],
           "real cancel -> checkpoint: %s" % j)
     stopped = j["progress"]["step"]
+    ck = [f for f in d.req("GET", "/api/v1/jobs/%s/files" % b).json()["items"]
+          if f["name"] == "checkpoint.h5"][0]
+    check(ck["step"] == stopped, "progress ends at the checkpoint step %s %s" % (ck, stopped))
+    r = d.req("POST", "/api/v1/jobs/%s/resume" % b, {"steps": stopped})
+    check(r.status == 422, "resume to a step not beyond the checkpoint -> %d" % r.status)
     r = d.req("POST", "/api/v1/jobs/%s/resume" % b, {"steps": stopped + 15})
     check(r.status == 201, "resume real run %d %s" % (r.status, r.body))
     j = d.wait(b, ["completed", "failed"], timeout=120)
