@@ -680,7 +680,8 @@ static const char *sp__resume_mismatch(const sp_params *a, const sp_params *b) {
   for (int i = 0; i < a->particles.nspecies; i++) {
     const sp_species *x = &a->particles.species[i], *y = &b->particles.species[i];
     if (x->count != y->count || x->mass_ratio != y->mass_ratio || x->charge != y->charge ||
-        x->radius != y->radius || x->motion != y->motion || memcmp(x->force, y->force, 24) ||
+        sp_params_species_radius(a, i) != sp_params_species_radius(b, i) ||
+        x->motion != y->motion || memcmp(x->force, y->force, 24) ||
         memcmp(x->torque, y->torque, 24) || memcmp(x->velocity, y->velocity, 24) ||
         memcmp(x->omega, y->omega, 24))
       return "particles.species";

@@ -16,7 +16,7 @@
 
 /* Read columns x_col and y_col of a validation CSV (comment lines start
  * with '#', one header line).  Returns the row count (<= max). */
-static int ref_read(const char *name, int x_col, int y_col, double *x, double *y, int max) {
+static inline int ref_read(const char *name, int x_col, int y_col, double *x, double *y, int max) {
   char path[1024];
   snprintf(path, sizeof path, "%s/validation/%s", SP_SHARED_DIR, name);
   FILE *f = fopen(path, "r");
@@ -55,7 +55,7 @@ static int ref_read(const char *name, int x_col, int y_col, double *x, double *y
 }
 
 /* 4-point Lagrange interpolation of y(x) on a sorted table. */
-static double ref_interp(const double *x, const double *y, int n, double xv) {
+static inline double ref_interp(const double *x, const double *y, int n, double xv) {
   int i = 1;
   while (i < n - 2 && x[i + 1] < xv) i++;
   int i0 = i - 1;
@@ -73,13 +73,13 @@ static double ref_interp(const double *x, const double *y, int n, double xv) {
 
 /* Tests run one per core under ctest -j: one thread each unless
  * SP_TEST_THREADS says otherwise. */
-static int test_threads(void) {
+static inline int test_threads(void) {
   const char *e = getenv("SP_TEST_THREADS");
   return e ? atoi(e) : 1;
 }
 
 /* One sphere of radius a, interface xi, in a periodic cube of n^3 points. */
-static sp_params one_sphere(int n, double a, double xi) {
+static inline sp_params one_sphere(int n, double a, double xi) {
   sp_params p = sp_params_default();
   p.mode = SP_MODE_NAVIER_STOKES;
   p.mesh.n[0] = p.mesh.n[1] = p.mesh.n[2] = n;

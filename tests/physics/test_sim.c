@@ -1,0 +1,246 @@
+/* Whole-simulation properties of the navier_stokes mode: momentum
+ * conservation, bit-for-bit resume, determinism with two simulations in
+ * one process, and the blow-up report. */
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "phys_util.h"
+#include "sp_sim.h"
+#include "sp_test.h"
+
+/* Two spheres of different radius and density pushed by opposite forces,
+ * FIX_CELL off, full Navier-Stokes.  The external forces cancel, so the
+ * total momentum -- fluid field (which includes the particle interiors) plus
+ * the particles' excess mass (M_i - rho dV sum phi_i) V_i -- stays zero.
+ * The scheme conserves it up to the change of the discrete particle volume
+ * sum phi_i as a sphere moves across the grid (sp-method.md §2.2-2.3), a
+ * few 1e-4 of its mass; the bound asserted is 1e-3 of the applied impulse
+ * F t. */
+SP_TEST(momentum_conservation) {
+  sp_params p = sp_params_default();
+  p.mode = SP_MODE_NAVIER_STOKES;
+  p.mesh.n[0] = p.mesh.n[1] = p.mesh.n[2] = 32;
+  p.particles.nspecies = 2;
+  p.particles.radius = 4;
+  p.particles.xi = 2;
+  p.particles.species[0].count = 1;
+  p.particles.species[0].mass_ratio = 1.5;
+  p.particles.species[0].force[0] = 0.3;
+  p.particles.species[0].force[1] = 0.1;
+  p.particles.species[1].count = 1;
+  p.particles.species[1].radius = 5;
+  p.particles.species[1].mass_ratio = 1.0;
+  p.particles.species[1].force[0] = -0.3;
+  p.particles.species[1].force[1] = -0.1;
+  p.particles.init.type = SP_INIT_USER;
+  p.particles.init.nuser = 2;
+  p.particles.init.user = calloc(2, sizeof(sp_user_particle));
+  const double r0[3] = {8.3, 10.1, 16.7}, r1[3] = {22.6, 21.2, 15.4};
+  memcpy(p.particles.init.user[0].r, r0, sizeof r0);
+  memcpy(p.particles.init.user[1].r, r1, sizeof r1);
+  p.steps = 400;
+  sp_error err;
+  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
+  ASSERT_MSG(s, "create: %s", err.msg);
+  const double box = 32.0 * 32 * 32;
+  double worst = 0, impulse = 0, vmax = 0;
+  for (int it = 0; it < 400; it++) {
+    ASSERT(sp_sim_step(s, 1) == 0);
+    double P[3];
+    for (int d = 0; d < 3; d++) P[d] = p.fluid.rho * box * creal(s->uk[d][0]) / s->g.ntot;
+    for (int64_t i = 0; i < s->np; i++) {
+      double mt = 0;
+      for (int m = 0; m < s->ent_n[i]; m++) {
+        const sp_stencil_entry *e = s->ent + s->ent_off[i] + m;
+        const double ps = s->phisum[e->idx];
+        mt += ps > 1 ? e->phi / ps : e->phi;
+      }
+      for (int d = 0; d < 3; d++)
+        P[d] += (s->mass[i] - p.fluid.rho * s->g.dV * mt) * s->vel[3 * i + d];
+      vmax = fmax(vmax, fabs(s->vel[3 * i]));
+    }
+    impulse = 0.3 * sp_sim_time(s);
+    worst = fmax(worst, sqrt(P[0] * P[0] + P[1] * P[1] + P[2] * P[2]) / impulse);
+  }
+  fprintf(stderr, "max |P| / (F t) = %.3g over 400 steps (particle speed %.3g)\n", worst, vmax);
+  ASSERT(vmax > 1e-3); /* the particles did move */
+  ASSERT_MSG(worst < 1e-3, "momentum drift %.3g of the impulse", worst);
+  sp_sim_destroy(s);
+  sp_params_free(&p);
+  return 0;
+}
+
+static sp_params small_suspension(int64_t steps) {
+  sp_params p = sp_params_default();
+  p.mode = SP_MODE_NAVIER_STOKES;
+  p.mesh.n[0] = 24;
+  p.mesh.n[1] = 20;
+  p.mesh.n[2] = 16;
+  p.fluid.fix_cell[0] = p.fluid.fix_cell[1] = p.fluid.fix_cell[2] = 1;
+  p.particles.nspecies = 1;
+  p.particles.radius = 3;
+  p.particles.xi = 2;
+  p.particles.species[0].count = 6;
+  p.particles.species[0].mass_ratio = 2;
+  p.particles.init.type = SP_INIT_RANDOM;
+  p.gravity.g = 0.05;
+  p.steps = steps;
+  p.seed = 42;
+  p.output.every = 5;
+  p.output.checkpoint_every = 10;
+  p.output.observables_every = 1;
+  p.output.formats = SP_FMT_HDF5 | SP_FMT_VTK;
+  return p;
+}
+
+/* Compare the complete states of two simulations bit for bit. */
+static int same_state(const sp_sim *a, const sp_sim *b) {
+  if (a->step != b->step || a->time != b->time || a->np != b->np) return 0;
+  for (int d = 0; d < 3; d++)
+    if (memcmp(a->uk[d], b->uk[d], a->g.ncplx * sizeof(sp_cplx))) return 0;
+  const size_t n3 = (size_t)a->np * 3 * sizeof(double);
+  if (memcmp(a->pos, b->pos, n3) || memcmp(a->vel, b->vel, n3) || memcmp(a->omg, b->omg, n3) ||
+      memcmp(a->q, b->q, n3 / 3 * 4) || memcmp(a->fh, b->fh, n3) || memcmp(a->th, b->th, n3) ||
+      memcmp(a->vel_old, b->vel_old, n3) || memcmp(a->fr_old, b->fr_old, n3))
+    return 0;
+  return 1;
+}
+
+static char *slurp(const char *path) {
+  FILE *f = fopen(path, "rb");
+  if (!f) return NULL;
+  fseek(f, 0, SEEK_END);
+  long n = ftell(f);
+  fseek(f, 0, SEEK_SET);
+  char *b = malloc((size_t)n + 1);
+  if (fread(b, 1, (size_t)n, f) != (size_t)n) n = 0;
+  b[n] = 0;
+  fclose(f);
+  return b;
+}
+
+static sp_sim *load(const char *dir, int64_t steps) {
+  sp_params p = small_suspension(steps);
+  sp_error err;
+  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
+  sp_params_free(&p);
+  char ck[512];
+  snprintf(ck, sizeof ck, "%s/checkpoint.h5", dir);
+  if (s && sp_sim_load_checkpoint(s, ck)) {
+    fprintf(stderr, "load %s: %s\n", ck, sp_sim_errmsg(s));
+    sp_sim_destroy(s);
+    return NULL;
+  }
+  return s;
+}
+
+/* N steps, then a resumed run to N + M, equals one run of N + M steps bit
+ * for bit: the final states (fields, particles and their history) and the
+ * observables rows. */
+SP_TEST(resume_bitwise) {
+  char base[] = "/tmp/spflow_resume_XXXXXX";
+  ASSERT(mkdtemp(base));
+  char d1[600], d2[600], ck[700];
+  snprintf(d1, sizeof d1, "%s/split", base);
+  snprintf(d2, sizeof d2, "%s/whole", base);
+  sp_error err;
+  sp_run_opts o = {0};
+  o.sim.threads = test_threads();
+  o.out_dir = d1;
+  sp_params p = small_suspension(20);
+  ASSERT_MSG(sp_run(&p, &o, &err) == SP_OK, "run 1: %s", err.msg);
+  sp_params_free(&p);
+  p = small_suspension(45);
+  snprintf(ck, sizeof ck, "%s/checkpoint.h5", d1);
+  o.resume = ck;
+  ASSERT_MSG(sp_run(&p, &o, &err) == SP_OK, "resume: %s", err.msg);
+  o.resume = NULL;
+  o.out_dir = d2;
+  ASSERT_MSG(sp_run(&p, &o, &err) == SP_OK, "run 2: %s", err.msg);
+  sp_params_free(&p);
+  sp_sim *a = load(d1, 45), *b = load(d2, 45);
+  ASSERT(a && b);
+  ASSERT_EQ_INT(sp_sim_step_count(a), 45);
+  ASSERT_MSG(same_state(a, b), "resumed state differs from the uninterrupted run");
+  sp_sim_destroy(a);
+  sp_sim_destroy(b);
+  char f1[700], f2[700];
+  snprintf(f1, sizeof f1, "%s/observables.csv", d1);
+  snprintf(f2, sizeof f2, "%s/observables.csv", d2);
+  char *c1 = slurp(f1), *c2 = slurp(f2);
+  ASSERT(c1 && c2);
+  ASSERT_MSG(strcmp(c1, c2) == 0, "observables.csv differ");
+  int rows = 0;
+  for (char *q = c1; *q; q++) rows += *q == '\n';
+  ASSERT_EQ_INT(rows, 47); /* header + steps 0..45 */
+  free(c1);
+  free(c2);
+  char cmd[800];
+  snprintf(cmd, sizeof cmd, "rm -rf %s", base);
+  ASSERT(system(cmd) == 0);
+  return 0;
+}
+
+/* Two simulations of the same spec in one process, stepped alternately,
+ * stay bit-identical (no shared mutable state); a different seed gives a
+ * different configuration. */
+SP_TEST(two_sims_deterministic) {
+  sp_params p = small_suspension(30);
+  p.fluid.fix_cell[0] = 0;
+  sp_error err;
+  sp_sim *a = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
+  sp_sim *b = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
+  p.seed = 43;
+  sp_sim *c = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
+  ASSERT(a && b && c);
+  for (int i = 0; i < 30; i++) {
+    ASSERT(sp_sim_step(a, 1) == 0);
+    ASSERT(sp_sim_step(b, 1) == 0);
+  }
+  ASSERT(same_state(a, b));
+  ASSERT(memcmp(a->pos, c->pos, 3 * sizeof(double) * (size_t)a->np) != 0);
+  sp_sim_destroy(a);
+  sp_sim_destroy(b);
+  sp_sim_destroy(c);
+  sp_params_free(&p);
+  return 0;
+}
+
+/* A blow-up stops the step with SP_ENUMERIC and a message naming the step
+ * and the quantity; the state stays readable. */
+SP_TEST(blowup_reported) {
+  sp_params p = small_suspension(100);
+  p.particles.species[0].force[0] = 1e200;
+  sp_error err;
+  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
+  ASSERT(s);
+  int rc = sp_sim_step(s, 100);
+  ASSERT_EQ_INT(rc, SP_ENUMERIC);
+  const char *m = sp_sim_errmsg(s);
+  fprintf(stderr, "message: %s\n", m);
+  ASSERT(strstr(m, "step ") != NULL);
+  ASSERT(strstr(m, "particle") || strstr(m, "kinetic_energy"));
+  sp_sim_destroy(s);
+  sp_params_free(&p);
+  return 0;
+}
+
+/* Modes not implemented are refused by create with a message naming the
+ * mode, and a create failure leaves nothing behind (ASan checks leaks). */
+SP_TEST(refuses_unimplemented_mode) {
+  sp_params p = small_suspension(10);
+  p.mode = SP_MODE_ELECTROLYTE;
+  sp_error err = {0};
+  sp_sim *s = sp_sim_create(&p, NULL, &err);
+  if (s) { /* implemented by now: nothing to check */
+    sp_sim_destroy(s);
+  } else {
+    ASSERT_EQ_INT(err.code, SP_ENOTSUP);
+    ASSERT(strstr(err.msg, "electrolyte") != NULL);
+  }
+  sp_params_free(&p);
+  return 0;
+}
+
+SP_TEST_MAIN(T(momentum_conservation), T(resume_bitwise), T(two_sims_deterministic),
+             T(blowup_reported), T(refuses_unimplemented_mode))
