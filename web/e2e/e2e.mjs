@@ -385,6 +385,18 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
       await page.selectOption('#state-filter', '');
       await waitFor('all jobs again', async () => (await page.locator('#jobs-body tr').count()) >= 2, { timeout: 10000 });
       await shot(page, '07-queue.png');
+      // Resume the cancelled job from its checkpoint, to a nearer end.
+      await page.click(`tr[data-job="${jobB}"] a`);
+      await page.locator('#view-job').waitFor({ state: 'visible' });
+      await waitFor('resume enabled', async () => page.isEnabled('#job-resume'), { timeout: 15000 });
+      await page.fill('#resume-steps', '40');
+      await page.click('#job-resume');
+      await waitFor('job B resumed and completed', async () => {
+        const st = await page.textContent('#job-state');
+        if (st === 'failed') throw new Error(await page.textContent('#job-error'));
+        return st === 'completed';
+      }, { timeout: 120000, every: 250 });
+      assert.match(await page.textContent('#job-progress-text'), /40 \/ 40/);
     });
 
     await t.test('an invalid spec shows the error at its field and submits nothing', async () => {
@@ -425,9 +437,84 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
       assert.equal(await jobCount(page), before, 'still no job');
     });
 
+    await t.test('mode-specific plots: shear (eta_eff, stress_xy) and electrolyte (mobility, ion totals)', async (t2) => {
+      const runs = {
+        shear: { panels: ['eta_eff', 'stress_xy'], spec: { ...TINY, name: 'e2e shear', mode: 'shear', shear: { rate: 0.01 }, gravity: undefined, fluid: undefined, steps: 40 } },
+        electrolyte: { panels: ['mobility', 'ions'], spec: { ...TINY, name: 'e2e electrolyte', mode: 'electrolyte', gravity: undefined, fluid: undefined, steps: 40,
+          electrolyte: { salt: { debye_length: 3 }, field: { type: 'dc', E: [0.1, 0, 0] } },
+          particles: { radius: 3, xi: 2, species: [{ count: 1, charge: 10 }] }, output: { every: 20, fields: ['velocity', 'phi', 'potential', 'charge', 'ions'] } } },
+      };
+      for (const [mode, run] of Object.entries(runs)) {
+        await t2.test(mode, async (t3) => {
+          const job = await page.evaluate(async (spec) => {
+            const r = await fetch('/api/v1/jobs', { method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify(spec) });
+            return { status: r.status, body: await r.json() };
+          }, run.spec);
+          if (job.status === 422 && /not implemented/i.test(JSON.stringify(job.body))) { t3.skip(`the engine does not run mode ${mode} yet`); return; }
+          assert.equal(job.status, 201, JSON.stringify(job.body));
+          await page.evaluate((id) => { location.hash = `#/job/${encodeURIComponent(id)}`; }, job.body.id);
+          const state = await waitFor(`${mode} job to finish`, async () => {
+            const st = await page.textContent('#job-state');
+            return ['completed', 'failed', 'cancelled'].includes(st) ? st : null;
+          }, { timeout: 180000, every: 250 });
+          if (state === 'failed') {
+            const err = await page.textContent('#job-error');
+            if (/not implemented/i.test(err)) { t3.skip(`the engine does not run mode ${mode} yet (${err.trim()})`); return; }
+            assert.fail(`${mode} job failed: ${err}`);
+          }
+          for (const id of run.panels) {
+            await page.locator(`#plot-${id} canvas`).waitFor({ timeout: 20000 });
+            const n = await waitFor(`${id} line pixels`, async () => {
+              const c = await colourPixels(page, `#plot-${id} canvas`, [0, 114, 178], 50);
+              return c > 10 ? c : 0;
+            }, { timeout: 20000 });
+            assert.ok(n > 10, `${id} drawn`);
+          }
+          await shot(page, `09-plots-${mode}.png`, page.locator('#plots'));
+        });
+      }
+    });
+
     await t.test('the page used exactly one EventSource', async () => {
       assert.equal(await page.evaluate(() => window.__esCount), 1);
       assert.equal(await page.getAttribute('#conn', 'data-status'), 'live');
+    });
+
+    await t.test('sign-out and an expired session bring the token form back', async () => {
+      await page.click('#logout');
+      await page.locator('#view-login').waitFor({ state: 'visible' });
+      assert.equal(await page.getAttribute('#conn', 'data-status'), 'stopped', 'the stream is closed when signed out');
+      await page.fill('#token', d.token);
+      await page.click('#login-form button[type=submit]');
+      await page.locator('#view-login').waitFor({ state: 'hidden' });
+      assert.match(await page.locator('.view:not([hidden])').getAttribute('id'), /view-(job|queue)/, 'back where we were');
+      // The daemon forgets us (cookie gone): the next request gets 401 and the form comes back.
+      await ctx.clearCookies();
+      await page.click('a[data-nav=queue]');
+      await page.locator('#view-login').waitFor({ state: 'visible', timeout: 15000 });
+      await page.fill('#token', d.token);
+      await page.click('#login-form button[type=submit]');
+      await page.locator('#view-queue').waitFor({ state: 'visible', timeout: 15000 });
+    });
+
+    await t.test('without the event stream the page polls with back-off and still updates', async () => {
+      const p2 = await ctx.newPage();
+      p2.on('pageerror', (e) => pageErrors.push(String(e)));
+      await p2.route('**/api/v1/events', (route) => route.abort());
+      await p2.goto(d.base + '/');
+      await p2.locator('#view-queue').waitFor({ state: 'visible', timeout: 15000 });
+      await waitFor('polling mode', async () => (await p2.getAttribute('#conn', 'data-status')) === 'polling', { timeout: 45000 });
+      const job = await p2.evaluate(async (spec) => {
+        const r = await fetch('/api/v1/jobs', { method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify(spec) });
+        return r.json();
+      }, { ...TINY, name: 'e2e polled', steps: 60 });
+      const badge = p2.locator(`tr[data-job="${job.id}"] .badge`);
+      await badge.waitFor({ timeout: 60000 });
+      await waitFor('the polled job to complete in the queue', async () => (await badge.textContent()) === 'completed', { timeout: 120000, every: 250 });
+      assert.equal(await p2.getAttribute(`tr[data-job="${job.id}"] .bar`, 'aria-valuenow'), '100');
+      assert.equal(await p2.locator('#jobs-body tr').first().getAttribute('data-job'), job.id, 'the newest job is on top');
+      await shot(p2, '10-queue-polling.png');
+      await p2.close();
     });
 
     assert.deepEqual(pageErrors, [], 'no uncaught errors in the page');

@@ -150,8 +150,10 @@ function startLive() {
     },
     poll: async () => {
       const items = await client.allJobs({ max: 400 });
-      for (const j of items) if (!app.jobs.has(String(j.id))) app.jobs.set(String(j.id), j);
+      // Diff first (new jobs give state events), then remember the new records
+      // so the handlers need not fetch them one by one.
       const evs = diffJobs(app.jobs, items);
+      for (const j of items) if (!app.jobs.has(String(j.id))) app.jobs.set(String(j.id), j);
       if (app.page) app.page.pollRefresh();
       return evs;
     },
@@ -175,13 +177,13 @@ hub.on('*', async (ev) => {
     try { job = await client.job(id); } catch { pendingFetch.delete(id); return; }
     pendingFetch.delete(id);
     app.jobs.set(id, job);
-    upsertRow(job, true);
+    upsertRow(job);
     return;
   }
   if (ev.type === 'log') return;
   job = applyEvent(job, ev);
   app.jobs.set(id, job);
-  upsertRow(job, false);
+  upsertRow(job);
 });
 
 // ---- queue view ------------------------------------------------------------
@@ -211,6 +213,9 @@ function pumpDetails() {
   }
 }
 
+/** Sort key, newest largest: creation time, then the id (ULIDs sort by time too). */
+function jobOrderKey(job) { return `${job.created_at || ''}|${job.id}`; }
+
 function matchesFilter(job) { return !app.filter || job.state === app.filter; }
 
 async function loadQueue(append = false) {
@@ -225,7 +230,7 @@ async function loadQueue(append = false) {
       const known = app.jobs.get(id);
       const merged = known && known.spec ? { ...j, spec: known.spec } : j;
       app.jobs.set(id, merged);
-      upsertRow(merged, false, true);
+      upsertRow(merged, true);
     }
     app.nextCursor = page.next_cursor || null;
     $('jobs-more').hidden = !app.nextCursor;
@@ -243,7 +248,7 @@ function updateQueueCount() {
 }
 
 /** Add or update one queue row; new jobs go on top (newest first) unless appended from a list page. */
-function upsertRow(job, isNew, appendAtEnd = false) {
+function upsertRow(job, appendAtEnd = false) {
   const id = String(job.id);
   let row = app.rows.get(id);
   if (!matchesFilter(job)) {
@@ -263,7 +268,13 @@ function upsertRow(job, isNew, appendAtEnd = false) {
     row = { tr, link, stateEl, bar, text, mode, created };
     app.rows.set(id, row);
     const body = $('jobs-body');
-    if (isNew && !appendAtEnd) body.prepend(tr); else body.append(tr);
+    if (appendAtEnd) body.append(tr);
+    else {
+      // Newest first: before the first row that is older than this job.
+      const key = jobOrderKey(job);
+      const older = [...app.rows.entries()].find(([oid, r]) => oid !== id && r.tr.isConnected && jobOrderKey(app.jobs.get(oid) || { id: oid }) < key);
+      if (older) body.insertBefore(tr, older[1].tr); else body.append(tr);
+    }
     updateQueueCount();
   }
   row.link.textContent = jobName(job);
@@ -617,7 +628,7 @@ class JobPage {
         return;
       }
       app.jobs.set(String(j.id), this.job);
-      upsertRow(this.job, false);
+      upsertRow(this.job);
       this.renderHeader();
     } catch (e) {
       if (!(e instanceof AuthError)) flash(`${what} failed: ${errText(e)}`);

@@ -244,13 +244,18 @@ export class LiveConnection {
     this._setStatus('stopped');
   }
 
-  _open() {
+  /**
+   * Open the EventSource.  probe = true while polling: the poller keeps going,
+   * and the first error closes the probe (we are already polling).
+   */
+  _open(probe = false) {
     if (this.stopped) return;
     if (!this.o.EventSource) { this._startPolling(); return; }
-    this._setStatus('connecting');
+    if (!probe) this._setStatus('connecting');
     let es;
     try { es = new this.o.EventSource(this.o.url, { withCredentials: false }); }
-    catch { this._startPolling(); return; }
+    catch { if (!probe) this._startPolling(); return; }
+    if (this.es) this.es.close();
     this.es = es;
     const handler = (msg) => {
       const ev = decodeEvent(msg.type, msg.data, msg.lastEventId || '');
@@ -258,6 +263,7 @@ export class LiveConnection {
     };
     for (const t of EVENT_TYPES) es.addEventListener(t, handler);
     es.onopen = () => {
+      if (this.es !== es) return;
       this.errors = 0;
       this.backoff.reset();
       if (this.timer !== null) { this.o.timers.clearTimeout(this.timer); this.timer = null; }
@@ -267,6 +273,11 @@ export class LiveConnection {
     };
     es.onerror = () => {
       if (this.es !== es) return;
+      if (this.status === 'polling') {          // a failed probe: keep polling
+        es.close();
+        this.es = null;
+        return;
+      }
       this.errors++;
       // CLOSED (2): the browser gave up (HTTP error, wrong type); CONNECTING:
       // it is retrying by itself — allow a few tries before we poll instead.
@@ -294,15 +305,13 @@ export class LiveConnection {
 
   async _pollOnce() {
     this.timer = null;
-    if (this.stopped) return;
+    if (this.stopped || this.status !== 'polling') return;
     this.polls++;
-    if (this.o.EventSource && this.polls % this.o.retryEvery === 0) {
-      this.errors = 0;
-      this._open();                          // try the stream again
-      return;
-    }
+    // Now and then, try the stream again alongside the polling.
+    if (this.o.EventSource && this.polls % this.o.retryEvery === 0 && !this.es) this._open(true);
     try {
       const events = await this.o.poll();
+      if (this.stopped) return;
       for (const ev of events || []) this.o.onEvent(ev);
       this.pollFailures = 0;
       // Something is changing: keep polling briskly; quiet or failing: back off.
@@ -310,6 +319,6 @@ export class LiveConnection {
     } catch {
       this.pollFailures = (this.pollFailures || 0) + 1;
     }
-    this._schedulePoll(this.backoff.next());
+    if (this.status === 'polling') this._schedulePoll(this.backoff.next());
   }
 }

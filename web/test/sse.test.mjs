@@ -179,17 +179,25 @@ test('LiveConnection: falls back to polling with back-off when the stream is ref
   failNext = true;
   await timers.runNext();                          // poll 2 fails -> longer wait
   assert.equal(timers.q[0].ms, 200);
-  await timers.runNext();                          // 3rd tick: retry the stream instead of polling
-  assert.equal(polls, 2);
+  await timers.runNext();                          // 3rd tick: polls, and probes the stream
+  assert.equal(polls, 3);
   assert.equal(FakeES.all.length, 2);
-  assert.equal(status.at(-1), 'connecting');
-  FakeES.all[1].open();
+  assert.equal(status.at(-1), 'polling', 'a probe does not change the status');
+  FakeES.all[1].fail(0);                           // the probe fails: closed at once, polling goes on
+  assert.ok(FakeES.all[1].closed);
+  assert.equal(timers.q.length, 1);
+  await timers.runNext(); await timers.runNext();  // ticks 4, 5
+  await timers.runNext();                          // tick 6: a new probe, which opens
+  assert.equal(FakeES.all.length, 3);
+  FakeES.all[2].open();
   assert.equal(status.at(-1), 'live');
   assert.equal(timers.q.length, 0, 'no poll while live');
   // Repeated transient errors (maxErrors) also switch to polling.
-  FakeES.all[1].fail(0); FakeES.all[1].fail(0); FakeES.all[1].fail(0);
+  FakeES.all[2].fail(0); FakeES.all[2].fail(0);
+  assert.equal(status.at(-1), 'connecting');
+  FakeES.all[2].fail(0);
   assert.equal(status.at(-1), 'polling');
-  assert.ok(FakeES.all[1].closed);
+  assert.ok(FakeES.all[2].closed);
   lc.stop();
   assert.equal(timers.q.length, 0);
 });
