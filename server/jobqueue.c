@@ -93,8 +93,21 @@ typedef struct scanned {
   srv_file f;
 } scanned;
 
-static void scan_dir(const char *dir, const char *prefix, int vtk_only, scanned **arr, int *n,
-                     int *cap) {
+/* known: files already in the manifest (name and size), skipped when
+ * vtk_only (a snapshot's files do not change once published). */
+typedef struct known_files {
+  srv_file *items;
+  int n;
+} known_files;
+
+static int is_known(const known_files *k, const char *name, int64_t size) {
+  for (int i = 0; k && i < k->n; i++)
+    if (k->items[i].size == size && !strcmp(k->items[i].name, name)) return 1;
+  return 0;
+}
+
+static void scan_dir(const char *dir, const char *prefix, int vtk_only, const known_files *known,
+                     scanned **arr, int *n, int *cap) {
   DIR *d = opendir(dir);
   if (!d) return;
   struct dirent *e;
@@ -109,13 +122,15 @@ static void scan_dir(const char *dir, const char *prefix, int vtk_only, scanned 
     struct stat st;
     if (lstat(path, &st) != 0) continue;
     if (S_ISDIR(st.st_mode)) {
-      if (!prefix[0] && !strcmp(nm, "vtk")) scan_dir(path, "vtk/", vtk_only, arr, n, cap);
+      if (!prefix[0] && !strcmp(nm, "vtk"))
+        scan_dir(path, "vtk/", vtk_only, known, arr, n, cap);
       continue;
     }
     if (!S_ISREG(st.st_mode)) continue; /* symlinks, fifos: never published */
     if (vtk_only && (!prefix[0] || (l > 4 && !strcmp(nm + l - 4, ".pvd")))) continue;
     char name[256];
     if (snprintf(name, sizeof name, "%s%s", prefix, nm) >= (int)sizeof name) continue;
+    if (vtk_only && is_known(known, name, (int64_t)st.st_size)) continue;
     if (*n == *cap) {
       *cap = *cap ? *cap * 2 : 16;
       *arr = realloc(*arr, (size_t)*cap * sizeof **arr);
@@ -138,7 +153,14 @@ void srv_manifest_scan(const char *id, int final) {
   srv_job_dir(id, dir, sizeof dir);
   scanned *arr = NULL;
   int n = 0, cap = 0;
-  scan_dir(dir, "", !final, &arr, &n, &cap);
+  known_files known = {NULL, 0};
+  if (!final) {
+    pthread_mutex_lock(&g_srv.lock);
+    srv_store_list_files(id, &known.items, &known.n);
+    pthread_mutex_unlock(&g_srv.lock);
+  }
+  scan_dir(dir, "", !final, &known, &arr, &n, &cap);
+  free(known.items);
   pthread_mutex_lock(&g_srv.lock);
   if (final) {
     /* keep the step recorded for a checkpoint */

@@ -344,9 +344,22 @@ enum MHD_Result srv_h_jobs_list(srv_req *r) {
   } else {
     cJSON_AddNullToObject(o, "next_cursor");
   }
+  char link[512] = "";
+  if (n > limit) {
+    /* RFC 8288 next link, same filters */
+    snprintf(link, sizeof link, "</api/v1/jobs?limit=%lld%s%s&cursor=%s>; rel=\"next\"",
+             (long long)limit, sa && sa[0] ? "&state=" : "", sa && sa[0] ? sa : "",
+             cJSON_GetObjectItemCaseSensitive(o, "next_cursor")->valuestring);
+  }
   for (int i = 0; i < n; i++) srv_job_free(&items[i]);
   free(items);
-  return srv_reply_json(r, MHD_HTTP_OK, o);
+  char *text = srv_json_print(o);
+  cJSON_Delete(o);
+  struct MHD_Response *resp =
+      MHD_create_response_from_buffer(strlen(text), text, MHD_RESPMEM_MUST_FREE);
+  MHD_add_response_header(resp, "Content-Type", "application/json; charset=utf-8");
+  if (link[0]) MHD_add_response_header(resp, "Link", link);
+  return srv_queue(r, MHD_HTTP_OK, resp);
 bad_cursor:
   return srv_reply_problem(r, MHD_HTTP_BAD_REQUEST, "bad-request", "Bad cursor", NULL);
 }

@@ -171,6 +171,18 @@ class Daemon:
         self.p = None
         return rc
 
+    def sanitizer_report(self):
+        """Sanitizer findings in the daemon's log (builds with SP_ASAN)."""
+        try:
+            text = open(os.path.join(self.data, "daemon.log"), errors="replace").read()
+        except OSError:
+            return None
+        for marker in ("ERROR: AddressSanitizer", "ERROR: LeakSanitizer", "runtime error:",
+                       "WARNING: ThreadSanitizer"):
+            if marker in text:
+                return text[text.index(marker) - 200 if text.index(marker) > 200 else 0:][:3000]
+        return None
+
     def cleanup(self, ok):
         try:
             self.stop()
@@ -293,7 +305,9 @@ def t_basic(d):
     # list
     jid2 = d.submit(spec(steps=3))
     d.wait(jid2, ["completed"])
-    lst = d.req("GET", "/api/v1/jobs?limit=1").json()
+    r = d.req("GET", "/api/v1/jobs?limit=1")
+    check('rel="next"' in r.header("Link") and "cursor=" in r.header("Link"), "Link header")
+    lst = r.json()
     check([i["id"] for i in lst["items"]] == [jid2] and lst["next_cursor"], "list page 1")
     check("spec" not in lst["items"][0], "list items without spec")
     lst2 = d.req("GET", "/api/v1/jobs?limit=1&cursor=" + lst["next_cursor"]).json()
@@ -719,6 +733,45 @@ def t_queue_limits(d):
     shutil.rmtree(tmp, ignore_errors=True)
 
 
+def t_limits(d):
+    """--conn-timeout closes a half-sent request (slowloris); SSE streams
+    outlive it thanks to heartbeats; --per-ip-limit refuses the excess."""
+    s = socket.create_connection(("127.0.0.1", d.port))
+    s.sendall(b"GET /api/v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\n")
+    s.settimeout(10)
+    t0 = time.time()
+    try:
+        data = s.recv(100)
+    except ConnectionResetError:
+        data = b""
+    el = time.time() - t0
+    check(data == b"" and 1.0 < el < 6, "slowloris closed after %.1fs (%r)" % (el, data))
+    s.close()
+    streams = []
+    for i in range(4):
+        c = socket.create_connection(("127.0.0.1", d.port))
+        c.sendall(("GET /api/v1/events HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Bearer %s"
+                   "\r\n\r\n" % d.token).encode())
+        c.settimeout(5)
+        check(c.recv(4096).startswith(b"HTTP/1.1 200"), "stream %d opened" % i)
+        streams.append(c)
+    refused = False
+    try:
+        c = d.conn(timeout=5)
+        c.request("GET", "/api/v1/health")
+        c.getresponse().read()
+    except (ConnectionResetError, http.client.RemoteDisconnected, BrokenPipeError):
+        refused = True
+    check(refused, "5th connection from one address refused")
+    time.sleep(3)  # past the 2 s idle timeout: heartbeats keep the streams
+    for i, c in enumerate(streams):
+        got = c.recv(4096)
+        check(b"ping" in got, "stream %d alive after the timeout: %r" % (i, got[:80]))
+        c.close()
+    time.sleep(2)  # a closed stream frees its slot at its next heartbeat write
+    check(d.req("GET", "/api/v1/health", token=False).status == 200, "served again")
+
+
 def t_examples(d):
     """GET /examples lists examples/<name>/spec.json; /schema/job."""
     r = d.req("GET", "/api/v1/examples")
@@ -841,6 +894,7 @@ TESTS = {
     "shutdown": (t_shutdown, []),
     "queue_limits": (t_queue_limits, ["--max-queued", "2"]),
     "examples": (t_examples, []),
+    "limits": (t_limits, ["--conn-timeout", "2", "--per-ip-limit", "4"]),
     "client": (t_client, []),
     "real_engine": (t_real_engine, None),
 }
@@ -875,6 +929,9 @@ def run(name):
     try:
         d.start()
         rc = fn(d)
+        d.stop()
+        rep = d.sanitizer_report()
+        check(rep is None, "sanitizer report in the daemon log:\n%s" % rep)
         ok = True
         if rc == SKIP:
             print("SKIP %s" % name)
