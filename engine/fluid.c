@@ -64,7 +64,8 @@ void sp__fluid_project(const sp_grid *g, sp_cplx *u[3], int dealias, double *ke_
         const double w = sp__hermitian_weight(g, k);
         ke += w * (creal(ux) * creal(ux) + cimag(ux) * cimag(ux) + creal(uy) * creal(uy) +
                    cimag(uy) * cimag(uy) + creal(uz) * creal(uz) + cimag(uz) * cimag(uz));
-        dv += w * cabs(kx * ux + ky * uy + kz * uz);
+        const sp_cplx kd = kx * ux + ky * uy + kz * uz;
+        dv += w * sqrt(creal(kd) * creal(kd) + cimag(kd) * cimag(kd));
       }
     }
     ke_plane[il] = ke;
@@ -154,6 +155,82 @@ void sp__fluid_viscous(const sp_grid *g, sp_cplx *u[3], sp_cplx *const nk[3], do
           if (nk) v += phi1 * nk[d][c];
           u[d][c] = v;
         }
+      }
+    }
+  }
+}
+
+/* ---- the fused step used by the time loop ---------------------------------
+ * Same mathematics as sp__fluid_nonlinear + sp__fluid_viscous, in one pass
+ * over the spectrum after the five product transforms: N_k is formed,
+ * projected and used at once, never stored, and the integrating factor is
+ * the product of three per-axis tables, E = ex[i] ey[j] ez[k]
+ * (exp is separable), so the pass has no exp() per mode. */
+void sp__fluid_visc_tables(const sp_grid *g, double nu, double dt, double *tab[3]) {
+  for (int d = 0; d < 3; d++) {
+    const int len = d == 2 ? g->nzc : g->n[d];
+    for (int i = 0; i < len; i++) tab[d][i] = exp(-nu * dt * g->k[d][i] * g->k[d][i]);
+  }
+}
+
+void sp__fluid_advance(const sp_grid *g, sp_fft *f, sp_cplx *u[3], double *const ur[3],
+                       sp_cplx *w[5], double *work_r, double nu, double dt,
+                       double *const tab[3]) {
+  const int ny = g->n[1], nz = g->n[2], nzc = g->nzc;
+  if (ur) {
+    /* U_xx - U_zz, U_yy - U_zz, U_xy, U_xz, U_yz */
+    static const int comb[5][3] = {{0, 0, 1}, {1, 1, 1}, {0, 1, 0}, {0, 2, 0}, {1, 2, 0}};
+    for (int q = 0; q < 5; q++) {
+      const int a = comb[q][0], b = comb[q][1], kind = comb[q][2];
+#pragma omp parallel for schedule(static)
+      for (int il = 0; il < g->nxl; il++)
+        for (int j = 0; j < ny; j++) {
+          size_t r = sp__ridx(g, il, j, 0);
+          for (int k = 0; k < nz; k++, r++) {
+            double v = ur[a][r] * ur[b][r];
+            if (kind) v -= ur[2][r] * ur[2][r];
+            work_r[r] = v;
+          }
+        }
+      sp__fft_r2c(f, work_r, w[q]);
+    }
+  }
+#pragma omp parallel for schedule(static)
+  for (int il = 0; il < g->nxl; il++) {
+    const int i = il + g->x0;
+    const double kx = g->k[0][i], ex = tab[0][i];
+    const int kxk = g->keep[0][i];
+    for (int j = 0; j < ny; j++) {
+      const double ky = g->k[1][j], exy = ex * tab[1][j];
+      const int kyk = kxk && g->keep[1][j];
+      size_t c = sp__cidx(g, il, j, 0);
+      for (int k = 0; k < nzc; k++, c++) {
+        const double kz = g->k[2][k];
+        const double k2 = kx * kx + ky * ky + kz * kz;
+        if (k2 == 0) continue; /* the mean: no nonlinear term, no viscosity */
+        const double e = exy * tab[2][k];
+        if (!ur || !(kyk && g->keep[2][k])) {
+          u[0][c] *= e;
+          u[1][c] *= e;
+          u[2][c] *= e;
+          continue;
+        }
+        /* (1 - E)/(nu K^2), with the series where it would cancel */
+        const double x = nu * k2 * dt;
+        const double phi1 = x > 1e-4 ? (1.0 - e) / (nu * k2) : dt * (1.0 - 0.5 * x);
+        const sp_cplx uxx = w[0][c], uyy = w[1][c], uxy = w[2][c], uxz = w[3][c],
+                      uyz = w[4][c];
+        /* -i k.U' with U'_zz = 0 */
+        sp_cplx nx = -I * (kx * uxx + ky * uxy + kz * uxz);
+        sp_cplx nyv = -I * (kx * uxy + ky * uyy + kz * uyz);
+        sp_cplx nzv = -I * (kx * uxz + ky * uyz);
+        const sp_cplx kn = (kx * nx + ky * nyv + kz * nzv) / k2;
+        nx -= kx * kn;
+        nyv -= ky * kn;
+        nzv -= kz * kn;
+        u[0][c] = e * u[0][c] + phi1 * nx;
+        u[1][c] = e * u[1][c] + phi1 * nyv;
+        u[2][c] = e * u[2][c] + phi1 * nzv;
       }
     }
   }

@@ -300,11 +300,10 @@ int sp__check_finite(sp_sim *s) {
 static int sp__step_ns(sp_sim *s) {
   const int first = s->step == 0;
   const int adv = s->p.fluid.advection;
-  if (adv) {
+  if (adv)
     for (int d = 0; d < 3; d++) sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);
-    sp__fluid_nonlinear(&s->g, s->fft, s->ur, s->nk, s->wr, s->wc);
-  }
-  sp__fluid_viscous(&s->g, s->uk, adv ? s->nk : NULL, s->nu, s->dt);
+  sp_cplx *w[5] = {s->nk[0], s->nk[1], s->nk[2], s->wc, s->wc2};
+  sp__fluid_advance(&s->g, s->fft, s->uk, adv ? s->ur : NULL, w, s->wr, s->nu, s->dt, s->visc);
   sp__fix_cell(s);
   if (s->np > 0) {
     for (int d = 0; d < 3; d++) sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);
@@ -433,6 +432,8 @@ void sp_sim_destroy(sp_sim *s) {
   }
   sp__field_free(s->wr);
   sp__field_free(s->wc);
+  sp__field_free(s->wc2);
+  for (int d = 0; d < 3; d++) sp__free(s->visc[d]);
   sp__field_free(s->phisum);
   sp__fft_destroy(s->fft);
   void *parr[] = {s->spec,    s->img,     s->rad,      s->mass, s->inertia, s->fixed,
@@ -496,8 +497,14 @@ sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err
   if (p->fluid.advection) {
     s->wr = sp__field_alloc(&s->g);
     s->wc = sp__cfield_alloc(&s->g);
-    if (!s->wr || !s->wc) goto oom;
+    s->wc2 = sp__cfield_alloc(&s->g);
+    if (!s->wr || !s->wc || !s->wc2) goto oom;
   }
+  for (int d = 0; d < 3; d++) {
+    s->visc[d] = sp__malloc((size_t)(d == 2 ? s->g.nzc : s->g.n[d]) * sizeof(double));
+    if (!s->visc[d]) goto oom;
+  }
+  sp__fluid_visc_tables(&s->g, s->nu, s->dt, s->visc);
   s->phisum = sp__field_alloc(&s->g);
   if (!s->phisum) goto oom;
 

@@ -79,6 +79,16 @@ void sp__fluid_nonlinear(const sp_grid *g, sp_fft *f, double *const ur[3], sp_cp
 void sp__fluid_viscous(const sp_grid *g, sp_cplx *u[3], sp_cplx *const nk[3], double nu,
                        double dt);
 
+/* Per-axis factors tab[d][i] = exp(-nu dt k_d(i)^2) (sizes nx, ny, nzc). */
+void sp__fluid_visc_tables(const sp_grid *g, double nu, double dt, double *tab[3]);
+/* One fluid update, fused: with ur (the real, de-aliased velocity) the five
+ * products are transformed into w[0..4] and u_k <- E u_k + (1 - E) N_k /
+ * (nu K^2) in one pass (N_k = -P[i k.U'], de-aliased); ur == NULL gives the
+ * Stokes update u_k <- E u_k.  k = 0 is untouched.  5 forward FFTs. */
+void sp__fluid_advance(const sp_grid *g, sp_fft *f, sp_cplx *u[3], double *const ur[3],
+                       sp_cplx *w[5], double *work_r, double nu, double dt,
+                       double *const tab[3]);
+
 /* ---- smoothed profile (profile.c) ------------------------------------------ */
 /* KAPSEL's profile g(r) for radius a, interface xi, grid spacing dx. */
 double sp__profile(double r, double a, double xi, double dx);

@@ -42,6 +42,8 @@ struct sp_sim {
   sp_cplx *nk[3];  /* nonlinear term (advection only) */
   double *wr;      /* real work field */
   sp_cplx *wc;     /* complex work field */
+  sp_cplx *wc2;    /* second complex work field (the 5 products use nk, wc, wc2) */
+  double *visc[3]; /* per-axis viscous factors exp(-nu dt k_d^2) */
   double *phisum;  /* sum_i phi_i at the current positions */
   double ke_sum, div_sum; /* spectral sums of the current u_k (see fluid.c) */
 
