@@ -66,6 +66,7 @@ static int split(const char *url, char segs[][512], int max) {
   for (;;) {
     const char *slash = strchr(p, '/');
     size_t len = slash ? (size_t)(slash - p) : strlen(p);
+    if (len == 0 && !slash && n > 0) break; /* one trailing slash: "/ui/" */
     if (len == 0 || len >= 512 || n >= max) return -1;
     memcpy(segs[n], p, len);
     segs[n][len] = 0;
@@ -311,6 +312,9 @@ static enum MHD_Result first_call(req_state *s) {
   if (te && cl)
     return srv_reply_problem(r, MHD_HTTP_BAD_REQUEST, "bad-request", "Bad request",
                              "both Transfer-Encoding and Content-Length");
+  if (te && strcasecmp(te, "chunked") != 0)
+    return srv_reply_problem(r, MHD_HTTP_NOT_IMPLEMENTED, "bad-request", "Not implemented",
+                             "only chunked Transfer-Encoding is supported");
   int64_t clen = 0;
   if (cl && (srv_parse_int64(cl, &clen) != 0 || clen < 0))
     return srv_reply_problem(r, MHD_HTTP_BAD_REQUEST, "bad-request", "Bad request",

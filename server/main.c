@@ -92,6 +92,9 @@ static int load_token(int *explicit_token) {
   } else {
     snprintf(path, sizeof path, "%s/token", g_srv.cfg.data_dir);
     text = srv_read_file(path, 4096, NULL);
+    struct stat st;
+    if (text && stat(path, &st) == 0 && (st.st_mode & 077))
+      srv_log("warning: %s is readable by others (chmod 600 it)", path);
     if (!text) {
       unsigned char rnd[32];
       if (srv_random_bytes(rnd, sizeof rnd) != 0) return -1;

@@ -164,6 +164,16 @@ static void print_problem(long status, const buf *b) {
   cJSON_Delete(p);
 }
 
+/* GET path: the body (malloc) on 200, else NULL after printing the problem. */
+static char *get_ok(const client *c, const char *path) {
+  buf b = {NULL, 0};
+  long st = request(c, "GET", path, NULL, 0, &b);
+  if (st == 200) return b.data;
+  if (st > 0) print_problem(st, &b);
+  free(b.data);
+  return NULL;
+}
+
 static const char *jstr(const cJSON *o, const char *k) {
   const cJSON *v = cJSON_GetObjectItemCaseSensitive(o, k);
   return cJSON_IsString(v) ? v->valuestring : NULL;
@@ -375,15 +385,10 @@ static int cmd_fetch(const client *c, int argc, char **argv) {
   if (!dir) dir = id;
   char path[600];
   snprintf(path, sizeof path, "/api/v1/jobs/%s/files", id);
-  buf b = {NULL, 0};
-  long st = request(c, "GET", path, NULL, 0, &b);
-  if (st != 200) {
-    if (st > 0) print_problem(st, &b);
-    free(b.data);
-    return SP_EXIT_FAILED;
-  }
-  cJSON *m = cJSON_Parse(b.data);
-  free(b.data);
+  char *text = get_ok(c, path);
+  if (!text) return SP_EXIT_FAILED;
+  cJSON *m = cJSON_Parse(text);
+  free(text);
   mkdir(dir, 0755);
   int rc = 0, got = 0;
   const cJSON *f;
@@ -468,13 +473,8 @@ static int cmd_status(const client *c, int argc, char **argv) {
     snprintf(path, sizeof path, "/api/v1/jobs/%s", id);
   else
     snprintf(path, sizeof path, "/api/v1/jobs?limit=200");
-  buf b = {NULL, 0};
-  long st = request(c, "GET", path, NULL, 0, &b);
-  if (st != 200) {
-    if (st > 0) print_problem(st, &b);
-    free(b.data);
-    return SP_EXIT_FAILED;
-  }
+  buf b = {get_ok(c, path), 0};
+  if (!b.data) return SP_EXIT_FAILED;
   if (as_json) {
     printf("%s\n", b.data);
   } else {

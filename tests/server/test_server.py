@@ -355,6 +355,8 @@ def t_errors(d):
     except (BrokenPipeError, ConnectionResetError):
         pass  # dropping the connection is also acceptable
     c.close()
+    r = d.req("POST", "/api/v1/jobs", json.dumps(spec()), headers={"Transfer-Encoding": "gzip"})
+    check(r.status in (400, 501), "TE gzip -> %d" % r.status)
     bad = {"name": "x", "mode": "navier_stokes", "mesh": {"n": [7, 8, 8]}, "steps": 2.5,
            "grdi": 1}
     r = d.req("POST", "/api/v1/jobs", bad)
@@ -613,6 +615,8 @@ def t_traversal(d):
         check(r.status == 404, "static %s -> %d" % (p, r.status))
     r = d.req("GET", "/", token=False)
     check(r.status == 200 and r.header("Content-Type").startswith("text/html"), "index")
+    r = d.req("GET", "/ui/", token=False)
+    check(r.status == 200 and r.header("Content-Type").startswith("text/html"), "/ui/")
     r = d.req("GET", "/ui/app.js", token=False)
     check(r.status == 200 and r.header("Content-Type").startswith("text/javascript"), "ui js")
     del web
