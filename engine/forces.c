@@ -26,13 +26,15 @@
  * two or three times (double/triple counted forces) when an axis has fewer
  * than 3 cells (sp-method.md §10.5, bug 2).  Here the cells are at least
  * the largest cutoff along each axis (n_c = floor(L / r_c), at least 1),
- * and each particle visits the DISTINCT cells among {c-1, c, c+1} of every
- * axis (1 cell when n_c = 1, 2 when n_c = 2), so every pair within r_c is
- * seen exactly once from each side.  Each pair is evaluated once (j > i)
- * and gets +f on i and -f on j: the forces are exactly antisymmetric.
- * The loops are serial and in a fixed order (particle index, then
- * neighbour cells in a fixed order, then ascending index inside a cell),
- * so the result does not depend on threads or timing.
+ * and the neighbours of a cell are the DISTINCT cells among {c-1, c, c+1}
+ * of every axis (1 cell when n_c = 1, 2 when n_c = 2).  Each unordered
+ * pair of neighbouring cells is visited once (from the lower cell index),
+ * so each pair within r_c is evaluated exactly once and gets +f on i and
+ * -f on j: the forces are exactly antisymmetric.  The loops are serial
+ * and in a fixed order (cell index, neighbour cells in a fixed order,
+ * ascending particle index inside a cell), so the result does not depend
+ * on threads or timing; it differs from the all-pairs sum only by the
+ * order of the additions (~1e-16 relative).
  *
  * Walls (mode shear; sp-method.md §4.6, job-spec.md `shear`): the walls
  * are the planes y = 0 and y = L_y (no thickness).  As in KAPSEL's flat
@@ -150,6 +152,23 @@ int sp__cell_axis_neighbours(int c, int nc, int periodic, int out[3]) {
   return k;
 }
 
+/* Cells of side >= minside.  More cells than about two per particle only
+ * cost memory and empty visits, so halve the densest axis until the total
+ * is at most max(2n, 27): bigger cells are always still correct. */
+void sp__cell_grid_dims(const double L[3], double minside, int64_t n, int nc[3]) {
+  int64_t maxcells = 2 * n > 27 ? 2 * n : 27;
+  for (int d = 0; d < 3; d++) {
+    double q = minside > 0.0 ? floor(L[d] / minside) : 1.0;
+    nc[d] = q < 1.0 ? 1 : q > 1048576.0 ? 1048576 : (int)q;
+  }
+  while ((int64_t)nc[0] * nc[1] * nc[2] > maxcells) {
+    int d = 0;
+    for (int e = 1; e < 3; e++)
+      if (nc[e] > nc[d]) d = e;
+    nc[d] = (nc[d] + 1) / 2;
+  }
+}
+
 struct sp_celllist {
   double L[3];     /* box the list was made for */
   int nc[3];       /* cells per axis, >= 1 */
@@ -177,23 +196,9 @@ sp_celllist *sp__celllist_create(const double L[3], double rcut, int64_t n, sp_e
     sp__seterr(err, SP_ENOMEM, "", "out of memory (cell list)");
     return NULL;
   }
-  /* Cells of side >= rcut.  More cells than about two per particle only
-   * cost memory and empty visits, so halve the densest axis until the
-   * total is at most max(2n, 27): bigger cells are always still correct. */
-  int64_t maxcells = 2 * n > 27 ? 2 * n : 27;
   /* the forces never use a cutoff above L_min/2 (minimum image) */
   double lmin = fmin(L[0], fmin(L[1], L[2]));
-  if (rcut > 0.5 * lmin) rcut = 0.5 * lmin;
-  for (int d = 0; d < 3; d++) {
-    double q = rcut > 0.0 ? floor(L[d] / rcut) : 1.0;
-    cl->nc[d] = q < 1.0 ? 1 : q > 1048576.0 ? 1048576 : (int)q;
-  }
-  while ((int64_t)cl->nc[0] * cl->nc[1] * cl->nc[2] > maxcells) {
-    int d = 0;
-    for (int e = 1; e < 3; e++)
-      if (cl->nc[e] > cl->nc[d]) d = e;
-    cl->nc[d] = (cl->nc[d] + 1) / 2;
-  }
+  sp__cell_grid_dims(L, rcut > 0.5 * lmin ? 0.5 * lmin : rcut, n, cl->nc);
   for (int d = 0; d < 3; d++) {
     cl->L[d] = L[d];
     cl->side[d] = L[d] / cl->nc[d];
@@ -204,9 +209,9 @@ sp_celllist *sp__celllist_create(const double L[3], double rcut, int64_t n, sp_e
   cl->cell = sp__malloc((size_t)(n > 0 ? n : 1) * sizeof *cl->cell);
   cl->sorted = sp__malloc((size_t)(n > 0 ? n : 1) * sizeof *cl->sorted);
   if (!cl->start || !cl->cell || !cl->sorted) {
+    int64_t ncell = cl->ncell;
     sp__celllist_destroy(cl);
-    sp__seterr(err, SP_ENOMEM, "", "out of memory (cell list, %lld cells)",
-               (long long)((int64_t)cl->nc[0] * cl->nc[1] * cl->nc[2]));
+    sp__seterr(err, SP_ENOMEM, "", "out of memory (cell list, %lld cells)", (long long)ncell);
     return NULL;
   }
   return cl;
@@ -265,7 +270,8 @@ static inline void pair_add(const pair_ctx *q, int64_t i, int64_t j, const doubl
   double d[3], r2 = 0.0;
   for (int k = 0; k < 3; k++) {
     d[k] = pos[3 * i + k] - pos[3 * j + k];
-    if (q->periodic[k]) d[k] -= q->L[k] * nearbyint(d[k] / q->L[k]); /* minimum image */
+    /* minimum image; the division only for pairs across the boundary */
+    if (q->periodic[k] && fabs(d[k]) > 0.5 * q->L[k]) d[k] -= q->L[k] * nearbyint(d[k] / q->L[k]);
     r2 += d[k] * d[k];
   }
   double sigma = radius[i] + radius[j];
@@ -311,21 +317,25 @@ static int lj_forces_impl(sp_celllist *cl, const sp_lj *lj, int64_t n, const dou
       for (int64_t i = 0; i < n; i++)
         for (int64_t j = i + 1; j < n; j++) pair_add(&q, i, j, pos, radius, force, &etot);
     } else {
+      /* Visit each unordered pair of neighbouring cells once, from the
+       * lower index (the distinct-neighbour relation is symmetric), and
+       * pairs inside a cell in ascending order: every pair once. */
       celllist_build(cl, n, pos, periodic);
-      for (int64_t i = 0; i < n; i++) {
-        int64_t c = cl->cell[i];
+      for (int64_t c = 0; c < cl->ncell; c++) {
+        if (cl->start[c] == cl->start[c + 1]) continue;
         int ci[3] = {(int)(c / ((int64_t)cl->nc[1] * cl->nc[2])),
                      (int)((c / cl->nc[2]) % cl->nc[1]), (int)(c % cl->nc[2])};
         int nb[3][3], nn[3];
-        for (int d = 0; d < 3; d++) nn[d] = sp__cell_axis_neighbours(ci[d], cl->nc[d], periodic[d], nb[d]);
+        for (int d = 0; d < 3; d++)
+          nn[d] = sp__cell_axis_neighbours(ci[d], cl->nc[d], periodic[d], nb[d]);
         for (int a = 0; a < nn[0]; a++)
           for (int b = 0; b < nn[1]; b++)
             for (int e = 0; e < nn[2]; e++) {
               int64_t cc = ((int64_t)nb[0][a] * cl->nc[1] + nb[1][b]) * cl->nc[2] + nb[2][e];
-              for (int64_t s = cl->start[cc]; s < cl->start[cc + 1]; s++) {
-                int64_t j = cl->sorted[s];
-                if (j > i) pair_add(&q, i, j, pos, radius, force, &etot);
-              }
+              if (cc < c) continue;
+              for (int64_t s = cl->start[c]; s < cl->start[c + 1]; s++)
+                for (int64_t t = cc == c ? s + 1 : cl->start[cc]; t < cl->start[cc + 1]; t++)
+                  pair_add(&q, cl->sorted[s], cl->sorted[t], pos, radius, force, &etot);
             }
       }
     }

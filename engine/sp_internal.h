@@ -119,6 +119,10 @@ double sp__wall_range(const sp_lj *lj, double a);
  * c+1 (wrapped when periodic, dropped outside otherwise), duplicates
  * removed, in that order.  Writes out[0..k-1], returns k (1..3). */
 int sp__cell_axis_neighbours(int c, int nc, int periodic, int out[3]);
+/* Cells per axis for a grid of cells of side >= minside in box L holding
+ * n particles (at least 1 per axis, at most about max(2n, 27) in all;
+ * minside <= 0 gives one cell). */
+void sp__cell_grid_dims(const double L[3], double minside, int64_t n, int nc[3]);
 /* -- end of forces/init additions -- */
 
 /* ---- initial configurations (init.c) ----------------------------------- */
