@@ -4,8 +4,9 @@
 #                                        colour map, JSON pointer -> text position,
 #                                        progress/ETA formatting, slices, plots, API client,
 #                                        vendored uPlot == lockfile version
+#   web.deps  web/scripts/ensure-deps.mjs  `npm ci` in web/ when node_modules is missing
+#                                        or differs from package-lock.json (fixture)
 #   web.e2e   node web/e2e/e2e.mjs       headless Debian chromium + playwright-core
-#                                        (web/node_modules from `npm ci` in web/)
 #                                        against the real bin/spflowd on a random port;
 #                                        screenshots in ${CMAKE_BINARY_DIR}/artifacts/web
 find_program(SP_NODE node REQUIRED)
@@ -17,6 +18,12 @@ add_test(NAME web.unit
   WORKING_DIRECTORY ${SP_WEB_DIR})
 set_tests_properties(web.unit PROPERTIES TIMEOUT 60 LABELS "web")
 
+# web/node_modules as pinned by the lockfile (npm ci only if missing or stale).
+add_test(NAME web.deps
+  COMMAND ${SP_NODE} ${SP_WEB_DIR}/scripts/ensure-deps.mjs
+  WORKING_DIRECTORY ${SP_WEB_DIR})
+set_tests_properties(web.deps PROPERTIES TIMEOUT 300 LABELS "web" FIXTURES_SETUP web_deps)
+
 set(SP_WEB_ARTIFACTS ${CMAKE_BINARY_DIR}/artifacts/web)
 add_test(NAME web.e2e
   COMMAND ${CMAKE_COMMAND} -E env
@@ -26,4 +33,4 @@ add_test(NAME web.e2e
     CHROMIUM=/usr/bin/chromium
     ${SP_NODE} ${SP_WEB_DIR}/e2e/e2e.mjs
   WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
-set_tests_properties(web.e2e PROPERTIES TIMEOUT 600 LABELS "web;e2e")
+set_tests_properties(web.e2e PROPERTIES TIMEOUT 600 LABELS "web;e2e" FIXTURES_REQUIRED web_deps)

@@ -130,8 +130,9 @@ export class Client {
    * Submit (or with dryRun validate) a spec given as JSON text; the text is
    * sent as typed so the daemon sees exactly what the user sees.
    */
-  submit(specText, { dryRun = false } = {}) {
-    return this.request('POST', '/jobs' + (dryRun ? '?dry_run=1' : ''), { body: String(specText) });
+  submit(specText, { dryRun = false, idempotencyKey } = {}) {
+    const headers = idempotencyKey && !dryRun ? { 'Idempotency-Key': idempotencyKey } : {};
+    return this.request('POST', '/jobs' + (dryRun ? '?dry_run=1' : ''), { body: String(specText), headers });
   }
 
   cancel(id) { return this.request('POST', `/jobs/${enc(id)}/cancel`); }

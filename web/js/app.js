@@ -447,7 +447,9 @@ async function submit() {
   try {
     if (!(await validate())) return;
     setSubmitStatus('Submitting…');
-    const job = await client.submit($('spec').value);
+    // One key per press: a retried request cannot create the job twice.
+    const key = globalThis.crypto && crypto.randomUUID ? crypto.randomUUID() : `${Date.now()}-${Math.random()}`;
+    const job = await client.submit($('spec').value, { idempotencyKey: key });
     app.jobs.set(String(job.id), job);
     setSubmitStatus(`Submitted ${jobName(job)}.`, 'ok');
     flash(`Submitted “${jobName(job)}” (${job.id}).`, 'info');
@@ -785,6 +787,7 @@ class JobPage {
         h('td', {}, f.step === null || f.step === undefined ? '—' : String(f.step)),
         h('td', { class: 'sha', title: f.sha256 || '' }, f.sha256 ? f.sha256.slice(0, 12) + '…' : '—'))));
       $('files-empty').hidden = files.length > 0;
+      body.closest('table').hidden = files.length === 0;
       this.updateSnapshots();
     } catch (e) {
       if (!(e instanceof AuthError)) $('files-empty').hidden = false;

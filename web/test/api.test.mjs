@@ -60,6 +60,12 @@ test('401 calls onAuthRequired; problem documents become HttpError with the erro
   assert.equal(sent.init.body, '{"steps": 0}', 'the text is sent as typed');
   assert.equal(sent.init.headers['Content-Type'], 'application/json');
   assert.equal(await c.log('x', 5), 'a\nb\n');
+  // A real submit carries the Idempotency-Key; a dry run does not need one.
+  await c.submit('{}', { idempotencyKey: 'k1' }).catch(() => {});
+  assert.equal(calls.at(-1).url, '/api/v1/jobs');
+  assert.equal(calls.at(-1).init.headers['Idempotency-Key'], 'k1');
+  await c.submit('{}', { dryRun: true, idempotencyKey: 'k2' }).catch(() => {});
+  assert.equal(calls.at(-1).init.headers['Idempotency-Key'], undefined);
 });
 
 test('allJobs follows the cursor', async () => {
