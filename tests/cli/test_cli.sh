@@ -1,0 +1,89 @@
+#!/usr/bin/env bash
+# spflow run from the command line, as the daemon and users drive it:
+#   ndjson   --progress ndjson:FD gives one JSON object per line (start,
+#            progress, snapshot, checkpoint, done) and the files exist
+#   sigterm  SIGTERM mid-run writes a checkpoint and exits 143; --resume then
+#            completes, and its observables equal an uninterrupted run's
+#   invalid  an invalid spec exits 2 and names the pointer
+#   mode     a mode not built in is refused with a message naming it
+set -euo pipefail
+spflow="$1"
+what="$2"
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+py=/usr/bin/python3
+cat > "$tmp/job.json" <<'JSON'
+{"mode": "navier_stokes", "mesh": {"n": [16, 16, 16]},
+ "fluid": {"fix_cell": [true, true, true]},
+ "particles": {"radius": 3, "xi": 2, "species": [{"count": 2, "mass_ratio": 2}]},
+ "gravity": {"g": 0.01}, "steps": 400, "seed": 7,
+ "output": {"every": 50, "checkpoint_every": 100, "formats": ["hdf5", "vtk"]}}
+JSON
+case "$what" in
+ndjson)
+  "$spflow" run "$tmp/job.json" --out "$tmp/a" --threads 1 --progress ndjson:3 3> "$tmp/p.ndjson" 2> "$tmp/err"
+  $py - "$tmp/p.ndjson" <<'PY'
+import json, sys
+lines = open(sys.argv[1]).read().splitlines()
+ev = [json.loads(l) for l in lines]
+kinds = [e["event"] for e in ev]
+assert kinds[0] == "start", kinds[:3]
+assert kinds[-1] == "done" and ev[-1]["state"] == "completed", ev[-1]
+assert "snapshot" in kinds and "checkpoint" in kinds and "progress" in kinds
+p = [e for e in ev if e["event"] == "progress"][-1]
+assert p["step"] == 400 and p["steps"] == 400 and abs(p["fraction"] - 1) < 1e-12
+assert "kinetic_energy" in p["observables"] and "vp_y" in p["observables"]
+print("ndjson ok:", len(ev), "events")
+PY
+  for f in spec.json observables.csv summary.json log.txt result.h5 result.xmf checkpoint.h5 vtk/fields.pvd vtk/particles.pvd; do
+    [ -s "$tmp/a/$f" ] || { echo "missing $f"; exit 1; }
+  done
+  ;;
+sigterm)
+  "$spflow" run "$tmp/job.json" --out "$tmp/whole" --threads 1 --progress none 2> /dev/null
+  sed 's/"steps": 400/"steps": 100000/' "$tmp/job.json" > "$tmp/long.json"
+  "$spflow" run "$tmp/long.json" --out "$tmp/split" --threads 1 --progress ndjson:3 3> "$tmp/p.ndjson" 2> "$tmp/err" &
+  pid=$!
+  for i in $(seq 1 200); do grep -q '"event":"progress","step":[1-9]' "$tmp/p.ndjson" 2> /dev/null && break; sleep 0.05; done
+  kill -TERM $pid
+  set +e
+  wait $pid
+  rc=$?
+  set -e
+  [ $rc -eq 143 ] || { echo "exit status $rc, expected 143"; cat "$tmp/err"; exit 1; }
+  [ -s "$tmp/split/checkpoint.h5" ] || { echo "no checkpoint after SIGTERM"; exit 1; }
+  grep -q '"state":"cancelled"' "$tmp/p.ndjson" || { echo "no cancelled done event"; exit 1; }
+  stopped=$(tail -1 "$tmp/split/observables.csv" | cut -d, -f1)
+  echo "stopped at step $stopped"
+  [ "$stopped" -lt 400 ] || { echo "ran past 400 before the signal: test inconclusive"; exit 1; }
+  "$spflow" run "$tmp/job.json" --out "$tmp/split" --threads 1 --progress none \
+    --resume "$tmp/split/checkpoint.h5" 2> "$tmp/err2" || { cat "$tmp/err2"; exit 1; }
+  cmp "$tmp/whole/observables.csv" "$tmp/split/observables.csv" || { echo "observables differ after resume"; exit 1; }
+  grep -q "stop requested" "$tmp/split/log.txt"
+  echo "resume after SIGTERM equals the uninterrupted run"
+  ;;
+invalid)
+  echo '{"mode": "navier_stokes", "mesh": {"n": [16, 15, 16]}, "steps": 2.5}' > "$tmp/bad.json"
+  set +e
+  "$spflow" run "$tmp/bad.json" --out "$tmp/b" 2> "$tmp/err"
+  rc=$?
+  set -e
+  [ $rc -eq 2 ] || { echo "exit $rc"; exit 1; }
+  grep -q "/mesh/n/1" "$tmp/err" && grep -q "/steps" "$tmp/err" || { cat "$tmp/err"; exit 1; }
+  [ ! -e "$tmp/b" ] || { echo "a rejected job left an output directory"; exit 1; }
+  ;;
+mode)
+  echo '{"mode": "electrolyte", "mesh": {"n": [16, 16, 16]}, "steps": 10, "electrolyte": {"salt": {"debye_length": 4}}}' > "$tmp/e.json"
+  set +e
+  "$spflow" run "$tmp/e.json" --out "$tmp/e" --progress none 2> "$tmp/err"
+  rc=$?
+  set -e
+  if grep -q "not implemented" "$tmp/err"; then
+    [ $rc -eq 2 ] && grep -q electrolyte "$tmp/err" || { cat "$tmp/err"; exit 1; }
+  else
+    [ $rc -eq 0 ] || { echo "electrolyte run failed: $rc"; cat "$tmp/err"; exit 1; }
+  fi
+  ;;
+*) echo "unknown case $what"; exit 2 ;;
+esac
+echo "ok $what"
