@@ -200,6 +200,21 @@ static cJSON *problem(srv_req *r, unsigned status, const char *type, const char 
 
 static enum MHD_Result reply_problem_obj(srv_req *r, unsigned status, cJSON *o,
                                          const char *header, const char *value) {
+  /* style.md rule 29's {"error":{code, field, message}} alongside RFC 9457 */
+  cJSON *type = cJSON_GetObjectItemCaseSensitive(o, "type");
+  cJSON *detail = cJSON_GetObjectItemCaseSensitive(o, "detail");
+  cJSON *title = cJSON_GetObjectItemCaseSensitive(o, "title");
+  cJSON *first = cJSON_GetArrayItem(cJSON_GetObjectItemCaseSensitive(o, "errors"), 0);
+  cJSON *fptr = cJSON_GetObjectItemCaseSensitive(first, "pointer");
+  cJSON *fdet = cJSON_GetObjectItemCaseSensitive(first, "detail");
+  cJSON *e = cJSON_AddObjectToObject(o, "error");
+  const char *slash = cJSON_IsString(type) ? strrchr(type->valuestring, '/') : NULL;
+  cJSON_AddStringToObject(e, "code", slash ? slash + 1 : "error");
+  cJSON_AddStringToObject(e, "field", cJSON_IsString(fptr) ? fptr->valuestring : "");
+  cJSON_AddStringToObject(e, "message", cJSON_IsString(fdet)     ? fdet->valuestring
+                                        : cJSON_IsString(detail) ? detail->valuestring
+                                        : cJSON_IsString(title)  ? title->valuestring
+                                                                 : "");
   char *s = srv_json_print(o);
   cJSON_Delete(o);
   struct MHD_Response *resp =

@@ -3,7 +3,8 @@
  * curl is always enough (see the README); this is convenience.  The daemon
  * address comes from --url or $SPFLOW_URL (default http://127.0.0.1:8080),
  * the bearer token from --token, $SPFLOW_TOKEN, --token-file F, or
- * --data DIR (DIR/token; default ./spflow-data/token).
+ * --data DIR (DIR/token; default ./spflow-data/token).  With --data DIR and
+ * no URL, the port comes from DIR/port (a daemon on this machine).
  *
  *   spflow submit JOB.json [--priority N] [--dry-run] [--wait]   prints the job id
  *   spflow status [ID] [--json]                                  one job or the list
@@ -83,6 +84,13 @@ static int setup(client *c, int *argc, char **argv) {
   }
   *argc = out;
   snprintf(c->url, sizeof c->url, "%s", url && url[0] ? url : "http://127.0.0.1:8080");
+  if ((!url || !url[0]) && data) { /* a local daemon: its port file */
+    char pf[4200];
+    snprintf(pf, sizeof pf, "%s/port", data);
+    char *port = read_text(pf, NULL);
+    if (port && atoi(port) > 0) snprintf(c->url, sizeof c->url, "http://127.0.0.1:%d", atoi(port));
+    free(port);
+  }
   size_t ul = strlen(c->url);
   while (ul > 0 && c->url[ul - 1] == '/') c->url[--ul] = 0;
   char path[4200];

@@ -365,6 +365,8 @@ def t_errors(d):
     ptrs = {e["pointer"] for e in p["errors"]}
     check({"/mesh/n/0", "/steps", "/grdi"} <= ptrs, "all errors listed: %s" % p["errors"])
     check(all(e["detail"] for e in p["errors"]), "details")
+    check(p["error"]["code"] == "validation" and p["error"]["field"] == p["errors"][0]["pointer"],
+          "error member %s" % p.get("error"))
     r = d.req("POST", "/api/v1/jobs", spec() | {"mesh": {"n": [256, 256, 512]}})
     check(r.status == 422 and r.json()["errors"][0]["pointer"] == "/mesh/n", "grid limit %s" % r.body)
     r = d.req("POST", "/api/v1/jobs?dry_run=1", spec())
