@@ -108,8 +108,8 @@ double sp__wall_range(const sp_lj *lj, double a) {
   return p ? (2.0 * lj_min_ratio(p) - 1.0) * a : 0.0;
 }
 
-int sp__wall_forces(const sp_lj *lj, int64_t n, const double *pos, const double *radius,
-                    double Ly, double *force, double *energy) {
+int sp__wall_forces(const sp_lj *lj, int64_t n, const double *pos, const double *radius, double Ly,
+                    double *force, double *energy) {
   int p = lj_p(lj->powers);
   if (p == 0 || n < 0 || !(Ly > 0.0)) return SP_EINVAL;
   /* Check first, so that on error force[] is unchanged: a centre more than
@@ -146,7 +146,8 @@ int sp__cell_axis_neighbours(int c, int nc, int periodic, int out[3]) {
       continue;
     }
     int dup = 0;
-    for (int q = 0; q < k; q++) dup |= out[q] == m;
+    for (int q = 0; q < k; q++)
+      dup |= out[q] == m;
     if (!dup) out[k++] = m;
   }
   return k;
@@ -187,8 +188,8 @@ sp_celllist *sp__celllist_create(const double L[3], double rcut, int64_t n, sp_e
       return NULL;
     }
   if (n < 0 || !(rcut >= 0.0) || !isfinite(rcut)) {
-    sp__seterr(err, SP_EINVAL, "particles", "cell list: bad size n = %lld, rcut = %g",
-               (long long)n, rcut);
+    sp__seterr(err, SP_EINVAL, "particles", "cell list: bad size n = %lld, rcut = %g", (long long)n,
+               rcut);
     return NULL;
   }
   sp_celllist *cl = sp__calloc(1, sizeof *cl);
@@ -245,10 +246,13 @@ static void celllist_build(sp_celllist *cl, int64_t n, const double *pos, const 
     cl->cell[i] = ((int64_t)c[0] * cl->nc[1] + c[1]) * cl->nc[2] + c[2];
     cl->start[cl->cell[i] + 1]++;
   }
-  for (int64_t c = 0; c < cl->ncell; c++) cl->start[c + 1] += cl->start[c];
+  for (int64_t c = 0; c < cl->ncell; c++)
+    cl->start[c + 1] += cl->start[c];
   /* fill using start[c] as a running cursor, then shift back */
-  for (int64_t i = 0; i < n; i++) cl->sorted[cl->start[cl->cell[i]]++] = i;
-  for (int64_t c = cl->ncell; c > 0; c--) cl->start[c] = cl->start[c - 1];
+  for (int64_t i = 0; i < n; i++)
+    cl->sorted[cl->start[cl->cell[i]]++] = i;
+  for (int64_t c = cl->ncell; c > 0; c--)
+    cl->start[c] = cl->start[c - 1];
   cl->start[0] = 0;
 }
 
@@ -302,7 +306,8 @@ static int lj_forces_impl(sp_celllist *cl, const sp_lj *lj, int64_t n, const dou
   double lmin = fmin(L[0], fmin(L[1], L[2]));
   pair_ctx q = {p, lj->epsilon, cut_ratio, 0.5 * lmin, L, periodic};
   double amax = 0.0;
-  for (int64_t i = 0; i < n; i++) amax = fmax(amax, radius[i]);
+  for (int64_t i = 0; i < n; i++)
+    amax = fmax(amax, radius[i]);
   double rc_max = fmin(cut_ratio * 2.0 * amax, q.rc_max_abs);
   /* The list must have been made for this cutoff (cells >= r_c), else
    * pairs would be missed: a caller error, not a silent slowdown. */
@@ -315,7 +320,8 @@ static int lj_forces_impl(sp_celllist *cl, const sp_lj *lj, int64_t n, const dou
   if (cut_ratio > 0.0 && n > 1) {
     if (!cl) {
       for (int64_t i = 0; i < n; i++)
-        for (int64_t j = i + 1; j < n; j++) pair_add(&q, i, j, pos, radius, force, &etot);
+        for (int64_t j = i + 1; j < n; j++)
+          pair_add(&q, i, j, pos, radius, force, &etot);
     } else {
       /* Visit each unordered pair of neighbouring cells once, from the
        * lower index (the distinct-neighbour relation is symmetric), and
@@ -353,8 +359,7 @@ int sp__lj_forces(sp_celllist *cl, const sp_lj *lj, int64_t n, const double *pos
 }
 
 int sp__lj_forces_channel(sp_celllist *cl, const sp_lj *lj, int64_t n, const double *pos,
-                          const double *radius, const double L[3], double *force,
-                          double *energy) {
+                          const double *radius, const double L[3], double *force, double *energy) {
   static const int periodic[3] = {1, 0, 1};
   return lj_forces_impl(cl, lj, n, pos, radius, L, periodic, force, energy);
 }

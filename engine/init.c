@@ -73,9 +73,9 @@
 #include "sp_internal.h"
 
 #define INIT_FIELD "particles.init"
-#define RSA_EXCLUSION 1.05     /* KAPSEL: reject within 1.05 sigma */
-#define RW_RANDOM_STEP 0.025   /* random_walk: random move / a */
-#define RW_DESCENT_STEP 0.05   /* random_walk: descent move / a */
+#define RSA_EXCLUSION 1.05            /* KAPSEL: reject within 1.05 sigma */
+#define RW_RANDOM_STEP 0.025          /* random_walk: random move / a */
+#define RW_DESCENT_STEP 0.05          /* random_walk: descent move / a */
 #define RNG_TAG 0x696e69745f706f73ULL /* "init_pos" */
 
 /* ---- geometry ---------------------------------------------------------- */
@@ -111,7 +111,7 @@ typedef struct ogrid {
   const box *b;
   int nc[3];
   double side[3];
-  int64_t *head; /* [ncell] first sphere in the cell, -1 when empty */
+  int64_t *head;               /* [ncell] first sphere in the cell, -1 when empty */
   int64_t *next, *prev, *cell; /* [n]; cell = -1 when not inserted */
 } ogrid;
 
@@ -126,7 +126,8 @@ static int og_init(ogrid *g, const box *b, double minside, int64_t n) {
   memset(g, 0, sizeof *g);
   g->b = b;
   sp__cell_grid_dims(b->L, minside, n, g->nc);
-  for (int d = 0; d < 3; d++) g->side[d] = b->L[d] / g->nc[d];
+  for (int d = 0; d < 3; d++)
+    g->side[d] = b->L[d] / g->nc[d];
   int64_t nce = (int64_t)g->nc[0] * g->nc[1] * g->nc[2];
   g->head = sp__malloc((size_t)nce * sizeof *g->head);
   g->next = sp__malloc((size_t)n * sizeof *g->next);
@@ -136,8 +137,10 @@ static int og_init(ogrid *g, const box *b, double minside, int64_t n) {
     og_free(g);
     return SP_ENOMEM;
   }
-  for (int64_t c = 0; c < nce; c++) g->head[c] = -1;
-  for (int64_t i = 0; i < n; i++) g->cell[i] = -1;
+  for (int64_t c = 0; c < nce; c++)
+    g->head[c] = -1;
+  for (int64_t i = 0; i < n; i++)
+    g->cell[i] = -1;
   return SP_OK;
 }
 
@@ -195,9 +198,9 @@ typedef struct init_ctx {
   const sp_params *p;
   box b;
   int64_t n;
-  double *rad;  /* [n] */
-  double *ylo;  /* [n] channel bounds of the centre (mode shear), else 0 */
-  double *yhi;  /* [n]                                           else L_y */
+  double *rad; /* [n] */
+  double *ylo; /* [n] channel bounds of the centre (mode shear), else 0 */
+  double *yhi; /* [n]                                           else L_y */
   double amax;
   sp_lj lj;
   sp_rng rng;
@@ -206,7 +209,8 @@ typedef struct init_ctx {
 
 static double volume_fraction(const init_ctx *c, double scale) {
   double v = 0.0;
-  for (int64_t i = 0; i < c->n; i++) v += 4.0 / 3.0 * M_PI * pow(scale * c->rad[i], 3);
+  for (int64_t i = 0; i < c->n; i++)
+    v += 4.0 / 3.0 * M_PI * pow(scale * c->rad[i], 3);
   return v / (c->b.L[0] * c->b.L[1] * c->b.L[2]);
 }
 
@@ -215,7 +219,8 @@ static double volume_fraction(const init_ctx *c, double scale) {
 static int init_random(init_ctx *c, double *pos) {
   int64_t n = c->n;
   int mono = 1;
-  for (int64_t i = 1; i < n; i++) mono &= c->rad[i] == c->rad[0];
+  for (int64_t i = 1; i < n; i++)
+    mono &= c->rad[i] == c->rad[0];
   /* Spheres of radius 1.05 a_i must be disjoint: their volume fraction
    * cannot exceed close packing (monodisperse) or 1; fail at once then. */
   double phix = volume_fraction(c, RSA_EXCLUSION);
@@ -254,7 +259,8 @@ static int init_random(init_ctx *c, double *pos) {
       }
     int64_t k = 0;
     for (int s = 0; s < ns; s++)
-      for (int64_t i = first[sorder[s]]; i < first[sorder[s] + 1]; i++) order[k++] = i;
+      for (int64_t i = first[sorder[s]]; i < first[sorder[s] + 1]; i++)
+        order[k++] = i;
   }
   const int64_t budget = 1000000 + 100 * n;
   int64_t tries = 0, placed = 0;
@@ -264,13 +270,13 @@ static int init_random(init_ctx *c, double *pos) {
     double *x = pos + 3 * i;
     for (;;) {
       if (tries++ >= budget) {
-        rc = sp__seterr(c->err, SP_EINVAL, INIT_FIELD,
-                        "particles.init: random: only %lld of %lld particles placed without "
-                        "overlap (1.05 sigma exclusion) in %lld attempts; volume fraction %.3g "
-                        "is too high for random sequential addition (at most about 0.33), use "
-                        "random_walk, fcc or bcc",
-                        (long long)placed, (long long)n, (long long)budget,
-                        volume_fraction(c, 1.0));
+        rc =
+            sp__seterr(c->err, SP_EINVAL, INIT_FIELD,
+                       "particles.init: random: only %lld of %lld particles placed without "
+                       "overlap (1.05 sigma exclusion) in %lld attempts; volume fraction %.3g "
+                       "is too high for random sequential addition (at most about 0.33), use "
+                       "random_walk, fcc or bcc",
+                       (long long)placed, (long long)n, (long long)budget, volume_fraction(c, 1.0));
         goto done;
       }
       x[0] = c->b.L[0] * sp__rng_uniform(&c->rng);
@@ -292,11 +298,11 @@ static int check_overlaps(init_ctx *c, const double *pos, int code);
 /* ---- lattices ------------------------------------------------------------------ */
 
 typedef struct lattice {
-  int bcc;      /* 0 fcc, 1 bcc */
+  int bcc;        /* 0 fcc, 1 bcc */
   int nx, my, nz; /* half-steps 2nx along x, my layers along y, 2nz along z */
-  double h[3];  /* half-steps; h[1] = 0 when my = 1 in the channel */
-  double y0;    /* y of layer 0 */
-  double dmin;  /* nearest-neighbour distance */
+  double h[3];    /* half-steps; h[1] = 0 when my = 1 in the channel */
+  double y0;      /* y of layer 0 */
+  double dmin;    /* nearest-neighbour distance */
   int64_t sites;
 } lattice;
 
@@ -386,9 +392,11 @@ static int init_lattice(init_ctx *c, int bcc, double *pos) {
   /* slot t -> particle: identity, or a seeded permutation for mixtures */
   int64_t *perm = sp__malloc((size_t)n * sizeof *perm);
   if (!perm) return sp__seterr(c->err, SP_ENOMEM, "", "out of memory (particles.init)");
-  for (int64_t t = 0; t < n; t++) perm[t] = t;
+  for (int64_t t = 0; t < n; t++)
+    perm[t] = t;
   int used = 0;
-  for (int s = 0; s < c->p->particles.nspecies; s++) used += c->p->particles.species[s].count > 0;
+  for (int s = 0; s < c->p->particles.nspecies; s++)
+    used += c->p->particles.species[s].count > 0;
   if (used > 1)
     for (int64_t t = n - 1; t > 0; t--) { /* Fisher-Yates */
       int64_t u = (int64_t)(sp__rng_uniform(&c->rng) * (double)(t + 1));
@@ -453,7 +461,8 @@ static int init_random_walk(init_ctx *c, double *pos) {
     sp__celllist_destroy(cl);
     return sp__seterr(c->err, SP_ENOMEM, "", "out of memory (particles.init)");
   }
-  for (int64_t i = 0; i < n; i++) og_insert(&g, i, pos + 3 * i);
+  for (int64_t i = 0; i < n; i++)
+    og_insert(&g, i, pos + 3 * i);
   for (int64_t it = 0; it < iters && rc == SP_OK; it++) {
     for (int64_t i = 0; i < n; i++) {
       /* uniform direction: z = cos(theta) uniform in [-1, 1] */
@@ -540,8 +549,7 @@ static int check_overlaps(init_ctx *c, const double *pos, int code) {
 
 /* ---- entry point -------------------------------------------------------------------- */
 
-int sp__init_positions(const sp_params *p, double *pos, double *vel, double *omega,
-                       sp_error *err) {
+int sp__init_positions(const sp_params *p, double *pos, double *vel, double *omega, sp_error *err) {
   init_ctx c;
   memset(&c, 0, sizeof c);
   c.p = p;

@@ -95,8 +95,7 @@ int sp__lj_forces(sp_celllist *cl, const sp_lj *lj, int64_t n, const double *pos
 /* As sp__lj_forces, for the shear channel: y is bounded by walls, so no
  * periodic image along y (x and z stay periodic).  Same cell list. */
 int sp__lj_forces_channel(sp_celllist *cl, const sp_lj *lj, int64_t n, const double *pos,
-                          const double *radius, const double L[3], double *force,
-                          double *energy);
+                          const double *radius, const double L[3], double *force, double *energy);
 
 /* Wall force of mode shear, walls at y = 0 and y = Ly (no thickness).
  * Particle i feels the LJ of lj->powers and lj->epsilon, always truncated
@@ -109,8 +108,8 @@ int sp__lj_forces_channel(sp_celllist *cl, const sp_lj *lj, int64_t n, const dou
  * is SET to the total wall energy.  Returns SP_EINVAL for bad lj fields,
  * SP_ENUMERIC (force[] unchanged) if a centre is a radius or more behind
  * a wall. */
-int sp__wall_forces(const sp_lj *lj, int64_t n, const double *pos, const double *radius,
-                    double Ly, double *force, double *energy);
+int sp__wall_forces(const sp_lj *lj, int64_t n, const double *pos, const double *radius, double Ly,
+                    double *force, double *energy);
 /* Centre-to-wall distance beyond which the wall force on a sphere of
  * radius a is zero: (2^(1+1/p) - 1) a (1.245 a for 12:6). */
 double sp__wall_range(const sp_lj *lj, double a);

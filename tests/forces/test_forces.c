@@ -101,7 +101,8 @@ static int make_config(int64_t n, const double L[3], double amin, double amax, u
     rad[i] = amin + (amax - amin) * sp__rng_uniform(&r);
     for (long t = 0;; t++) {
       if (t > 1000000) return 1;
-      for (int d = 0; d < 3; d++) pos[3 * i + d] = L[d] * sp__rng_uniform(&r);
+      for (int d = 0; d < 3; d++)
+        pos[3 * i + d] = L[d] * sp__rng_uniform(&r);
       int ok = 1;
       for (int64_t j = 0; j < i && ok; j++) {
         double r2 = 0;
@@ -123,7 +124,8 @@ static int make_config(int64_t n, const double L[3], double amin, double amax, u
 static int compare(const sp_lj *lj, int64_t n, const double L[3], const double *pos,
                    const double *rad, double *maxrel, double *erel, int64_t *npairs_nonzero) {
   double amax = 0;
-  for (int64_t i = 0; i < n; i++) amax = fmax(amax, rad[i]);
+  for (int64_t i = 0; i < n; i++)
+    amax = fmax(amax, rad[i]);
   sp_error err;
   sp_celllist *cl = sp__celllist_create(L, sp__lj_cutoff(lj, 2 * amax), n, &err);
   if (!cl) return 1;
@@ -205,7 +207,8 @@ SP_TEST(celllist_attractive_clamp) {
    * via two images) */
   double p2[6] = {1, 10, 10, 11, 10, 18}, r2[2] = {3, 3}, f[6];
   ASSERT(sp__lj_forces(NULL, &lj, 2, p2, r2, L, f, NULL) == SP_OK);
-  for (int k = 0; k < 6; k++) ASSERT(f[k] == 0);
+  for (int k = 0; k < 6; k++)
+    ASSERT(f[k] == 0);
   p2[5] = 15; /* (10, 0, 5): 11.2 apart, inside 12 */
   ASSERT(sp__lj_forces(NULL, &lj, 2, p2, r2, L, f, NULL) == SP_OK);
   ASSERT(f[0] > 0 && f[3] == -f[0]); /* attractive: i pulled toward j (+x) */
@@ -227,7 +230,8 @@ SP_TEST(newton_third_law) {
       s[d] += f[3 * i + d];
       fmaxv = fmax(fmaxv, fabs(f[3 * i + d]));
     }
-  for (int d = 0; d < 3; d++) ASSERT_NEAR(s[d], 0.0, 1e-12 * fmaxv * n);
+  for (int d = 0; d < 3; d++)
+    ASSERT_NEAR(s[d], 0.0, 1e-12 * fmaxv * n);
   fprintf(stderr, "sum of forces %.3g %.3g %.3g (max |F| %.3g)\n", s[0], s[1], s[2], fmaxv);
   sp__celllist_destroy(cl);
   free(pos);
@@ -261,7 +265,8 @@ SP_TEST(no_double_count_tiny_box) {
   ASSERT(sp__lj_forces(cl, &lj, 2, p8, r8, L8, f, &e) == SP_OK);
   double d8[3] = {1.5, -0.2, 0.1};
   ASSERT(sp__lj_pair(&lj, 3.6, 1.5 * 1.5 + 0.04 + 0.01, &fr, &er) == 1);
-  for (int k = 0; k < 3; k++) ASSERT_REL(f[k], fr * d8[k], 1e-13);
+  for (int k = 0; k < 3; k++)
+    ASSERT_REL(f[k], fr * d8[k], 1e-13);
   sp__celllist_destroy(cl);
   return 0;
 }
@@ -303,7 +308,8 @@ SP_TEST(celllist_errors) {
   ASSERT(cl);
   double e = 5;
   ASSERT_EQ_INT(sp__lj_forces(cl, &none, 2, pos, rad, L, f, &e), SP_OK);
-  for (int k = 0; k < 6; k++) ASSERT(f[k] == 0);
+  for (int k = 0; k < 6; k++)
+    ASSERT(f[k] == 0);
   ASSERT(e == 0);
   sp__celllist_destroy(cl);
   sp__celllist_destroy(NULL);
@@ -347,7 +353,8 @@ SP_TEST(wall_force) {
   sp_lj lj = {1, SP_LJ_12_6, SP_LJ_REPULSIVE};
   double a2[2] = {2, 2}, pos[6] = {1, 1, 1, 1, -2.5, 1}, f[6] = {0};
   ASSERT_EQ_INT(sp__wall_forces(&lj, 2, pos, a2, Ly, f, NULL), SP_ENUMERIC);
-  for (int k = 0; k < 6; k++) ASSERT(f[k] == 0);
+  for (int k = 0; k < 6; k++)
+    ASSERT(f[k] == 0);
   return 0;
 }
 
@@ -362,7 +369,8 @@ SP_TEST(channel_no_y_image) {
   sp_celllist *cl = sp__celllist_create(L, sp__lj_cutoff(&lj, 4), 2, NULL);
   ASSERT(cl);
   ASSERT(sp__lj_forces_channel(cl, &lj, 2, pos, rad, L, f, &e) == SP_OK);
-  for (int k = 0; k < 6; k++) ASSERT(f[k] == 0);
+  for (int k = 0; k < 6; k++)
+    ASSERT(f[k] == 0);
   ASSERT(e == 0);
   sp__celllist_destroy(cl);
   /* many particles in a channel: cell list == all pairs */
@@ -390,7 +398,7 @@ SP_TEST(channel_no_y_image) {
   return 0;
 }
 
-SP_TEST_MAIN(T(pair_analytic), T(pair_finite_difference), T(repulsive_continuity),
-             T(cutoff_values), T(celllist_small_boxes), T(celllist_large_box),
-             T(celllist_attractive_clamp), T(newton_third_law), T(no_double_count_tiny_box),
-             T(celllist_errors), T(wall_force), T(channel_no_y_image))
+SP_TEST_MAIN(T(pair_analytic), T(pair_finite_difference), T(repulsive_continuity), T(cutoff_values),
+             T(celllist_small_boxes), T(celllist_large_box), T(celllist_attractive_clamp),
+             T(newton_third_law), T(no_double_count_tiny_box), T(celllist_errors), T(wall_force),
+             T(channel_no_y_image))

@@ -45,7 +45,8 @@ static double rad_(const sp_params *p, int64_t i) {
  * the minimum pair distance (absolute) in *dmin. */
 static int check(const sp_params *p, const double *pos, double minratio, double *dmin) {
   double L[3];
-  for (int d = 0; d < 3; d++) L[d] = p->mesh.n[d] * p->mesh.dx;
+  for (int d = 0; d < 3; d++)
+    L[d] = p->mesh.n[d] * p->mesh.dx;
   int shear = p->mode == SP_MODE_SHEAR;
   int64_t n = np_(p);
   double worst = 1e300, dm = 1e300;
@@ -177,8 +178,10 @@ SP_TEST(fcc_vacancies) {
   ASSERT_NEAR(dmin, 16 / sqrt(2.0), 1e-9);
   /* vacancies spread: every z quarter of the box holds 62 or 63 */
   int cnt[4] = {0};
-  for (int i = 0; i < 250; i++) cnt[(int)(pos[3 * i + 2] / 16)]++;
-  for (int k = 0; k < 4; k++) ASSERT_MSG(cnt[k] >= 61 && cnt[k] <= 64, "z slab %d: %d", k, cnt[k]);
+  for (int i = 0; i < 250; i++)
+    cnt[(int)(pos[3 * i + 2] / 16)]++;
+  for (int k = 0; k < 4; k++)
+    ASSERT_MSG(cnt[k] >= 61 && cnt[k] <= 64, "z slab %d: %d", k, cnt[k]);
   /* non-cubic box, odd count, two species (mixed by a seeded permutation) */
   sp_params q = mk(SP_INIT_FCC, 64, 32, 96, 3, 300);
   q.particles.nspecies = 2;
@@ -187,7 +190,8 @@ SP_TEST(fcc_vacancies) {
   ASSERT(run(&q, 1.0, pos, &dmin) == 0);
   /* species 1 not all in one region: its mean z near the box centre */
   double mz = 0;
-  for (int i = 300; i < 500; i++) mz += pos[3 * i + 2] / 200;
+  for (int i = 300; i < 500; i++)
+    mz += pos[3 * i + 2] / 200;
   ASSERT_MSG(fabs(mz - 48) < 10, "species 1 mean z %g (segregated?)", mz);
   free(pos);
   return 0;
@@ -299,7 +303,8 @@ static double seconds(void) {
 static int expect_einval(const sp_params *p, double maxsec) {
   int64_t n = np_(p);
   double *pos = malloc(sizeof(double) * 3 * (size_t)(n ? n : 1));
-  for (int64_t k = 0; k < 3 * n; k++) pos[k] = -7;
+  for (int64_t k = 0; k < 3 * n; k++)
+    pos[k] = -7;
   sp_error err;
   memset(&err, 0, sizeof err);
   double t0 = seconds();
@@ -310,7 +315,8 @@ static int expect_einval(const sp_params *p, double maxsec) {
   ASSERT_STR_EQ(err.field, "particles.init");
   ASSERT(strstr(err.msg, "particles.init") != NULL);
   ASSERT(dt < maxsec);
-  for (int64_t k = 0; k < 3 * n; k++) ASSERT(pos[k] == -7); /* untouched */
+  for (int64_t k = 0; k < 3 * n; k++)
+    ASSERT(pos[k] == -7); /* untouched */
   free(pos);
   return 0;
 }
@@ -372,7 +378,8 @@ SP_TEST(shear_range) {
       /* the lattices reach the channel bounds */
       if (types[t] == SP_INIT_FCC) {
         double ymin = 1e9, w = sp__wall_range(&(sp_lj){1, pw[k], 0}, 4.0);
-        for (int i = 0; i < 120; i++) ymin = fmin(ymin, pos[3 * i + 1]);
+        for (int i = 0; i < 120; i++)
+          ymin = fmin(ymin, pos[3 * i + 1]);
         ASSERT_NEAR(ymin, w, 1e-9);
       }
       free(pos);
@@ -435,7 +442,8 @@ SP_TEST(oom_sweep) {
         ok = 1;
       } else {
         ASSERT_EQ_INT(rc, SP_ENOMEM);
-        for (int q = 0; q < 6; q++) ASSERT(pos[q] == -1);
+        for (int q = 0; q < 6; q++)
+          ASSERT(pos[q] == -1);
       }
     }
     ASSERT(ok);
@@ -444,6 +452,6 @@ SP_TEST(oom_sweep) {
 }
 
 SP_TEST_MAIN(T(random), T(random_polydisperse), T(random_walk), T(fcc), T(fcc_vacancies), T(bcc),
-             T(bcc_noncubic), T(user), T(reproducible), T(infeasible_random),
-             T(infeasible_fcc), T(infeasible_bcc), T(too_large), T(shear_range),
-             T(velocities), T(no_particles), T(oom_sweep))
+             T(bcc_noncubic), T(user), T(reproducible), T(infeasible_random), T(infeasible_fcc),
+             T(infeasible_bcc), T(too_large), T(shear_range), T(velocities), T(no_particles),
+             T(oom_sweep))
