@@ -144,7 +144,11 @@ int sp__other_forces(sp_sim *s) {
   s->epot = 0;
   if (s->np == 0) return SP_OK;
   if (p->particles.lj.truncate != SP_LJ_NONE && s->np > 1) {
-    int rc = sp__lj_forces(s->cl, &s->lj, s->np, s->pos, s->rad, s->g.L, s->fr, &s->epot);
+    /* mode shear: walls in y, so no periodic image across them */
+    int rc = p->mode == SP_MODE_SHEAR
+                 ? sp__lj_forces_channel(s->cl, &s->lj, s->np, s->pos, s->rad, s->g.L, s->fr,
+                                         &s->epot)
+                 : sp__lj_forces(s->cl, &s->lj, s->np, s->pos, s->rad, s->g.L, s->fr, &s->epot);
     if (rc) return sp__fail(s, rc, "pair forces failed at step %lld", (long long)s->step);
   } else {
     memset(s->fr, 0, (size_t)s->np * 3 * sizeof(double));
@@ -163,6 +167,12 @@ int sp__other_forces(sp_sim *s) {
       const double vol = 4.0 / 3.0 * M_PI * a * a * a;
       s->fr[3 * i + gd] += gsign * p->gravity.g * p->fluid.rho * (sp->mass_ratio - 1.0) * vol;
     }
+  }
+  if (p->mode == SP_MODE_SHEAR) { /* repulsive walls at y = 0 and y = L_y (forces.c) */
+    double ew = 0;
+    int rc = sp__wall_forces(&s->lj, s->np, s->pos, s->rad, s->g.L[1], s->fr, &ew);
+    if (rc) return sp__fail(s, rc, "wall forces failed at step %lld", (long long)s->step);
+    s->epot += ew;
   }
   return SP_OK;
 }
