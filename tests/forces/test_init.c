@@ -84,6 +84,9 @@ static int check(const sp_params *p, const double *pos, double minratio, double 
 static int run(const sp_params *p, double minratio, double *pos, double *dmin) {
   sp_error err;
   memset(&err, 0, sizeof err);
+  /* NaN everywhere first: check() then proves all N entries were written */
+  for (int64_t k = 0; k < 3 * np_(p); k++)
+    pos[k] = NAN;
   int rc = sp__init_positions(p, pos, NULL, NULL, &err);
   ASSERT_MSG(rc == SP_OK, "init failed: %d %s", rc, err.msg);
   return check(p, pos, minratio, dmin);
@@ -276,8 +279,8 @@ SP_TEST(user) {
 }
 
 SP_TEST(reproducible) {
-  int types[3] = {SP_INIT_RANDOM, SP_INIT_RANDOM_WALK, SP_INIT_FCC};
-  for (int t = 0; t < 3; t++) {
+  int types[4] = {SP_INIT_RANDOM, SP_INIT_RANDOM_WALK, SP_INIT_FCC, SP_INIT_BCC};
+  for (int t = 0; t < 4; t++) {
     sp_params p = mk(types[t], 48, 40, 32, 3, 80);
     p.particles.nspecies = 2;
     p.particles.species[1].count = 40;
