@@ -214,7 +214,11 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
   try {
     const page = ctx.pages()[0] || await ctx.newPage();
     page.on('pageerror', (e) => pageErrors.push(String(e)));
-    page.on('console', (m) => { if (m.type() === 'error') console.log('[page console]', m.text()); });
+    page.on('console', (m) => {
+      if (m.type() !== 'error') return;
+      console.log('[page console]', m.text());
+      if (/Content Security Policy|Refused to/i.test(m.text())) pageErrors.push(m.text());
+    });
     // Count EventSource constructions: the page must open exactly one.
     await page.addInitScript(() => {
       const Orig = window.EventSource;
@@ -248,6 +252,14 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
       assert.ok(Array.isArray(examples) && examples.length > 0, 'the daemon offers examples');
       exIndex = pickExample(examples);
       await page.selectOption('#example', String(exIndex));
+      // Every examples/<name>/spec.json of the repository is offered.
+      const repo = resolve(process.env.SPFLOW_EXAMPLES_DIR || join(WEB, '..', 'examples'));
+      if (!MOCK && existsSync(repo)) {
+        const offered = await page.locator('#example option').allTextContents();
+        for (const name of readdirSync(repo)) {
+          if (existsSync(join(repo, name, 'spec.json'))) assert.ok(offered.includes(name), `example ${name} is offered`);
+        }
+      }
       const text = await page.inputValue('#spec');
       exampleSpec = JSON.parse(text);
       assert.equal(exampleSpec.mode, examples[exIndex].spec.mode, 'the example is in the editor');

@@ -739,7 +739,12 @@ class JobPage {
     if (this.frame) return;
     this.frame = requestAnimationFrame(() => {
       this.frame = 0;
-      for (const p of this.plots) p.u.setData(this.store.data(this.xname, p.panel.series));
+      for (const p of this.plots) {
+        const data = this.store.data(this.xname, p.panel.series);
+        p.u.setData(data);
+        // The legend shows the latest values unless the cursor is over the plot.
+        if (!(p.u.cursor.left >= 0) && data[0].length) p.u.setLegend({ idx: data[0].length - 1 });
+      }
     });
   }
 
