@@ -92,7 +92,7 @@ typedef struct sse {
   int64_t last;             /* last event id delivered (or skipped) */
   char *buf;
   size_t len, off;
-  int end_after;            /* end once buf is flushed */
+  int end_after; /* end once buf is flushed */
   double next_hb;
 } sse;
 

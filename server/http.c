@@ -24,8 +24,8 @@ typedef struct route {
   const char *method;
   const char *pattern; /* segments; "{x}" one segment, "{*x}" the rest */
   srv_handler handler;
-  int auth;   /* needs the token or the session cookie */
-  int body;   /* 1 JSON body required, 2 JSON body optional, 0 body ignored */
+  int auth; /* needs the token or the session cookie */
+  int body; /* 1 JSON body required, 2 JSON body optional, 0 body ignored */
 } route;
 
 static const route routes[] = {
@@ -174,8 +174,7 @@ enum MHD_Result srv_reply_json(srv_req *r, unsigned status, cJSON *body) {
   char *s = srv_json_print(body);
   cJSON_Delete(body);
   if (!s) return MHD_NO;
-  struct MHD_Response *resp =
-      MHD_create_response_from_buffer(strlen(s), s, MHD_RESPMEM_MUST_FREE);
+  struct MHD_Response *resp = MHD_create_response_from_buffer(strlen(s), s, MHD_RESPMEM_MUST_FREE);
   if (!resp) {
     free(s);
     return MHD_NO;
@@ -198,8 +197,8 @@ static cJSON *problem(srv_req *r, unsigned status, const char *type, const char 
   return o;
 }
 
-static enum MHD_Result reply_problem_obj(srv_req *r, unsigned status, cJSON *o,
-                                         const char *header, const char *value) {
+static enum MHD_Result reply_problem_obj(srv_req *r, unsigned status, cJSON *o, const char *header,
+                                         const char *value) {
   /* style.md rule 29's {"error":{code, field, message}} alongside RFC 9457 */
   cJSON *type = cJSON_GetObjectItemCaseSensitive(o, "type");
   cJSON *detail = cJSON_GetObjectItemCaseSensitive(o, "detail");
@@ -211,14 +210,14 @@ static enum MHD_Result reply_problem_obj(srv_req *r, unsigned status, cJSON *o,
   const char *slash = cJSON_IsString(type) ? strrchr(type->valuestring, '/') : NULL;
   cJSON_AddStringToObject(e, "code", slash ? slash + 1 : "error");
   cJSON_AddStringToObject(e, "field", cJSON_IsString(fptr) ? fptr->valuestring : "");
-  cJSON_AddStringToObject(e, "message", cJSON_IsString(fdet)     ? fdet->valuestring
-                                        : cJSON_IsString(detail) ? detail->valuestring
-                                        : cJSON_IsString(title)  ? title->valuestring
-                                                                 : "");
+  cJSON_AddStringToObject(e, "message",
+                          cJSON_IsString(fdet)     ? fdet->valuestring
+                          : cJSON_IsString(detail) ? detail->valuestring
+                          : cJSON_IsString(title)  ? title->valuestring
+                                                   : "");
   char *s = srv_json_print(o);
   cJSON_Delete(o);
-  struct MHD_Response *resp =
-      MHD_create_response_from_buffer(strlen(s), s, MHD_RESPMEM_MUST_FREE);
+  struct MHD_Response *resp = MHD_create_response_from_buffer(strlen(s), s, MHD_RESPMEM_MUST_FREE);
   MHD_add_response_header(resp, "Content-Type", "application/problem+json");
   if (header) MHD_add_response_header(resp, header, value);
   if (status == MHD_HTTP_SERVICE_UNAVAILABLE && !MHD_get_response_header(resp, "Retry-After"))
@@ -226,8 +225,8 @@ static enum MHD_Result reply_problem_obj(srv_req *r, unsigned status, cJSON *o,
   return srv_queue(r, status, resp);
 }
 
-enum MHD_Result srv_reply_problem(srv_req *r, unsigned status, const char *type,
-                                  const char *title, const char *detail) {
+enum MHD_Result srv_reply_problem(srv_req *r, unsigned status, const char *type, const char *title,
+                                  const char *detail) {
   return reply_problem_obj(r, status, problem(r, status, type, title, detail), NULL, NULL);
 }
 
@@ -271,7 +270,8 @@ static int check_auth(srv_req *r) {
   if (a) {
     if (strncasecmp(a, "Bearer ", 7) != 0) return 2;
     a += 7;
-    while (*a == ' ') a++;
+    while (*a == ' ')
+      a++;
     return srv_ct_equal(a, g_srv.token) ? 0 : 2;
   }
   const char *c = MHD_lookup_connection_value(r->conn, MHD_COOKIE_KIND, "spflow_session");
@@ -297,7 +297,8 @@ typedef struct req_state {
 
 static int is_json_type(const char *ct) {
   if (!ct) return 0;
-  while (*ct == ' ') ct++;
+  while (*ct == ' ')
+    ct++;
   size_t n = strlen("application/json");
   if (strncasecmp(ct, "application/json", n) != 0) return 0;
   return ct[n] == 0 || ct[n] == ';' || ct[n] == ' ';
@@ -306,14 +307,14 @@ static int is_json_type(const char *ct) {
 static enum MHD_Result first_call(req_state *s) {
   srv_req *r = &s->r;
   if (!host_allowed(r))
-    return srv_reply_problem(r, MHD_HTTP_MISDIRECTED_REQUEST, "misdirected",
-                             "Host not allowed", "the Host header must name this loopback daemon");
+    return srv_reply_problem(r, MHD_HTTP_MISDIRECTED_REQUEST, "misdirected", "Host not allowed",
+                             "the Host header must name this loopback daemon");
   char allow[128];
   int ri = find_route(r, allow, sizeof allow);
   if (ri == -1) return srv_reply_problem(r, MHD_HTTP_NOT_FOUND, "not-found", "Not found", NULL);
   if (ri == -2) {
-    cJSON *o = problem(r, MHD_HTTP_METHOD_NOT_ALLOWED, "method-not-allowed",
-                       "Method not allowed", NULL);
+    cJSON *o =
+        problem(r, MHD_HTTP_METHOD_NOT_ALLOWED, "method-not-allowed", "Method not allowed", NULL);
     return reply_problem_obj(r, MHD_HTTP_METHOD_NOT_ALLOWED, o, "Allow", allow);
   }
   r->route = ri;
@@ -367,7 +368,8 @@ static enum MHD_Result access_handler(void *cls, struct MHD_Connection *conn, co
     s->r.head = !strcmp(method, "HEAD");
     unsigned char rb[8];
     srv_random_bytes(rb, sizeof rb);
-    for (int i = 0; i < 8; i++) snprintf(s->r.request_id + 2 * i, 3, "%02x", rb[i]);
+    for (int i = 0; i < 8; i++)
+      snprintf(s->r.request_id + 2 * i, 3, "%02x", rb[i]);
     enum MHD_Result ret = first_call(s);
     if (ret == MHD_NO || s->r.replied) s->replied = 1;
     return ret;
@@ -383,7 +385,8 @@ static enum MHD_Result access_handler(void *cls, struct MHD_Connection *conn, co
     } else {
       if (s->r.body_len + n + 1 > s->r.body_cap) {
         size_t cap = s->r.body_cap ? s->r.body_cap : 4096;
-        while (cap < s->r.body_len + n + 1) cap *= 2;
+        while (cap < s->r.body_len + n + 1)
+          cap *= 2;
         char *nb = realloc(s->r.body, cap);
         if (!nb) return MHD_NO;
         s->r.body = nb;
@@ -403,8 +406,7 @@ static enum MHD_Result access_handler(void *cls, struct MHD_Connection *conn, co
     return srv_reply_problem(&s->r, MHD_HTTP_CONTENT_TOO_LARGE, "payload-too-large",
                              "Payload too large", d);
   }
-  if (s->route_body == 1 && s->r.body_len == 0 &&
-      !is_json_type(srv_header(&s->r, "Content-Type")))
+  if (s->route_body == 1 && s->r.body_len == 0 && !is_json_type(srv_header(&s->r, "Content-Type")))
     return srv_reply_problem(&s->r, MHD_HTTP_UNSUPPORTED_MEDIA_TYPE, "unsupported-media-type",
                              "Unsupported media type", "the body must be application/json");
   return routes[s->r.route].handler(&s->r);
@@ -427,7 +429,8 @@ static void mhd_logger(void *cls, const char *fm, va_list ap) {
   char buf[512];
   vsnprintf(buf, sizeof buf, fm, ap);
   size_t n = strlen(buf);
-  while (n > 0 && buf[n - 1] == '\n') buf[--n] = 0;
+  while (n > 0 && buf[n - 1] == '\n')
+    buf[--n] = 0;
   srv_log("mhd: %s", buf);
 }
 
@@ -435,8 +438,8 @@ int srv_http_start(void) {
   const srv_config *c = &g_srv.cfg;
   struct sockaddr_storage ss;
   memset(&ss, 0, sizeof ss);
-  unsigned flags = MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_THREAD_PER_CONNECTION |
-                   MHD_USE_ITC | MHD_USE_ERROR_LOG;
+  unsigned flags = MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_THREAD_PER_CONNECTION | MHD_USE_ITC |
+                   MHD_USE_ERROR_LOG;
   if (strchr(c->listen_host, ':')) {
     struct sockaddr_in6 *a6 = (struct sockaddr_in6 *)&ss;
     a6->sin6_family = AF_INET6;
@@ -452,12 +455,12 @@ int srv_http_start(void) {
   }
   g_srv.mhd = MHD_start_daemon(
       flags, 0, NULL, NULL, access_handler, NULL, MHD_OPTION_EXTERNAL_LOGGER, mhd_logger, NULL,
-      MHD_OPTION_SOCK_ADDR, (struct sockaddr *)&ss,
-      MHD_OPTION_CONNECTION_TIMEOUT, (unsigned)c->conn_timeout_s, MHD_OPTION_CONNECTION_LIMIT,
-      (unsigned)c->conn_limit, MHD_OPTION_PER_IP_CONNECTION_LIMIT, (unsigned)c->per_ip_limit,
-      MHD_OPTION_CONNECTION_MEMORY_LIMIT, (size_t)c->header_memory,
-      MHD_OPTION_THREAD_STACK_SIZE, (size_t)(1024 * 1024), MHD_OPTION_NOTIFY_COMPLETED,
-      completed_cb, NULL, MHD_OPTION_STRICT_FOR_CLIENT, (int)1, MHD_OPTION_END);
+      MHD_OPTION_SOCK_ADDR, (struct sockaddr *)&ss, MHD_OPTION_CONNECTION_TIMEOUT,
+      (unsigned)c->conn_timeout_s, MHD_OPTION_CONNECTION_LIMIT, (unsigned)c->conn_limit,
+      MHD_OPTION_PER_IP_CONNECTION_LIMIT, (unsigned)c->per_ip_limit,
+      MHD_OPTION_CONNECTION_MEMORY_LIMIT, (size_t)c->header_memory, MHD_OPTION_THREAD_STACK_SIZE,
+      (size_t)(1024 * 1024), MHD_OPTION_NOTIFY_COMPLETED, completed_cb, NULL,
+      MHD_OPTION_STRICT_FOR_CLIENT, (int)1, MHD_OPTION_END);
   return g_srv.mhd ? 0 : -1;
 }
 

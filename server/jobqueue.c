@@ -84,7 +84,8 @@ static int64_t step_from_name(const char *name) {
   const char *dot = strrchr(name, '.');
   const char *end = dot ? dot : name + strlen(name);
   const char *b = end;
-  while (b > name && isdigit((unsigned char)b[-1])) b--;
+  while (b > name && isdigit((unsigned char)b[-1]))
+    b--;
   if (b == end || strchr(b, '/')) return -1;
   return strtoll(b, NULL, 10);
 }
@@ -122,8 +123,7 @@ static void scan_dir(const char *dir, const char *prefix, int vtk_only, const kn
     struct stat st;
     if (lstat(path, &st) != 0) continue;
     if (S_ISDIR(st.st_mode)) {
-      if (!prefix[0] && !strcmp(nm, "vtk"))
-        scan_dir(path, "vtk/", vtk_only, known, arr, n, cap);
+      if (!prefix[0] && !strcmp(nm, "vtk")) scan_dir(path, "vtk/", vtk_only, known, arr, n, cap);
       continue;
     }
     if (!S_ISREG(st.st_mode)) continue; /* symlinks, fifos: never published */
@@ -170,7 +170,8 @@ void srv_manifest_scan(const char *id, int final) {
         arr[i].f.step = old.step;
     srv_store_clear_files(id);
   }
-  for (int i = 0; i < n; i++) srv_store_put_file(id, &arr[i].f);
+  for (int i = 0; i < n; i++)
+    srv_store_put_file(id, &arr[i].f);
   pthread_mutex_unlock(&g_srv.lock);
   free(arr);
 }
@@ -219,7 +220,8 @@ static void handle_line(srv_run *R, const char *line, double *last_persist) {
     cJSON *p = cJSON_CreateObject();
     cJSON_AddStringToObject(p, "job", R->id);
     static const char *keys[] = {"step", "steps", "time", "fraction", "steps_per_s", "eta_s"};
-    for (size_t i = 0; i < sizeof keys / sizeof keys[0]; i++) add_num(p, o, keys[i]);
+    for (size_t i = 0; i < sizeof keys / sizeof keys[0]; i++)
+      add_num(p, o, keys[i]);
     if (!strcmp(type, "start") && !cJSON_GetObjectItemCaseSensitive(p, "fraction")) {
       cJSON *s = cJSON_GetObjectItemCaseSensitive(o, "steps");
       double f = (cJSON_IsNumber(s) && s->valuedouble > 0 && step >= 0)
@@ -340,8 +342,9 @@ static void finish_run(srv_run *R, int status, const char *last_stderr) {
     code = 128 + WTERMSIG(status);
   }
   const char *detail = R->done_error[0] ? R->done_error : last_stderr;
-  int stopped = (WIFEXITED(status) && code == 143) ||
-                (WIFSIGNALED(status) && (WTERMSIG(status) == SIGTERM || WTERMSIG(status) == SIGINT));
+  int stopped =
+      (WIFEXITED(status) && code == 143) ||
+      (WIFSIGNALED(status) && (WTERMSIG(status) == SIGTERM || WTERMSIG(status) == SIGINT));
   if (R->quota_exceeded) {
     snprintf(err, sizeof err, "disk quota exceeded: the job directory grew beyond %lld bytes",
              (long long)g_srv.cfg.disk_quota);
@@ -447,8 +450,8 @@ static void *monitor(void *arg) {
         R->quota_exceeded = 1;
         kill(-R->pid, SIGTERM);
         if (!R->kill_deadline) R->kill_deadline = now + g_srv.cfg.cancel_grace_s;
-        srv_log("job %s: disk quota exceeded (%lld > %lld bytes), stopping", R->id,
-                (long long)used, (long long)g_srv.cfg.disk_quota);
+        srv_log("job %s: disk quota exceeded (%lld > %lld bytes), stopping", R->id, (long long)used,
+                (long long)g_srv.cfg.disk_quota);
       }
     }
     if (R->kill_deadline > 0 && now >= R->kill_deadline) {
@@ -477,8 +480,7 @@ static int start_job(srv_job *j) {
   snprintf(errpath, sizeof errpath, "%s/stderr.txt", dir);
   srv_mkdirs(dir, 0755);
   struct stat st;
-  if (stat(spec, &st) != 0)
-    srv_write_file_atomic(spec, j->spec_raw, strlen(j->spec_raw), 0644);
+  if (stat(spec, &st) != 0) srv_write_file_atomic(spec, j->spec_raw, strlen(j->spec_raw), 0644);
   int resume = j->resume && srv_job_has_checkpoint(j->id);
 
   char threads[32];
@@ -532,8 +534,10 @@ static int start_job(srv_job *j) {
     dup2(e >= 0 ? e : nu, 2);
     dup2(p, 3);
     struct rlimit rl;
-    int maxfd = getrlimit(RLIMIT_NOFILE, &rl) == 0 && rl.rlim_cur < 65536 ? (int)rl.rlim_cur : 65536;
-    for (int fd = 4; fd < maxfd; fd++) close(fd);
+    int maxfd =
+        getrlimit(RLIMIT_NOFILE, &rl) == 0 && rl.rlim_cur < 65536 ? (int)rl.rlim_cur : 65536;
+    for (int fd = 4; fd < maxfd; fd++)
+      close(fd);
     execv(argv[0], (char *const *)argv);
     dprintf(2, "spflowd: cannot execute %s: %s\n", argv[0], strerror(errno));
     _exit(127);
@@ -706,14 +710,16 @@ void srv_queue_recover(void) {
       if (rc != 0) continue;
       pid_t pid = (pid_t)j.pid;
       if (pid > 0 && j.pid_start > 0 && proc_start_time(pid) == j.pid_start) {
-        srv_log("job %s: engine pid %d still running from the previous daemon; stopping it",
-                j.id, (int)pid);
+        srv_log("job %s: engine pid %d still running from the previous daemon; stopping it", j.id,
+                (int)pid);
         kill(-pid, SIGTERM);
         double until = srv_now_mono() + g_srv.cfg.cancel_grace_s;
-        while (proc_start_time(pid) == j.pid_start && srv_now_mono() < until) sleep_s(0.05);
+        while (proc_start_time(pid) == j.pid_start && srv_now_mono() < until)
+          sleep_s(0.05);
         if (proc_start_time(pid) == j.pid_start) {
           kill(-pid, SIGKILL);
-          while (proc_start_time(pid) == j.pid_start && srv_now_mono() < until + 5) sleep_s(0.05);
+          while (proc_start_time(pid) == j.pid_start && srv_now_mono() < until + 5)
+            sleep_s(0.05);
         }
       }
       srv_manifest_scan(j.id, 1);

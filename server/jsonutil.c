@@ -65,7 +65,8 @@ void srv_new_id(char out[SRV_ID_LEN + 1]) {
     if (srv_random_bytes(last_rand, sizeof last_rand) != 0) memset(last_rand, 0, sizeof last_rand);
     last_rand[0] &= 0x7f; /* leave room for increments */
   }
-  for (int i = 0; i < 6; i++) b[i] = (unsigned char)(ms >> (8 * (5 - i)));
+  for (int i = 0; i < 6; i++)
+    b[i] = (unsigned char)(ms >> (8 * (5 - i)));
   memcpy(b + 6, last_rand, 10);
   pthread_mutex_unlock(&mu);
   /* 128 bits -> 26 chars: the first char holds 3 bits */

@@ -33,28 +33,27 @@
 srv g_srv;
 
 static void usage(FILE *f) {
-  fprintf(f,
-          "usage: spflowd [options]\n"
-          "  --listen HOST:PORT     bind address (default 127.0.0.1:8080; port 0 = any)\n"
-          "  --data DIR             state directory (default ./spflow-data)\n"
-          "  --token-file F         bearer token file (default DATA/token, created 0600)\n"
-          "  --max-running N        engines at once (1)\n"
-          "  --max-queued N         queued jobs before 503 (100)\n"
-          "  --engine PATH          engine executable (the spflow next to spflowd)\n"
-          "  --threads N            --threads passed to the engine (not passed)\n"
-          "  --examples DIR         example specs (source examples/)\n"
-          "  --web DIR              static web page (source web/)\n"
-          "  --max-body BYTES       request body limit (65536)\n"
-          "  --header-memory BYTES  header/URI memory per connection (32768)\n"
-          "  --conn-timeout S       idle connection timeout (30)\n"
-          "  --conn-limit N         connections in total (64)\n"
-          "  --per-ip-limit N       connections per client address (16)\n"
-          "  --max-grid-points N    nx*ny*nz per job (16777216)\n"
-          "  --max-particles N      particles per job (1000000)\n"
-          "  --disk-quota BYTES     job directory size limit, K/M/G suffix, 0 = none (10G)\n"
-          "  --quota-check S        seconds between quota checks (2)\n"
-          "  --heartbeat S          SSE heartbeat interval (15)\n"
-          "  --cancel-grace S       SIGTERM -> SIGKILL grace period (10)\n");
+  fprintf(f, "usage: spflowd [options]\n"
+             "  --listen HOST:PORT     bind address (default 127.0.0.1:8080; port 0 = any)\n"
+             "  --data DIR             state directory (default ./spflow-data)\n"
+             "  --token-file F         bearer token file (default DATA/token, created 0600)\n"
+             "  --max-running N        engines at once (1)\n"
+             "  --max-queued N         queued jobs before 503 (100)\n"
+             "  --engine PATH          engine executable (the spflow next to spflowd)\n"
+             "  --threads N            --threads passed to the engine (not passed)\n"
+             "  --examples DIR         example specs (source examples/)\n"
+             "  --web DIR              static web page (source web/)\n"
+             "  --max-body BYTES       request body limit (65536)\n"
+             "  --header-memory BYTES  header/URI memory per connection (32768)\n"
+             "  --conn-timeout S       idle connection timeout (30)\n"
+             "  --conn-limit N         connections in total (64)\n"
+             "  --per-ip-limit N       connections per client address (16)\n"
+             "  --max-grid-points N    nx*ny*nz per job (16777216)\n"
+             "  --max-particles N      particles per job (1000000)\n"
+             "  --disk-quota BYTES     job directory size limit, K/M/G suffix, 0 = none (10G)\n"
+             "  --quota-check S        seconds between quota checks (2)\n"
+             "  --heartbeat S          SSE heartbeat interval (15)\n"
+             "  --cancel-grace S       SIGTERM -> SIGKILL grace period (10)\n");
 }
 
 static int parse_size(const char *s, int64_t *out) {
@@ -62,9 +61,12 @@ static int parse_size(const char *s, int64_t *out) {
   double v = strtod(s, &end);
   if (end == s || v < 0) return -1;
   double mul = 1;
-  if (*end == 'K' || *end == 'k') mul = 1024.0, end++;
-  else if (*end == 'M' || *end == 'm') mul = 1048576.0, end++;
-  else if (*end == 'G' || *end == 'g') mul = 1073741824.0, end++;
+  if (*end == 'K' || *end == 'k')
+    mul = 1024.0, end++;
+  else if (*end == 'M' || *end == 'm')
+    mul = 1048576.0, end++;
+  else if (*end == 'G' || *end == 'g')
+    mul = 1073741824.0, end++;
   if (*end) return -1;
   *out = (int64_t)(v * mul);
   return 0;
@@ -99,7 +101,8 @@ static int load_token(int *explicit_token) {
       unsigned char rnd[32];
       if (srv_random_bytes(rnd, sizeof rnd) != 0) return -1;
       text = malloc(65);
-      for (int i = 0; i < 32; i++) snprintf(text + 2 * i, 3, "%02x", rnd[i]);
+      for (int i = 0; i < 32; i++)
+        snprintf(text + 2 * i, 3, "%02x", rnd[i]);
       int fd = open(path, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
       if (fd < 0 || write(fd, text, 64) != 64 || write(fd, "\n", 1) != 1 || fsync(fd) != 0) {
         srv_log("cannot write %s: %s", path, strerror(errno));
@@ -112,7 +115,8 @@ static int load_token(int *explicit_token) {
     }
   }
   size_t n = strlen(text);
-  while (n > 0 && (text[n - 1] == '\n' || text[n - 1] == '\r' || text[n - 1] == ' ')) text[--n] = 0;
+  while (n > 0 && (text[n - 1] == '\n' || text[n - 1] == '\r' || text[n - 1] == ' '))
+    text[--n] = 0;
   if (n < 16 || n >= sizeof g_srv.token) {
     srv_log("the token must be 16 to 127 characters");
     free(text);
@@ -173,16 +177,16 @@ static int parse_args(int argc, char **argv) {
     double d = 0;
     char *end = NULL;
     int bad = 0;
-#define NUM(field, lo)                                     \
-  do {                                                     \
-    bad = parse_size(v, &x) != 0 || x < (lo);              \
-    if (!bad) field = x;                                   \
+#define NUM(field, lo)                                                                             \
+  do {                                                                                             \
+    bad = parse_size(v, &x) != 0 || x < (lo);                                                      \
+    if (!bad) field = x;                                                                           \
   } while (0)
-#define SEC(field)                                         \
-  do {                                                     \
-    d = strtod(v, &end);                                   \
-    bad = end == v || *end || !(d > 0);                    \
-    if (!bad) field = d;                                   \
+#define SEC(field)                                                                                 \
+  do {                                                                                             \
+    d = strtod(v, &end);                                                                           \
+    bad = end == v || *end || !(d > 0);                                                            \
+    if (!bad) field = d;                                                                           \
   } while (0)
     if (!strcmp(a, "--listen")) {
       const char *colon = strrchr(v, ':');
@@ -312,8 +316,8 @@ int main(int argc, char **argv) {
     return 1;
   }
   int port = srv_http_port();
-  const char *fmt = strchr(c->listen_host, ':') ? "listening on http://[%s]:%d\n"
-                                                : "listening on http://%s:%d\n";
+  const char *fmt =
+      strchr(c->listen_host, ':') ? "listening on http://[%s]:%d\n" : "listening on http://%s:%d\n";
   char pbuf[32];
   snprintf(pbuf, sizeof pbuf, "%d\n", port);
   snprintf(path, sizeof path, "%s/port", c->data_dir);

@@ -48,9 +48,11 @@ static int split_csv(char *line, char **cols, int max) {
     p = c + 1;
   }
   for (int i = 0; i < n; i++) {
-    while (*cols[i] == ' ') cols[i]++;
+    while (*cols[i] == ' ')
+      cols[i]++;
     size_t l = strlen(cols[i]);
-    while (l > 0 && (cols[i][l - 1] == '\r' || cols[i][l - 1] == ' ')) cols[i][--l] = 0;
+    while (l > 0 && (cols[i][l - 1] == '\r' || cols[i][l - 1] == ' '))
+      cols[i][--l] = 0;
   }
   return n;
 }
@@ -85,7 +87,8 @@ enum MHD_Result srv_h_job_observables(srv_req *r) {
       for (int c = 0; c < ncols; c++)
         if (!strcmp(names[c], t)) sel[nsel++] = c;
   } else {
-    for (int c = 0; c < ncols; c++) sel[nsel++] = c;
+    for (int c = 0; c < ncols; c++)
+      sel[nsel++] = c;
   }
   int step_col = -1;
   for (int c = 0; c < ncols; c++)
@@ -107,12 +110,13 @@ enum MHD_Result srv_h_job_observables(srv_req *r) {
   cJSON *arrs[MAXCOLS];
   size_t cap = 4096, olen = 0;
   char *out = csv ? malloc(cap) : NULL;
-#define APPEND(s)                                                   \
-  do {                                                              \
-    size_t l_ = strlen(s);                                          \
-    while (olen + l_ + 2 > cap) out = realloc(out, cap *= 2);       \
-    memcpy(out + olen, s, l_);                                      \
-    olen += l_;                                                     \
+#define APPEND(s)                                                                                  \
+  do {                                                                                             \
+    size_t l_ = strlen(s);                                                                         \
+    while (olen + l_ + 2 > cap)                                                                    \
+      out = realloc(out, cap *= 2);                                                                \
+    memcpy(out + olen, s, l_);                                                                     \
+    olen += l_;                                                                                    \
   } while (0)
   for (int k = 0; k < nsel; k++) {
     if (csv) {
@@ -136,7 +140,8 @@ enum MHD_Result srv_h_job_observables(srv_req *r) {
       } else {
         char *end;
         double v = strtod(cols[sel[k]], &end);
-        cJSON_AddItemToArray(arrs[k], end == cols[sel[k]] ? cJSON_CreateNull() : cJSON_CreateNumber(v));
+        cJSON_AddItemToArray(arrs[k],
+                             end == cols[sel[k]] ? cJSON_CreateNull() : cJSON_CreateNumber(v));
       }
     }
     if (csv && nsel) APPEND("\n");
@@ -151,7 +156,8 @@ enum MHD_Result srv_h_job_observables(srv_req *r) {
   }
   cJSON *o = cJSON_CreateObject();
   cJSON *na = cJSON_AddArrayToObject(o, "names");
-  for (int k = 0; k < nsel; k++) cJSON_AddItemToArray(na, cJSON_CreateString(names[sel[k]]));
+  for (int k = 0; k < nsel; k++)
+    cJSON_AddItemToArray(na, cJSON_CreateString(names[sel[k]]));
   cJSON_AddItemToObject(o, "columns", columns);
   free(text);
   return srv_reply_json(r, MHD_HTTP_OK, o);
@@ -241,7 +247,8 @@ enum MHD_Result srv_h_job_files(srv_req *r) {
  * whole file (no/ignored/multiple ranges), -1 unsatisfiable (416). */
 static int parse_range(const char *h, int64_t size, int64_t *off, int64_t *len) {
   if (!h) return 0;
-  while (*h == ' ') h++;
+  while (*h == ' ')
+    h++;
   if (strncasecmp(h, "bytes=", 6) != 0) return 0;
   h += 6;
   if (strchr(h, ',')) return 0; /* several ranges: the whole file (legal) */
@@ -362,8 +369,8 @@ enum MHD_Result srv_h_job_slice(srv_req *r) {
   const char *comp = srv_arg(r, "component");
   if (!field) field = "phi";
   if (!axis) axis = "z";
-  static const char *fields[] = {"phi",    "u",      "velocity", "pressure",
-                                 "charge", "potential", "ion_0", "ion_1"};
+  static const char *fields[] = {"phi",    "u",         "velocity", "pressure",
+                                 "charge", "potential", "ion_0",    "ion_1"};
   int fok = 0;
   for (size_t i = 0; i < sizeof fields / sizeof fields[0]; i++)
     if (!strcmp(field, fields[i])) fok = 1;
@@ -399,7 +406,8 @@ enum MHD_Result srv_h_job_slice(srv_req *r) {
     return srv_reply_problem(r, (unsigned)rc, type, "Slice not available", msg);
   }
   size_t nbytes = (size_t)s.rows * (size_t)s.cols * sizeof(float);
-  struct MHD_Response *resp = MHD_create_response_from_buffer(nbytes, s.data, MHD_RESPMEM_MUST_FREE);
+  struct MHD_Response *resp =
+      MHD_create_response_from_buffer(nbytes, s.data, MHD_RESPMEM_MUST_FREE);
   char h[64];
   MHD_add_response_header(resp, "Content-Type", "application/octet-stream");
   snprintf(h, sizeof h, "%d,%d", s.rows, s.cols);

@@ -9,8 +9,8 @@
 #include "spflow/sp_spec.h"
 #include "srv.h"
 
-static const char *all_states[] = {"queued",    "running",     "cancelling", "completed",
-                                   "failed",    "cancelled",   "interrupted"};
+static const char *all_states[] = {"queued", "running",   "cancelling", "completed",
+                                   "failed", "cancelled", "interrupted"};
 #define NSTATES ((int)(sizeof all_states / sizeof all_states[0]))
 
 static void add_str_or_null(cJSON *o, const char *k, const char *v) {
@@ -49,8 +49,8 @@ cJSON *srv_job_to_json(const srv_job *j, int full) {
     cJSON_AddItemToObject(o, "spec", spec ? spec : cJSON_CreateNull());
   }
   cJSON *l = cJSON_AddObjectToObject(o, "links");
-  static const char *rel[] = {"events", "files",  "log",       "observables",
-                              "cancel", "resume", "slice",     "particles"};
+  static const char *rel[] = {"events", "files",  "log",   "observables",
+                              "cancel", "resume", "slice", "particles"};
   char href[128];
   snprintf(href, sizeof href, "/api/v1/jobs/%s", j->id);
   cJSON_AddStringToObject(l, "self", href);
@@ -123,8 +123,9 @@ static void add_error(cJSON *arr, const char *pointer, const char *rule, const c
 /* Validate a spec text: on success *resolved (malloc) and *name are set and
  * 0 is returned; otherwise a reply has been queued (*ret) and -1 returned. */
 static const char *mode_name(int mode) {
-  return mode == SP_MODE_SHEAR ? "shear" : mode == SP_MODE_ELECTROLYTE ? "electrolyte"
-                                                                       : "navier_stokes";
+  return mode == SP_MODE_SHEAR         ? "shear"
+         : mode == SP_MODE_ELECTROLYTE ? "electrolyte"
+                                       : "navier_stokes";
 }
 
 static int validate_spec(srv_req *r, const char *text, size_t len, char **resolved, char *name,
@@ -177,8 +178,8 @@ static int validate_spec(srv_req *r, const char *text, size_t len, char **resolv
 static cJSON *parse_body(srv_req *r, enum MHD_Result *ret) {
   const char *end = NULL;
   if (!r->body || r->body_len == 0) {
-    *ret = srv_reply_problem(r, MHD_HTTP_BAD_REQUEST, "bad-request", "Malformed JSON",
-                             "empty body");
+    *ret =
+        srv_reply_problem(r, MHD_HTTP_BAD_REQUEST, "bad-request", "Malformed JSON", "empty body");
     return NULL;
   }
   if (strlen(r->body) != r->body_len) {
@@ -203,8 +204,7 @@ static cJSON *parse_body(srv_req *r, enum MHD_Result *ret) {
 enum MHD_Result srv_h_jobs_post(srv_req *r) {
   enum MHD_Result ret;
   if (atomic_load(&g_srv.shutting_down))
-    return srv_reply_problem(r, MHD_HTTP_SERVICE_UNAVAILABLE, "unavailable", "Shutting down",
-                             NULL);
+    return srv_reply_problem(r, MHD_HTTP_SERVICE_UNAVAILABLE, "unavailable", "Shutting down", NULL);
   cJSON *body = parse_body(r, &ret);
   if (!body) return ret;
   cJSON_Delete(body);
@@ -248,8 +248,8 @@ enum MHD_Result srv_h_jobs_post(srv_req *r) {
         srv_job_free(&old);
         cJSON *e = cJSON_CreateArray();
         add_error(e, "", "idempotency", "Idempotency-Key was used before with a different body");
-        return srv_reply_problem_errors(r, MHD_HTTP_UNPROCESSABLE_CONTENT,
-                                        "Idempotency-Key reused", e);
+        return srv_reply_problem_errors(r, MHD_HTTP_UNPROCESSABLE_CONTENT, "Idempotency-Key reused",
+                                        e);
       }
       ret = reply_job(r, MHD_HTTP_OK, &old, 1);
       srv_job_free(&old);
@@ -336,7 +336,8 @@ enum MHD_Result srv_h_jobs_list(srv_req *r) {
   cJSON *o = cJSON_CreateObject();
   cJSON *arr = cJSON_AddArrayToObject(o, "items");
   int shown = n > limit ? (int)limit : n;
-  for (int i = 0; i < shown; i++) cJSON_AddItemToArray(arr, srv_job_to_json(&items[i], 0));
+  for (int i = 0; i < shown; i++)
+    cJSON_AddItemToArray(arr, srv_job_to_json(&items[i], 0));
   if (n > limit) {
     char cur[32];
     snprintf(cur, sizeof cur, "c%llx", (unsigned long long)items[shown - 1].seq);
@@ -351,7 +352,8 @@ enum MHD_Result srv_h_jobs_list(srv_req *r) {
              (long long)limit, sa && sa[0] ? "&state=" : "", sa && sa[0] ? sa : "",
              cJSON_GetObjectItemCaseSensitive(o, "next_cursor")->valuestring);
   }
-  for (int i = 0; i < n; i++) srv_job_free(&items[i]);
+  for (int i = 0; i < n; i++)
+    srv_job_free(&items[i]);
   free(items);
   char *text = srv_json_print(o);
   cJSON_Delete(o);
@@ -398,7 +400,8 @@ enum MHD_Result srv_h_job_delete(srv_req *r) {
   snprintf(data, sizeof data, "{\"job\":\"%s\"}", j.id);
   srv_event_publish(j.id, "deleted", data);
   srv_job_free(&j);
-  struct MHD_Response *resp = MHD_create_response_from_buffer(0, (void *)"", MHD_RESPMEM_PERSISTENT);
+  struct MHD_Response *resp =
+      MHD_create_response_from_buffer(0, (void *)"", MHD_RESPMEM_PERSISTENT);
   return srv_queue(r, MHD_HTTP_NO_CONTENT, resp);
 }
 
@@ -453,8 +456,8 @@ enum MHD_Result srv_h_job_resume(srv_req *r) {
   }
   if (!srv_is_terminal(j.state) || !srv_job_has_checkpoint(j.id)) {
     char d[128];
-    snprintf(d, sizeof d, "%s", !srv_is_terminal(j.state) ? "the job has not finished"
-                                                          : "the job has no checkpoint");
+    snprintf(d, sizeof d, "%s",
+             !srv_is_terminal(j.state) ? "the job has not finished" : "the job has no checkpoint");
     srv_job_free(&j);
     return srv_reply_problem(r, MHD_HTTP_CONFLICT, "conflict-state", "Cannot resume", d);
   }
@@ -484,8 +487,8 @@ enum MHD_Result srv_h_job_resume(srv_req *r) {
     new_raw = srv_json_print(spec);
     cJSON_Delete(spec);
     char name[160], mode[24];
-    if (validate_spec(r, new_raw, strlen(new_raw), &new_resolved, name, sizeof name, mode,
-                      &ret) != 0) {
+    if (validate_spec(r, new_raw, strlen(new_raw), &new_resolved, name, sizeof name, mode, &ret) !=
+        0) {
       free(new_raw);
       srv_job_free(&j);
       return ret;

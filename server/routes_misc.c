@@ -99,7 +99,8 @@ enum MHD_Result srv_h_examples(srv_req *r) {
 }
 
 static enum MHD_Result session_reply(srv_req *r, const char *cookie) {
-  struct MHD_Response *resp = MHD_create_response_from_buffer(0, (void *)"", MHD_RESPMEM_PERSISTENT);
+  struct MHD_Response *resp =
+      MHD_create_response_from_buffer(0, (void *)"", MHD_RESPMEM_PERSISTENT);
   MHD_add_response_header(resp, "Set-Cookie", cookie);
   return srv_queue(r, MHD_HTTP_NO_CONTENT, resp);
 }
@@ -125,8 +126,10 @@ enum MHD_Result srv_h_static(srv_req *r) {
     snprintf(rel, sizeof rel, "index.html");
   } else {
     const char *p = r->params[0];
-    if (!strncmp(p, "ui/", 3)) p += 3;
-    else if (!strcmp(p, "ui")) p = "index.html";
+    if (!strncmp(p, "ui/", 3))
+      p += 3;
+    else if (!strcmp(p, "ui"))
+      p = "index.html";
     snprintf(rel, sizeof rel, "%s", p);
   }
   struct stat st;

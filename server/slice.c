@@ -154,9 +154,9 @@ int srv_slice_read(const char *h5path, const char *field, int component, char ax
     float *v = malloc(ncell * sizeof(float));
     for (size_t i = 0; i < ncell; i++) {
       const float *c = buf + 3 * i;
-      v[i] = component >= 0 ? c[component]
-                            : (float)sqrt((double)c[0] * c[0] + (double)c[1] * c[1] +
-                                          (double)c[2] * c[2]);
+      v[i] = component >= 0
+                 ? c[component]
+                 : (float)sqrt((double)c[0] * c[0] + (double)c[1] * c[1] + (double)c[2] * c[2]);
     }
     free(buf);
     buf = v;
@@ -225,6 +225,11 @@ int srv_particles_read(const char *h5path, int64_t step, int has_step, cJSON **o
     goto done;
   }
   int64_t nr = read_1d(f, "/particles/colloids/radius", &radius);
+  double *edges = NULL, *species = NULL;
+  int64_t ne = H5Lexists(f, "/particles/colloids/box", H5P_DEFAULT) > 0
+                   ? read_1d(f, "/particles/colloids/box/edges", &edges)
+                   : -1;
+  int64_t nsp = read_1d(f, "/particles/colloids/species", &species);
   cJSON *o = cJSON_CreateObject();
   cJSON_AddNumberToObject(o, "step", ns > k ? steps[k] : (double)k);
   cJSON_AddNumberToObject(o, "time", nt > k ? times[k] : 0.0);
@@ -235,6 +240,11 @@ int srv_particles_read(const char *h5path, int64_t step, int has_step, cJSON **o
   cJSON *ra = cJSON_AddArrayToObject(o, "radius");
   for (int64_t i = 0; i < nr && i < (int64_t)dims[1]; i++)
     cJSON_AddItemToArray(ra, cJSON_CreateNumber(radius[i]));
+  if (nsp == (int64_t)dims[1])
+    cJSON_AddItemToObject(o, "species", cJSON_CreateDoubleArray(species, (int)nsp));
+  if (ne == 3) cJSON_AddItemToObject(o, "box", cJSON_CreateDoubleArray(edges, 3));
+  if (nsp > 0) free(species);
+  if (ne > 0) free(edges);
   *out = o;
 done:
   close_all(msp, fsp, d, f);

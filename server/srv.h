@@ -50,7 +50,7 @@ typedef struct srv_config {
   double heartbeat_s;
   double cancel_grace_s;
   double quota_check_s;
-  int threads;        /* --threads passed to the engine; 0 = not passed */
+  int threads; /* --threads passed to the engine; 0 = not passed */
 } srv_config;
 
 /* ---- the in-memory view of a running engine ---------------------------- */
@@ -129,8 +129,8 @@ typedef struct srv_job {
   char *progress;      /* malloc'ed JSON or NULL */
   char *idem_key;
   char idem_hash[65];
-  char mode[24];       /* spec mode, for lists */
-  char *snapshots;     /* JSON array of snapshot steps (malloc) or NULL */
+  char mode[24];   /* spec mode, for lists */
+  char *snapshots; /* JSON array of snapshot steps (malloc) or NULL */
 } srv_job;
 
 void srv_job_free(srv_job *j);
@@ -169,11 +169,11 @@ int srv_store_clear_files(const char *id);
 
 /* ---- jobqueue.c ------------------------------------------------------------- */
 int srv_queue_start(void);
-void srv_queue_stop(void);                 /* SIGTERM engines, wait, join */
-void srv_queue_recover(void);              /* at start, before the scheduler runs */
-void srv_queue_kick(void);                 /* wake the scheduler */
+void srv_queue_stop(void);                              /* SIGTERM engines, wait, join */
+void srv_queue_recover(void);                           /* at start, before the scheduler runs */
+void srv_queue_kick(void);                              /* wake the scheduler */
 int srv_queue_cancel(const char *id, int *was_running); /* 0 ok, 1 not found */
-char *srv_queue_progress(const char *id);  /* live progress JSON (malloc) or NULL */
+char *srv_queue_progress(const char *id);               /* live progress JSON (malloc) or NULL */
 void srv_job_dir(const char *id, char *out, size_t n);
 int srv_job_has_checkpoint(const char *id);
 int srv_is_terminal(const char *state);
@@ -204,11 +204,11 @@ typedef struct srv_req {
   size_t body_len;
   size_t body_cap;
   int too_large;
-  int route;              /* index into the route table, -1 none */
-  char params[4][512];    /* {x} captures in order */
+  int route;           /* index into the route table, -1 none */
+  char params[4][512]; /* {x} captures in order */
   int nparams;
-  int head;               /* HEAD request */
-  int replied;            /* a response was queued */
+  int head;    /* HEAD request */
+  int replied; /* a response was queued */
 } srv_req;
 
 typedef enum MHD_Result (*srv_handler)(srv_req *r);
@@ -222,8 +222,8 @@ int srv_http_port(void);
 enum MHD_Result srv_reply_json(srv_req *r, unsigned status, cJSON *body); /* consumes body */
 enum MHD_Result srv_reply_text(srv_req *r, unsigned status, const char *ctype, const char *text,
                                size_t len);
-enum MHD_Result srv_reply_problem(srv_req *r, unsigned status, const char *type,
-                                  const char *title, const char *detail);
+enum MHD_Result srv_reply_problem(srv_req *r, unsigned status, const char *type, const char *title,
+                                  const char *detail);
 enum MHD_Result srv_reply_problem_errors(srv_req *r, unsigned status, const char *detail,
                                          cJSON *errors); /* consumes errors */
 enum MHD_Result srv_queue(srv_req *r, unsigned status, struct MHD_Response *resp);

@@ -88,9 +88,9 @@ static void copy_col(sqlite3_stmt *st, int i, char *dst, size_t n) {
   snprintf(dst, n, "%s", t ? (const char *)t : "");
 }
 
-#define JOB_COLS                                                                        \
-  "seq,id,state,priority,attempt,resume,pid,pid_start,exit_code,name,created_at,"      \
-  "started_at,finished_at,updated_at,error,spec_raw,spec_resolved,progress,idem_key,"  \
+#define JOB_COLS                                                                                   \
+  "seq,id,state,priority,attempt,resume,pid,pid_start,exit_code,name,created_at,"                  \
+  "started_at,finished_at,updated_at,error,spec_raw,spec_resolved,progress,idem_key,"              \
   "idem_hash,mode,snapshots"
 
 static void row_to_job(sqlite3_stmt *st, srv_job *j, int with_spec) {
@@ -183,9 +183,7 @@ static int get_where(const char *where, const char *arg, srv_job *out) {
 
 int srv_store_get(const char *id, srv_job *out) { return get_where("id=?", id, out); }
 
-int srv_store_find_idem(const char *key, srv_job *out) {
-  return get_where("idem_key=?", key, out);
-}
+int srv_store_find_idem(const char *key, srv_job *out) { return get_where("idem_key=?", key, out); }
 
 int srv_store_next_queued(srv_job *out) {
   return get_where("state='queued' ORDER BY priority DESC, seq ASC LIMIT 1", NULL, out);
@@ -195,8 +193,8 @@ int srv_store_set_state(const char *id, const char *state, const char *error) {
   char now[32];
   srv_now_iso(now);
   sqlite3_stmt *st;
-  if (sqlite3_prepare_v2(db, "UPDATE jobs SET state=?, error=?, updated_at=? WHERE id=?", -1,
-                         &st, NULL) != SQLITE_OK)
+  if (sqlite3_prepare_v2(db, "UPDATE jobs SET state=?, error=?, updated_at=? WHERE id=?", -1, &st,
+                         NULL) != SQLITE_OK)
     return -1;
   sqlite3_bind_text(st, 1, state, -1, SQLITE_TRANSIENT);
   bind_text_or_null(st, 2, error);
@@ -313,11 +311,13 @@ int srv_store_list(const char *const *states, int nstates, int64_t before_seq, i
   if (sqlite3_prepare_v2(db, sql, -1, &st, NULL) != SQLITE_OK) return -1;
   int b = 1;
   if (before_seq > 0) sqlite3_bind_int64(st, b++, before_seq);
-  for (int i = 0; i < nstates; i++) sqlite3_bind_text(st, b++, states[i], -1, SQLITE_TRANSIENT);
+  for (int i = 0; i < nstates; i++)
+    sqlite3_bind_text(st, b++, states[i], -1, SQLITE_TRANSIENT);
   sqlite3_bind_int(st, b, limit);
   srv_job *arr = calloc((size_t)limit + 1, sizeof *arr);
   int n = 0, rc;
-  while ((rc = sqlite3_step(st)) == SQLITE_ROW && n < limit) row_to_job(st, &arr[n++], 0);
+  while ((rc = sqlite3_step(st)) == SQLITE_ROW && n < limit)
+    row_to_job(st, &arr[n++], 0);
   sqlite3_finalize(st);
   *items = arr;
   *count = n;

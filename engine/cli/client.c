@@ -55,7 +55,8 @@ static char *read_text(const char *path, size_t *len) {
   buf b = {NULL, 0};
   char chunk[8192];
   size_t k;
-  while ((k = fread(chunk, 1, sizeof chunk, f)) > 0) buf_write(chunk, 1, k, &b);
+  while ((k = fread(chunk, 1, sizeof chunk, f)) > 0)
+    buf_write(chunk, 1, k, &b);
   fclose(f);
   if (!b.data) b.data = calloc(1, 1);
   if (len) *len = b.len;
@@ -92,7 +93,8 @@ static int setup(client *c, int *argc, char **argv) {
     free(port);
   }
   size_t ul = strlen(c->url);
-  while (ul > 0 && c->url[ul - 1] == '/') c->url[--ul] = 0;
+  while (ul > 0 && c->url[ul - 1] == '/')
+    c->url[--ul] = 0;
   char path[4200];
   char *tok = NULL;
   if (token_file || !token || !token[0]) {
@@ -111,7 +113,8 @@ static int setup(client *c, int *argc, char **argv) {
   c->auth[0] = 0;
   if (tok) {
     size_t n = strlen(tok);
-    while (n > 0 && (tok[n - 1] == '\n' || tok[n - 1] == '\r' || tok[n - 1] == ' ')) tok[--n] = 0;
+    while (n > 0 && (tok[n - 1] == '\n' || tok[n - 1] == '\r' || tok[n - 1] == ' '))
+      tok[--n] = 0;
     snprintf(c->auth, sizeof c->auth, "Authorization: Bearer %s", tok);
     free(tok);
   }
@@ -166,7 +169,8 @@ static void print_problem(long status, const buf *b) {
   cJSON_ArrayForEach(e, errs) {
     cJSON *ptr = cJSON_GetObjectItemCaseSensitive(e, "pointer");
     cJSON *det = cJSON_GetObjectItemCaseSensitive(e, "detail");
-    fprintf(stderr, "  %s: %s\n", cJSON_IsString(ptr) && ptr->valuestring[0] ? ptr->valuestring : "/",
+    fprintf(stderr, "  %s: %s\n",
+            cJSON_IsString(ptr) && ptr->valuestring[0] ? ptr->valuestring : "/",
             cJSON_IsString(det) ? det->valuestring : "?");
   }
   cJSON_Delete(p);
@@ -195,7 +199,8 @@ static double jnum(const cJSON *o, const char *k, double dflt) {
 static void print_job_line(const cJSON *j) {
   const cJSON *p = cJSON_GetObjectItemCaseSensitive(j, "progress");
   const char *err = jstr(j, "error");
-  printf("%s  %-11s", jstr(j, "id") ? jstr(j, "id") : "?", jstr(j, "state") ? jstr(j, "state") : "?");
+  printf("%s  %-11s", jstr(j, "id") ? jstr(j, "id") : "?",
+         jstr(j, "state") ? jstr(j, "state") : "?");
   if (cJSON_IsObject(p))
     printf("  step %.0f/%.0f (%.1f%%)", jnum(p, "step", 0), jnum(p, "steps", 0),
            100 * jnum(p, "fraction", 0));
@@ -359,7 +364,8 @@ static int download(const client *c, const char *id, const cJSON *f, const char 
   EVP_DigestFinal_ex(d.md, md, &mdlen);
   EVP_MD_CTX_free(d.md);
   char hex[2 * EVP_MAX_MD_SIZE + 1];
-  for (unsigned i = 0; i < mdlen; i++) snprintf(hex + 2 * i, 3, "%02x", md[i]);
+  for (unsigned i = 0; i < mdlen; i++)
+    snprintf(hex + 2 * i, 3, "%02x", md[i]);
   if (!bad && strcmp(hex, sha) != 0) {
     fprintf(stderr, "spflow: %s: sha256 mismatch\n", name);
     bad = 1;

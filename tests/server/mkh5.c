@@ -16,9 +16,10 @@ static void write(hid_t loc, const char *name, hid_t type, int nd, const hsize_t
                   const void *data) {
   hid_t sp = H5Screate_simple(nd, dims, NULL);
   hid_t d = H5Dcreate2(loc, name, type, sp, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
-  H5Dwrite(d, type == H5T_IEEE_F32LE ? H5T_NATIVE_FLOAT
-              : type == H5T_STD_I64LE ? H5T_NATIVE_INT64
-                                      : H5T_NATIVE_DOUBLE,
+  H5Dwrite(d,
+           type == H5T_IEEE_F32LE  ? H5T_NATIVE_FLOAT
+           : type == H5T_STD_I64LE ? H5T_NATIVE_INT64
+                                   : H5T_NATIVE_DOUBLE,
            H5S_ALL, H5S_ALL, H5P_DEFAULT, data);
   H5Dclose(d);
   H5Sclose(sp);
@@ -60,13 +61,21 @@ int main(int argc, char **argv) {
   double p[2][NP][3];
   for (int s = 0; s < 2; s++)
     for (int i = 0; i < NP; i++)
-      for (int c = 0; c < 3; c++) p[s][i][c] = 1 + c + i + s;
+      for (int c = 0; c < 3; c++)
+        p[s][i][c] = 1 + c + i + s;
   hsize_t pd[3] = {2, NP, 3}, np = NP;
   write(pos, "value", H5T_IEEE_F64LE, 3, pd, p);
   write(pos, "step", H5T_STD_I64LE, 1, &two, steps);
   write(pos, "time", H5T_IEEE_F64LE, 1, &two, times);
   double radius[NP] = {1.5, 2.5, 3.5};
   write(col, "radius", H5T_IEEE_F64LE, 1, &np, radius);
+  int64_t species[NP] = {0, 1, 1};
+  write(col, "species", H5T_STD_I64LE, 1, &np, species);
+  hid_t box = H5Gcreate2(col, "box", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  double edges[3] = {NX, NY, NZ};
+  hsize_t three = 3;
+  write(box, "edges", H5T_IEEE_F64LE, 1, &three, edges);
+  H5Gclose(box);
   H5Gclose(pos);
   H5Gclose(col);
   H5Gclose(parts);

@@ -689,6 +689,7 @@ def t_slice(d):
     p = d.req("GET", base + "particles").json()
     check(p["n"] == 3 and p["step"] == 20 and p["radius"] == [1.5, 2.5, 3.5], "particles %s" % p)
     check(p["position"][0] == [2, 3, 4], "positions")
+    check(p["box"] == [8, 6, 4] and p["species"] == [0, 1, 1], "box/species %s" % p)
     p = d.req("GET", base + "particles?step=10").json()
     check(p["position"][0] == [1, 2, 3], "particles at step 10")
     check(d.req("GET", base + "particles?step=11").status == 404, "no particle frame")
