@@ -235,3 +235,63 @@ void sp__fluid_advance(const sp_grid *g, sp_fft *f, sp_cplx *u[3], double *const
     }
   }
 }
+
+/* ---- pressure ----------------------------------------------------------------
+ * The pressure is never needed by the step (the projection removes it), but
+ * it is an output field.  Two parts (rho = fluid density):
+ *  - the constraint (particle) part: the projection u = w - grad pi with
+ *    lap pi = div w removes the impulse pi = p_c dt / rho; for w = u* + f,
+ *    k.w_k = k.f_k, so pi_k = -i (k.w_k) / K^2;
+ *  - the advective part: p_a = -rho lap^{-1} div div (u u), i.e.
+ *    p_a,k = -rho k.U'_k.k / K^2 - rho U_zz with the traceless U' of the
+ *    nonlinear term (the U_zz I part is added back in real space). */
+void sp__fluid_pressure_impulse(const sp_grid *g, sp_cplx *const w[3], sp_cplx *pi) {
+  const int ny = g->n[1], nzc = g->nzc;
+#pragma omp parallel for schedule(static)
+  for (int il = 0; il < g->nxl; il++) {
+    const double kx = g->k[0][il + g->x0];
+    for (int j = 0; j < ny; j++) {
+      const double ky = g->k[1][j];
+      size_t c = sp__cidx(g, il, j, 0);
+      for (int k = 0; k < nzc; k++, c++) {
+        const double kz = g->k[2][k], k2 = kx * kx + ky * ky + kz * kz;
+        pi[c] = k2 > 0 ? -I * (kx * w[0][c] + ky * w[1][c] + kz * w[2][c]) / k2 : 0;
+      }
+    }
+  }
+}
+
+void sp__fluid_pressure_advective(const sp_grid *g, sp_fft *f, double *const ur[3],
+                                  sp_cplx *w[5], double *work_r, double rho, sp_cplx *pk) {
+  static const int comb[5][3] = {{0, 0, 1}, {1, 1, 1}, {0, 1, 0}, {0, 2, 0}, {1, 2, 0}};
+  const int ny = g->n[1], nz = g->n[2], nzc = g->nzc;
+  for (int q = 0; q < 5; q++) {
+    const int a = comb[q][0], b = comb[q][1], kind = comb[q][2];
+#pragma omp parallel for schedule(static)
+    for (int il = 0; il < g->nxl; il++)
+      for (int j = 0; j < ny; j++) {
+        size_t r = sp__ridx(g, il, j, 0);
+        for (int k = 0; k < nz; k++, r++) {
+          double v = ur[a][r] * ur[b][r];
+          if (kind) v -= ur[2][r] * ur[2][r];
+          work_r[r] = v;
+        }
+      }
+    sp__fft_r2c(f, work_r, w[q]);
+  }
+#pragma omp parallel for schedule(static)
+  for (int il = 0; il < g->nxl; il++) {
+    const double kx = g->k[0][il + g->x0];
+    for (int j = 0; j < ny; j++) {
+      const double ky = g->k[1][j];
+      size_t c = sp__cidx(g, il, j, 0);
+      for (int k = 0; k < nzc; k++, c++) {
+        const double kz = g->k[2][k], k2 = kx * kx + ky * ky + kz * kz;
+        if (k2 == 0) continue;
+        const sp_cplx kuk = kx * kx * w[0][c] + ky * ky * w[1][c] + 2 * kx * ky * w[2][c] +
+                            2 * kx * kz * w[3][c] + 2 * ky * kz * w[4][c];
+        pk[c] += -rho * kuk / k2;
+      }
+    }
+  }
+}

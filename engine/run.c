@@ -166,7 +166,7 @@ static int sp__snapshot(sp_runner *r, sp_error *err) {
   const sp_params *p = &s->p;
   const sp_grid *g = &s->g;
   const size_t npts = (size_t)g->ntot;
-  sp_io_field fields[4];
+  sp_io_field fields[8];
   int nf = 0;
   float *buf = r->fbuf;
   if (p->output.fields & SP_OUT_VELOCITY) {
@@ -176,6 +176,26 @@ static int sp__snapshot(sp_runner *r, sp_error *err) {
     }
     fields[nf++] = (sp_io_field){"u", 3, buf};
     buf += 3 * npts;
+  }
+  if ((p->output.fields & SP_OUT_PRESSURE) && s->pik) {
+    /* p = rho pi / dt (the constraint impulse of the last step) plus, with
+     * advection, the advective pressure of the current velocity */
+    const double c = p->fluid.rho / s->dt;
+    for (size_t q = 0; q < g->ncplx; q++) s->pik[q] *= c;
+    if (p->fluid.advection) {
+      if (!(p->output.fields & SP_OUT_VELOCITY))
+        for (int d = 0; d < 3; d++) sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);
+      sp_cplx *w[5] = {s->nk[0], s->nk[1], s->nk[2], s->wc, s->wc2};
+      sp__fluid_pressure_advective(g, s->fft, s->ur, w, s->wr, p->fluid.rho, s->pik);
+      sp__fft_c2r(s->fft, s->pik, s->wr);
+      for (size_t q = 0; q < g->nreal; q++) s->wr[q] -= p->fluid.rho * s->ur[2][q] * s->ur[2][q];
+      sp__transpose(g, s->wr, 0, 1, buf, 0);
+    } else {
+      sp__fft_c2r(s->fft, s->pik, s->ur[0]);
+      sp__transpose(g, s->ur[0], 0, 1, buf, 0);
+    }
+    fields[nf++] = (sp_io_field){"pressure", 1, buf};
+    buf += npts;
   }
   if (p->output.fields & SP_OUT_PHI) {
     sp__transpose(g, s->phisum, 0, 1, buf, 1);
@@ -420,8 +440,8 @@ int sp_run(const sp_params *p, const sp_run_opts *o, sp_error *err) {
     goto fail_log;
   }
   {
-    /* 3 (velocity) + 1 (phi) float components per point */
-    size_t nfl = (size_t)s->g.ntot * 4;
+    /* 3 (velocity) + 1 (pressure) + 1 (phi) float components per point */
+    size_t nfl = (size_t)s->g.ntot * 5;
     r.fbuf = sp__malloc(nfl * sizeof(float));
     if (!r.fbuf) {
       rc = sp__seterr(err, SP_ENOMEM, "", "out of memory (snapshot buffer)");

@@ -277,6 +277,7 @@ void sp__advance_velocities(sp_sim *s, int first) {
 /* u_k = P[FFT ur], truncated; refreshes the spectral sums. */
 void sp__to_spectral(sp_sim *s) {
   for (int d = 0; d < 3; d++) sp__fft_r2c(s->fft, s->ur[d], s->uk[d]);
+  if (s->pik) sp__fluid_pressure_impulse(&s->g, s->uk, s->pik);
   sp__fluid_project(&s->g, s->uk, 1, &s->ke_sum, &s->div_sum);
 }
 
@@ -443,6 +444,7 @@ void sp_sim_destroy(sp_sim *s) {
   sp__field_free(s->wr);
   sp__field_free(s->wc);
   sp__field_free(s->wc2);
+  sp__field_free(s->pik);
   for (int d = 0; d < 3; d++) sp__free(s->visc[d]);
   sp__field_free(s->phisum);
   sp__fft_destroy(s->fft);
@@ -517,6 +519,10 @@ sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err
   sp__fluid_visc_tables(&s->g, s->nu, s->dt, s->visc);
   s->phisum = sp__field_alloc(&s->g);
   if (!s->phisum) goto oom;
+  if (p->output.fields & SP_OUT_PRESSURE) {
+    s->pik = sp__cfield_alloc(&s->g);
+    if (!s->pik) goto oom;
+  }
 
   /* particles */
   s->np = sp_params_nparticles(p);

@@ -44,6 +44,7 @@ struct sp_sim {
   sp_cplx *wc;     /* complex work field */
   sp_cplx *wc2;    /* second complex work field (the 5 products use nk, wc, wc2) */
   double *visc[3]; /* per-axis viscous factors exp(-nu dt k_d^2) */
+  sp_cplx *pik;    /* pressure impulse of the last constraint (only with pressure output) */
   double *phisum;  /* sum_i phi_i at the current positions */
   double ke_sum, div_sum; /* spectral sums of the current u_k (see fluid.c) */
 
