@@ -779,6 +779,71 @@ def t_limits(d):
     check(d.req("GET", "/api/v1/health", token=False).status == 200, "served again")
 
 
+def t_fuzz(d):
+    """mutated JSON bodies, Range headers, query strings and raw garbage:
+    only the documented statuses, and the daemon keeps serving."""
+    import random
+    rnd = random.Random(12345)
+    base = json.dumps(spec(steps=3)).encode()
+    extras = [b"\\u0000", b"1e400", b"NaN", b"\xff\xfe", b"[" * 3000, b"{\"a\":" * 500, b"-",
+              b"3000000000", b"\"\"", b"null", b",", b"}", b"\x00"]
+    for i in range(300):
+        b = bytearray(base)
+        for _ in range(rnd.randint(1, 4)):
+            op = rnd.randint(0, 3)
+            pos = rnd.randint(0, len(b))
+            if op == 0 and b:
+                b[min(pos, len(b) - 1)] = rnd.randint(0, 255)
+            elif op == 1:
+                b[pos:pos] = rnd.choice(extras)
+            elif op == 2:
+                del b[pos:pos + rnd.randint(1, 10)]
+            else:
+                b = b[:pos]
+        r = d.req("POST", "/api/v1/jobs?dry_run=1", bytes(b))
+        check(r.status in (200, 400, 413, 422), "fuzz body %d -> %d: %r" % (i, r.status, bytes(b)))
+        if r.status != 200:
+            check(r.header("Content-Type") == "application/problem+json", "problem type")
+    a = d.submit(spec(steps=3))
+    d.wait(a, ["completed"])
+    url = "/api/v1/jobs/%s/files/summary.json" % a
+    size = len(d.req("GET", url).body)
+    pieces = ["bytes=", "-", ",", "0", "1", "99999999999999999999999", "a", " ", "=", "5", "*"]
+    for i in range(200):
+        rng = "".join(rnd.choice(pieces) for _ in range(rnd.randint(1, 8)))
+        r = d.req("GET", url, headers={"Range": rng})
+        check(r.status in (200, 206, 416), "Range %r -> %d" % (rng, r.status))
+        if r.status == 206:
+            a0, a1 = map(int, r.header("Content-Range").split()[1].split("/")[0].split("-"))
+            check(len(r.body) == a1 - a0 + 1 and 0 <= a0 <= a1 < size, "206 bounds %r" % rng)
+    for q in ["?limit=-1", "?limit=1e3", "?limit=", "?cursor=c", "?cursor=c0", "?cursor=cffffffffffffffffff",
+              "?state=,", "?state=queued,queued,queued,queued,queued,queued,queued,queued",
+              "?limit=00000000000000000000000000050"]:
+        r = d.req("GET", "/api/v1/jobs" + q)
+        check(r.status in (200, 400), "list %s -> %d" % (q, r.status))
+    for q in ["?tail=-1", "?tail=x", "?tail=99999999999999999999", "?since_step=x",
+              "?names=,,,", "?step=-3", "?field=phi&index=-1", "?axis=zz", "?component=3"]:
+        for ep in ["log", "observables", "slice", "particles"]:
+            r = d.req("GET", "/api/v1/jobs/%s/%s%s" % (a, ep, q))
+            check(r.status in (200, 400, 404, 422, 503), "%s%s -> %d" % (ep, q, r.status))
+    raw = [b"\x00\x01\x02garbage\r\n\r\n", b"GET / HTTP/9.9\r\nHost: 127.0.0.1\r\n\r\n",
+           b"GET /" + b"a" * 40000 + b" HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n",
+           b"POST /api/v1/jobs HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Length: 99999999999999999999999"
+           b"\r\n\r\n", b"GET /api/v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\nX: a\x00b\r\n\r\n",
+           b"\r\n" * 1000, bytes(rnd.randint(0, 255) for _ in range(5000))]
+    for blob in raw:
+        c = socket.create_connection(("127.0.0.1", d.port))
+        c.settimeout(5)
+        try:
+            c.sendall(blob)
+            c.recv(4096)
+        except (socket.timeout, ConnectionResetError, BrokenPipeError):
+            pass
+        c.close()
+    check(d.req("GET", "/api/v1/health", token=False).status == 200, "alive after fuzz")
+    check(d.req("GET", "/api/v1/jobs").json()["items"][0]["id"] == a, "store intact")
+
+
 def t_examples(d):
     """GET /examples lists examples/<name>/spec.json; /schema/job."""
     r = d.req("GET", "/api/v1/examples")
@@ -901,6 +966,7 @@ TESTS = {
     "shutdown": (t_shutdown, []),
     "queue_limits": (t_queue_limits, ["--max-queued", "2"]),
     "examples": (t_examples, []),
+    "fuzz": (t_fuzz, []),
     "limits": (t_limits, ["--conn-timeout", "2", "--per-ip-limit", "4"]),
     "client": (t_client, []),
     "real_engine": (t_real_engine, None),
