@@ -23,7 +23,7 @@
 
 struct sp_fft {
   const sp_grid *g;
-  fftw_plan r2c, c2r;
+  fftw_plan r2c, c2r, r2c_ip;
   sp_cplx *scratch;
   int64_t count;
   double inv_n;
@@ -71,9 +71,12 @@ sp_fft *sp__fft_create(const sp_grid *g, int threads, sp_error *err) {
                                   1, 0, FFTW_ESTIMATE);
   f->c2r = fftw_plan_many_dft_c2r(3, n, 1, (fftw_complex *)f->scratch, cembed, 1, 0, rtmp, rembed,
                                   1, 0, FFTW_ESTIMATE);
+  /* in place: the padded real row is exactly one complex row */
+  f->r2c_ip = fftw_plan_many_dft_r2c(3, n, 1, (double *)f->scratch, rembed, 1, 0,
+                                     (fftw_complex *)f->scratch, cembed, 1, 0, FFTW_ESTIMATE);
   pthread_mutex_unlock(&sp__planner_lock);
   sp__field_free(rtmp);
-  if (!f->r2c || !f->c2r) {
+  if (!f->r2c || !f->c2r || !f->r2c_ip) {
     sp__fft_destroy(f);
     sp__seterr(err, SP_EFFTW, "mesh.n", "FFTW could not plan a %dx%dx%d transform", n[0], n[1],
                n[2]);
@@ -87,6 +90,7 @@ void sp__fft_destroy(sp_fft *f) {
   pthread_mutex_lock(&sp__planner_lock);
   if (f->r2c) fftw_destroy_plan(f->r2c);
   if (f->c2r) fftw_destroy_plan(f->c2r);
+  if (f->r2c_ip) fftw_destroy_plan(f->r2c_ip);
   pthread_mutex_unlock(&sp__planner_lock);
   sp__field_free(f->scratch);
   sp__free(f);
@@ -96,6 +100,11 @@ void sp__fft_r2c(sp_fft *f, const double *in, sp_cplx *out) {
   /* The r2c plan does not modify its input (FFTW guarantees this for
    * out-of-place r2c), so the cast is safe. */
   fftw_execute_dft_r2c(f->r2c, (double *)in, (fftw_complex *)out);
+  f->count++;
+}
+
+void sp__fft_r2c_inplace(sp_fft *f, sp_cplx *inout) {
+  fftw_execute_dft_r2c(f->r2c_ip, (double *)inout, (fftw_complex *)inout);
   f->count++;
 }
 

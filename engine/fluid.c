@@ -178,22 +178,26 @@ void sp__fluid_advance(const sp_grid *g, sp_fft *f, sp_cplx *u[3], double *const
                        double *const tab[3]) {
   const int ny = g->n[1], nz = g->n[2], nzc = g->nzc;
   if (ur) {
-    /* U_xx - U_zz, U_yy - U_zz, U_xy, U_xz, U_yz */
-    static const int comb[5][3] = {{0, 0, 1}, {1, 1, 1}, {0, 1, 0}, {0, 2, 0}, {1, 2, 0}};
-    for (int q = 0; q < 5; q++) {
-      const int a = comb[q][0], b = comb[q][1], kind = comb[q][2];
+    /* U_xx - U_zz, U_yy - U_zz, U_xy, U_xz, U_yz, formed in one pass
+     * straight into the five spectral arrays (a padded real row has the
+     * size of a complex row) and transformed in place */
+    double *p0 = (double *)w[0], *p1 = (double *)w[1], *p2 = (double *)w[2],
+           *p3 = (double *)w[3], *p4 = (double *)w[4];
+    (void)work_r;
 #pragma omp parallel for schedule(static)
-      for (int il = 0; il < g->nxl; il++)
-        for (int j = 0; j < ny; j++) {
-          size_t r = sp__ridx(g, il, j, 0);
-          for (int k = 0; k < nz; k++, r++) {
-            double v = ur[a][r] * ur[b][r];
-            if (kind) v -= ur[2][r] * ur[2][r];
-            work_r[r] = v;
-          }
+    for (int il = 0; il < g->nxl; il++)
+      for (int j = 0; j < ny; j++) {
+        size_t r = sp__ridx(g, il, j, 0);
+        for (int k = 0; k < nz; k++, r++) {
+          const double ux = ur[0][r], uy = ur[1][r], uz = ur[2][r], zz = uz * uz;
+          p0[r] = ux * ux - zz;
+          p1[r] = uy * uy - zz;
+          p2[r] = ux * uy;
+          p3[r] = ux * uz;
+          p4[r] = uy * uz;
         }
-      sp__fft_r2c(f, work_r, w[q]);
-    }
+      }
+    for (int q = 0; q < 5; q++) sp__fft_r2c_inplace(f, w[q]);
   }
 #pragma omp parallel for schedule(static)
   for (int il = 0; il < g->nxl; il++) {

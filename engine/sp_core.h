@@ -51,6 +51,9 @@ sp_fft *sp__fft_create(const sp_grid *g, int threads, sp_error *err);
 void sp__fft_destroy(sp_fft *f);
 /* Forward, unnormalised: out_k = sum_x in(x) e^{-i k.x}. in is not modified. */
 void sp__fft_r2c(sp_fft *f, const double *in, sp_cplx *out);
+/* Forward in place: inout holds a padded real field on entry (read it as
+ * double *) and its transform on return. */
+void sp__fft_r2c_inplace(sp_fft *f, sp_cplx *inout);
 /* Inverse, normalised (1/N): out(x) = (1/N) sum_k in_k e^{i k.x}; in is not
  * modified (a scratch copy is transformed). */
 void sp__fft_c2r(sp_fft *f, const sp_cplx *in, double *out);

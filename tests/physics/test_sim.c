@@ -206,6 +206,33 @@ SP_TEST(two_sims_deterministic) {
   return 0;
 }
 
+/* With two threads (FFTW threads + parallel grid and particle loops) a run
+ * is reproducible bit for bit, and agrees with the one-thread run to
+ * round-off. */
+SP_TEST(threads_deterministic) {
+  sp_params p = small_suspension(25);
+  p.fluid.advection = 1;
+  sp_error err;
+  sp_sim *a = sp_sim_create(&p, &(sp_sim_opts){2}, &err);
+  sp_sim *b = sp_sim_create(&p, &(sp_sim_opts){2}, &err);
+  sp_sim *c = sp_sim_create(&p, &(sp_sim_opts){1}, &err);
+  ASSERT(a && b && c);
+  ASSERT(sp_sim_step(a, 25) == 0 && sp_sim_step(b, 25) == 0 && sp_sim_step(c, 25) == 0);
+  ASSERT_MSG(same_state(a, b), "two runs with 2 threads differ");
+  double dv = 0, vmax = 0;
+  for (int64_t i = 0; i < 3 * a->np; i++) {
+    dv = fmax(dv, fabs(a->vel[i] - c->vel[i]));
+    vmax = fmax(vmax, fabs(c->vel[i]));
+  }
+  fprintf(stderr, "1 vs 2 threads: max velocity difference %.3g (max velocity %.3g)\n", dv, vmax);
+  ASSERT(vmax > 0 && dv <= 1e-10 * vmax);
+  sp_sim_destroy(a);
+  sp_sim_destroy(b);
+  sp_sim_destroy(c);
+  sp_params_free(&p);
+  return 0;
+}
+
 /* A blow-up stops the step with SP_ENUMERIC and a message naming the step
  * and the quantity; the state stays readable. */
 SP_TEST(blowup_reported) {
@@ -242,5 +269,5 @@ SP_TEST(refuses_unimplemented_mode) {
   return 0;
 }
 
-SP_TEST_MAIN(T(momentum_conservation), T(resume_bitwise), T(two_sims_deterministic),
+SP_TEST_MAIN(T(momentum_conservation), T(resume_bitwise), T(two_sims_deterministic), T(threads_deterministic),
              T(blowup_reported), T(refuses_unimplemented_mode))
