@@ -15,11 +15,12 @@
  *                shifted (V(r_c-) = -eps, V(r_c+) = 0), as in KAPSEL;
  *   attractive : the full potential cut at r_c = 2.5 sigma (not shifted);
  *   none       : no pair force ("ghost" particles).
- * In every case the cutoff used by sp__lj_forces is additionally limited
- * to half the smallest box side, min(r_c, L_min/2): beyond that the
- * minimum image is ambiguous (KAPSEL: r_c = min(L_min/(2 sigma), 2.5) sigma
- * for attractive; for repulsive the limit only matters for particles that
- * are nearly as large as the box).
+ * The attractive cutoff is additionally limited to half the smallest box
+ * side, min(2.5 sigma, L_min/2), as in KAPSEL (r_c = min(L_min/(2 sigma),
+ * 2.5) sigma): beyond that the minimum image is ambiguous.  The repulsive
+ * cutoff is never cut (that would make the force jump); when it exceeds
+ * L/2 (spheres larger than 0.22 L) only the nearest image of each pair
+ * interacts.
  *
  * Neighbour search (why not KAPSEL's): KAPSEL v3 uses fixed cells of 16 dx,
  * which misses pairs when r_c > 16 dx and visits the same neighbour cell
@@ -197,9 +198,7 @@ sp_celllist *sp__celllist_create(const double L[3], double rcut, int64_t n, sp_e
     sp__seterr(err, SP_ENOMEM, "", "out of memory (cell list)");
     return NULL;
   }
-  /* the forces never use a cutoff above L_min/2 (minimum image) */
-  double lmin = fmin(L[0], fmin(L[1], L[2]));
-  sp__cell_grid_dims(L, rcut > 0.5 * lmin ? 0.5 * lmin : rcut, n, cl->nc);
+  sp__cell_grid_dims(L, rcut, n, cl->nc);
   for (int d = 0; d < 3; d++) {
     cl->L[d] = L[d];
     cl->side[d] = L[d] / cl->nc[d];
@@ -263,7 +262,7 @@ typedef struct pair_ctx {
   int p;
   double eps;
   double cut_ratio;  /* r_c / sigma */
-  double rc_max_abs; /* L_min / 2 */
+  double rc_max_abs; /* L_min / 2 for attractive, else no limit */
   const double *L;
   const int *periodic;
 } pair_ctx;
@@ -304,7 +303,8 @@ static int lj_forces_impl(sp_celllist *cl, const sp_lj *lj, int64_t n, const dou
     return SP_EINVAL;
   double cut_ratio = sp__lj_cutoff(lj, 1.0); /* r_c / sigma, 0 for none */
   double lmin = fmin(L[0], fmin(L[1], L[2]));
-  pair_ctx q = {p, lj->epsilon, cut_ratio, 0.5 * lmin, L, periodic};
+  pair_ctx q = {p, lj->epsilon, cut_ratio, lj->truncate == SP_LJ_ATTRACTIVE ? 0.5 * lmin : HUGE_VAL,
+                L, periodic};
   double amax = 0.0;
   for (int64_t i = 0; i < n; i++)
     amax = fmax(amax, radius[i]);

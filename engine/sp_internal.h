@@ -88,9 +88,11 @@ int sp__lj_forces(sp_celllist *cl, const sp_lj *lj, int64_t n, const double *pos
  * Returns of sp__lj_forces / sp__lj_forces_channel: SP_OK; SP_EINVAL for
  * bad lj fields, n above the list's capacity, a list made for another box
  * or for a smaller cutoff than the radii need (cells must be >= the
- * largest cutoff, which is min(sp__lj_cutoff(lj, 2 a_max), L_min/2));
- * SP_ENUMERIC when a force is not finite (coincident centres).  The
- * cutoff used is min(sp__lj_cutoff(lj, sigma), L_min / 2). */
+ * largest cutoff used, sp__lj_cutoff(lj, 2 a_max), so create the list
+ * with that); SP_ENUMERIC when a force is not finite (coincident
+ * centres).  The attractive cutoff used is min(2.5 sigma, L_min / 2)
+ * (KAPSEL); the repulsive one is never cut (nearest image only when it
+ * exceeds L/2). */
 
 /* As sp__lj_forces, for the shear channel: y is bounded by walls, so no
  * periodic image along y (x and z stay periodic).  Same cell list. */

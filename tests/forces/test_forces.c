@@ -215,6 +215,27 @@ SP_TEST(celllist_attractive_clamp) {
   return 0;
 }
 
+/* The repulsive cutoff is never cut at L/2 (the force would jump): two
+ * spheres of a = 4 in a 16^3 box (r_c = 8.98 > 8) at r = 8.49 interact
+ * through their nearest image, with and without the cell list. */
+SP_TEST(repulsive_not_clamped) {
+  double L[3] = {16, 16, 16};
+  sp_lj lj = {1, SP_LJ_12_6, SP_LJ_REPULSIVE};
+  double pos[6] = {2, 2, 2, 8, 8, 2}, rad[2] = {4, 4}, f[6], fc[6];
+  ASSERT(sp__lj_forces(NULL, &lj, 2, pos, rad, L, f, NULL) == SP_OK);
+  double fr;
+  ASSERT(sp__lj_pair(&lj, 8, 72, &fr, NULL) == 1);
+  ASSERT_REL(f[0], -6 * fr, 1e-14);
+  ASSERT_REL(f[1], -6 * fr, 1e-14);
+  sp_celllist *cl = sp__celllist_create(L, sp__lj_cutoff(&lj, 8), 2, NULL);
+  ASSERT(cl);
+  ASSERT(sp__lj_forces(cl, &lj, 2, pos, rad, L, fc, NULL) == SP_OK);
+  for (int k = 0; k < 6; k++)
+    ASSERT(fc[k] == f[k]);
+  sp__celllist_destroy(cl);
+  return 0;
+}
+
 SP_TEST(newton_third_law) {
   double L[3] = {40, 48, 36};
   int64_t n = 300;
@@ -400,5 +421,5 @@ SP_TEST(channel_no_y_image) {
 
 SP_TEST_MAIN(T(pair_analytic), T(pair_finite_difference), T(repulsive_continuity), T(cutoff_values),
              T(celllist_small_boxes), T(celllist_large_box), T(celllist_attractive_clamp),
-             T(newton_third_law), T(no_double_count_tiny_box), T(celllist_errors), T(wall_force),
-             T(channel_no_y_image))
+             T(repulsive_not_clamped), T(newton_third_law), T(no_double_count_tiny_box),
+             T(celllist_errors), T(wall_force), T(channel_no_y_image))
