@@ -369,7 +369,8 @@ static void finish_run(srv_run *R, int status, const char *last_stderr) {
     snprintf(err, sizeof err, "engine exited with status %d%s%s", code, detail[0] ? ": " : "",
              detail);
   }
-  srv_manifest_scan(R->id, 1);
+  /* a shutdown leaves the (re)scan to the recovery of the next start */
+  if (strcmp(state, "interrupted") != 0) srv_manifest_scan(R->id, 1);
   char now[32];
   srv_now_iso(now);
   pthread_mutex_lock(&g_srv.lock);

@@ -337,7 +337,9 @@ int main(int argc, char **argv) {
   srv_queue_stop();
   srv_http_stop();
   pthread_mutex_lock(&g_srv.lock);
-  srv_store_close();
+  /* an engine that outlived the grace period still has a monitor thread
+   * using the store: leave it open (WAL commits are already durable) */
+  if (g_srv.nrunning == 0) srv_store_close();
   pthread_mutex_unlock(&g_srv.lock);
   srv_log("stopped");
   close(lockfd);

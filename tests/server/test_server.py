@@ -733,6 +733,11 @@ def t_queue_limits(d):
     jh = d.wait(high, ["completed"], timeout=30)
     check(jh["started_at"] <= jl["started_at"] and
           d.job(high)["finished_at"] <= jl["started_at"], "priority order")
+    many = spec(steps=2, mesh={"n": [16, 16, 16]},
+                particles={"radius": 2, "xi": 1, "species": [{"count": 2}]})
+    r = d.req("POST", "/api/v1/jobs?dry_run=1", many)
+    check(r.status == 422 and r.json()["errors"][0]["pointer"] == "/particles/species" and
+          "limit of 1" in r.json()["errors"][0]["detail"], "particle limit %s" % r.body)
     tmp = tempfile.mkdtemp(prefix="spflowd-test-")
     p = subprocess.run([SPFLOWD, "--listen", "0.0.0.0:0", "--data", tmp], capture_output=True,
                        timeout=10)
@@ -964,7 +969,7 @@ TESTS = {
                                   "--conn-limit", "400"]),
     "slice": (t_slice, []),
     "shutdown": (t_shutdown, []),
-    "queue_limits": (t_queue_limits, ["--max-queued", "2"]),
+    "queue_limits": (t_queue_limits, ["--max-queued", "2", "--max-particles", "1"]),
     "examples": (t_examples, []),
     "fuzz": (t_fuzz, []),
     "limits": (t_limits, ["--conn-timeout", "2", "--per-ip-limit", "4"]),
