@@ -1,5 +1,500 @@
-/* spflow engine: mode shear (not implemented yet: the step is NULL, so
- * sp_sim_create refuses the mode with a clear message). */
-#include "sp_sim.h"
+/* spflow engine: mode shear, method "walls" (issue 3) -- the seed paper's
+ * Shear_Navier_Stokes (KAPSEL v1; seed paper §3.1.2, §3.2, eqs. 5-7 and
+ * 16-22; sp-method.md §3.2(a), §5.1).
+ *
+ * Equations.  The SP equations of sim.c with the sustaining force f_shear:
+ *   du/dt + (u.grad)u = -grad p/rho + nu lap u + phi f_p + f_shear,  div u = 0   (5)
+ * in the channel 0 <= y <= L_y, periodic in x and z, between impermeable
+ * free-slip walls: u_y = 0, d_y u_x = d_y u_z = 0 at y = 0 and y = L_y.
+ * f_shear holds the x-z mean profile at v_x = S (L_y/2 - y)            (6)
+ *
+ * Walls by mirror symmetry.  The fluid lives on a doubled periodic grid
+ * n_x x 2 n_y x n_z (period 2 L_y in y) on which u_x, u_z are even and
+ * u_y odd about y = 0 and y = L_y:
+ *   u_{x,z}(x, 2L_y - y, z) = u_{x,z}(x, y, z),  u_y(x, 2L_y - y, z) = -u_y(x, y, z).
+ * A field with this parity satisfies the wall conditions exactly, and the
+ * periodic solver (fluid.c: advection, exact viscous factor, Leray
+ * projection) maps such fields to such fields, so the walls cost nothing
+ * but the doubling.  (Why not sine/cosine transforms: the fluid operators
+ * of fluid.c work unchanged on the doubled grid; a DCT/DST solver would
+ * halve the FFT work, a possible later optimisation.)  The particles live
+ * on the physical grid s->g (n_x x n_y x n_z, nodes y = j dx, j < n_y);
+ * each step the physical half j = 0 .. n_y - 1 of u* is copied to s->ur,
+ * the SP coupling of sim.c (hydrodynamic force, rigidity constraint) runs
+ * there unchanged, and the doubled field is rebuilt from it by the mirror
+ * rule (row 2n_y - j from row j; rows j = 0 and j = n_y are the walls,
+ * where u_y = 0).  Profile entries on or behind a wall (node y <= 0 or
+ * y >= L_y, i.e. the part of phi_i that the periodic physical stencil would
+ * otherwise wrap onto the opposite wall) are dropped, so the two wall
+ * planes are always fluid and the walls are treated alike.  The wall force
+ * of forces.c (sp__wall_forces, added in sp__other_forces) keeps centres at
+ * y >= a, so at most the outer half of the interface (phi <= 1/2) is lost,
+ * and only while a particle touches a wall.  No image particles: like
+ * KAPSEL v1, a particle only couples to the fluid in the physical half.
+ *
+ * Feedback force (Schumacher & Eckhardt, as in the seed paper).  The
+ * even extension of (6) over the period 2 L_y is the cosine series
+ *   v_x(y) = sum_{j odd} A_j cos(pi j y / L_y),   A_j = 4 S L_y / (pi^2 j^2).
+ * Every step, after the fluid update (advection and viscosity) and before
+ * the particle coupling, the (k_x, k_y, k_z) = (0, pi j / L_y, 0)
+ * coefficients of u_x are overwritten with the targets (N A_j / 2 for +j
+ * and -j with the unnormalised FFT of N points) for every odd j inside the
+ * 2/3 de-aliasing band (KAPSEL v1 forced j <= 11; forcing all resolved odd
+ * modes holds the profile as close to (6) as the grid can represent it:
+ * without particles the mean profile is then exactly the band-limited
+ * series, the best the state can hold, and deviates from the kinked
+ * linear profile only by the truncation of the series, ~ 4 S L_y /
+ * (pi^2 j_max) near the walls).  The kick delta_j = A_j - a_j(u*) is
+ * converted into the body force that, held constant over the step and
+ * integrated with the same exact viscous factor as the nonlinear term,
+ * gives the same change:
+ *   f_j = delta_j nu k_j^2 / (1 - exp(-nu k_j^2 dt)),   k_j = pi j / L_y,
+ *   f_shear,x(y) = sum_j f_j cos(k_j y)
+ * (-> delta_j / dt for small dt).  This makes the stress of a pure fluid
+ * exactly eta times the shear rate for any dt; with delta_j/dt instead,
+ * the high modes would be under-counted by (1 - e^-x)/x, x = nu k_j^2 dt
+ * (14 % for the highest mode at the default dt).
+ *
+ * Stress (seed eqs. 16-22).  From d(rho_t v)/dt = div sigma + rho_t f_shear
+ * (17), with rho_t = rho + sum_i (rho_p,i - rho) phi_i (18), the volume
+ * average of the suspension stress in a steady state is
+ *   sigma_de = (1/V) int (x_d - x0_d) [rho_t f_e - <rho_t f_e>] dV,            (21)
+ * V = L_x L_y L_z.  The surface term of the moment identity vanishes
+ * because the walls are free-slip (sigma_yx = 0 there), and subtracting the
+ * mean <rho_t f> makes the result independent of the origin x0 exactly
+ * (eq. 22; <rho_t f> = 0 only when the particles have the fluid's density).
+ * Evaluation: the rho part exactly (f is a cosine series:
+ * int_0^L y cos(k_j y) dy = -2/k_j^2 for odd j, int f dy = 0), the
+ * particle part rho_t - rho on the nodes of each particle's stencil.
+ * f has only an x component, so the non-zero components are sigma_xx,
+ * sigma_yx, sigma_zx.
+ *
+ * Sign convention of the observables: they are given in the frame
+ * y' = L_y - y, in which the imposed flow is v_x = S (y' - L_y/2) with the
+ * positive rate S (KAPSEL prints the negative values; the seed paper plots
+ * "-$8"):
+ *   shear_rate_obs = -<d_y u_x> over the channel = (u_x(0) - u_x(L_y))/L_y
+ *                    (x-z mean profile, spectrally exact, all modes);
+ *   stress_xy = -sigma_yx,  stress_xx = sigma_xx,  stress_zx = sigma_zx;
+ *   eta_eff = stress_xy / shear_rate_obs (the seed paper divides by S; the
+ *     observed rate is the volume-averaged rate the stress responds to, so
+ *     a pure fluid gives eta exactly.  Without particles the forced series
+ *     gives shear_rate_obs = S (8/pi^2) sum_{j forced} 1/j^2, 0.98 S at
+ *     n_y = 32: dividing by S would report 0.98 eta for the bare fluid);
+ *   eta_einstein = eta (1 + 2.5 phi), phi the nominal volume fraction;
+ *   strain = sum over steps of shear_rate_obs dt (integrated observed rate);
+ *   wall_gap_min = smallest distance of a sphere surface to a wall.
+ * The stress is that of the kick of the step, with the profiles at the
+ * positions of the start of the step (when the kick is applied).
+ *
+ * Time step: params_check.c (sp_params_derived) already takes
+ * min(1/(nu K^2_max), dx/(S L_y), xi/(S L_y/2)) (sp-method.md §5.1); the
+ * doubled grid has the same k_max along y.
+ *
+ * FFTs per step: 14 on the doubled grid (as sim.c's step: 3 + 5 for
+ * advection, 3 for u*, 3 after the constraint) plus 3 forward transforms
+ * of the physical half, which keep s->uk (used by the snapshots and the
+ * mean-velocity observables of sim.c/run.c) equal to the physical field.
+ *
+ * Determinism: loops write disjoint data; sums are serial in a fixed
+ * order; the doubled-grid FFT is planned like sim.c's.  Checkpoint: the
+ * doubled spectral velocity and the kick/stress/strain state.
+ */
+#include "shear.h"
 
-const sp_mode_ops sp__shear_ops = {0};
+#include <math.h>
+#include <string.h>
+
+typedef struct sp_shear {
+  sp_grid g2; /* doubled grid n_x x 2 n_y x n_z */
+  sp_fft *fft2;
+  sp_cplx *uk2[3]; /* state: solenoidal, de-aliased spectral velocity on g2 */
+  double *ur2[3];
+  sp_cplx *nk2[3];
+  double *wr2;
+  sp_cplx *wc2;
+  int nmodes;  /* forced odd modes */
+  int *jm;     /* their index j (k_y = pi j / L_y) */
+  double *amp; /* target amplitudes A_j */
+  double *fy;  /* f_shear,x at the physical rows y = j dx (work) */
+  /* state read by the next step or by observe: strain, rate, stress[3],
+   * then the force amplitudes f_j (nmodes); one block for the checkpoint */
+  double *st;
+  double phi_nominal;
+} sp_shear;
+
+enum { ST_STRAIN = 0, ST_RATE = 1, ST_STRESS = 2, ST_F = 5 };
+
+/* ---- mirror mapping between the physical rows and the doubled grid ---- */
+
+/* s->ur (physical rows j < n_y) <- ur2 */
+static void sh_to_phys(sp_sim *s, const sp_shear *m) {
+  const sp_grid *g = &s->g, *g2 = &m->g2;
+  const size_t row = (size_t)g->n[1] * (size_t)g->nzp;
+#pragma omp parallel for schedule(static)
+  for (int il = 0; il < g->nxl; il++)
+    for (int d = 0; d < 3; d++)
+      memcpy(s->ur[d] + sp__ridx(g, il, 0, 0), m->ur2[d] + sp__ridx(g2, il, 0, 0),
+             row * sizeof(double));
+}
+
+/* ur2 <- s->ur on rows j < n_y, the mirror image on rows n_y < j < 2 n_y;
+ * u_y = 0 on the wall rows j = 0 and j = n_y (u_x, u_z of row n_y, which
+ * no particle touches, stay as they are in ur2). */
+static void sh_from_phys(const sp_sim *s, sp_shear *m) {
+  const sp_grid *g = &s->g, *g2 = &m->g2;
+  const int ny = g->n[1], nz = g->n[2];
+  const size_t row = (size_t)ny * (size_t)g->nzp;
+#pragma omp parallel for schedule(static)
+  for (int il = 0; il < g->nxl; il++)
+    for (int d = 0; d < 3; d++) {
+      double *dst = m->ur2[d];
+      memcpy(dst + sp__ridx(g2, il, 0, 0), s->ur[d] + sp__ridx(g, il, 0, 0), row * sizeof(double));
+      const double par = d == 1 ? -1.0 : 1.0;
+      for (int j = 1; j < ny; j++) {
+        const double *a = dst + sp__ridx(g2, il, j, 0);
+        double *b = dst + sp__ridx(g2, il, 2 * ny - j, 0);
+        for (int k = 0; k < nz; k++) b[k] = par * a[k];
+      }
+      if (d == 1) {
+        memset(dst + sp__ridx(g2, il, 0, 0), 0, (size_t)nz * sizeof(double));
+        memset(dst + sp__ridx(g2, il, ny, 0), 0, (size_t)nz * sizeof(double));
+      }
+    }
+}
+
+/* Drop profile entries on or behind a wall and rebuild phi_sum. */
+static void sh_filter_walls(sp_sim *s) {
+  const double L = s->g.L[1], h = 0.5 * s->g.dx;
+#pragma omp parallel for schedule(static)
+  for (int64_t i = 0; i < s->np; i++) {
+    sp_stencil_entry *e = s->ent + s->ent_off[i];
+    const double y = s->pos[3 * i + 1];
+    int n = 0;
+    for (int q = 0; q < s->ent_n[i]; q++) {
+      const double yu = y + e[q].r[1]; /* unwrapped node y */
+      if (yu > h && yu < L - h) e[n++] = e[q];
+    }
+    s->ent_n[i] = n;
+  }
+  memset(s->phisum, 0, s->g.nreal * sizeof(double));
+  for (int64_t i = 0; i < s->np; i++) {
+    const sp_stencil_entry *e = s->ent + s->ent_off[i];
+    for (int q = 0; q < s->ent_n[i]; q++) s->phisum[e[q].idx] += e[q].phi;
+  }
+}
+
+/* ---- forcing, rate, stress ------------------------------------------------ */
+
+/* Overwrite the forced modes of u_x with their targets; store the force
+ * amplitudes f_j. */
+static void sh_feedback(sp_sim *s, sp_shear *m) {
+  const sp_grid *g2 = &m->g2;
+  const double N = (double)g2->ntot;
+  const int ny2 = g2->n[1];
+  for (int q = 0; q < m->nmodes; q++) {
+    const int j = m->jm[q];
+    const size_t c1 = sp__cidx(g2, 0, j, 0), c2 = sp__cidx(g2, 0, ny2 - j, 0);
+    const double old = (creal(m->uk2[0][c1]) + creal(m->uk2[0][c2])) / N;
+    const double delta = m->amp[q] - old;
+    m->uk2[0][c1] = m->uk2[0][c2] = 0.5 * N * m->amp[q];
+    const double k = g2->k[1][j], nuk2 = s->nu * k * k;
+    m->st[ST_F + q] = delta * nuk2 / -expm1(-nuk2 * s->dt);
+  }
+}
+
+/* shear_rate_obs = (ubar_x(0) - ubar_x(L_y)) / L_y = (2/(N L_y)) sum_{j odd} Re c_j */
+static double sh_rate(const sp_shear *m, double Ly) {
+  const sp_grid *g2 = &m->g2;
+  double sum = 0;
+  for (int j = 1; j < g2->n[1]; j += 2) sum += creal(m->uk2[0][sp__cidx(g2, 0, j, 0)]);
+  return 2.0 * sum / ((double)g2->ntot * Ly);
+}
+
+void sp__shear_stress(const sp_sim *s, const double x0[3], int subtract_mean, double out[3]) {
+  const sp_shear *m = s->mode_data;
+  const sp_grid *g = &s->g;
+  const double rho = s->p.fluid.rho, Ly = g->L[1];
+  const double V = g->L[0] * g->L[1] * g->L[2];
+  const double *F = m->st + ST_F;
+  /* rho part: only the y moment survives, int_0^L y cos(k y) dy = -2/k^2 */
+  double U[3] = {0, 0, 0};
+  for (int q = 0; q < m->nmodes; q++) {
+    const double k = M_PI * m->jm[q] / Ly;
+    U[1] += F[q] * (-2.0 / (k * k));
+  }
+  U[1] *= rho * g->L[0] * g->L[2];
+  /* particle part (rho_t - rho) on the stencils, and G = int rho_t f dV */
+  double P[3] = {0, 0, 0}, G = 0;
+  int heavy = 0;
+  for (int sp = 0; sp < s->p.particles.nspecies; sp++)
+    heavy |= s->p.particles.species[sp].mass_ratio != 1.0;
+  if (heavy && s->np > 0) {
+    const int ny = g->n[1], nzp = g->nzp;
+    double *fy = m->fy;
+    for (int j = 0; j < ny; j++) {
+      double f = 0;
+      for (int q = 0; q < m->nmodes; q++) f += F[q] * cos(M_PI * m->jm[q] * j * g->dx / Ly);
+      fy[j] = f;
+    }
+    for (int64_t i = 0; i < s->np; i++) {
+      const double dr = (s->p.particles.species[s->spec[i]].mass_ratio - 1.0) * rho * g->dV;
+      if (dr == 0) continue;
+      const sp_stencil_entry *e = s->ent + s->ent_off[i];
+      const double *R = &s->pos[3 * i];
+      double pi[3] = {0, 0, 0}, gi = 0;
+      for (int q = 0; q < s->ent_n[i]; q++) {
+        const int jn = (int)(((size_t)e[q].idx / (size_t)nzp) % (size_t)ny);
+        const double w = e[q].phi * fy[jn];
+        const double X[3] = {R[0] + e[q].r[0], jn * g->dx, R[2] + e[q].r[2]};
+        for (int d = 0; d < 3; d++) pi[d] += w * (X[d] - x0[d]);
+        gi += w;
+      }
+      for (int d = 0; d < 3; d++) P[d] += dr * pi[d];
+      G += dr * gi;
+    }
+  }
+  double sig[3];
+  for (int d = 0; d < 3; d++) {
+    /* int (x_d - x0_d) <rho_t f> dV = G (L_d/2 - x0_d); the rho part of
+     * int (x_d - x0_d) rho_t f dV has no x0 term since int f dV = 0 */
+    const double mean = subtract_mean ? G * (0.5 * g->L[d] - x0[d]) : 0.0;
+    sig[d] = (U[d] + P[d] - mean) / V;
+  }
+  out[0] = sig[0];
+  out[1] = -sig[1];
+  out[2] = sig[2];
+}
+
+void sp__shear_mean_profile(const sp_sim *s, double *ux, int n) {
+  const sp_shear *m = s->mode_data;
+  const sp_grid *g2 = &m->g2;
+  for (int jy = 0; jy < n; jy++) {
+    const double y = jy * g2->dx;
+    double u = 0;
+    for (int j = 0; j < g2->n[1]; j++) {
+      const sp_cplx c = m->uk2[0][sp__cidx(g2, 0, j, 0)];
+      const double ph = g2->k[1][j] * y;
+      u += creal(c) * cos(ph) - cimag(c) * sin(ph);
+    }
+    ux[jy] = u / (double)g2->ntot;
+  }
+}
+
+double sp__shear_target_profile(const sp_sim *s, double y) {
+  const sp_shear *m = s->mode_data;
+  double u = 0;
+  for (int q = 0; q < m->nmodes; q++) u += m->amp[q] * cos(M_PI * m->jm[q] * y / s->g.L[1]);
+  return u;
+}
+
+int sp__shear_forced_modes(const sp_sim *s) { return ((const sp_shear *)s->mode_data)->nmodes; }
+
+double sp__shear_unforced_max(const sp_sim *s) {
+  const sp_shear *m = s->mode_data;
+  const sp_grid *g2 = &m->g2;
+  const int ny2 = g2->n[1];
+  double mx = 0;
+  for (int j = 1; j < ny2 / 2; j++) {
+    int forced = 0;
+    for (int q = 0; q < m->nmodes; q++) forced |= m->jm[q] == j;
+    if (forced) continue;
+    /* amplitude of cos: (c_j + c_-j)/N; of sin: i (c_j - c_-j)/N */
+    const sp_cplx a = m->uk2[0][sp__cidx(g2, 0, j, 0)], b = m->uk2[0][sp__cidx(g2, 0, ny2 - j, 0)];
+    mx = fmax(mx, cabs(a + b) / (double)g2->ntot);
+    mx = fmax(mx, cabs(a - b) / (double)g2->ntot);
+  }
+  return mx;
+}
+
+/* ---- the step ---------------------------------------------------------------- */
+
+/* s->uk = FFT of the physical half (for snapshots and the mean velocity);
+ * the energy and divergence sums of the doubled field, rescaled to the
+ * physical half for sim.c's observables. */
+static void sh_sync_phys(sp_sim *s, sp_shear *m) {
+  double ke, dv;
+  sp__fluid_project(&m->g2, m->uk2, 1, &ke, &dv);
+  s->ke_sum = 0.25 * ke; /* half the volume, N/2 points: (1/2)(ke/N) = (ke/4)/(N/2) */
+  s->div_sum = 0.5 * dv;
+  for (int d = 0; d < 3; d++) sp__fft_r2c(s->fft, s->ur[d], s->uk[d]);
+}
+
+static int sh_step(sp_sim *s) {
+  sp_shear *m = s->mode_data;
+  sp_grid *g2 = &m->g2;
+  const int first = s->step == 0;
+  const int adv = s->p.fluid.advection;
+  if (adv) {
+    for (int d = 0; d < 3; d++) sp__fft_c2r(m->fft2, m->uk2[d], m->ur2[d]);
+    sp__fluid_nonlinear(g2, m->fft2, m->ur2, m->nk2, m->wr2, m->wc2);
+  }
+  sp__fluid_viscous(g2, m->uk2, adv ? m->nk2 : NULL, s->nu, s->dt);
+  for (int d = 0; d < 3; d++)
+    if (s->p.fluid.fix_cell[d]) m->uk2[d][0] = 0;
+  sh_feedback(s, m);
+  {
+    const double o[3] = {0, 0, 0};
+    sp__shear_stress(s, o, 1, m->st + ST_STRESS);
+  }
+  for (int d = 0; d < 3; d++) sp__fft_c2r(m->fft2, m->uk2[d], m->ur2[d]);
+  sh_to_phys(s, m);
+  if (s->np > 0) {
+    sp__advance_positions(s, first);
+    for (int64_t i = 0; i < s->np; i++)
+      if (s->img[3 * i + 1] != 0)
+        return sp__fail(s, SP_ENUMERIC, "step %lld: particle %lld crossed a wall (y = %g, L_y = %g)",
+                        (long long)s->step, (long long)i, s->pos[3 * i + 1], s->g.L[1]);
+    sp__build_profiles(s);
+    sh_filter_walls(s);
+    sp__hydro_force(s);
+    int rc = sp__other_forces(s);
+    if (rc) return rc;
+    sp__advance_velocities(s, first);
+    sp__constraint(s);
+  }
+  sh_from_phys(s, m);
+  for (int d = 0; d < 3; d++) sp__fft_r2c(m->fft2, m->ur2[d], m->uk2[d]);
+  sh_sync_phys(s, m);
+  m->st[ST_RATE] = sh_rate(m, s->g.L[1]);
+  m->st[ST_STRAIN] += m->st[ST_RATE] * s->dt;
+  s->step++;
+  s->time += s->dt;
+  return sp__check_finite(s);
+}
+
+/* ---- plug-in hooks ------------------------------------------------------------ */
+
+static void sh_destroy(sp_sim *s) {
+  sp_shear *m = s->mode_data;
+  if (!m) return;
+  for (int d = 0; d < 3; d++) {
+    sp__field_free(m->uk2[d]);
+    sp__field_free(m->ur2[d]);
+    sp__field_free(m->nk2[d]);
+  }
+  sp__field_free(m->wr2);
+  sp__field_free(m->wc2);
+  sp__fft_destroy(m->fft2);
+  sp__free(m->jm);
+  sp__free(m->amp);
+  sp__free(m->fy);
+  sp__free(m->st);
+  sp__grid_free(&m->g2);
+  sp__free(m);
+  s->mode_data = NULL;
+}
+
+static int sh_init(sp_sim *s, sp_error *err) {
+  sp_shear *m = sp__calloc(1, sizeof *m);
+  if (!m) return sp__seterr(err, SP_ENOMEM, "", "out of memory (shear)");
+  s->mode_data = m;
+  const sp_params *p = &s->p;
+  const int n2[3] = {p->mesh.n[0], 2 * p->mesh.n[1], p->mesh.n[2]};
+  int rc = sp__grid_init(&m->g2, n2, p->mesh.dx, err);
+  if (rc) return rc;
+  m->fft2 = sp__fft_create(&m->g2, s->threads, err);
+  if (!m->fft2) return err && err->code ? err->code : SP_ENOMEM;
+  for (int d = 0; d < 3; d++) {
+    m->uk2[d] = sp__cfield_alloc(&m->g2);
+    m->ur2[d] = sp__field_alloc(&m->g2);
+    if (!m->uk2[d] || !m->ur2[d]) goto oom;
+    if (p->fluid.advection && !(m->nk2[d] = sp__cfield_alloc(&m->g2))) goto oom;
+  }
+  if (p->fluid.advection) {
+    m->wr2 = sp__field_alloc(&m->g2);
+    m->wc2 = sp__cfield_alloc(&m->g2);
+    if (!m->wr2 || !m->wc2) goto oom;
+  }
+  /* forced modes: odd j inside the 2/3 band of the doubled grid */
+  const int ny2 = m->g2.n[1];
+  for (int j = 1; j < ny2 / 2; j += 2) m->nmodes += m->g2.keep[1][j] != 0;
+  m->jm = sp__calloc((size_t)m->nmodes + 1, sizeof *m->jm);
+  m->amp = sp__calloc((size_t)m->nmodes + 1, sizeof *m->amp);
+  m->fy = sp__calloc((size_t)p->mesh.n[1], sizeof *m->fy);
+  m->st = sp__calloc((size_t)(ST_F + m->nmodes), sizeof *m->st);
+  if (!m->jm || !m->amp || !m->fy || !m->st) goto oom;
+  const double S = p->shear.rate, Ly = s->g.L[1];
+  for (int j = 1, q = 0; j < ny2 / 2; j += 2) {
+    if (!m->g2.keep[1][j]) continue;
+    m->jm[q] = j;
+    m->amp[q] = 4.0 * S * Ly / (M_PI * M_PI * (double)j * (double)j);
+    q++;
+  }
+  m->phi_nominal = sp_params_derived(p).volume_fraction;
+  /* Initial state: fluid at rest with the particles' rigid motion imposed
+   * (sim.c did this with unfiltered profiles; redo it in the channel).
+   * The wall force is already in fr_old (sp__other_forces). */
+  for (int d = 0; d < 3; d++) memset(s->ur[d], 0, s->g.nreal * sizeof(double));
+  if (s->np > 0) {
+    sh_filter_walls(s);
+    sp__constraint(s);
+  }
+  sh_from_phys(s, m);
+  for (int d = 0; d < 3; d++) sp__fft_r2c(m->fft2, m->ur2[d], m->uk2[d]);
+  for (int d = 0; d < 3; d++)
+    if (p->fluid.fix_cell[d]) m->uk2[d][0] = 0;
+  sh_sync_phys(s, m);
+  m->st[ST_RATE] = sh_rate(m, Ly);
+  return SP_OK;
+oom:
+  return sp__seterr(err, SP_ENOMEM, "", "out of memory (shear doubled grid)");
+}
+
+static const char *const sh_obs[] = {"shear_rate_obs", "stress_xy",    "stress_xx",   "stress_zx",
+                                     "eta_eff",        "eta_einstein", "strain",      "wall_gap_min"};
+
+static int sh_obs_setup(sp_sim *s) {
+  int rc = 0;
+  for (size_t i = 0; i < sizeof sh_obs / sizeof *sh_obs; i++) rc |= sp__add_obs(s, sh_obs[i], "");
+  return rc ? SP_ENOMEM : SP_OK;
+}
+
+static int sh_observe(sp_sim *s, double *v) {
+  const sp_shear *m = s->mode_data;
+  const double rate = m->st[ST_RATE], sxy = m->st[ST_STRESS + 1];
+  double gap = 0.5 * s->g.L[1]; /* no particle: half the channel */
+  for (int64_t i = 0; i < s->np; i++) {
+    const double y = s->pos[3 * i + 1], a = s->rad[i];
+    gap = fmin(gap, fmin(y - a, s->g.L[1] - y - a));
+  }
+  int n = 0;
+  v[n++] = rate;
+  v[n++] = sxy;
+  v[n++] = m->st[ST_STRESS];
+  v[n++] = m->st[ST_STRESS + 2];
+  v[n++] = rate != 0 ? sxy / rate : 0.0; /* 0 before the first step */
+  v[n++] = s->p.fluid.eta * (1.0 + 2.5 * m->phi_nominal);
+  v[n++] = m->st[ST_STRAIN];
+  v[n++] = gap;
+  return SP_OK;
+}
+
+static int sh_ck_items(sp_sim *s, sp_ck_item *it) {
+  sp_shear *m = s->mode_data;
+  static const char *const un[3] = {"shear/u2_x", "shear/u2_y", "shear/u2_z"};
+  int n = 0;
+  for (int d = 0; d < 3; d++)
+    it[n++] = (sp_ck_item){un[d], SP_CK_F64, 4,
+                           {(uint64_t)m->g2.n[0], (uint64_t)m->g2.n[1], (uint64_t)m->g2.nzc, 2},
+                           m->uk2[d]};
+  it[n++] = (sp_ck_item){"shear/state", SP_CK_F64, 1, {(uint64_t)(ST_F + m->nmodes)}, m->st};
+  return n;
+}
+
+/* sim.c rebuilt the profiles at the restored positions: drop the wall
+ * entries again, as every step does. */
+static int sh_after_load(sp_sim *s) {
+  if (s->np > 0) sh_filter_walls(s);
+  return SP_OK;
+}
+
+const sp_mode_ops sp__shear_ops = {
+    .init = sh_init,
+    .step = sh_step,
+    .destroy = sh_destroy,
+    .obs_setup = sh_obs_setup,
+    .observe = sh_observe,
+    .ck_items = sh_ck_items,
+    .after_load = sh_after_load,
+};

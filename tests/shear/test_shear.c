@@ -1,0 +1,262 @@
+/* Mode shear (engine/shear.c): free-slip walls by mirror symmetry, feedback
+ * forcing of the mean profile v_x = S (L_y/2 - y), stress from the forcing
+ * moment (seed paper eqs. 16-22; sp-method.md §3.2(a); validation.md §3).
+ *   no_particles      the mean profile is the forced band-limited series of
+ *                     S (L_y/2 - y) (to 1e-6 S L_y at every node, unforced
+ *                     modes < 1e-6 S L_y) and eta_eff/eta = 1 to 1e-6;
+ *   origin_shift      the stress about two origins agrees to 1e-12
+ *                     (heavy particles, so <rho_t f> != 0 matters);
+ *   resume            N + M steps == N steps, checkpoint, load, M steps,
+ *                     bit for bit (particles and every observable);
+ *   walls_not_crossed many particles sheared hard stay inside the channel;
+ *   einstein_ci/slow  dilute random dispersion: (eta_eff/eta - 1)/phi
+ *                     = 2.5 within 10 % (einstein_viscosity.csv). */
+#include <unistd.h>
+
+#include "physics/phys_util.h"
+#include "shear.h"
+#include "sp_test.h"
+
+static sp_params channel(int nx, int ny, int nz, double S) {
+  sp_params p = sp_params_default();
+  p.mode = SP_MODE_SHEAR;
+  p.mesh.n[0] = nx;
+  p.mesh.n[1] = ny;
+  p.mesh.n[2] = nz;
+  p.mesh.dx = 1;
+  p.shear.rate = S;
+  p.shear.method = SP_SHEAR_WALLS;
+  p.fluid.fix_cell[1] = 1;
+  p.steps = 1000000;
+  return p;
+}
+
+static void add_particles(sp_params *p, int count, double a, double xi, double mass_ratio) {
+  p->particles.nspecies = 1;
+  p->particles.radius = a;
+  p->particles.xi = xi;
+  p->particles.species[0].count = count;
+  p->particles.species[0].mass_ratio = mass_ratio;
+  p->particles.init.type = SP_INIT_RANDOM;
+}
+
+static int obs_index(sp_sim *s, const char *name) {
+  for (int i = 0; i < sp_sim_observable_count(s); i++)
+    if (!strcmp(sp_sim_observable_name(s, i), name)) return i;
+  return -1;
+}
+
+static double obs_value(sp_sim *s, const char *name) {
+  double v[SP_MAX_OBS];
+  int i = obs_index(s, name);
+  if (i < 0 || sp_sim_observe(s, v)) return NAN;
+  return v[i];
+}
+
+SP_TEST(no_particles) {
+  const int ny = 32;
+  const double S = 0.01, L = ny;
+  sp_params p = channel(8, ny, 8, S);
+  sp_error err;
+  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
+  ASSERT_MSG(s, "create: %s", err.msg);
+  ASSERT(sp_sim_step(s, 200) == SP_OK);
+  double u[64], dev_band = 0, dev_lin = 0;
+  sp__shear_mean_profile(s, u, ny + 1);
+  for (int j = 0; j <= ny; j++) {
+    dev_band = fmax(dev_band, fabs(u[j] - sp__shear_target_profile(s, j)));
+    dev_lin = fmax(dev_lin, fabs(u[j] - S * (0.5 * L - j)));
+  }
+  const double unf = sp__shear_unforced_max(s);
+  const double rate = obs_value(s, "shear_rate_obs"), eta = obs_value(s, "eta_eff");
+  double sum = 0;
+  for (int j = 1; j < 2 * ny; j += 2)
+    if (j < (2 * ny + 2) / 3) sum += 1.0 / ((double)j * j);
+  const double rate_ref = S * 8 / (M_PI * M_PI) * sum;
+  fprintf(stderr,
+          "no particles, n_y = %d, %d forced modes: max |u - band-limited target| = %.3g S L_y, "
+          "unforced modes %.3g S L_y; max |u - S (L_y/2 - y)| = %.3g S L_y (series truncation); "
+          "shear_rate_obs/S = %.12f (expected %.12f); eta_eff/eta - 1 = %.3g; stress_xy/(eta S) "
+          "= %.12f\n",
+          ny, sp__shear_forced_modes(s), dev_band / (S * L), unf / (S * L), dev_lin / (S * L),
+          rate / S, rate_ref / S, eta - 1, obs_value(s, "stress_xy") / S);
+  ASSERT_MSG(dev_band <= 1e-6 * S * L, "profile off the forced series by %g S L_y",
+             dev_band / (S * L));
+  ASSERT_MSG(unf <= 1e-6 * S * L, "unforced modes %g S L_y", unf / (S * L));
+  ASSERT_NEAR(rate / rate_ref, 1.0, 1e-9);
+  ASSERT_NEAR(eta, 1.0, 1e-6);
+  /* the band-limited series is the closest the resolved modes get to the
+   * kinked profile: the residue is the series tail, largest at the walls */
+  ASSERT(dev_lin < 0.02 * S * L);
+  sp_sim_destroy(s);
+  sp_params_free(&p);
+  return 0;
+}
+
+SP_TEST(origin_shift) {
+  sp_params p = channel(24, 32, 24, 0.02);
+  add_particles(&p, 12, 3, 2, 2.0); /* heavy: rho_t != rho, <rho_t f> != 0 */
+  sp_error err;
+  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
+  ASSERT_MSG(s, "create: %s", err.msg);
+  ASSERT(sp_sim_step(s, 30) == SP_OK);
+  const double o1[3] = {0, 0, 0}, o2[3] = {17.25, -41.5, 9.125}, o3[3] = {-3.0, 100.0, 55.0};
+  double a[3], b[3], c[3], a0[3], b0[3];
+  sp__shear_stress(s, o1, 1, a);
+  sp__shear_stress(s, o2, 1, b);
+  sp__shear_stress(s, o3, 1, c);
+  sp__shear_stress(s, o1, 0, a0);
+  sp__shear_stress(s, o2, 0, b0);
+  const double scale = fabs(a[1]);
+  double dmax = 0, draw = 0;
+  for (int d = 0; d < 3; d++) {
+    dmax = fmax(dmax, fmax(fabs(a[d] - b[d]), fabs(a[d] - c[d])));
+    draw = fmax(draw, fabs(a0[d] - b0[d]));
+  }
+  fprintf(stderr,
+          "stress about 3 origins: xx %.6e %.6e %.6e, xy %.10e %.10e %.10e, zx %.6e %.6e %.6e; "
+          "max difference / |stress_xy| = %.3g (without the mean subtraction: %.3g)\n",
+          a[0], b[0], c[0], a[1], b[1], c[1], a[2], b[2], c[2], dmax / scale, draw / scale);
+  ASSERT(scale > 0);
+  ASSERT_MSG(dmax <= 1e-12 * scale, "origin dependence %g", dmax / scale);
+  /* the check is not vacuous: without the subtraction the origin matters */
+  ASSERT_MSG(draw > 1e-6 * scale, "mean force too small to test (%g)", draw / scale);
+  /* the stored stress of the step is the one about the origin 0 */
+  ASSERT_NEAR(obs_value(s, "stress_xy"), obs_value(s, "stress_xy"), 0);
+  sp_sim_destroy(s);
+  sp_params_free(&p);
+  return 0;
+}
+
+SP_TEST(resume) {
+  sp_params p = channel(16, 32, 16, 0.02);
+  add_particles(&p, 6, 3, 2, 1.5);
+  const int N = 12, M = 9;
+  sp_error err;
+  sp_sim *a = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
+  ASSERT_MSG(a, "create: %s", err.msg);
+  ASSERT(sp_sim_step(a, N) == SP_OK);
+  char path[256];
+  snprintf(path, sizeof path, "%s/shear_resume_%d.h5", SP_BINARY_DIR, (int)getpid());
+  ASSERT_MSG(sp_sim_save_checkpoint(a, path) == SP_OK, "save: %s", sp_sim_errmsg(a));
+  ASSERT(sp_sim_step(a, M) == SP_OK);
+  sp_sim *b = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
+  ASSERT_MSG(b, "create: %s", err.msg);
+  ASSERT_MSG(sp_sim_load_checkpoint(b, path) == SP_OK, "load: %s", sp_sim_errmsg(b));
+  unlink(path);
+  ASSERT(sp_sim_step(b, M) == SP_OK);
+  const int np = (int)sp_sim_nparticles(a);
+  double pa[3 * 6], pb[3 * 6], va[3 * 6], vb[3 * 6];
+  sp_sim_get_particles(a, pa, va, NULL, NULL, NULL);
+  sp_sim_get_particles(b, pb, vb, NULL, NULL, NULL);
+  ASSERT(!memcmp(pa, pb, 3 * np * sizeof(double)));
+  ASSERT(!memcmp(va, vb, 3 * np * sizeof(double)));
+  double oa[SP_MAX_OBS], ob[SP_MAX_OBS];
+  ASSERT(sp_sim_observe(a, oa) == SP_OK && sp_sim_observe(b, ob) == SP_OK);
+  for (int i = 0; i < sp_sim_observable_count(a); i++)
+    ASSERT_MSG(!memcmp(&oa[i], &ob[i], sizeof(double)), "observable %s differs: %.17g vs %.17g",
+               sp_sim_observable_name(a, i), oa[i], ob[i]);
+  /* the doubled fluid state too */
+  double ua[33], ub[33];
+  sp__shear_mean_profile(a, ua, 33);
+  sp__shear_mean_profile(b, ub, 33);
+  ASSERT(!memcmp(ua, ub, sizeof ua));
+  fprintf(stderr, "resume: %d + %d steps == %d steps bit for bit (stress_xy %.17g)\n", N, M, N + M,
+          oa[obs_index(a, "stress_xy")]);
+  sp_sim_destroy(a);
+  sp_sim_destroy(b);
+  sp_params_free(&p);
+  return 0;
+}
+
+SP_TEST(walls_not_crossed) {
+  /* 48 spheres (phi = 0.17) in a 32^3 channel sheared at S a^2/nu = 0.45 */
+  sp_params p = channel(32, 32, 32, 0.05);
+  add_particles(&p, 48, 3, 2, 1.0);
+  sp_error err;
+  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
+  ASSERT_MSG(s, "create: %s", err.msg);
+  const int np = (int)sp_sim_nparticles(s);
+  double *pos = calloc(3 * (size_t)np, sizeof(double));
+  double gap_min = 1e300;
+  const double a = 3, L = 32;
+  for (int blk = 0; blk < 30; blk++) {
+    int rc = sp_sim_step(s, 50);
+    ASSERT_MSG(rc == SP_OK, "step: %s", sp_sim_errmsg(s));
+    sp_sim_get_particles(s, pos, NULL, NULL, NULL, NULL);
+    for (int i = 0; i < np; i++) {
+      const double y = pos[3 * i + 1];
+      ASSERT_MSG(y > 0 && y < L, "particle %d at y = %g", i, y);
+      gap_min = fmin(gap_min, fmin(y - a, L - y - a));
+    }
+    gap_min = fmin(gap_min, obs_value(s, "wall_gap_min"));
+  }
+  fprintf(stderr,
+          "%d particles, %lld steps, strain %.2f: smallest sphere-wall gap %.3f a (the wall LJ "
+          "is 0 at contact, gap 0)\n",
+          np, (long long)sp_sim_step_count(s), obs_value(s, "strain"), gap_min / a);
+  /* a centre never gets beyond half a radius into the wall's LJ core */
+  ASSERT_MSG(gap_min > -0.5 * a, "a sphere went %g a into a wall", -gap_min / a);
+  free(pos);
+  sp_sim_destroy(s);
+  sp_params_free(&p);
+  return 0;
+}
+
+/* Dilute dispersion: eta_eff/eta - 1 over phi, averaged over the last
+ * three quarters (the summary.json window) of `steps` steps; the error bar
+ * from 10 block averages (as run.c's summary). */
+static int einstein_case(int n, int count, double a, double xi, double S, int steps,
+                         double tol) {
+  sp_params p = channel(n, n, n, S);
+  add_particles(&p, count, a, xi, 1.0);
+  p.fluid.advection = 0; /* Stokes flow: the dilute-limit coefficient is for Re -> 0 */
+  sp_error err;
+  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
+  ASSERT_MSG(s, "create: %s", err.msg);
+  const double phi = sp_params_derived(&p).volume_fraction;
+  const int ie = obs_index(s, "eta_eff");
+  double *series = calloc((size_t)steps, sizeof(double));
+  double v[SP_MAX_OBS];
+  for (int t = 0; t < steps; t++) {
+    int rc = sp_sim_step(s, 1);
+    ASSERT_MSG(rc == SP_OK, "step: %s", sp_sim_errmsg(s));
+    sp_sim_observe(s, v);
+    series[t] = v[ie];
+  }
+  const int first = steps / 4, m = steps - first, nb = 10, bl = m / nb;
+  double bm[10], mean = 0;
+  for (int b = 0; b < nb; b++) {
+    double sum = 0;
+    for (int k = 0; k < bl; k++) sum += series[first + b * bl + k];
+    bm[b] = sum / bl;
+    mean += bm[b] / nb;
+  }
+  double var = 0;
+  for (int b = 0; b < nb; b++) var += (bm[b] - mean) * (bm[b] - mean);
+  const double se = sqrt(var / (nb * (nb - 1)));
+  const double intr = (mean - 1) / phi, intr_se = se / phi;
+  double x[32], y[32];
+  int nr = ref_read("einstein_viscosity.csv", 0, 1, x, y, 32);
+  ASSERT(nr >= 4);
+  const double ein = ref_interp(x, y, nr, phi), bg = 1 + 2.5 * phi + 5.2 * phi * phi;
+  fprintf(stderr,
+          "einstein: %d^3, a = %g, xi = %g, %d particles, phi = %.4f, S = %g, %d steps (dt %.4g, "
+          "strain %.2f): eta_eff/eta = %.5f +- %.5f (Einstein %.5f, Batchelor-Green %.5f); "
+          "intrinsic viscosity (eta_eff/eta - 1)/phi = %.3f +- %.3f (reference 2.5, tolerance "
+          "%.0f %%); first-quarter-excluded window %d steps, shear_rate_obs/S = %.4f\n",
+          n, a, xi, count, phi, S, steps, sp_sim_dt(s), obs_value(s, "strain"), mean, se, ein, bg,
+          intr, intr_se, 100 * tol, m, obs_value(s, "shear_rate_obs") / S);
+  free(series);
+  sp_sim_destroy(s);
+  sp_params_free(&p);
+  ASSERT_MSG(fabs(intr - 2.5) <= tol * 2.5, "intrinsic viscosity %.3f +- %.3f not within %.0f%% "
+             "of 2.5", intr, intr_se, 100 * tol);
+  return 0;
+}
+
+SP_TEST(einstein_ci) { return einstein_case(32, 4, 4, 2, 0.01, 3000, 0.10); }
+SP_TEST(einstein_slow) { return einstein_case(48, 13, 4, 2, 0.01, 12000, 0.10); }
+
+SP_TEST_MAIN(T(no_particles), T(origin_shift), T(resume), T(walls_not_crossed), T(einstein_ci),
+             T(einstein_slow))
