@@ -401,14 +401,32 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
       await page.click(`tr[data-job="${jobB}"] a`);
       await page.locator('#view-job').waitFor({ state: 'visible' });
       await waitFor('resume enabled', async () => page.isEnabled('#job-resume'), { timeout: 15000 });
-      await page.fill('#resume-steps', '40');
+      // A too-small end is refused with the daemon's reason, nothing changes.
+      const at = Number(/·\s*([\d\u202f]+)\s*\//.exec(await page.textContent('#job-progress-text'))[1].replace(/\u202f/g, ''));
+      await page.fill('#resume-steps', '1');
+      await page.click('#job-resume');
+      if (at >= 1) {
+        await waitFor('the refusal', async () => /steps/.test(await page.textContent('#flash')), { timeout: 10000 });
+        assert.equal(await page.textContent('#job-state'), 'cancelled');
+      }
+      const end = at + 100;
+      await page.fill('#resume-steps', String(end));
       await page.click('#job-resume');
       await waitFor('job B resumed and completed', async () => {
         const st = await page.textContent('#job-state');
         if (st === 'failed') throw new Error(await page.textContent('#job-error'));
         return st === 'completed';
       }, { timeout: 120000, every: 250 });
-      assert.match(await page.textContent('#job-progress-text'), /40 \/ 40/);
+      assert.match(await page.textContent('#job-progress-text'), new RegExp(`${String(end).replace(/\B(?=(\d{3})+(?!\d))/g, '\u202f')} / `));
+      // Delete it: confirm, back to the queue, the row and the record are gone.
+      const before = await jobCount(page);
+      page.once('dialog', (dlg) => dlg.accept());
+      await page.click('#job-delete');
+      await page.locator('#view-queue').waitFor({ state: 'visible', timeout: 15000 });
+      await waitFor('the row to go', async () => (await page.locator(`tr[data-job="${jobB}"]`).count()) === 0, { timeout: 10000 });
+      assert.equal(await jobCount(page), before - 1);
+      const gone = await page.evaluate(async (id) => (await fetch(`/api/v1/jobs/${id}`)).status, jobB);
+      assert.equal(gone, 404);
     });
 
     await t.test('an invalid spec shows the error at its field and submits nothing', async () => {

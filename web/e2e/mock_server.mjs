@@ -345,6 +345,7 @@ const server = http.createServer(async (req, res) => {
   if (sub === '' && M === 'DELETE') {
     if (!['completed', 'failed', 'cancelled', 'interrupted'].includes(j.state)) return problem(res, 409, 'conflict-state', 'Conflict', `job is ${j.state}`);
     jobs.delete(j.id);
+    emit('deleted', { job: j.id });
     return send(res, 204);
   }
   if (sub === '/cancel' && M === 'POST') {
@@ -355,7 +356,15 @@ const server = http.createServer(async (req, res) => {
   if (sub === '/resume' && M === 'POST') {
     if (!j.has_checkpoint || !['completed', 'failed', 'cancelled', 'interrupted'].includes(j.state)) return problem(res, 409, 'conflict-state', 'Conflict', 'no checkpoint or job not finished');
     const t = await body(req);
-    if (t.trim()) { try { const b = JSON.parse(t); if (b.steps !== undefined) j.spec.steps = b.steps; } catch { return problem(res, 400, 'bad-request', 'Malformed JSON', 'body'); } }
+    let b = {};
+    if (t.trim()) { try { b = JSON.parse(t); } catch { return problem(res, 400, 'bad-request', 'Malformed JSON', 'body'); } }
+    if (b.steps !== undefined) {
+      if (!isInt(b.steps) || b.steps <= j.step) {
+        return problem(res, 422, 'validation', 'Job specification is invalid', 'bad resume request',
+          { errors: [{ pointer: '/steps', rule: 'range', detail: `must exceed the checkpoint's step ${j.step} (got ${JSON.stringify(b.steps)})` }] });
+      }
+      j.spec.steps = b.steps;
+    }
     j.attempt++; j.finished_at = null;
     setState(j, 'queued');
     return send(res, 201, publicJob(j, true), { Location: `/api/v1/jobs/${j.id}` });

@@ -47,7 +47,11 @@ function flash(msg, kind = 'error') {
 }
 
 function errText(e) {
-  if (e instanceof HttpError && e.problem) return `${e.problem.title || 'Error'}: ${e.problem.detail || ''}`.trim();
+  if (e instanceof HttpError && e.problem) {
+    const p = e.problem;
+    const fields = Array.isArray(p.errors) ? p.errors.map((x) => `${x.pointer || '(document)'}: ${x.detail}`).join('; ') : '';
+    return `${p.title || 'Error'}: ${fields || p.detail || ''}`.trim();
+  }
   return e && e.message ? e.message : String(e);
 }
 
@@ -167,10 +171,18 @@ function refreshAfterGap() {
   if (app.page) app.page.pollRefresh();
 }
 
+/** A job is gone (deleted here or elsewhere): drop its record and row. */
+function forgetJob(id) {
+  app.jobs.delete(id);
+  const row = app.rows.get(id);
+  if (row) { row.tr.remove(); app.rows.delete(id); updateQueueCount(); }
+}
+
 const pendingFetch = new Set();
 hub.on('*', async (ev) => {
   const id = ev.job;
   let job = app.jobs.get(id);
+  if (!job && ev.type === 'deleted') return;
   if (!job) {
     if (pendingFetch.has(id)) return;
     pendingFetch.add(id);
@@ -181,6 +193,7 @@ hub.on('*', async (ev) => {
     return;
   }
   if (ev.type === 'log') return;
+  if (ev.type === 'deleted') { forgetJob(id); return; }
   job = applyEvent(job, ev);
   app.jobs.set(id, job);
   upsertRow(job);
@@ -563,6 +576,11 @@ class JobPage {
   onEvent(ev) {
     if (this.dead) return;
     if (ev.type === 'log') { this.appendLog(ev.payload.line); return; }
+    if (ev.type === 'deleted') {
+      if (!this.deletedHere) flash(`“${jobName(this.job)}” was deleted.`, 'info');
+      location.hash = '#/';
+      return;
+    }
     const before = this.job.state;
     this.job = applyEvent(this.job, ev);
     this.renderHeader();
@@ -575,17 +593,10 @@ class JobPage {
       }
       // Progress events carry a sample of the rows; fetch the rows in between now and then.
       if (Date.now() - this.lastObsAt > 3000) this.loadObservables();
-      // Snapshot files appear while running: refresh the manifest now and then.
-      if (Date.now() - this.lastFilesAt > 10000) this.loadFiles();
+      // Snapshots and files appear while running: refresh them now and then.
+      if (Date.now() - this.lastFilesAt > 10000) { this.loadFiles(); this.refreshRecord(); }
     } else if (ev.type === 'state' && before !== this.job.state) {
-      // The record carries what the event does not (timestamps, has_checkpoint).
-      client.job(this.id).then((job) => {
-        if (this.dead) return;
-        this.job = job;
-        app.jobs.set(this.id, this.job);
-        this.renderHeader();
-        this.updateSnapshots();
-      }).catch(() => {});
+      this.refreshRecord();
       this.loadFiles();
       this.loadObservables();
       if (fmt.isTerminal(this.job.state)) {
@@ -593,6 +604,17 @@ class JobPage {
         if (this.job.state === 'completed') this.drawSlice(true);
       }
     }
+  }
+
+  /** The record carries what events do not (timestamps, has_checkpoint, snapshots). */
+  refreshRecord() {
+    client.job(this.id).then((job) => {
+      if (this.dead) return;
+      this.job = job;
+      app.jobs.set(this.id, job);
+      this.renderHeader();
+      this.updateSnapshots();
+    }).catch(() => {});
   }
 
   setupControls() {
@@ -622,9 +644,8 @@ class JobPage {
       } else if (what === 'delete') {
         if (!window.confirm(`Delete “${jobName(j)}” and all its files?`)) return;
         await client.remove(j.id);
-        app.jobs.delete(String(j.id));
-        const row = app.rows.get(String(j.id));
-        if (row) { row.tr.remove(); app.rows.delete(String(j.id)); }
+        forgetJob(String(j.id));
+        this.deletedHere = true;
         flash(`Deleted “${jobName(j)}”.`, 'info');
         location.hash = '#/';
         return;
@@ -654,6 +675,8 @@ class JobPage {
     $('resume-steps').disabled = !resumable;
     $('job-resume').title = j.has_checkpoint === false ? 'no checkpoint to resume from' : '';
     $('job-delete').disabled = !(fmt.canDelete(j.state) || j.state === 'interrupted');
+    // A resumed run continues from its checkpoint: the new end must lie beyond it.
+    if (p.step !== undefined && p.step !== null) $('resume-steps').min = String(Number(p.step) + 1);
     if (j.spec && j.spec.steps) {
       $('resume-steps').placeholder = `steps (${j.spec.steps})`;
       $('resume-steps').title = `Run up to this step (now ${j.spec.steps}); empty keeps it`;

@@ -7,6 +7,7 @@
 //   progress  {"job","step","steps","time","fraction","steps_per_s","eta_s","observables":{}}
 //   state     {"job","state","error"}
 //   log       {"job","line"}
+//   deleted   {"job"}            after DELETE /jobs/{id}
 // plus heartbeat comments.  Nothing here touches the DOM, so node --test can
 // exercise all of it (web/test/sse.test.mjs).
 
@@ -82,7 +83,7 @@ export class SSEParser {
 }
 
 /** Event types the page understands. */
-export const EVENT_TYPES = ['progress', 'state', 'log'];
+export const EVENT_TYPES = ['progress', 'state', 'log', 'deleted'];
 
 /**
  * Decode one event's data into {type, job, payload, id} or null when it is not

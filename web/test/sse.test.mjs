@@ -55,6 +55,7 @@ test('decodeEvent: only job events with JSON objects', () => {
   assert.equal(decodeEvent('progress', '{"step":1}'), null, 'no job id');
   assert.equal(decodeEvent('message', '{"job":"J"}'), null, 'unknown type');
   assert.equal(decodeEvent('log', '{"job":"J","line":"x"}').payload.line, 'x');
+  assert.equal(decodeEvent('deleted', '{"job":"J"}').type, 'deleted');
 });
 
 test('EventHub dispatches by type, wildcard and job; unsubscribe; a throwing listener does not stop others', () => {
