@@ -6,6 +6,10 @@
  * is still in the ring.  Readers run in their connection's own thread
  * (MHD_USE_THREAD_PER_CONNECTION), so they block on the condvar with a
  * heartbeat timeout; they never return 0 (which would spin).
+ *
+ * The same streams come as NDJSON (one {"id","event","data"} object per line,
+ * heartbeats {"event":"ping"}) when the client asks for
+ * Accept: application/x-ndjson (curl | jq).
  */
 #include <errno.h>
 #include <stdio.h>
@@ -93,6 +97,7 @@ typedef struct sse {
   char *buf;
   size_t len, off;
   int end_after; /* end once buf is flushed */
+  int ndjson;    /* application/x-ndjson instead of text/event-stream */
   double next_hb;
 } sse;
 
@@ -103,10 +108,18 @@ static void sse_set(sse *s, char *text) {
   s->off = 0;
 }
 
-static char *format_event(const ev *e) {
-  size_t n = strlen(e->data) + 96;
+/* One event in the stream's wire format; id 0 = no id (a state snapshot). */
+static char *format_event(const sse *s, int64_t id, const char *type, const char *data) {
+  size_t n = strlen(data) + 128;
   char *t = malloc(n);
-  snprintf(t, n, "id: %lld\nevent: %s\ndata: %s\n\n", (long long)e->id, e->type, e->data);
+  char ids[40] = "";
+  if (s->ndjson) {
+    if (id > 0) snprintf(ids, sizeof ids, "\"id\":%lld,", (long long)id);
+    snprintf(t, n, "{%s\"event\":\"%s\",\"data\":%s}\n", ids, type, data);
+  } else {
+    if (id > 0) snprintf(ids, sizeof ids, "id: %lld\n", (long long)id);
+    snprintf(t, n, "%sevent: %s\ndata: %s\n\n", ids, type, data);
+  }
   return t;
 }
 
@@ -140,14 +153,14 @@ static ssize_t sse_reader(void *cls, uint64_t pos, char *buf, size_t max) {
         }
       }
       if (found) {
-        sse_set(s, format_event(found));
+        sse_set(s, format_event(s, found->id, found->type, found->data));
         if (s->job[0] && found->terminal) s->end_after = 1;
         break;
       }
       double now = srv_now_mono();
       if (now >= s->next_hb) {
         s->next_hb = now + g_srv.cfg.heartbeat_s;
-        sse_set(s, strdup(": ping\n\n"));
+        sse_set(s, strdup(s->ndjson ? "{\"event\":\"ping\"}\n" : ": ping\n\n"));
         break;
       }
       struct timespec ts;
@@ -190,44 +203,37 @@ int64_t srv_events_current(void) {
 }
 
 struct MHD_Response *srv_sse_response(const char *job, int64_t last_id, const char *initial,
-                                      int64_t cur_id) {
+                                      int64_t cur_id, int ndjson) {
   sse *s = calloc(1, sizeof *s);
   snprintf(s->job, sizeof s->job, "%s", job ? job : "");
+  s->ndjson = ndjson;
+  int initial_terminal = 0;
+  if (job && initial) {
+    cJSON *j = cJSON_Parse(initial);
+    cJSON *st = cJSON_GetObjectItemCaseSensitive(j, "state");
+    initial_terminal = cJSON_IsString(st) && srv_is_terminal(st->valuestring);
+    cJSON_Delete(j);
+  }
+  int send_initial;
   pthread_mutex_lock(&mu);
   if (last_id > 0) {
+    /* replay; a finished job whose terminal event left the ring gets its
+     * state (and the end) instead */
     s->last = last_id;
-    /* a finished job whose terminal event left the ring: say so and end */
-    if (job && initial && !terminal_in_ring(job, last_id)) {
-      cJSON *j = cJSON_Parse(initial);
-      cJSON *st = cJSON_GetObjectItemCaseSensitive(j, "state");
-      if (cJSON_IsString(st) && srv_is_terminal(st->valuestring)) {
-        size_t n = strlen(initial) + 64;
-        char *t = malloc(n);
-        snprintf(t, n, "retry: 3000\n\nevent: state\ndata: %s\n\n", initial);
-        sse_set(s, t);
-        s->end_after = 1;
-      }
-      cJSON_Delete(j);
-    }
+    send_initial = initial_terminal && !terminal_in_ring(job, last_id);
   } else {
+    /* the current state first; the stream ends at once when it is final */
     s->last = cur_id;
+    send_initial = job && initial;
   }
   pthread_mutex_unlock(&mu);
-  if (!s->buf) {
-    if (job && initial && last_id <= 0) {
-      /* current state first; ends at once when the job is already finished */
-      size_t n = strlen(initial) + 64;
-      char *t = malloc(n);
-      snprintf(t, n, "retry: 3000\n\nevent: state\ndata: %s\n\n", initial);
-      sse_set(s, t);
-      cJSON *j = cJSON_Parse(initial);
-      cJSON *st = cJSON_GetObjectItemCaseSensitive(j, "state");
-      if (cJSON_IsString(st) && srv_is_terminal(st->valuestring)) s->end_after = 1;
-      cJSON_Delete(j);
-    } else {
-      sse_set(s, strdup("retry: 3000\n\n"));
-    }
-  }
+  char *first = send_initial ? format_event(s, 0, "state", initial) : strdup("");
+  size_t n = strlen(first) + 32;
+  char *t = malloc(n);
+  snprintf(t, n, "%s%s", ndjson ? "" : "retry: 3000\n\n", first);
+  free(first);
+  sse_set(s, t);
+  s->end_after = send_initial && initial_terminal;
   s->next_hb = srv_now_mono() + g_srv.cfg.heartbeat_s;
   struct MHD_Response *resp =
       MHD_create_response_from_callback(MHD_SIZE_UNKNOWN, 4096, sse_reader, s, sse_free);
@@ -235,7 +241,8 @@ struct MHD_Response *srv_sse_response(const char *job, int64_t last_id, const ch
     sse_free(s);
     return NULL;
   }
-  MHD_add_response_header(resp, "Content-Type", "text/event-stream; charset=utf-8");
+  MHD_add_response_header(resp, "Content-Type",
+                          ndjson ? "application/x-ndjson" : "text/event-stream; charset=utf-8");
   MHD_add_response_header(resp, "Cache-Control", "no-cache");
   MHD_add_response_header(resp, "X-Accel-Buffering", "no");
   return resp;

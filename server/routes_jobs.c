@@ -531,6 +531,11 @@ enum MHD_Result srv_h_job_resume(srv_req *r) {
   return reply_queued(r, &cur);
 }
 
+static int wants_ndjson(srv_req *r) {
+  const char *a = srv_header(r, "Accept");
+  return a && strstr(a, "application/x-ndjson") != NULL;
+}
+
 static int64_t last_event_id(srv_req *r) {
   const char *h = srv_header(r, "Last-Event-ID");
   int64_t v = 0;
@@ -549,7 +554,8 @@ enum MHD_Result srv_h_job_events(srv_req *r) {
   add_str_or_null(o, "error", j.error);
   char *initial = srv_json_print(o);
   cJSON_Delete(o);
-  struct MHD_Response *resp = srv_sse_response(j.id, last_event_id(r), initial, cur);
+  struct MHD_Response *resp =
+      srv_sse_response(j.id, last_event_id(r), initial, cur, wants_ndjson(r));
   free(initial);
   srv_job_free(&j);
   return srv_queue(r, MHD_HTTP_OK, resp);
@@ -557,5 +563,6 @@ enum MHD_Result srv_h_job_events(srv_req *r) {
 
 enum MHD_Result srv_h_events(srv_req *r) {
   int64_t cur = srv_events_current();
-  return srv_queue(r, MHD_HTTP_OK, srv_sse_response(NULL, last_event_id(r), NULL, cur));
+  return srv_queue(r, MHD_HTTP_OK,
+                   srv_sse_response(NULL, last_event_id(r), NULL, cur, wants_ndjson(r)));
 }

@@ -192,7 +192,7 @@ int64_t srv_events_current(void);
  * last_id (> 0) or starts after cur_id with `initial` (a state event's data)
  * as its first event. */
 struct MHD_Response *srv_sse_response(const char *job, int64_t last_id, const char *initial,
-                                      int64_t cur_id);
+                                      int64_t cur_id, int ndjson);
 
 /* ---- http.c --------------------------------------------------------------------- */
 typedef struct srv_req {

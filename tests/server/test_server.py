@@ -526,6 +526,17 @@ def t_sse(d):
     # a finished job's stream: one state event, then the end
     ev3, ended3 = sse_events(d, "/api/v1/jobs/%s/events" % a, timeout=5)
     check(ended3 and [e.get("event") for e in ev3 if "event" in e] == ["state"], "finished job")
+    # the same stream as NDJSON (Accept: application/x-ndjson)
+    c = d.conn(timeout=10)
+    c.request("GET", "/api/v1/jobs/%s/events" % a, headers={
+        "Authorization": "Bearer " + d.token, "Accept": "application/x-ndjson",
+        "Last-Event-ID": mid["id"]})
+    r = c.getresponse()
+    check(r.getheader("Content-Type") == "application/x-ndjson", "ndjson content type")
+    lines = [json.loads(x) for x in r.read().decode().splitlines()]
+    c.close()
+    check([x["id"] for x in lines if "id" in x] == [i for i in ids if i > int(mid["id"])] and
+          lines[-1]["event"] == "state" and lines[-1]["data"]["state"] == "completed", "ndjson")
     t.join(20)
     gev = glob.get("ev", [])
     check(any(e.get("event") == "progress" and e["data"]["job"] == a for e in gev),
