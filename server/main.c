@@ -52,6 +52,7 @@ static void usage(FILE *f) {
              "  --max-particles N      particles per job (1000000)\n"
              "  --disk-quota BYTES     job directory size limit, K/M/G suffix, 0 = none (10G)\n"
              "  --quota-check S        seconds between quota checks (2)\n"
+             "  --min-free BYTES       free space DATA needs to accept a job, K/M/G/T (100M)\n"
              "  --heartbeat S          SSE heartbeat interval (15)\n"
              "  --cancel-grace S       SIGTERM -> SIGKILL grace period (10)\n");
 }
@@ -67,6 +68,8 @@ static int parse_size(const char *s, int64_t *out) {
     mul = 1048576.0, end++;
   else if (*end == 'G' || *end == 'g')
     mul = 1073741824.0, end++;
+  else if (*end == 'T' || *end == 't')
+    mul = 1099511627776.0, end++;
   if (*end) return -1;
   *out = (int64_t)(v * mul);
   return 0;
@@ -159,6 +162,7 @@ static int parse_args(int argc, char **argv) {
   c->max_grid_points = 256LL * 256 * 256;
   c->max_particles = 1000000;
   c->disk_quota = 10LL << 30;
+  c->min_free = 100LL << 20;
   c->quota_check_s = 2;
   c->heartbeat_s = 15;
   c->cancel_grace_s = 10;
@@ -233,6 +237,8 @@ static int parse_args(int argc, char **argv) {
       NUM(c->max_particles, 0);
     } else if (!strcmp(a, "--disk-quota")) {
       NUM(c->disk_quota, 0);
+    } else if (!strcmp(a, "--min-free")) {
+      NUM(c->min_free, 0);
     } else if (!strcmp(a, "--quota-check")) {
       SEC(c->quota_check_s);
     } else if (!strcmp(a, "--heartbeat")) {

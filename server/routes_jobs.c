@@ -5,6 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <sys/statvfs.h>
 
 #include "spflow/sp_spec.h"
 #include "srv.h"
@@ -255,6 +256,14 @@ enum MHD_Result srv_h_jobs_post(srv_req *r) {
       srv_job_free(&old);
       return ret;
     }
+  }
+  struct statvfs fs;
+  if (g_srv.cfg.min_free > 0 && statvfs(g_srv.jobs_dir, &fs) == 0 &&
+      (double)fs.f_bavail * (double)fs.f_frsize < (double)g_srv.cfg.min_free) {
+    pthread_mutex_unlock(&g_srv.lock);
+    free(resolved);
+    return srv_reply_problem(r, MHD_HTTP_INSUFFICIENT_STORAGE, "insufficient-storage",
+                             "Insufficient storage", "the daemon's data directory is nearly full");
   }
   int queued = srv_store_count_state("queued");
   if (queued >= g_srv.cfg.max_queued) {

@@ -32,6 +32,7 @@ enum MHD_Result srv_h_info(srv_req *r) {
   cJSON_AddNumberToObject(l, "max_grid_points", (double)c->max_grid_points);
   cJSON_AddNumberToObject(l, "max_particles", (double)c->max_particles);
   cJSON_AddNumberToObject(l, "disk_quota_bytes", (double)c->disk_quota);
+  cJSON_AddNumberToObject(l, "min_free_bytes", (double)c->min_free);
   cJSON_AddNumberToObject(l, "connection_timeout_s", c->conn_timeout_s);
   cJSON_AddNumberToObject(l, "connection_limit", c->conn_limit);
   cJSON_AddNumberToObject(l, "per_ip_connection_limit", c->per_ip_limit);

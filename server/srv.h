@@ -47,6 +47,7 @@ typedef struct srv_config {
   int64_t max_grid_points;
   int64_t max_particles;
   int64_t disk_quota; /* bytes per job directory; 0 = unlimited */
+  int64_t min_free;   /* submits get 507 when DATA has less free space */
   double heartbeat_s;
   double cancel_grace_s;
   double quota_check_s;

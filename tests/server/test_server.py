@@ -749,6 +749,12 @@ def t_queue_limits(d):
     r = d.req("POST", "/api/v1/jobs?dry_run=1", many)
     check(r.status == 422 and r.json()["errors"][0]["pointer"] == "/particles/species" and
           "limit of 1" in r.json()["errors"][0]["detail"], "particle limit %s" % r.body)
+    d2 = Daemon(args=["--min-free", "1000000T"]).start()
+    try:
+        r = d2.req("POST", "/api/v1/jobs", spec(steps=2))
+        check(r.status == 507, "nearly full disk -> %d" % r.status)
+    finally:
+        d2.cleanup(True)
     tmp = tempfile.mkdtemp(prefix="spflowd-test-")
     p = subprocess.run([SPFLOWD, "--listen", "0.0.0.0:0", "--data", tmp], capture_output=True,
                        timeout=10)
