@@ -353,6 +353,16 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
       assert.notEqual((await page.textContent('#cbar-max')).trim(), '', 'max label');
       assert.notEqual((await page.textContent('#cbar-min')).trim(), '', 'min label');
       await shot(page, '05-slice.png', page.locator('.slice'));
+      // The value under the cursor is read out.
+      const box = await page.locator('#slice-canvas').boundingBox();
+      await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
+      await waitFor('the hover readout', async () => /row \d+, col \d+: /.test(await page.textContent('#slice-hover')), { timeout: 5000 });
+      // An earlier snapshot can be chosen.
+      const steps = await page.locator('#slice-step option').evaluateAll((os) => os.map((o) => o.value).filter((v) => v !== ''));
+      assert.ok(steps.length >= 2, `several snapshots are offered (${steps.join(', ')})`);
+      await page.selectOption('#slice-step', steps[0]);
+      await waitFor(`the slice at step ${steps[0]}`, async () => new RegExp(`step ${steps[0]},`).test(await page.textContent('#slice-meta')), { timeout: 30000 });
+      await page.selectOption('#slice-step', '');
       // Velocity magnitude along another axis also draws.
       await page.selectOption('#slice-field', 'u');
       await page.selectOption('#slice-axis', 'y');
