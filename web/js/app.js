@@ -305,16 +305,18 @@ function upsertRow(job, appendAtEnd = false) {
 async function showSubmit() {
   if (!app.examples) {
     try {
-      app.examples = await client.examples();
+      const list = await client.examples();
+      app.examples = Array.isArray(list) ? list : [];
     } catch (e) {
       if (e instanceof AuthError) return;
-      app.examples = [];
+      // Not cached: the next visit asks again.
       flash(`Could not load examples: ${errText(e)}`);
     }
+    const shown = app.examples || [];
     const sel = $('example');
-    sel.replaceChildren(h('option', { value: '' }, app.examples.length ? '(choose an example)' : '(no examples)'));
-    app.examples.forEach((ex, k) => sel.append(h('option', { value: String(k) }, ex.name)));
-    if (app.examples.length && !$('spec').value.trim()) {
+    sel.replaceChildren(h('option', { value: '' }, shown.length ? '(choose an example)' : '(no examples)'));
+    shown.forEach((ex, k) => sel.append(h('option', { value: String(k) }, ex.name)));
+    if (shown.length && !$('spec').value.trim()) {
       sel.value = '0';
       loadExample(0);
     }
