@@ -166,6 +166,30 @@ void sp__fluid_viscous(const sp_grid *g, sp_cplx *u[3], sp_cplx *const nk[3], do
  * projected and used at once, never stored, and the integrating factor is
  * the product of three per-axis tables, E = ex[i] ey[j] ez[k]
  * (exp is separable), so the pass has no exp() per mode. */
+/* The five independent components of the traceless dyad, U_xx - U_zz,
+ * U_yy - U_zz, U_xy, U_xz, U_yz, formed in one pass straight into the
+ * spectral arrays w[0..4] (a padded real row has the size of a complex row)
+ * and transformed in place: 5 forward FFTs. */
+static void sp__products5(const sp_grid *g, sp_fft *f, double *const ur[3], sp_cplx *w[5]) {
+  const int ny = g->n[1], nz = g->n[2];
+  double *p0 = (double *)w[0], *p1 = (double *)w[1], *p2 = (double *)w[2], *p3 = (double *)w[3],
+         *p4 = (double *)w[4];
+#pragma omp parallel for schedule(static)
+  for (int il = 0; il < g->nxl; il++)
+    for (int j = 0; j < ny; j++) {
+      size_t r = sp__ridx(g, il, j, 0);
+      for (int k = 0; k < nz; k++, r++) {
+        const double ux = ur[0][r], uy = ur[1][r], uz = ur[2][r], zz = uz * uz;
+        p0[r] = ux * ux - zz;
+        p1[r] = uy * uy - zz;
+        p2[r] = ux * uy;
+        p3[r] = ux * uz;
+        p4[r] = uy * uz;
+      }
+    }
+  for (int q = 0; q < 5; q++) sp__fft_r2c_inplace(f, w[q]);
+}
+
 void sp__fluid_visc_tables(const sp_grid *g, double nu, double dt, double *tab[3]) {
   for (int d = 0; d < 3; d++) {
     const int len = d == 2 ? g->nzc : g->n[d];
@@ -174,31 +198,10 @@ void sp__fluid_visc_tables(const sp_grid *g, double nu, double dt, double *tab[3
 }
 
 void sp__fluid_advance(const sp_grid *g, sp_fft *f, sp_cplx *u[3], double *const ur[3],
-                       sp_cplx *w[5], double *work_r, double nu, double dt,
+                       sp_cplx *w[5], double nu, double dt,
                        double *const tab[3]) {
-  const int ny = g->n[1], nz = g->n[2], nzc = g->nzc;
-  if (ur) {
-    /* U_xx - U_zz, U_yy - U_zz, U_xy, U_xz, U_yz, formed in one pass
-     * straight into the five spectral arrays (a padded real row has the
-     * size of a complex row) and transformed in place */
-    double *p0 = (double *)w[0], *p1 = (double *)w[1], *p2 = (double *)w[2],
-           *p3 = (double *)w[3], *p4 = (double *)w[4];
-    (void)work_r;
-#pragma omp parallel for schedule(static)
-    for (int il = 0; il < g->nxl; il++)
-      for (int j = 0; j < ny; j++) {
-        size_t r = sp__ridx(g, il, j, 0);
-        for (int k = 0; k < nz; k++, r++) {
-          const double ux = ur[0][r], uy = ur[1][r], uz = ur[2][r], zz = uz * uz;
-          p0[r] = ux * ux - zz;
-          p1[r] = uy * uy - zz;
-          p2[r] = ux * uy;
-          p3[r] = ux * uz;
-          p4[r] = uy * uz;
-        }
-      }
-    for (int q = 0; q < 5; q++) sp__fft_r2c_inplace(f, w[q]);
-  }
+  const int ny = g->n[1], nzc = g->nzc;
+  if (ur) sp__products5(g, f, ur, w);
 #pragma omp parallel for schedule(static)
   for (int il = 0; il < g->nxl; il++) {
     const int i = il + g->x0;
@@ -266,23 +269,9 @@ void sp__fluid_pressure_impulse(const sp_grid *g, sp_cplx *const w[3], sp_cplx *
 }
 
 void sp__fluid_pressure_advective(const sp_grid *g, sp_fft *f, double *const ur[3],
-                                  sp_cplx *w[5], double *work_r, double rho, sp_cplx *pk) {
-  static const int comb[5][3] = {{0, 0, 1}, {1, 1, 1}, {0, 1, 0}, {0, 2, 0}, {1, 2, 0}};
-  const int ny = g->n[1], nz = g->n[2], nzc = g->nzc;
-  for (int q = 0; q < 5; q++) {
-    const int a = comb[q][0], b = comb[q][1], kind = comb[q][2];
-#pragma omp parallel for schedule(static)
-    for (int il = 0; il < g->nxl; il++)
-      for (int j = 0; j < ny; j++) {
-        size_t r = sp__ridx(g, il, j, 0);
-        for (int k = 0; k < nz; k++, r++) {
-          double v = ur[a][r] * ur[b][r];
-          if (kind) v -= ur[2][r] * ur[2][r];
-          work_r[r] = v;
-        }
-      }
-    sp__fft_r2c(f, work_r, w[q]);
-  }
+                                  sp_cplx *w[5], double rho, sp_cplx *pk) {
+  const int ny = g->n[1], nzc = g->nzc;
+  sp__products5(g, f, ur, w);
 #pragma omp parallel for schedule(static)
   for (int il = 0; il < g->nxl; il++) {
     const double kx = g->k[0][il + g->x0];

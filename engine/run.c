@@ -186,7 +186,7 @@ static int sp__snapshot(sp_runner *r, sp_error *err) {
       if (!(p->output.fields & SP_OUT_VELOCITY))
         for (int d = 0; d < 3; d++) sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);
       sp_cplx *w[5] = {s->nk[0], s->nk[1], s->nk[2], s->wc, s->wc2};
-      sp__fluid_pressure_advective(g, s->fft, s->ur, w, s->wr, p->fluid.rho, s->pik);
+      sp__fluid_pressure_advective(g, s->fft, s->ur, w, p->fluid.rho, s->pik);
       sp__fft_c2r(s->fft, s->pik, s->wr);
       for (size_t q = 0; q < g->nreal; q++) s->wr[q] -= p->fluid.rho * s->ur[2][q] * s->ur[2][q];
       sp__transpose(g, s->wr, 0, 1, buf, 0);

@@ -314,7 +314,7 @@ static int sp__step_ns(sp_sim *s) {
   if (adv)
     for (int d = 0; d < 3; d++) sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);
   sp_cplx *w[5] = {s->nk[0], s->nk[1], s->nk[2], s->wc, s->wc2};
-  sp__fluid_advance(&s->g, s->fft, s->uk, adv ? s->ur : NULL, w, s->wr, s->nu, s->dt, s->visc);
+  sp__fluid_advance(&s->g, s->fft, s->uk, adv ? s->ur : NULL, w, s->nu, s->dt, s->visc);
   sp__fix_cell(s);
   if (s->np > 0) {
     for (int d = 0; d < 3; d++) sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);

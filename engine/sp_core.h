@@ -89,7 +89,7 @@ void sp__fluid_visc_tables(const sp_grid *g, double nu, double dt, double *tab[3
  * (nu K^2) in one pass (N_k = -P[i k.U'], de-aliased); ur == NULL gives the
  * Stokes update u_k <- E u_k.  k = 0 is untouched.  5 forward FFTs. */
 void sp__fluid_advance(const sp_grid *g, sp_fft *f, sp_cplx *u[3], double *const ur[3],
-                       sp_cplx *w[5], double *work_r, double nu, double dt,
+                       sp_cplx *w[5], double nu, double dt,
                        double *const tab[3]);
 
 /* Pressure impulse pi_k = -i (k.w_k)/K^2 removed by projecting w. */
@@ -97,7 +97,7 @@ void sp__fluid_pressure_impulse(const sp_grid *g, sp_cplx *const w[3], sp_cplx *
 /* Adds the advective pressure -rho k.U'_k.k/K^2 of the real velocity ur to
  * pk (the -rho U_zz part is the caller's, in real space); w[5] scratch. */
 void sp__fluid_pressure_advective(const sp_grid *g, sp_fft *f, double *const ur[3],
-                                  sp_cplx *w[5], double *work_r, double rho, sp_cplx *pk);
+                                  sp_cplx *w[5], double rho, sp_cplx *pk);
 
 /* ---- smoothed profile (profile.c) ------------------------------------------ */
 /* KAPSEL's profile g(r) for radius a, interface xi, grid spacing dx. */

@@ -300,6 +300,60 @@ SP_TEST(shear_wave_decay) {
   return 0;
 }
 
+/* The fused update of the time loop (products in place, separable viscous
+ * factors) equals nonlinear + viscous applied separately, on a random
+ * de-aliased solenoidal field. */
+SP_TEST(fused_update) {
+  fix x;
+  ASSERT(fix_init(&x, 16, 12, 10, 1.0) == 0);
+  const sp_grid *g = &x.g;
+  const double nu = 0.8, dt = 0.07;
+  sp_cplx *u[3], *v[3], *nk[3], *w[5];
+  double *ur[3], *tab[3], *wr = sp__field_alloc(g);
+  sp_cplx *wc = sp__cfield_alloc(g);
+  sp_rng rg;
+  sp__rng_seed(&rg, 17);
+  for (int d = 0; d < 3; d++) {
+    u[d] = sp__cfield_alloc(g);
+    v[d] = sp__cfield_alloc(g);
+    nk[d] = sp__cfield_alloc(g);
+    ur[d] = sp__field_alloc(g);
+    tab[d] = malloc(sizeof(double) * 16);
+    for (size_t q = 0; q < g->nreal; q++) wr[q] = sp__rng_uniform(&rg) - 0.5;
+    sp__fft_r2c(x.f, wr, u[d]);
+  }
+  for (int q = 0; q < 5; q++) w[q] = sp__cfield_alloc(g);
+  sp__fluid_project(g, u, 1, NULL, NULL);
+  for (int d = 0; d < 3; d++) {
+    memcpy(v[d], u[d], g->ncplx * sizeof(sp_cplx));
+    sp__fft_c2r(x.f, u[d], ur[d]);
+  }
+  sp__fluid_nonlinear(g, x.f, ur, nk, wr, wc);
+  sp__fluid_viscous(g, u, nk, nu, dt);
+  sp__fluid_visc_tables(g, nu, dt, tab);
+  sp__fluid_advance(g, x.f, v, ur, w, nu, dt, tab);
+  double e = 0, m = 0;
+  for (int d = 0; d < 3; d++)
+    for (size_t q = 0; q < g->ncplx; q++) {
+      e = fmax(e, cabs(u[d][q] - v[d][q]));
+      m = fmax(m, cabs(u[d][q]));
+    }
+  ASSERT(m > 1);
+  ASSERT_MSG(e <= 1e-13 * m, "fused vs separate: %g of %g", e, m);
+  for (int d = 0; d < 3; d++) {
+    sp__field_free(u[d]);
+    sp__field_free(v[d]);
+    sp__field_free(nk[d]);
+    sp__field_free(ur[d]);
+    free(tab[d]);
+  }
+  for (int q = 0; q < 5; q++) sp__field_free(w[q]);
+  sp__field_free(wr);
+  sp__field_free(wc);
+  fix_free(&x);
+  return 0;
+}
+
 /* phi in [0, 1], exactly 1 deep inside and 0 outside the support, 1/2 at
  * r = a. */
 SP_TEST(profile_range) {
@@ -372,5 +426,5 @@ SP_TEST(profile_volume) {
 }
 
 SP_TEST_MAIN(T(round_trip), T(derivative_sine), T(projection_divergence), T(parseval),
-             T(linearity), T(shift_phase), T(shear_wave_decay), T(profile_range),
+             T(linearity), T(shift_phase), T(shear_wave_decay), T(fused_update), T(profile_range),
              T(profile_volume))
