@@ -13,6 +13,10 @@ test('panels per mode', () => {
   const el = plotPanels('electrolyte', [...BASE, 'total_ion_charge', 'ion_total_1', 'ion_total_0', 'mobility', 'free_energy_ideal']);
   assert.deepEqual(el.map((p) => p.id), ['kinetic_energy', 'vp', 'mobility', 'ions']);
   assert.deepEqual(el[3].series, ['ion_total_0', 'ion_total_1', 'total_ion_charge']);
+  // The names the engine writes today.
+  const real = plotPanels('electrolyte', [...BASE, 'mobility_x', 'ion_total_positive', 'ion_total_negative', 'total_ion_charge', 'free_energy_electrostatic']);
+  assert.deepEqual(real.find((p) => p.id === 'mobility').series, ['mobility_x']);
+  assert.deepEqual(real.find((p) => p.id === 'ions').series, ['ion_total_negative', 'ion_total_positive', 'total_ion_charge']);
   assert.deepEqual(plotPanels('shear', ['step', 'kinetic_energy']).map((p) => p.id), ['kinetic_energy'], 'absent series: no empty panel');
   assert.deepEqual(plotPanels('navier_stokes', []), []);
   assert.equal(xName(BASE), 'time');
