@@ -1,5 +1,838 @@
-/* spflow engine: mode electrolyte (not implemented yet: the step is NULL,
- * so sp_sim_create refuses the mode with a clear message). */
-#include "sp_sim.h"
+/* spflow engine: mode electrolyte — charged colloids in an electrolyte
+ * solution, with or without an external field (KAPSEL "Electrolyte").
+ *
+ * Model (KAPSEL seed paper §4; Nakayama & Yamamoto, PRE 71, 036707 (2005);
+ * Kim, Nakayama & Yamamoto, PRL 96, 208302 (2006); sp-method.md §1.3, §1.4,
+ * §3.4, §5.3, §5.4, §7.1):
+ *
+ *   ion species a (valence z_a, Onsager coefficient G_a, D_a = kT G_a) are
+ *   auxiliary densities C*_a defined everywhere; the physical density is
+ *   C_a = (1 - phi) C*_a, phi = min(sum_i phi_i, 1) (the CLIPPED phi, so
+ *   1 - phi >= 0 in overlaps; KAPSEL uses the unclipped sum, §10.5 item 8).
+ *
+ *   dC*_a/dt = div[ D_a grad C*_a + G_a z_a e C*_a (grad Psi - E(t)) ]_t
+ *              - div(C*_a u)                                        (1)
+ *   ( ... )_t: at the particle shells the normal component of the
+ *   diffusive + migration flux is removed, J <- J - (J.n) n/|n|^2 with
+ *   n = sum_i r_hat_i over shell nodes |r - a_i| < xi/2 (no ion flux into
+ *   the particles); advection is not projected (as KAPSEL).
+ *
+ *   surface charge q_s(x) = sum_i Z_i e s_i(x), s_i = the derivative of the
+ *   compact-sine profile, cos(pi (a - r)/xi) on |r - a| < xi/2 (KAPSEL's
+ *   shell shape), normalised PER PARTICLE so that dV sum_x s_i = 1 exactly:
+ *   each particle carries exactly Z_i e (KAPSEL normalises the whole field
+ *   globally, §10.5 item 8).
+ *
+ *   rho_e = q_s + sum_a z_a e (1 - phi) C*_a,
+ *   eps lap Psi = -rho_e  =>  Psi_k = rho_e,k / (eps K^2), Psi_0 = 0 (2)
+ *
+ *   du/dt + (u.grad)u = -grad p/rho + nu lap u + phi f_p
+ *                       + rho_e (-grad Psi + E(t)) / rho                 (3)
+ *   the electric body force acts on the fluid everywhere, the shell charge
+ *   included; the hydrodynamic force on the particle (momentum exchange,
+ *   sim.c) hands the particle its share, as in KAPSEL — there is no
+ *   separate Coulomb force on particles.  The ideal-gas (osmotic) part of
+ *   -sum C grad mu is a gradient and is absorbed in the pressure.
+ *   E(t) = E (dc) or E sin(2 pi f t) (ac).
+ *
+ * One step (all right-hand sides at time n, positions R^n):
+ *   1. u^n(x) (3 inverse FFTs); advection term N_k (5 forward) as in
+ *      navier_stokes; electric force f(x) = rho_e (-grad Psi + E(t_n))/rho
+ *      (3 forward, projected); u*_k = E_nu u_k + (1 - E_nu)(N_k + f_k)/(nu K^2)
+ *      (the fluid's exact viscous integrating factor, fluid.c); FIX_CELL.
+ *   2. each species: grad C* (3 inverse), the flux of (1) in real space,
+ *      the part beyond plain diffusion J'_k (3 forward), and
+ *        C*_k <- E_D C*_k + (1 - E_D) (i k.J'_k) / (D K^2),  E_D = exp(-D K^2 dt)
+ *      (integrating factor for diffusion: exact for the linear diffusive
+ *      part, explicit for migration, advection and the shell projection;
+ *      KAPSEL v3 uses plain explicit Euler for both u and C*).  The
+ *      divergence form makes k = 0 unchanged: dV sum_x C* is conserved
+ *      exactly.
+ *   3. u*(x) (3 inverse); positions (AB2), profiles at R^{n+1}; F^H, N^H from
+ *      u* (which carries the electric impulse); velocities; rigidity
+ *      constraint; u_k = P[FFT u] (3 forward) — the navier_stokes blocks.
+ *   4. Rescale: the physical totals N_a = dV sum (1 - phi) C*_a are NOT
+ *      conserved by (1) when phi moves (nor exactly by the discrete
+ *      shell projection), so each species is multiplied by one factor that
+ *      restores its initial total (KAPSEL §3.4 E).  Then C*(x) (N_s
+ *      inverse, already needed for the rescale), q_s, n, rho_e (1 forward),
+ *      Psi_k and grad Psi (3 inverse) at the new positions, cached for the
+ *      next step and for the observables.
+ *   FFTs per step: 17 + 9 N_s... precisely (3 + 3 + 3 + N_s + 3 + 3 N_s)
+ *   inverse and (5 + 3 + 3 + 1 + 3 N_s) forward: 29 salt-free, 35 with
+ *   salt (KAPSEL: 44 / 54; §3.4 recomputes rho_e and Psi twice).
+ *   All fields are kept in the 2/3 mask (C*_k, Psi_k truncated as KAPSEL),
+ *   so the products C* grad Psi and C* u are alias-free.
+ *
+ * Initial ions (§5.3, §5.4): salt: c+ = rho_inf/(z+(z+ - z-)),
+ *   c- = -rho_inf/(z-(z+ - z-)), rho_inf = kT eps/(e lambda_D)^2, plus the
+ *   counter-ions of the colloids (|Z N / z+| positive ions for Z < 0,
+ *   |Z N / z-| negative ions for Z > 0) spread over V_f = dV sum (1 - phi);
+ *   salt-free: one species of valence -sign(Z) |z_c| with N_c = -sum Z / z_c.
+ *   uniform: C* = N_a / V_f.  poisson_boltzmann: the canonical PB
+ *   equilibrium of exactly these totals, C*_a = N_a exp(-z_a e Psi/kT) /
+ *   (dV sum (1 - phi) exp(-z_a e Psi/kT)) with Psi from (2), solved by a
+ *   Debye-Hueckel-preconditioned fixed point
+ *     Psi_k <- Psi_k + (rho_k - eps K^2 Psi_k) / (eps (K^2 + kappa_max^2)),
+ *   kappa_max^2 = max_x sum_a z_a^2 e^2 (1 - phi) C_a / (eps kT), until
+ *   max|dPsi| <= 1e-10 max|Psi| (at most 20000 iterations, else an error).
+ *   It is electroneutral by construction (the totals are fixed); with a
+ *   field the field simply switches on at t = 0 (KAPSEL relaxes first).
+ *
+ * Conservation: after the rescale dV sum (1 - phi) C*_a equals N_a to
+ *   rounding; the total charge sum Z + sum z_a N_a is 0 to rounding.
+ * Free energies (§7.1): F_ideal = kT dV sum_a sum_x (1 - phi) C*(ln C* - 1)
+ *   (nodes with C* <= 0, which truncation can produce, contribute 0);
+ *   F_el = dV sum rho_e (Psi/2 - E.x), x the node position in [0, L) (as
+ *   KAPSEL; the E.x part jumps when charge crosses the periodic boundary).
+ * Determinism: reductions per x-plane, added in plane order; scatters run
+ *   serially in particle order.
+ */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
 
-const sp_mode_ops sp__electrolyte_ops = {0};
+#include "electrolyte.h"
+
+#ifndef SP_ELEC_FLUX_WEIGHT
+#define SP_ELEC_FLUX_WEIGHT 0
+#endif
+#ifndef SP_ELEC_TRUNC_PSI
+#define SP_ELEC_TRUNC_PSI 0
+#endif
+
+typedef struct sp_elec {
+  int ns;            /* ion species: 1 (salt-free) or 2 (salt: +, -) */
+  double z[2], D[2], G[2];
+  double target[2];  /* N_a fixed at the start */
+  double scale[2];   /* last rescale factor */
+  sp_cplx *ck[2];    /* state: C*_a in Fourier space (2/3 mask) */
+  double *cr[2];     /* state: C*_a(x), the transform of the rescaled ck */
+  double *qs, *rho;  /* surface charge, total charge density */
+  sp_cplx *psik;     /* Psi_k (2/3 mask) */
+  double *gpsi[3];   /* grad Psi (x) */
+  double *nrm[3];    /* shell normals (sum of r_hat) */
+  sp_cplx *fk[3];    /* fluid right-hand side */
+  double *jr[3];     /* real work (fluxes, forces) */
+  sp_cplx *wc, *rk;  /* complex work */
+  double *wr;        /* real work */
+  double *plane;     /* per-plane partial sums */
+  int pb_iter;
+} sp_elec;
+
+static sp_elec *E_(const sp_sim *s) { return (sp_elec *)s->mode_data; }
+
+/* ---- helpers ----------------------------------------------------------------- */
+
+static void sp__efield(const sp_sim *s, double t, double E[3]) {
+  const sp_params *p = &s->p;
+  const double f = p->electrolyte.field_type == SP_FIELD_DC   ? 1.0
+                   : p->electrolyte.field_type == SP_FIELD_AC ? sin(2 * M_PI *
+                                                                    p->electrolyte.field_frequency * t)
+                                                              : 0.0;
+  for (int d = 0; d < 3; d++) E[d] = f * p->electrolyte.field_E[d];
+}
+
+static inline double sp__phic(const sp_sim *s, size_t r) {
+  const double ps = s->phisum[r];
+  return ps > 1.0 ? 1.0 : ps;
+}
+
+/* dV sum_x w(x) f(x) with w = 1 - phi (fluid = 1) or 1 (fluid = 0); per
+ * plane, then in plane order. */
+static double sp__integrate(const sp_sim *s, const double *f, int fluid) {
+  const sp_grid *g = &s->g;
+  double *pl = E_(s)->plane;
+  const int ny = g->n[1], nz = g->n[2];
+#pragma omp parallel for schedule(static)
+  for (int il = 0; il < g->nxl; il++) {
+    double acc = 0;
+    for (int j = 0; j < ny; j++) {
+      size_t r = sp__ridx(g, il, j, 0);
+      for (int k = 0; k < nz; k++, r++) acc += fluid ? (1.0 - sp__phic(s, r)) * f[r] : f[r];
+    }
+    pl[il] = acc;
+  }
+  double sum = 0;
+  for (int il = 0; il < g->nxl; il++) sum += pl[il];
+  return sum * g->dV;
+}
+
+/* out_k = i k_d in_k (kept modes; others 0). */
+static void sp__ik(const sp_grid *g, const sp_cplx *in, sp_cplx *out, int d) {
+  const int ny = g->n[1], nzc = g->nzc;
+#pragma omp parallel for schedule(static)
+  for (int il = 0; il < g->nxl; il++) {
+    const int i = il + g->x0;
+    for (int j = 0; j < ny; j++) {
+      size_t c = sp__cidx(g, il, j, 0);
+      for (int k = 0; k < nzc; k++, c++) {
+        const int keep = g->keep[0][i] && g->keep[1][j] && g->keep[2][k];
+        const double kd = d == 0 ? g->k[0][i] : d == 1 ? g->k[1][j] : g->k[2][k];
+        out[c] = keep ? I * kd * in[c] : 0;
+      }
+    }
+  }
+}
+
+/* Zero the modes outside the 2/3 mask. */
+static void sp__mask(const sp_grid *g, sp_cplx *f) {
+  const int ny = g->n[1], nzc = g->nzc;
+#pragma omp parallel for schedule(static)
+  for (int il = 0; il < g->nxl; il++) {
+    const int i = il + g->x0;
+    for (int j = 0; j < ny; j++) {
+      size_t c = sp__cidx(g, il, j, 0);
+      for (int k = 0; k < nzc; k++, c++)
+        if (!(g->keep[0][i] && g->keep[1][j] && g->keep[2][k])) f[c] = 0;
+    }
+  }
+}
+
+/* ---- surface charge, normals, charge density, potential ------------------- */
+
+/* q_s and the shell normals from the stencils at the current positions. */
+static void sp__elec_shell(sp_sim *s) {
+  sp_elec *e = E_(s);
+  const sp_grid *g = &s->g;
+  const double xi = s->p.particles.xi;
+  memset(e->qs, 0, g->nreal * sizeof(double));
+  for (int d = 0; d < 3; d++) memset(e->nrm[d], 0, g->nreal * sizeof(double));
+  for (int64_t i = 0; i < s->np; i++) {
+    const sp_stencil_entry *en = s->ent + s->ent_off[i];
+    const double a = s->rad[i], Z = s->p.particles.species[s->spec[i]].charge;
+    double wsum = 0;
+    for (int m = 0; m < s->ent_n[i]; m++) {
+      const double r = sqrt(en[m].r[0] * en[m].r[0] + en[m].r[1] * en[m].r[1] +
+                            en[m].r[2] * en[m].r[2]);
+      if (fabs(r - a) < 0.5 * xi) wsum += cos(M_PI * (a - r) / xi);
+    }
+    /* per particle: dV sum s_i = 1, so the particle carries exactly Z e */
+    const double c = wsum > 0 ? Z / (g->dV * wsum) : 0;
+    for (int m = 0; m < s->ent_n[i]; m++) {
+      const double r = sqrt(en[m].r[0] * en[m].r[0] + en[m].r[1] * en[m].r[1] +
+                            en[m].r[2] * en[m].r[2]);
+      if (!(fabs(r - a) < 0.5 * xi)) continue;
+      e->qs[en[m].idx] += c * cos(M_PI * (a - r) / xi);
+      for (int d = 0; d < 3; d++) e->nrm[d][en[m].idx] += en[m].r[d] / r;
+    }
+  }
+}
+
+/* rho_e(x) from q_s and cr. */
+static void sp__elec_rho(sp_sim *s) {
+  sp_elec *e = E_(s);
+  const sp_grid *g = &s->g;
+  const int ny = g->n[1], nz = g->n[2];
+#pragma omp parallel for schedule(static)
+  for (int il = 0; il < g->nxl; il++)
+    for (int j = 0; j < ny; j++) {
+      size_t r = sp__ridx(g, il, j, 0);
+      for (int k = 0; k < nz; k++, r++) {
+        double q = 0;
+        for (int a = 0; a < e->ns; a++) q += e->z[a] * e->cr[a][r];
+        e->rho[r] = e->qs[r] + (1.0 - sp__phic(s, r)) * q;
+      }
+    }
+}
+
+/* Psi_k = rho_k / (eps K^2) on the kept modes (rho_k in e->psik on entry). */
+static void sp__elec_poisson(sp_sim *s) {
+  sp_elec *e = E_(s);
+  const sp_grid *g = &s->g;
+  const double eps = s->p.electrolyte.dielectric;
+  const int ny = g->n[1], nzc = g->nzc;
+#pragma omp parallel for schedule(static)
+  for (int il = 0; il < g->nxl; il++) {
+    const int i = il + g->x0;
+    for (int j = 0; j < ny; j++) {
+      size_t c = sp__cidx(g, il, j, 0);
+      for (int k = 0; k < nzc; k++, c++) {
+        const double k2 = g->k[0][i] * g->k[0][i] + g->k[1][j] * g->k[1][j] +
+                          g->k[2][k] * g->k[2][k];
+        const int keep = SP_ELEC_TRUNC_PSI ? (g->keep[0][i] && g->keep[1][j] && g->keep[2][k]) : 1;
+        e->psik[c] = (keep && k2 > 0) ? e->psik[c] / (eps * k2) : 0;
+      }
+    }
+  }
+}
+
+/* Everything derived from (cr, positions): q_s, n, rho_e, Psi_k, grad Psi.
+ * Used after each step and after a checkpoint load (bit-identical). */
+static void sp__elec_derive(sp_sim *s) {
+  sp_elec *e = E_(s);
+  sp__elec_shell(s);
+  sp__elec_rho(s);
+  sp__fft_r2c(s->fft, e->rho, e->psik);
+  sp__elec_poisson(s);
+  for (int d = 0; d < 3; d++) {
+    sp__ik(&s->g, e->psik, e->wc, d);
+    sp__fft_c2r(s->fft, e->wc, e->gpsi[d]);
+  }
+}
+
+/* cr = IFFT ck, then one factor per species restores its total. */
+static void sp__elec_rescale(sp_sim *s) {
+  sp_elec *e = E_(s);
+  const sp_grid *g = &s->g;
+  for (int a = 0; a < e->ns; a++) {
+    sp__fft_c2r(s->fft, e->ck[a], e->cr[a]);
+    const double tot = sp__integrate(s, e->cr[a], 1);
+    const double f = (tot != 0 && e->target[a] != 0) ? e->target[a] / tot : 1.0;
+    e->scale[a] = f;
+    if (f == 1.0) continue;
+    sp_cplx *ck = e->ck[a];
+    double *cr = e->cr[a];
+#pragma omp parallel for schedule(static)
+    for (size_t c = 0; c < g->ncplx; c++) ck[c] *= f;
+#pragma omp parallel for schedule(static)
+    for (size_t r = 0; r < g->nreal; r++) cr[r] *= f;
+  }
+}
+
+/* ---- initial ion distribution ------------------------------------------------- */
+
+/* Canonical Poisson-Boltzmann equilibrium (see the file comment). */
+static int sp__elec_pb(sp_sim *s, sp_error *err) {
+  sp_elec *e = E_(s);
+  const sp_grid *g = &s->g;
+  const double kT = s->p.electrolyte.kT, eps = s->p.electrolyte.dielectric;
+  const int ny = g->n[1], nz = g->n[2], nzc = g->nzc;
+  double *psi = e->wr, *old = e->gpsi[0];
+  memset(psi, 0, g->nreal * sizeof(double));
+  memset(e->psik, 0, g->ncplx * sizeof(sp_cplx));
+  const int maxit = 20000;
+  const double tol = 1e-10;
+  for (int it = 1; it <= maxit; it++) {
+    /* Boltzmann factors, normalised to the totals */
+    for (int a = 0; a < e->ns; a++) {
+      double *c = e->cr[a];
+      const double za = e->z[a];
+#pragma omp parallel for schedule(static)
+      for (size_t r = 0; r < g->nreal; r++) c[r] = exp(-za * psi[r] / kT);
+      const double nrm = sp__integrate(s, c, 1);
+      const double f = e->target[a] / nrm;
+#pragma omp parallel for schedule(static)
+      for (size_t r = 0; r < g->nreal; r++) c[r] *= f;
+    }
+    sp__elec_rho(s);
+    /* local screening bound kappa_max^2 (per plane, deterministic) */
+#pragma omp parallel for schedule(static)
+    for (int il = 0; il < g->nxl; il++) {
+      double mx = 0;
+      for (int j = 0; j < ny; j++) {
+        size_t r = sp__ridx(g, il, j, 0);
+        for (int k = 0; k < nz; k++, r++) {
+          double q = 0;
+          for (int a = 0; a < e->ns; a++) q += e->z[a] * e->z[a] * e->cr[a][r];
+          q *= 1.0 - sp__phic(s, r);
+          if (q > mx) mx = q;
+        }
+      }
+      e->plane[il] = mx;
+    }
+    double k2p = 0;
+    for (int il = 0; il < g->nxl; il++) k2p = fmax(k2p, e->plane[il]);
+    k2p /= eps * kT;
+    sp__fft_r2c(s->fft, e->rho, e->wc);
+#pragma omp parallel for schedule(static)
+    for (int il = 0; il < g->nxl; il++) {
+      const int i = il + g->x0;
+      for (int j = 0; j < ny; j++) {
+        size_t c = sp__cidx(g, il, j, 0);
+        for (int k = 0; k < nzc; k++, c++) {
+          const double k2 = g->k[0][i] * g->k[0][i] + g->k[1][j] * g->k[1][j] +
+                            g->k[2][k] * g->k[2][k];
+          const int keep = g->keep[0][i] && g->keep[1][j] && g->keep[2][k];
+          if (!keep || k2 == 0) {
+            e->psik[c] = 0;
+            continue;
+          }
+          e->psik[c] += (e->wc[c] - eps * k2 * e->psik[c]) / (eps * (k2 + k2p));
+        }
+      }
+    }
+    memcpy(old, psi, g->nreal * sizeof(double));
+    sp__fft_c2r(s->fft, e->psik, psi);
+#pragma omp parallel for schedule(static)
+    for (int il = 0; il < g->nxl; il++) {
+      double md = 0, mp = 0;
+      for (int j = 0; j < ny; j++) {
+        size_t r = sp__ridx(g, il, j, 0);
+        for (int k = 0; k < nz; k++, r++) {
+          md = fmax(md, fabs(psi[r] - old[r]));
+          mp = fmax(mp, fabs(psi[r]));
+        }
+      }
+      e->plane[il] = md;
+      e->jr[0][il] = mp;
+    }
+    double md = 0, mp = 0;
+    for (int il = 0; il < g->nxl; il++) {
+      md = fmax(md, e->plane[il]);
+      mp = fmax(mp, e->jr[0][il]);
+    }
+    if (!isfinite(md))
+      return sp__seterr(err, SP_ENUMERIC, "/electrolyte/init_profile",
+                        "Poisson-Boltzmann initialisation diverged at iteration %d", it);
+    if (md <= tol * mp) {
+      e->pb_iter = it;
+      /* final Boltzmann distribution of the converged Psi */
+      for (int a = 0; a < e->ns; a++) {
+        double *c = e->cr[a];
+        const double za = e->z[a];
+#pragma omp parallel for schedule(static)
+        for (size_t r = 0; r < g->nreal; r++) c[r] = exp(-za * psi[r] / kT);
+        const double f = e->target[a] / sp__integrate(s, c, 1);
+#pragma omp parallel for schedule(static)
+        for (size_t r = 0; r < g->nreal; r++) c[r] *= f;
+      }
+      return SP_OK;
+    }
+  }
+  return sp__seterr(err, SP_ENUMERIC, "/electrolyte/init_profile",
+                    "Poisson-Boltzmann initialisation did not converge to %g in %d iterations",
+                    tol, maxit);
+}
+
+/* ---- plug-in hooks --------------------------------------------------------------- */
+
+static void sp__elec_destroy(sp_sim *s) {
+  sp_elec *e = E_(s);
+  if (!e) return;
+  for (int a = 0; a < 2; a++) {
+    sp__field_free(e->ck[a]);
+    sp__field_free(e->cr[a]);
+  }
+  sp__field_free(e->qs);
+  sp__field_free(e->rho);
+  sp__field_free(e->psik);
+  for (int d = 0; d < 3; d++) {
+    sp__field_free(e->gpsi[d]);
+    sp__field_free(e->nrm[d]);
+    sp__field_free(e->fk[d]);
+    sp__field_free(e->jr[d]);
+  }
+  sp__field_free(e->wc);
+  sp__field_free(e->rk);
+  sp__field_free(e->wr);
+  sp__free(e->plane);
+  sp__free(e);
+  s->mode_data = NULL;
+}
+
+static int sp__elec_init(sp_sim *s, sp_error *err) {
+  const sp_params *p = &s->p;
+  const sp_grid *g = &s->g;
+  sp_elec *e = sp__calloc(1, sizeof *e);
+  if (!e) return sp__seterr(err, SP_ENOMEM, "", "out of memory (electrolyte)");
+  s->mode_data = e;
+  const double kT = p->electrolyte.kT, eps = p->electrolyte.dielectric;
+  /* net colloid charge and charges by sign */
+  double qneg = 0, qpos = 0;
+  for (int sp = 0; sp < p->particles.nspecies; sp++) {
+    const double q = p->particles.species[sp].charge * (double)p->particles.species[sp].count;
+    if (q < 0) qneg += -q;
+    else qpos += q;
+  }
+  if (p->electrolyte.has_salt) {
+    e->ns = 2;
+    e->z[0] = p->electrolyte.salt_valence[0];
+    e->z[1] = p->electrolyte.salt_valence[1];
+    e->G[0] = p->electrolyte.salt_onsager[0];
+    e->G[1] = p->electrolyte.salt_onsager[1];
+  } else {
+    e->ns = 1;
+    if (qneg > 0 && qpos > 0)
+      return sp__seterr(err, SP_EINVAL, "/electrolyte/salt",
+                        "salt-free electrolyte needs colloid charges of one sign");
+    e->z[0] = (qpos > 0 ? -1.0 : 1.0) * p->electrolyte.counterion_valence;
+    e->G[0] = p->electrolyte.counterion_onsager;
+  }
+  for (int a = 0; a < e->ns; a++) e->D[a] = kT * e->G[a];
+
+  for (int a = 0; a < e->ns; a++) {
+    e->ck[a] = sp__cfield_alloc(g);
+    e->cr[a] = sp__field_alloc(g);
+    if (!e->ck[a] || !e->cr[a]) goto oom;
+  }
+  e->qs = sp__field_alloc(g);
+  e->rho = sp__field_alloc(g);
+  e->psik = sp__cfield_alloc(g);
+  e->wc = sp__cfield_alloc(g);
+  e->rk = sp__cfield_alloc(g);
+  e->wr = sp__field_alloc(g);
+  e->plane = sp__calloc((size_t)g->nxl + 1, sizeof(double));
+  if (!e->qs || !e->rho || !e->psik || !e->wc || !e->rk || !e->wr || !e->plane) goto oom;
+  for (int d = 0; d < 3; d++) {
+    e->gpsi[d] = sp__field_alloc(g);
+    e->nrm[d] = sp__field_alloc(g);
+    e->fk[d] = sp__cfield_alloc(g);
+    e->jr[d] = sp__field_alloc(g);
+    if (!e->gpsi[d] || !e->nrm[d] || !e->fk[d] || !e->jr[d]) goto oom;
+  }
+  if ((size_t)g->nxl > g->nreal) goto oom; /* jr[0] doubles as a plane buffer */
+
+  /* totals: salt from the Debye length plus the counter-ions (§5.3) */
+  for (size_t r = 0; r < g->nreal; r++) e->wr[r] = 1.0;
+  /* the padding of a real row is not a node: integrate over nodes only */
+  const double Vf = sp__integrate(s, e->wr, 1);
+  if (!(Vf > 0))
+    return sp__seterr(err, SP_EINVAL, "/particles", "no fluid volume left for the ions");
+  if (e->ns == 2) {
+    const double zp = e->z[0], zm = e->z[1], lD = p->electrolyte.salt_debye_length;
+    const double rinf = kT * eps / (lD * lD); /* e = 1 */
+    e->target[0] = rinf / (zp * (zp - zm)) * Vf + qneg / zp;
+    e->target[1] = -rinf / (zm * (zp - zm)) * Vf + qpos / -zm;
+  } else {
+    e->target[0] = fabs(qpos - qneg) / fabs(e->z[0]);
+  }
+
+  sp__elec_shell(s);
+  if (p->electrolyte.init_profile == SP_PROFILE_PB && (qpos > 0 || qneg > 0)) {
+    int rc = sp__elec_pb(s, err);
+    if (rc) return rc;
+  } else {
+    for (int a = 0; a < e->ns; a++)
+      for (size_t r = 0; r < g->nreal; r++) e->cr[a][r] = e->target[a] / Vf;
+  }
+  for (int a = 0; a < e->ns; a++) {
+    sp__fft_r2c(s->fft, e->cr[a], e->ck[a]);
+    sp__mask(g, e->ck[a]);
+  }
+  sp__elec_rescale(s);
+  sp__elec_derive(s);
+  return SP_OK;
+oom:
+  return sp__seterr(err, SP_ENOMEM, "", "out of memory (electrolyte fields)");
+}
+
+/* Electric body force on the fluid, rho_e (-grad Psi + E) / rho, into
+ * fk (projected, masked). */
+static void sp__elec_force(sp_sim *s, const double E[3]) {
+  sp_elec *e = E_(s);
+  const sp_grid *g = &s->g;
+  const double irho = 1.0 / s->p.fluid.rho;
+  for (int d = 0; d < 3; d++) {
+    double *f = e->jr[d];
+    const double *gp = e->gpsi[d];
+    const double Ed = E[d];
+#pragma omp parallel for schedule(static)
+    for (size_t r = 0; r < g->nreal; r++) f[r] = e->rho[r] * (Ed - gp[r]) * irho;
+    sp__fft_r2c(s->fft, f, e->fk[d]);
+  }
+  sp__fluid_project(g, e->fk, 1, NULL, NULL);
+}
+
+/* One species: C*_k <- E_D C*_k + (1 - E_D) (i k.J'_k) / (D K^2). */
+static void sp__elec_ions_step(sp_sim *s, int a, const double E[3]) {
+  sp_elec *e = E_(s);
+  const sp_grid *g = &s->g;
+  const double D = e->D[a], zg = e->z[a] * e->G[a], dt = s->dt;
+  const int ny = g->n[1], nz = g->n[2], nzc = g->nzc;
+  for (int d = 0; d < 3; d++) {
+    sp__ik(g, e->ck[a], e->wc, d);
+    sp__fft_c2r(s->fft, e->wc, e->jr[d]);
+  }
+  const double *c = e->cr[a];
+#pragma omp parallel for schedule(static)
+  for (int il = 0; il < g->nxl; il++)
+    for (int j = 0; j < ny; j++) {
+      size_t r = sp__ridx(g, il, j, 0);
+      for (int k = 0; k < nz; k++, r++) {
+        double dif[3], J[3];
+        for (int d = 0; d < 3; d++) {
+          dif[d] = D * e->jr[d][r];
+          J[d] = dif[d] + zg * c[r] * (e->gpsi[d][r] - E[d]);
+        }
+        const double n2 = e->nrm[0][r] * e->nrm[0][r] + e->nrm[1][r] * e->nrm[1][r] +
+                          e->nrm[2][r] * e->nrm[2][r];
+        if (n2 > 0) {
+          const double jn = (J[0] * e->nrm[0][r] + J[1] * e->nrm[1][r] + J[2] * e->nrm[2][r]) / n2;
+          for (int d = 0; d < 3; d++) J[d] -= jn * e->nrm[d][r];
+        }
+        if (SP_ELEC_FLUX_WEIGHT) {
+          const double w = 1.0 - sp__phic(s, r);
+          for (int d = 0; d < 3; d++) J[d] *= w;
+        }
+        for (int d = 0; d < 3; d++) e->jr[d][r] = J[d] - dif[d] - c[r] * s->ur[d][r];
+      }
+    }
+  /* rk = i k . J'_k */
+  memset(e->rk, 0, g->ncplx * sizeof(sp_cplx));
+  for (int d = 0; d < 3; d++) {
+    sp__fft_r2c(s->fft, e->jr[d], e->wc);
+    sp_cplx *rk = e->rk;
+    const sp_cplx *wc = e->wc;
+#pragma omp parallel for schedule(static)
+    for (int il = 0; il < g->nxl; il++) {
+      const int i = il + g->x0;
+      for (int j = 0; j < ny; j++) {
+        size_t cc = sp__cidx(g, il, j, 0);
+        for (int k = 0; k < nzc; k++, cc++) {
+          const double kd = d == 0 ? g->k[0][i] : d == 1 ? g->k[1][j] : g->k[2][k];
+          rk[cc] += I * kd * wc[cc];
+        }
+      }
+    }
+  }
+  sp_cplx *ck = e->ck[a];
+#pragma omp parallel for schedule(static)
+  for (int il = 0; il < g->nxl; il++) {
+    const int i = il + g->x0;
+    for (int j = 0; j < ny; j++) {
+      size_t cc = sp__cidx(g, il, j, 0);
+      for (int k = 0; k < nzc; k++, cc++) {
+        if (!(g->keep[0][i] && g->keep[1][j] && g->keep[2][k])) {
+          ck[cc] = 0;
+          continue;
+        }
+        const double k2 = g->k[0][i] * g->k[0][i] + g->k[1][j] * g->k[1][j] +
+                          g->k[2][k] * g->k[2][k];
+        if (k2 == 0) continue; /* i k.J' = 0 at k = 0: the total of C* is conserved */
+        const double x = D * k2 * dt;
+        const double ef = exp(-x);
+        /* (1 - e^{-x})/(D K^2) = dt (1 - e^{-x})/x; -expm1 keeps it accurate */
+        ck[cc] = ef * ck[cc] + (-expm1(-x)) / (D * k2) * e->rk[cc];
+      }
+    }
+  }
+}
+
+static int sp__elec_step(sp_sim *s) {
+  sp_elec *e = E_(s);
+  const int first = s->step == 0;
+  const int adv = s->p.fluid.advection;
+  double E[3];
+  sp__efield(s, s->time, E);
+  /* 1. fluid */
+  for (int d = 0; d < 3; d++) sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);
+  sp__elec_force(s, E);
+  if (adv) {
+    sp__fluid_nonlinear(&s->g, s->fft, s->ur, s->nk, s->wr, s->wc);
+    for (int d = 0; d < 3; d++) {
+      sp_cplx *fk = e->fk[d];
+      const sp_cplx *nk = s->nk[d];
+#pragma omp parallel for schedule(static)
+      for (size_t c = 0; c < s->g.ncplx; c++) fk[c] += nk[c];
+    }
+  }
+  sp__fluid_viscous(&s->g, s->uk, e->fk, s->nu, s->dt);
+  sp__fix_cell(s);
+  /* 2. ions (u^n still in s->ur) */
+  for (int a = 0; a < e->ns; a++)
+    if (e->target[a] != 0) sp__elec_ions_step(s, a, E);
+  /* 3. particles: the navier_stokes blocks */
+  if (s->np > 0) {
+    for (int d = 0; d < 3; d++) sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);
+    sp__advance_positions(s, first);
+    sp__build_profiles(s);
+    sp__hydro_force(s);
+    int rc = sp__other_forces(s);
+    if (rc) return rc;
+    sp__advance_velocities(s, first);
+    sp__constraint(s);
+    sp__to_spectral(s);
+  } else {
+    sp__fluid_project(&s->g, s->uk, 1, &s->ke_sum, &s->div_sum);
+  }
+  s->step++;
+  s->time += s->dt;
+  /* 4. rescale and the fields of the new state */
+  sp__elec_rescale(s);
+  sp__elec_derive(s);
+  for (int a = 0; a < e->ns; a++)
+    if (!isfinite(e->scale[a]))
+      return sp__fail(s, SP_ENUMERIC, "step %lld: ion species %d blew up (total rescale %g)",
+                      (long long)s->step, a, e->scale[a]);
+  return sp__check_finite(s);
+}
+
+static int sp__elec_after_load(sp_sim *s) {
+  sp__elec_derive(s);
+  return SP_OK;
+}
+
+static int sp__elec_ck_items(sp_sim *s, sp_ck_item *it) {
+  sp_elec *e = E_(s);
+  const sp_grid *g = &s->g;
+  static const char *const kn[2] = {"electrolyte/ions_k_0", "electrolyte/ions_k_1"};
+  static const char *const xn[2] = {"electrolyte/ions_x_0", "electrolyte/ions_x_1"};
+  int n = 0;
+  for (int a = 0; a < e->ns; a++) {
+    it[n++] = (sp_ck_item){kn[a], SP_CK_F64, 4,
+                           {(uint64_t)g->n[0], (uint64_t)g->n[1], (uint64_t)g->nzc, 2}, e->ck[a]};
+    it[n++] = (sp_ck_item){xn[a], SP_CK_F64, 3,
+                           {(uint64_t)g->n[0], (uint64_t)g->n[1], (uint64_t)g->nzp, 0}, e->cr[a]};
+  }
+  it[n++] = (sp_ck_item){"electrolyte/ion_totals", SP_CK_F64, 1, {(uint64_t)e->ns}, e->target};
+  return n;
+}
+
+/* ---- observables ------------------------------------------------------------------ */
+
+static int sp__elec_obs_setup(sp_sim *s) {
+  sp_elec *e = E_(s);
+  int rc = 0;
+  rc |= sp__add_obs(s, "total_charge", "");
+  rc |= sp__add_obs(s, "total_ion_charge", "");
+  rc |= sp__add_obs(s, "free_energy_ideal", "");
+  rc |= sp__add_obs(s, "free_energy_electrostatic", "");
+  if (e->ns == 2) {
+    rc |= sp__add_obs(s, "ion_total_positive", "");
+    rc |= sp__add_obs(s, "ion_total_negative", "");
+  } else {
+    rc |= sp__add_obs(s, "ion_total_counterion", "");
+  }
+  rc |= sp__add_obs(s, "mobility_x", "");
+  if (s->p.particles.nspecies > 1)
+    for (int sp = 0; sp < s->p.particles.nspecies; sp++) {
+      char suf[16];
+      snprintf(suf, sizeof suf, "_%d", sp);
+      rc |= sp__add_obs(s, "mobility_x", suf);
+    }
+  return rc ? SP_ENOMEM : SP_OK;
+}
+
+/* F_el = dV sum rho (Psi/2 - E.x): the Psi part by Parseval, without an
+ * inverse transform: dV/(2N) sum_k w eps K^2 |Psi_k|^2. */
+static double sp__elec_fel(sp_sim *s, const double E[3]) {
+  sp_elec *e = E_(s);
+  const sp_grid *g = &s->g;
+  const double eps = s->p.electrolyte.dielectric;
+  const int ny = g->n[1], nz = g->n[2], nzc = g->nzc;
+#pragma omp parallel for schedule(static)
+  for (int il = 0; il < g->nxl; il++) {
+    const int i = il + g->x0;
+    double acc = 0;
+    for (int j = 0; j < ny; j++) {
+      size_t c = sp__cidx(g, il, j, 0);
+      for (int k = 0; k < nzc; k++, c++) {
+        const double k2 = g->k[0][i] * g->k[0][i] + g->k[1][j] * g->k[1][j] +
+                          g->k[2][k] * g->k[2][k];
+        const sp_cplx v = e->psik[c];
+        acc += sp__hermitian_weight(g, k) * eps * k2 * (creal(v) * creal(v) + cimag(v) * cimag(v));
+      }
+    }
+    e->plane[il] = acc;
+  }
+  double sk = 0;
+  for (int il = 0; il < g->nxl; il++) sk += e->plane[il];
+  const double fpsi = 0.5 * g->dV * sk / (double)g->ntot;
+  double fex = 0;
+  if (E[0] != 0 || E[1] != 0 || E[2] != 0) {
+#pragma omp parallel for schedule(static)
+    for (int il = 0; il < g->nxl; il++) {
+      const double x = (il + g->x0) * g->dx;
+      double acc = 0;
+      for (int j = 0; j < ny; j++) {
+        size_t r = sp__ridx(g, il, j, 0);
+        const double y = j * g->dx;
+        for (int k = 0; k < nz; k++, r++) acc += e->rho[r] * (E[0] * x + E[1] * y + E[2] * k * g->dx);
+      }
+      e->plane[il] = acc;
+    }
+    for (int il = 0; il < g->nxl; il++) fex += e->plane[il];
+    fex *= g->dV;
+  }
+  return fpsi - fex;
+}
+
+static int sp__elec_observe(sp_sim *s, double *v) {
+  sp_elec *e = E_(s);
+  const sp_grid *g = &s->g;
+  const double kT = s->p.electrolyte.kT;
+  int n = 0;
+  double tot[2] = {0, 0}, qion = 0;
+  for (int a = 0; a < e->ns; a++) {
+    tot[a] = sp__integrate(s, e->cr[a], 1);
+    qion += e->z[a] * tot[a];
+  }
+  const double qs = sp__integrate(s, e->qs, 0);
+  /* F_ideal: c ln c - c per species, on the fluid part */
+  for (int a = 0; a < e->ns; a++) {
+    const double *c = e->cr[a];
+#pragma omp parallel for schedule(static)
+    for (size_t r = 0; r < g->nreal; r++) e->wr[r] = c[r] > 0 ? c[r] * (log(c[r]) - 1.0) : 0.0;
+    if (a == 0) memcpy(e->jr[1], e->wr, g->nreal * sizeof(double));
+    else
+      for (size_t r = 0; r < g->nreal; r++) e->jr[1][r] += e->wr[r];
+  }
+  const double fid = kT * sp__integrate(s, e->jr[1], 1);
+  double E[3];
+  sp__efield(s, s->time, E);
+  v[n++] = qs + qion;
+  v[n++] = qion;
+  v[n++] = fid;
+  v[n++] = sp__elec_fel(s, E);
+  for (int a = 0; a < e->ns; a++) v[n++] = tot[a];
+  /* mobility: the field amplitude (ac: the mobility oscillates); 0 without E_x */
+  const double Ex = s->p.electrolyte.field_type != SP_FIELD_NONE ? s->p.electrolyte.field_E[0] : 0;
+  const int nsp = s->p.particles.nspecies;
+  for (int sp = -1; sp < (nsp > 1 ? nsp : 0); sp++) {
+    double vx = 0;
+    int64_t cnt = 0;
+    for (int64_t i = 0; i < s->np; i++)
+      if (sp < 0 || s->spec[i] == sp) {
+        vx += s->vel[3 * i];
+        cnt++;
+      }
+    v[n++] = (Ex != 0 && cnt) ? vx / (double)cnt / Ex : 0.0;
+  }
+  return SP_OK;
+}
+
+/* The step owns s->mode_data from init on; destroy frees it. */
+const sp_mode_ops sp__electrolyte_ops = {
+    .init = sp__elec_init,
+    .step = sp__elec_step,
+    .destroy = sp__elec_destroy,
+    .obs_setup = sp__elec_obs_setup,
+    .observe = sp__elec_observe,
+    .ck_items = sp__elec_ck_items,
+    .after_load = sp__elec_after_load,
+};
+
+/* ---- introspection (electrolyte.h) --------------------------------------------- */
+
+static sp_elec *sp__elec_of(const sp_sim *s) {
+  return (s && s->p.mode == SP_MODE_ELECTROLYTE) ? (sp_elec *)s->mode_data : NULL;
+}
+int sp__elec_nspecies(const sp_sim *s) {
+  sp_elec *e = sp__elec_of(s);
+  return e ? e->ns : 0;
+}
+double sp__elec_valence(const sp_sim *s, int a) {
+  sp_elec *e = sp__elec_of(s);
+  return (e && a >= 0 && a < e->ns) ? e->z[a] : 0;
+}
+const double *sp__elec_ions(const sp_sim *s, int a) {
+  sp_elec *e = sp__elec_of(s);
+  return (e && a >= 0 && a < e->ns) ? e->cr[a] : NULL;
+}
+const double *sp__elec_surface_charge(const sp_sim *s) {
+  sp_elec *e = sp__elec_of(s);
+  return e ? e->qs : NULL;
+}
+const double *sp__elec_charge_density(const sp_sim *s) {
+  sp_elec *e = sp__elec_of(s);
+  return e ? e->rho : NULL;
+}
+int sp__elec_potential(sp_sim *s, double *out) {
+  sp_elec *e = sp__elec_of(s);
+  if (!e) return SP_EINVAL;
+  sp__fft_c2r(s->fft, e->psik, out);
+  return SP_OK;
+}
+double sp__elec_total(const sp_sim *s, int a) {
+  sp_elec *e = sp__elec_of(s);
+  return (e && a >= 0 && a < e->ns) ? sp__integrate(s, e->cr[a], 1) : 0;
+}
+double sp__elec_target(const sp_sim *s, int a) {
+  sp_elec *e = sp__elec_of(s);
+  return (e && a >= 0 && a < e->ns) ? e->target[a] : 0;
+}
+int sp__elec_pb_iterations(const sp_sim *s) {
+  sp_elec *e = sp__elec_of(s);
+  return e ? e->pb_iter : 0;
+}
