@@ -399,9 +399,11 @@ static void finish_run(srv_run *R, int status, const char *last_stderr) {
     }
   g_srv.nrunning--;
   pthread_cond_broadcast(&g_srv.sched_cv);
+  /* published under the lock, so state events keep the order of the
+   * store's transitions (lock order: g_srv.lock, then the event ring's) */
+  srv_event_state(R->id, state, err[0] ? err : NULL);
   pthread_mutex_unlock(&g_srv.lock);
   srv_log("job %s %s%s%s", R->id, state, err[0] ? ": " : "", err);
-  srv_event_state(R->id, state, err[0] ? err : NULL);
 }
 
 static void *monitor(void *arg) {
@@ -592,14 +594,10 @@ static void *scheduler(void *arg) {
       char id[SRV_ID_LEN + 1];
       snprintf(id, sizeof id, "%s", j.id);
       int rc = start_job(&j);
-      if (rc != 0) {
-        srv_store_set_state(id, "failed", "could not start the engine");
-      }
-      srv_job_free(&j);
-      pthread_mutex_unlock(&g_srv.lock);
+      if (rc != 0) srv_store_set_state(id, "failed", "could not start the engine");
       srv_event_state(id, rc == 0 ? "running" : "failed",
                       rc == 0 ? NULL : "could not start the engine");
-      pthread_mutex_lock(&g_srv.lock);
+      srv_job_free(&j);
     }
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
@@ -676,8 +674,8 @@ int srv_queue_cancel(const char *id, int *was_running) {
     }
   }
   srv_job_free(&j);
-  pthread_mutex_unlock(&g_srv.lock);
   if (publish) srv_event_state(id, publish, NULL);
+  pthread_mutex_unlock(&g_srv.lock);
   return 0;
 }
 

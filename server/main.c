@@ -55,8 +55,8 @@ static void usage(FILE *f) {
              "  --min-free BYTES       free space DATA needs to accept a job, K/M/G/T (100M)\n"
              "  --heartbeat S          SSE heartbeat interval (15)\n"
              "  --cancel-grace S       SIGTERM -> SIGKILL grace period (10)\n"
-          "Environment: SPFLOWD_TOKEN sets the token (like --token-file). A bind\n"
-          "address other than loopback needs --token-file or SPFLOWD_TOKEN.\n");
+             "Environment: SPFLOWD_TOKEN sets the token (like --token-file). A bind\n"
+             "address other than loopback needs --token-file or SPFLOWD_TOKEN.\n");
 }
 
 static int parse_size(const char *s, int64_t *out) {

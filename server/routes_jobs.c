@@ -92,9 +92,9 @@ static enum MHD_Result reply_job(srv_req *r, unsigned status, const srv_job *j, 
   return srv_queue(r, status, resp);
 }
 
-/* A job just (re-)queued: announce it, wake the scheduler, answer 201. */
+/* A job just (re-)queued (its state event is out): wake the scheduler,
+ * answer 201. */
 static enum MHD_Result reply_queued(srv_req *r, srv_job *j) {
-  srv_event_state(j->id, "queued", NULL);
   srv_queue_kick();
   enum MHD_Result ret = reply_job(r, MHD_HTTP_CREATED, j, 1);
   srv_job_free(j);
@@ -287,6 +287,7 @@ enum MHD_Result srv_h_jobs_post(srv_req *r) {
   int rc = -1;
   if (srv_mkdirs(dir, 0755) == 0 && srv_write_file_atomic(spec, r->body, r->body_len, 0644) == 0)
     rc = srv_store_insert(&j);
+  if (rc == 0) srv_event_state(j.id, "queued", NULL); /* before the scheduler can see it */
   pthread_mutex_unlock(&g_srv.lock);
   if (rc != 0) {
     srv_job_free(&j);
@@ -526,6 +527,7 @@ enum MHD_Result srv_h_job_resume(srv_req *r) {
       new_raw = new_resolved = NULL;
     }
     srv_store_update(&cur);
+    srv_event_state(cur.id, "queued", NULL);
   }
   pthread_mutex_unlock(&g_srv.lock);
   free(new_raw);

@@ -639,6 +639,14 @@ def t_concurrent(d):
     """50 clients submit and poll at once: no errors, no lost or duplicated job."""
     n = 50
     ids, errors = [None] * n, []
+    glob = {}
+
+    def global_reader():
+        glob["ev"], _ = sse_events(d, "/api/v1/events", timeout=100, max_events=100000,
+                                   until=lambda e: glob.get("stop"))
+    reader = threading.Thread(target=global_reader)
+    reader.start()
+    time.sleep(0.3)
 
     def client(i):
         try:
@@ -655,6 +663,16 @@ def t_concurrent(d):
         t.join(120)
     check(not errors, "client errors: %s" % errors[:5])
     check(len(set(ids)) == n, "unique ids")
+    glob["stop"] = True
+    d.req("POST", "/api/v1/jobs/%s/cancel" % ids[0])  # one more event ends the reader
+    reader.join(20)
+    seqs = {}
+    for e in glob.get("ev", []):
+        if e.get("event") == "state":
+            seqs.setdefault(e["data"]["job"], []).append(e["data"]["state"])
+    for jid in ids:
+        check(seqs.get(jid) == ["queued", "running", "completed"],
+              "state events of %s in order: %s" % (jid, seqs.get(jid)))
     seen, cursor = [], None
     while True:
         q = "/api/v1/jobs?limit=7" + ("&cursor=" + cursor if cursor else "")
