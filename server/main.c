@@ -40,7 +40,8 @@ static void usage(FILE *f) {
              "  --max-running N        engines at once (1)\n"
              "  --max-queued N         queued jobs before 503 (100)\n"
              "  --engine PATH          engine executable (the spflow next to spflowd)\n"
-             "  --threads N            --threads passed to the engine (not passed)\n"
+             "  --threads N            --threads passed to the engine (default: not passed\n"
+          "                         with --max-running 1, else cores / max-running)\n"
              "  --examples DIR         example specs (source examples/)\n"
              "  --web DIR              static web page (source web/)\n"
              "  --max-body BYTES       request body limit (65536)\n"
@@ -299,6 +300,11 @@ int main(int argc, char **argv) {
     srv_log("refusing to bind %s (not loopback) without --token-file or SPFLOWD_TOKEN",
             c->listen_host);
     return 2;
+  }
+  /* several engines at once share the cores instead of each taking all */
+  if (c->threads == 0 && c->max_running > 1) {
+    long ncpu = sysconf(_SC_NPROCESSORS_ONLN);
+    c->threads = ncpu > c->max_running ? (int)(ncpu / c->max_running) : 1;
   }
   if (strchr(c->engine, '/') && realpath(c->engine, abs))
     snprintf(c->engine, sizeof c->engine, "%s", abs);
