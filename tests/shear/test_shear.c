@@ -203,13 +203,14 @@ SP_TEST(walls_not_crossed) {
   return 0;
 }
 
-/* Dilute dispersion: eta_eff/eta - 1 over phi, averaged over the last
- * three quarters (the summary.json window) of `steps` steps; the error bar
- * from 10 block averages (as run.c's summary). */
-static int einstein_case(int n, int count, double a, double xi, double S, int steps,
-                         double tol) {
+/* One dilute run: eta_eff/eta averaged over the last three quarters (the
+ * summary.json window) of `steps` steps, with the standard error of 10
+ * block averages (as run.c's summary). */
+static int einstein_run(int n, int count, double a, double xi, double S, int steps, int seed,
+                        double *mean_out, double *se_out, double *phi_out) {
   sp_params p = channel(n, n, n, S);
   add_particles(&p, count, a, xi, 1.0);
+  p.seed = (uint64_t)seed;
   p.fluid.advection = 0; /* Stokes flow: the dilute-limit coefficient is for Re -> 0 */
   sp_error err;
   sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
@@ -235,28 +236,64 @@ static int einstein_case(int n, int count, double a, double xi, double S, int st
   double var = 0;
   for (int b = 0; b < nb; b++) var += (bm[b] - mean) * (bm[b] - mean);
   const double se = sqrt(var / (nb * (nb - 1)));
-  const double intr = (mean - 1) / phi, intr_se = se / phi;
-  double x[32], y[32];
-  int nr = ref_read("einstein_viscosity.csv", 0, 1, x, y, 32);
-  ASSERT(nr >= 4);
-  const double ein = ref_interp(x, y, nr, phi), bg = 1 + 2.5 * phi + 5.2 * phi * phi;
   fprintf(stderr,
-          "einstein: %d^3, a = %g, xi = %g, %d particles, phi = %.4f, S = %g, %d steps (dt %.4g, "
-          "strain %.2f): eta_eff/eta = %.5f +- %.5f (Einstein %.5f, Batchelor-Green %.5f); "
-          "intrinsic viscosity (eta_eff/eta - 1)/phi = %.3f +- %.3f (reference 2.5, tolerance "
-          "%.0f %%); first-quarter-excluded window %d steps, shear_rate_obs/S = %.4f\n",
-          n, a, xi, count, phi, S, steps, sp_sim_dt(s), obs_value(s, "strain"), mean, se, ein, bg,
-          intr, intr_se, 100 * tol, m, obs_value(s, "shear_rate_obs") / S);
+          "  seed %d: %d^3, a = %g, xi = %g, %d particles, phi = %.4f, S = %g, %d steps (dt %.4g, "
+          "strain %.2f): eta_eff/eta = %.5f +- %.5f (block error), (eta_eff/eta - 1)/phi = %.3f\n",
+          seed, n, a, xi, count, phi, S, steps, sp_sim_dt(s), obs_value(s, "strain"), mean, se,
+          (mean - 1) / phi);
+  *mean_out = mean;
+  *se_out = se;
+  *phi_out = phi;
   free(series);
   sp_sim_destroy(s);
   sp_params_free(&p);
-  ASSERT_MSG(fabs(intr - 2.5) <= tol * 2.5, "intrinsic viscosity %.3f +- %.3f not within %.0f%% "
-             "of 2.5", intr, intr_se, 100 * tol);
   return 0;
 }
 
-SP_TEST(einstein_ci) { return einstein_case(32, 4, 4, 2, 0.01, 3000, 0.10); }
-SP_TEST(einstein_slow) { return einstein_case(48, 13, 4, 2, 0.01, 12000, 0.10); }
+/* Dilute dispersion over `nseeds` independent random configurations: the
+ * intrinsic viscosity (eta_eff/eta - 1)/phi as the mean over the
+ * configurations, its error bar from their scatter (configuration
+ * variance, which dominates the time-block error of one run) combined with
+ * the block errors; compared with 2.5 and with the einstein_viscosity.csv
+ * columns (Einstein, Batchelor-Green 5.2 phi^2) at this phi. */
+static int einstein_case(int n, int count, double a, double xi, double S, int steps, int nseeds,
+                         double tol) {
+  double m[16], se[16], phi = 0, sum = 0, se2 = 0;
+  for (int k = 0; k < nseeds; k++) {
+    if (einstein_run(n, count, a, xi, S, steps, k + 1, &m[k], &se[k], &phi)) return 1;
+    sum += (m[k] - 1) / phi;
+    se2 += se[k] * se[k] / (phi * phi);
+  }
+  const double intr = sum / nseeds;
+  double var = 0;
+  for (int k = 0; k < nseeds; k++) var += pow((m[k] - 1) / phi - intr, 2);
+  const double err_cfg = nseeds > 1 ? sqrt(var / (nseeds * (nseeds - 1.0))) : 0;
+  const double err = sqrt(err_cfg * err_cfg + se2 / (nseeds * (double)nseeds));
+  double x[32], y[32], yb[32];
+  int nr = ref_read("einstein_viscosity.csv", 0, 1, x, y, 32);
+  int nb = ref_read("einstein_viscosity.csv", 0, 2, x, yb, 32);
+  ASSERT(nr >= 4 && nb >= 4);
+  const double ein = ref_interp(x, y, nr, phi), bg = ref_interp(x, yb, nb, phi);
+  fprintf(stderr,
+          "einstein: %d configurations, phi = %.4f: intrinsic viscosity (eta_eff/eta - 1)/phi = "
+          "%.3f +- %.3f (configuration scatter %.3f); reference 2.5 (einstein_viscosity.csv at "
+          "this phi: Einstein %.3f, Batchelor-Green %.3f), tolerance %.0f %%\n",
+          nseeds, phi, intr, err, err_cfg, (ein - 1) / phi, (bg - 1) / phi, 100 * tol);
+  ASSERT_MSG(fabs(intr - 2.5) <= tol * 2.5,
+             "intrinsic viscosity %.3f +- %.3f not within %.0f%% of 2.5", intr, err, 100 * tol);
+  return 0;
+}
+
+SP_TEST(einstein_ci) { return einstein_case(32, 2, 4, 2, 0.01, 2000, 3, 0.10); }
+SP_TEST(einstein_slow) { return einstein_case(64, 20, 4, 2, 0.01, 8000, 2, 0.10); }
+/* exploration: SHEAR_EIN="n count a xi S steps nseeds" */
+SP_TEST(einstein_env) {
+  const char *e = getenv("SHEAR_EIN");
+  int n = 32, c = 4, st = 3000, ns = 1;
+  double a = 4, xi = 2, S = 0.01;
+  if (e) sscanf(e, "%d %d %lf %lf %lf %d %d", &n, &c, &a, &xi, &S, &st, &ns);
+  return einstein_case(n, c, a, xi, S, st, ns, 0.10);
+}
 
 SP_TEST_MAIN(T(no_particles), T(origin_shift), T(resume), T(walls_not_crossed), T(einstein_ci),
-             T(einstein_slow))
+             T(einstein_slow), T(einstein_env))
