@@ -38,13 +38,20 @@
  * Every step, after the fluid update (advection and viscosity) and before
  * the particle coupling, the (k_x, k_y, k_z) = (0, pi j / L_y, 0)
  * coefficients of u_x are overwritten with the targets (N A_j / 2 for +j
- * and -j with the unnormalised FFT of N points) for every odd j inside the
- * 2/3 de-aliasing band (KAPSEL v1 forced j <= 11; forcing all resolved odd
- * modes holds the profile as close to (6) as the grid can represent it:
- * without particles the mean profile is then exactly the band-limited
- * series, the best the state can hold, and deviates from the kinked
- * linear profile only by the truncation of the series, ~ 4 S L_y /
- * (pi^2 j_max) near the walls).  The kick delta_j = A_j - a_j(u*) is
+ * and -j with the unnormalised FFT of N points) for the six lowest odd
+ * modes j = 1, 3, ..., 11 (KAPSEL v1; fewer if the 2/3 band cuts them).
+ * Why only the low modes: the force must set the macroscopic profile, not
+ * the flow at the particle scale.  Forcing every resolved odd mode (tried
+ * first: down to wavelengths of 3 dx at 64^3) imposes the linear profile
+ * inside the particles, where it fights the rigidity constraint; the
+ * dilute viscosity was still right, but in the dense (phi = 0.29) fcc
+ * tutorial eta_eff/eta then climbed from 2.2 to 4.5 within a strain of 0.6
+ * and kept rising.
+ * Without particles the unforced modes decay, so the mean profile is the
+ * six-mode series; it differs from the kinked linear profile by the
+ * series tail (1.7 % of S L_y at the walls) and its mean rate is
+ * S (8/pi^2) sum_{j <= 11} 1/j^2 = 0.966 S.  The kick
+ * delta_j = A_j - a_j(u*) is
  * converted into the body force that, held constant over the step and
  * integrated with the same exact viscous factor as the nonlinear term,
  * gives the same change:
@@ -53,7 +60,7 @@
  * (-> delta_j / dt for small dt).  This makes the stress of a pure fluid
  * exactly eta times the shear rate for any dt; with delta_j/dt instead,
  * the high modes would be under-counted by (1 - e^-x)/x, x = nu k_j^2 dt
- * (14 % for the highest mode at the default dt).
+ * (4 % for j = 11 at L_y = 32 with the default dt).
  *
  * Stress (seed eqs. 16-22).  From d(rho_t v)/dt = div sigma + rho_t f_shear
  * (17), with rho_t = rho + sum_i (rho_p,i - rho) phi_i (18), the volume
@@ -79,8 +86,8 @@
  *   eta_eff = stress_xy / shear_rate_obs (the seed paper divides by S; the
  *     observed rate is the volume-averaged rate the stress responds to, so
  *     a pure fluid gives eta exactly.  Without particles the forced series
- *     gives shear_rate_obs = S (8/pi^2) sum_{j forced} 1/j^2, 0.98 S at
- *     n_y = 32: dividing by S would report 0.98 eta for the bare fluid);
+ *     gives shear_rate_obs = S (8/pi^2) sum_{j forced} 1/j^2 = 0.966 S:
+ *     dividing by S would report 0.966 eta for the bare fluid);
  *   eta_einstein = eta (1 + 2.5 phi), phi the nominal volume fraction;
  *   strain = sum over steps of shear_rate_obs dt (integrated observed rate);
  *   wall_gap_min = smallest distance of a sphere surface to a wall.
@@ -123,6 +130,8 @@ typedef struct sp_shear {
   double phi_nominal;
 } sp_shear;
 
+/* highest forced mode: the six lowest odd modes, as KAPSEL v1 */
+enum { SH_JMAX = 11 };
 enum { ST_STRAIN = 0, ST_RATE = 1, ST_STRESS = 2, ST_F = 5 };
 
 /* ---- mirror mapping between the physical rows and the doubled grid ---- */
@@ -406,16 +415,16 @@ static int sh_init(sp_sim *s, sp_error *err) {
     m->wc2 = sp__cfield_alloc(&m->g2);
     if (!m->wr2 || !m->wc2) goto oom;
   }
-  /* forced modes: odd j inside the 2/3 band of the doubled grid */
+  /* forced modes: odd j <= SH_JMAX inside the 2/3 band of the doubled grid */
   const int ny2 = m->g2.n[1];
-  for (int j = 1; j < ny2 / 2; j += 2) m->nmodes += m->g2.keep[1][j] != 0;
+  for (int j = 1; j <= SH_JMAX && j < ny2 / 2; j += 2) m->nmodes += m->g2.keep[1][j] != 0;
   m->jm = sp__calloc((size_t)m->nmodes + 1, sizeof *m->jm);
   m->amp = sp__calloc((size_t)m->nmodes + 1, sizeof *m->amp);
   m->fy = sp__calloc((size_t)p->mesh.n[1], sizeof *m->fy);
   m->st = sp__calloc((size_t)(ST_F + m->nmodes), sizeof *m->st);
   if (!m->jm || !m->amp || !m->fy || !m->st) goto oom;
   const double S = p->shear.rate, Ly = s->g.L[1];
-  for (int j = 1, q = 0; j < ny2 / 2; j += 2) {
+  for (int j = 1, q = 0; j <= SH_JMAX && j < ny2 / 2; j += 2) {
     if (!m->g2.keep[1][j]) continue;
     m->jm[q] = j;
     m->amp[q] = 4.0 * S * Ly / (M_PI * M_PI * (double)j * (double)j);

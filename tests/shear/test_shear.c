@@ -71,7 +71,7 @@ SP_TEST(no_particles) {
   const double rate = obs_value(s, "shear_rate_obs"), eta = obs_value(s, "eta_eff");
   double sum = 0;
   for (int j = 1; j < 2 * ny; j += 2)
-    if (j < (2 * ny + 2) / 3) sum += 1.0 / ((double)j * j);
+    if (j < (2 * ny + 2) / 3 && j <= 11) sum += 1.0 / ((double)j * j);
   const double rate_ref = S * 8 / (M_PI * M_PI) * sum;
   fprintf(stderr,
           "no particles, n_y = %d, %d forced modes: max |u - band-limited target| = %.3g S L_y, "
@@ -87,7 +87,7 @@ SP_TEST(no_particles) {
   ASSERT_NEAR(eta, 1.0, 1e-6);
   /* the band-limited series is the closest the resolved modes get to the
    * kinked profile: the residue is the series tail, largest at the walls */
-  ASSERT(dev_lin < 0.02 * S * L);
+  ASSERT(dev_lin < 0.02 * S * L); /* 4 S L_y/pi^2 sum_{j > 11} 1/j^2 = 0.017 */
   sp_sim_destroy(s);
   sp_params_free(&p);
   return 0;
