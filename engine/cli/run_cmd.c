@@ -28,6 +28,7 @@ typedef struct cli_progress {
   int mode; /* 0 none, 1 bar, 2 ndjson */
   FILE *out;
   int bar_drawn;
+  long long step; /* last step reported */
 } cli_progress;
 
 static void fmt_eta(double s, char *buf, size_t n) {
@@ -52,6 +53,7 @@ static void json_num(FILE *f, double v) {
 
 static int on_progress(const sp_progress *pr, void *ud) {
   cli_progress *c = ud;
+  c->step = (long long)pr->step;
   if (c->mode == 2) {
     fprintf(c->out, "{\"event\":\"%s\",\"step\":%lld,\"steps\":%lld,\"time\":", pr->event,
             (long long)pr->step, (long long)pr->steps);
@@ -149,7 +151,7 @@ int sp_cli_run(int argc, char **argv) {
                     "[--progress bar|ndjson[:FD]|none]\n");
     return SP_EXIT_USAGE;
   }
-  cli_progress cp = {isatty(2) ? 1 : 0, NULL, 0};
+  cli_progress cp = {isatty(2) ? 1 : 0, NULL, 0, 0};
   if (prog) {
     if (!strcmp(prog, "bar"))
       cp.mode = 1;
@@ -219,7 +221,7 @@ int sp_cli_run(int argc, char **argv) {
   if (cp.mode == 1 && cp.bar_drawn) fputc('\n', stderr);
   const char *state = rc == SP_OK ? "completed" : rc == SP_ECANCELED ? "cancelled" : "failed";
   if (cp.mode == 2) {
-    fprintf(cp.out, "{\"event\":\"done\",\"state\":\"%s\"", state);
+    fprintf(cp.out, "{\"event\":\"done\",\"state\":\"%s\",\"step\":%lld", state, cp.step);
     if (rc && rc != SP_ECANCELED) {
       fprintf(cp.out, ",\"error\":\"");
       for (const char *q = err.msg; *q; q++) {
