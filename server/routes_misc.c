@@ -133,8 +133,13 @@ enum MHD_Result srv_h_static(srv_req *r) {
       p = "index.html";
     snprintf(rel, sizeof rel, "%s", p);
   }
+  /* Only the page itself is public: index.html, style.css and the js/ and
+   * vendor/ trees -- not node_modules/, tests, e2e scripts or package files
+   * that live in the same directory. */
+  const int allowed = !strcmp(rel, "index.html") || !strcmp(rel, "style.css") ||
+                      !strncmp(rel, "js/", 3) || !strncmp(rel, "vendor/", 7);
   struct stat st;
-  int fd = srv_open_beneath(g_srv.cfg.web_dir, rel, &st);
+  int fd = allowed ? srv_open_beneath(g_srv.cfg.web_dir, rel, &st) : -1;
   if (fd < 0) return srv_reply_problem(r, MHD_HTTP_NOT_FOUND, "not-found", "Not found", NULL);
   struct MHD_Response *resp;
   if (st.st_size == 0) {
@@ -149,5 +154,10 @@ enum MHD_Result srv_h_static(srv_req *r) {
   }
   MHD_add_response_header(resp, "Content-Type", srv_media_type(rel));
   MHD_add_response_header(resp, "Cache-Control", "no-cache");
+  /* the page loads nothing from elsewhere and has no inline script or style */
+  MHD_add_response_header(resp, "Content-Security-Policy",
+                          "default-src 'self'; img-src 'self' data: blob:; object-src 'none'; "
+                          "frame-ancestors 'none'; base-uri 'none'");
+  MHD_add_response_header(resp, "X-Content-Type-Options", "nosniff");
   return srv_queue(r, MHD_HTTP_OK, resp);
 }

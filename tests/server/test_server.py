@@ -630,8 +630,14 @@ def t_traversal(d):
     check(r.status == 200 and r.header("Content-Type").startswith("text/html"), "index")
     r = d.req("GET", "/ui/", token=False)
     check(r.status == 200 and r.header("Content-Type").startswith("text/html"), "/ui/")
-    r = d.req("GET", "/ui/app.js", token=False)
+    r = d.req("GET", "/ui/js/app.js", token=False)
     check(r.status == 200 and r.header("Content-Type").startswith("text/javascript"), "ui js")
+    r = d.req("GET", "/", token=False)
+    check("default-src 'self'" in (r.header("Content-Security-Policy") or ""), "CSP on the page")
+    # only the page is served from web/: not its package files or node_modules
+    for p in ["/ui/package.json", "/package.json", "/ui/node_modules/x/i.js"]:
+        r = d.req("GET", p, token=False)
+        check(r.status == 404, "static %s -> %d" % (p, r.status))
     del web
 
 
@@ -1033,7 +1039,11 @@ def run(name):
         web = os.path.join(data, "web")
         os.makedirs(web)
         open(os.path.join(web, "index.html"), "w").write("<!doctype html><title>t</title>")
-        open(os.path.join(web, "app.js"), "w").write("export {};\n")
+        os.makedirs(os.path.join(web, "js"), exist_ok=True)
+        os.makedirs(os.path.join(web, "node_modules", "x"), exist_ok=True)
+        open(os.path.join(web, "js", "app.js"), "w").write("export {};\n")
+        open(os.path.join(web, "package.json"), "w").write("{}\n")
+        open(os.path.join(web, "node_modules", "x", "i.js"), "w").write("export {};\n")
         open(os.path.join(web, ".hidden"), "w").write("hidden")
         extra = ["--web", web]
     d = Daemon(data=data, args=args + extra, engine=engine)
