@@ -27,42 +27,59 @@
  *   eps lap Psi = -rho_e  =>  Psi_k = rho_e,k / (eps K^2), Psi_0 = 0 (2)
  *
  *   du/dt + (u.grad)u = -grad p/rho + nu lap u + phi f_p
- *                       + rho_e (-grad Psi + E(t)) / rho                 (3)
- *   the electric body force acts on the fluid everywhere, the shell charge
- *   included; the hydrodynamic force on the particle (momentum exchange,
- *   sim.c) hands the particle its share, as in KAPSEL — there is no
- *   separate Coulomb force on particles.  The ideal-gas (osmotic) part of
- *   -sum C grad mu is a gradient and is absorbed in the pressure.
+ *                       + (rho_e - q_s) (-grad Psi + E(t)) / rho          (3)
+ *   M_i dV_i/dt = F^H_i + F^r_i + Q_i,   Q_i = dV sum_x q_s,i (-grad Psi + E)
+ *   (and the torque of Q about the centre).
+ *   DELIBERATE DEVIATION from KAPSEL: KAPSEL applies rho_e (-grad Psi + E)
+ *   with the shell charge included to the fluid and lets the momentum
+ *   exchange hand the particle its share.  But half of the shell lies at
+ *   r > a, in fluid that is not rigid with the particle, so part of the
+ *   particle's own Coulomb force drives the fluid outside the particle: the
+ *   low-zeta mobility came out 18 % below Henry (a = 4, xi = 2, kappa a = 1,
+ *   L = 32; 14 % at a = 6, L = 48: an error ~ 1/a).  The bound charge's
+ *   force belongs to the particle: applied directly (Q_i), the same case is
+ *   -4 % (mostly the finite box, see tests/electrolyte).  The ions' force
+ *   acts on the fluid.  The ideal-gas (osmotic) part of -sum C grad mu is
+ *   a gradient and is absorbed in the pressure.
  *   E(t) = E (dc) or E sin(2 pi f t) (ac).
  *
  * One step (all right-hand sides at time n, positions R^n):
- *   1. u^n(x) (3 inverse FFTs); advection term N_k (5 forward) as in
- *      navier_stokes; electric force f(x) = rho_e (-grad Psi + E(t_n))/rho
- *      (3 forward, projected); u*_k = E_nu u_k + (1 - E_nu)(N_k + f_k)/(nu K^2)
- *      (the fluid's exact viscous integrating factor, fluid.c); FIX_CELL.
+ *   1. Q_i from the cached grad Psi; u^n(x) (3 inverse FFTs); the ions'
+ *      electric force (3 forward, projected, 2/3 mask); advection term N_k
+ *      (5 forward) as in navier_stokes; u*_k = E_nu u_k + (1 - E_nu) N_k /
+ *      (nu K^2) (the fluid's exact viscous factor, fluid.c), then the
+ *      electric force as an impulse u*_k += dt f_k (as KAPSEL §3.4 F; through
+ *      the viscous factor its high-k part would be damped within the step:
+ *      E_m -1.6 % at a = 3, L = 16); FIX_CELL.
  *   2. each species: grad C* (3 inverse), the flux of (1) in real space,
- *      the part beyond plain diffusion J'_k (3 forward), and
+ *      the part beyond plain diffusion J' (3 forward), and
  *        C*_k <- E_D C*_k + (1 - E_D) (i k.J'_k) / (D K^2),  E_D = exp(-D K^2 dt)
- *      (integrating factor for diffusion: exact for the linear diffusive
- *      part, explicit for migration, advection and the shell projection;
+ *      (integrating factor: exact for the linear diffusive part, explicit
+ *      for migration, advection and the shell projection, which is stable
+ *      since inside a projected node the removed part is cancelled exactly;
  *      KAPSEL v3 uses plain explicit Euler for both u and C*).  The
- *      divergence form makes k = 0 unchanged: dV sum_x C* is conserved
+ *      divergence form leaves k = 0 unchanged: dV sum_x C* is conserved
  *      exactly.
  *   3. u*(x) (3 inverse); positions (AB2), profiles at R^{n+1}; F^H, N^H from
- *      u* (which carries the electric impulse); velocities; rigidity
- *      constraint; u_k = P[FFT u] (3 forward) — the navier_stokes blocks.
+ *      u*; velocities with F^r + Q; rigidity constraint; u_k = P[FFT u]
+ *      (3 forward) — the navier_stokes blocks of sim.c.
  *   4. Rescale: the physical totals N_a = dV sum (1 - phi) C*_a are NOT
- *      conserved by (1) when phi moves (nor exactly by the discrete
- *      shell projection), so each species is multiplied by one factor that
+ *      conserved by (1) when phi moves (nor exactly by the discrete shell
+ *      projection), so each species is multiplied by one factor that
  *      restores its initial total (KAPSEL §3.4 E).  Then C*(x) (N_s
- *      inverse, already needed for the rescale), q_s, n, rho_e (1 forward),
+ *      inverse, needed for the rescale anyway), q_s, n, rho_e (1 forward),
  *      Psi_k and grad Psi (3 inverse) at the new positions, cached for the
  *      next step and for the observables.
- *   FFTs per step: 17 + 9 N_s... precisely (3 + 3 + 3 + N_s + 3 + 3 N_s)
- *   inverse and (5 + 3 + 3 + 1 + 3 N_s) forward: 29 salt-free, 35 with
- *   salt (KAPSEL: 44 / 54; §3.4 recomputes rho_e and Psi twice).
- *   All fields are kept in the 2/3 mask (C*_k, Psi_k truncated as KAPSEL),
- *   so the products C* grad Psi and C* u are alias-free.
+ *   FFTs per step: 9 + 4 N_s inverse, 12 + 3 N_s forward (no advection: 5
+ *   fewer): 28 salt-free, 35 with salt (KAPSEL: 44 / 54; §3.4 computes
+ *   rho_e and Psi twice per step).
+ *   C*_k, u_k, grad Psi and the forces are kept in the 2/3 mask, so the
+ *   products C* grad Psi and C* u are alias-free.  Psi_k itself is stored
+ *   on all modes (the potential output and F_el): truncated, it rings
+ *   around the sharp shell charge (3-grid-period ripples; the
+ *   Debye-Hueckel profile test deviates by 4.7 % instead of 1.2 %).  Using
+ *   the untruncated gradient in the dynamics instead changes the a = 4,
+ *   L = 32 mobility by 0.03 %.
  *
  * Initial ions (§5.3, §5.4): salt: c+ = rho_inf/(z+(z+ - z-)),
  *   c- = -rho_inf/(z-(z+ - z-)), rho_inf = kT eps/(e lambda_D)^2, plus the
@@ -94,12 +111,6 @@
 
 #include "electrolyte.h"
 
-#ifndef SP_ELEC_FLUX_WEIGHT
-#define SP_ELEC_FLUX_WEIGHT 0
-#endif
-#ifndef SP_ELEC_TRUNC_PSI
-#define SP_ELEC_TRUNC_PSI 0
-#endif
 
 typedef struct sp_elec {
   int ns;            /* ion species: 1 (salt-free) or 2 (salt: +, -) */
@@ -117,6 +128,7 @@ typedef struct sp_elec {
   sp_cplx *wc, *rk;  /* complex work */
   double *wr;        /* real work */
   double *plane;     /* per-plane partial sums */
+  double *fc, *tc;   /* Coulomb force/torque on the particles' own charge */
   int pb_iter;
 } sp_elec;
 
@@ -131,6 +143,13 @@ static void sp__efield(const sp_sim *s, double t, double E[3]) {
                                                                     p->electrolyte.field_frequency * t)
                                                               : 0.0;
   for (int d = 0; d < 3; d++) E[d] = f * p->electrolyte.field_E[d];
+}
+
+static inline double sp__k2(const sp_grid *g, int i, int j, int k) {
+  return g->k[0][i] * g->k[0][i] + g->k[1][j] * g->k[1][j] + g->k[2][k] * g->k[2][k];
+}
+static inline int sp__kept(const sp_grid *g, int i, int j, int k) {
+  return g->keep[0][i] && g->keep[1][j] && g->keep[2][k];
 }
 
 static inline double sp__phic(const sp_sim *s, size_t r) {
@@ -167,7 +186,7 @@ static void sp__ik(const sp_grid *g, const sp_cplx *in, sp_cplx *out, int d) {
     for (int j = 0; j < ny; j++) {
       size_t c = sp__cidx(g, il, j, 0);
       for (int k = 0; k < nzc; k++, c++) {
-        const int keep = g->keep[0][i] && g->keep[1][j] && g->keep[2][k];
+        const int keep = sp__kept(g, i, j, k);
         const double kd = d == 0 ? g->k[0][i] : d == 1 ? g->k[1][j] : g->k[2][k];
         out[c] = keep ? I * kd * in[c] : 0;
       }
@@ -184,7 +203,7 @@ static void sp__mask(const sp_grid *g, sp_cplx *f) {
     for (int j = 0; j < ny; j++) {
       size_t c = sp__cidx(g, il, j, 0);
       for (int k = 0; k < nzc; k++, c++)
-        if (!(g->keep[0][i] && g->keep[1][j] && g->keep[2][k])) f[c] = 0;
+        if (!sp__kept(g, i, j, k)) f[c] = 0;
     }
   }
 }
@@ -236,7 +255,7 @@ static void sp__elec_rho(sp_sim *s) {
     }
 }
 
-/* Psi_k = rho_k / (eps K^2) on the kept modes (rho_k in e->psik on entry). */
+/* Psi_k = rho_k / (eps K^2) on every mode (rho_k in e->psik on entry). */
 static void sp__elec_poisson(sp_sim *s) {
   sp_elec *e = E_(s);
   const sp_grid *g = &s->g;
@@ -248,10 +267,8 @@ static void sp__elec_poisson(sp_sim *s) {
     for (int j = 0; j < ny; j++) {
       size_t c = sp__cidx(g, il, j, 0);
       for (int k = 0; k < nzc; k++, c++) {
-        const double k2 = g->k[0][i] * g->k[0][i] + g->k[1][j] * g->k[1][j] +
-                          g->k[2][k] * g->k[2][k];
-        const int keep = SP_ELEC_TRUNC_PSI ? (g->keep[0][i] && g->keep[1][j] && g->keep[2][k]) : 1;
-        e->psik[c] = (keep && k2 > 0) ? e->psik[c] / (eps * k2) : 0;
+        const double k2 = sp__k2(g, i, j, k);
+        e->psik[c] = k2 > 0 ? e->psik[c] / (eps * k2) : 0;
       }
     }
   }
@@ -341,9 +358,8 @@ static int sp__elec_pb(sp_sim *s, sp_error *err) {
       for (int j = 0; j < ny; j++) {
         size_t c = sp__cidx(g, il, j, 0);
         for (int k = 0; k < nzc; k++, c++) {
-          const double k2 = g->k[0][i] * g->k[0][i] + g->k[1][j] * g->k[1][j] +
-                            g->k[2][k] * g->k[2][k];
-          const int keep = g->keep[0][i] && g->keep[1][j] && g->keep[2][k];
+          const double k2 = sp__k2(g, i, j, k);
+          const int keep = sp__kept(g, i, j, k);
           if (!keep || k2 == 0) {
             e->psik[c] = 0;
             continue;
@@ -417,6 +433,8 @@ static void sp__elec_destroy(sp_sim *s) {
   sp__field_free(e->rk);
   sp__field_free(e->wr);
   sp__free(e->plane);
+  sp__free(e->fc);
+  sp__free(e->tc);
   sp__free(e);
   s->mode_data = NULL;
 }
@@ -463,7 +481,10 @@ static int sp__elec_init(sp_sim *s, sp_error *err) {
   e->rk = sp__cfield_alloc(g);
   e->wr = sp__field_alloc(g);
   e->plane = sp__calloc((size_t)g->nxl + 1, sizeof(double));
-  if (!e->qs || !e->rho || !e->psik || !e->wc || !e->rk || !e->wr || !e->plane) goto oom;
+  e->fc = sp__calloc(3 * (size_t)s->np + 1, sizeof(double));
+  e->tc = sp__calloc(3 * (size_t)s->np + 1, sizeof(double));
+  if (!e->qs || !e->rho || !e->psik || !e->wc || !e->rk || !e->wr || !e->plane || !e->fc || !e->tc)
+    goto oom;
   for (int d = 0; d < 3; d++) {
     e->gpsi[d] = sp__field_alloc(g);
     e->nrm[d] = sp__field_alloc(g);
@@ -518,7 +539,8 @@ static void sp__elec_force(sp_sim *s, const double E[3]) {
     const double *gp = e->gpsi[d];
     const double Ed = E[d];
 #pragma omp parallel for schedule(static)
-    for (size_t r = 0; r < g->nreal; r++) f[r] = e->rho[r] * (Ed - gp[r]) * irho;
+    for (size_t r = 0; r < g->nreal; r++)
+      f[r] = (e->rho[r] - e->qs[r]) * (Ed - gp[r]) * irho;
     sp__fft_r2c(s->fft, f, e->fk[d]);
   }
   sp__fluid_project(g, e->fk, 1, NULL, NULL);
@@ -551,10 +573,6 @@ static void sp__elec_ions_step(sp_sim *s, int a, const double E[3]) {
           const double jn = (J[0] * e->nrm[0][r] + J[1] * e->nrm[1][r] + J[2] * e->nrm[2][r]) / n2;
           for (int d = 0; d < 3; d++) J[d] -= jn * e->nrm[d][r];
         }
-        if (SP_ELEC_FLUX_WEIGHT) {
-          const double w = 1.0 - sp__phic(s, r);
-          for (int d = 0; d < 3; d++) J[d] *= w;
-        }
         for (int d = 0; d < 3; d++) e->jr[d][r] = J[d] - dif[d] - c[r] * s->ur[d][r];
       }
     }
@@ -583,12 +601,11 @@ static void sp__elec_ions_step(sp_sim *s, int a, const double E[3]) {
     for (int j = 0; j < ny; j++) {
       size_t cc = sp__cidx(g, il, j, 0);
       for (int k = 0; k < nzc; k++, cc++) {
-        if (!(g->keep[0][i] && g->keep[1][j] && g->keep[2][k])) {
+        if (!sp__kept(g, i, j, k)) {
           ck[cc] = 0;
           continue;
         }
-        const double k2 = g->k[0][i] * g->k[0][i] + g->k[1][j] * g->k[1][j] +
-                          g->k[2][k] * g->k[2][k];
+        const double k2 = sp__k2(g, i, j, k);
         if (k2 == 0) continue; /* i k.J' = 0 at k = 0: the total of C* is conserved */
         const double x = D * k2 * dt;
         const double ef = exp(-x);
@@ -599,25 +616,60 @@ static void sp__elec_ions_step(sp_sim *s, int a, const double E[3]) {
   }
 }
 
+/* Coulomb force and torque on each particle's own surface charge,
+ * F_i = dV sum q_s,i (E - grad Psi), N_i = dV sum r x q_s,i (E - grad Psi),
+ * at the current positions, added to the other forces. */
+static void sp__elec_coulomb(sp_sim *s, const double E[3]) {
+  sp_elec *e = E_(s);
+  const double xi = s->p.particles.xi, dV = s->g.dV;
+  for (int64_t i = 0; i < s->np; i++) {
+    const sp_stencil_entry *en = s->ent + s->ent_off[i];
+    const double a = s->rad[i], Z = s->p.particles.species[s->spec[i]].charge;
+    double wsum = 0, F[3] = {0, 0, 0}, N[3] = {0, 0, 0};
+    for (int m = 0; m < s->ent_n[i]; m++) {
+      const double r = sqrt(en[m].r[0] * en[m].r[0] + en[m].r[1] * en[m].r[1] +
+                            en[m].r[2] * en[m].r[2]);
+      if (!(fabs(r - a) < 0.5 * xi)) continue;
+      const double w = cos(M_PI * (a - r) / xi);
+      wsum += w;
+      double f[3];
+      for (int d = 0; d < 3; d++) f[d] = w * (E[d] - e->gpsi[d][en[m].idx]);
+      for (int d = 0; d < 3; d++) F[d] += f[d];
+      N[0] += en[m].r[1] * f[2] - en[m].r[2] * f[1];
+      N[1] += en[m].r[2] * f[0] - en[m].r[0] * f[2];
+      N[2] += en[m].r[0] * f[1] - en[m].r[1] * f[0];
+    }
+    const double c = wsum > 0 ? Z / wsum : 0; /* = dV * Z / (dV wsum) */
+    (void)dV;
+    for (int d = 0; d < 3; d++) {
+      e->fc[3 * i + d] = c * F[d];
+      e->tc[3 * i + d] = c * N[d];
+    }
+  }
+}
+
 static int sp__elec_step(sp_sim *s) {
   sp_elec *e = E_(s);
   const int first = s->step == 0;
   const int adv = s->p.fluid.advection;
   double E[3];
   sp__efield(s, s->time, E);
+  sp__elec_coulomb(s, E);
   /* 1. fluid */
   for (int d = 0; d < 3; d++) sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);
   sp__elec_force(s, E);
-  if (adv) {
-    sp__fluid_nonlinear(&s->g, s->fft, s->ur, s->nk, s->wr, s->wc);
-    for (int d = 0; d < 3; d++) {
-      sp_cplx *fk = e->fk[d];
-      const sp_cplx *nk = s->nk[d];
+  if (adv) sp__fluid_nonlinear(&s->g, s->fft, s->ur, s->nk, s->wr, s->wc);
+  sp__fluid_viscous(&s->g, s->uk, adv ? s->nk : NULL, s->nu, s->dt);
+  /* the electric force as an impulse, not through the viscous factor: the
+   * part acting inside a particle must reach it in full (KAPSEL §3.4 F);
+   * through the factor its high-k part is damped within the step
+   * (E_m -1.6 % at a = 3, L = 16) */
+  for (int d = 0; d < 3; d++) {
+    sp_cplx *fk = e->fk[d], *uk = s->uk[d];
+    const double dt = s->dt;
 #pragma omp parallel for schedule(static)
-      for (size_t c = 0; c < s->g.ncplx; c++) fk[c] += nk[c];
-    }
+    for (size_t c = 0; c < s->g.ncplx; c++) uk[c] += dt * fk[c];
   }
-  sp__fluid_viscous(&s->g, s->uk, e->fk, s->nu, s->dt);
   sp__fix_cell(s);
   /* 2. ions (u^n still in s->ur) */
   for (int a = 0; a < e->ns; a++)
@@ -630,6 +682,12 @@ static int sp__elec_step(sp_sim *s) {
     sp__hydro_force(s);
     int rc = sp__other_forces(s);
     if (rc) return rc;
+    /* the Coulomb force on the particles' own charge, at R^n (a half-step
+     * lag in the trapezoidal rule; irrelevant for steady states) */
+    for (int64_t i = 0; i < 3 * s->np; i++) {
+      s->fr[i] += e->fc[i];
+      if (s->p.particles.rotation) s->tr[i] += e->tc[i];
+    }
     sp__advance_velocities(s, first);
     sp__constraint(s);
     sp__to_spectral(s);
@@ -708,8 +766,7 @@ static double sp__elec_fel(sp_sim *s, const double E[3]) {
     for (int j = 0; j < ny; j++) {
       size_t c = sp__cidx(g, il, j, 0);
       for (int k = 0; k < nzc; k++, c++) {
-        const double k2 = g->k[0][i] * g->k[0][i] + g->k[1][j] * g->k[1][j] +
-                          g->k[2][k] * g->k[2][k];
+        const double k2 = sp__k2(g, i, j, k);
         const sp_cplx v = e->psik[c];
         acc += sp__hermitian_weight(g, k) * eps * k2 * (creal(v) * creal(v) + cimag(v) * cimag(v));
       }
