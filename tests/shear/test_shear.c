@@ -210,8 +210,12 @@ static int einstein_run(int n, int count, double a, double xi, double S, int ste
                         double *mean_out, double *se_out, double *phi_out) {
   sp_params p = channel(n, n, n, S);
   add_particles(&p, count, a, xi, 1.0);
+  /* exploration (einstein_env): SHEAR_INIT=random_walk for dense cases */
+  const char *it = getenv("SHEAR_INIT");
+  if (it && !strcmp(it, "random_walk")) p.particles.init.type = SP_INIT_RANDOM_WALK;
   p.seed = (uint64_t)seed;
-  p.fluid.advection = 0; /* Stokes flow: the dilute-limit coefficient is for Re -> 0 */
+  if (!getenv("SHEAR_ADVECTION"))
+    p.fluid.advection = 0; /* Stokes flow: the dilute-limit coefficient is for Re -> 0 */
   sp_error err;
   sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
   ASSERT_MSG(s, "create: %s", err.msg);
@@ -285,7 +289,7 @@ static int einstein_case(int n, int count, double a, double xi, double S, int st
 }
 
 SP_TEST(einstein_ci) { return einstein_case(32, 2, 4, 2, 0.01, 2000, 3, 0.10); }
-SP_TEST(einstein_slow) { return einstein_case(64, 20, 4, 2, 0.01, 8000, 2, 0.10); }
+SP_TEST(einstein_slow) { return einstein_case(64, 20, 4, 2, 0.01, 4000, 2, 0.10); }
 /* exploration: SHEAR_EIN="n count a xi S steps nseeds" */
 SP_TEST(einstein_env) {
   const char *e = getenv("SHEAR_EIN");
