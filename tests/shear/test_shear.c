@@ -8,6 +8,7 @@
  *                     (heavy particles, so <rho_t f> != 0 matters);
  *   resume            N + M steps == N steps, checkpoint, load, M steps,
  *                     bit for bit (particles and every observable);
+ *   deterministic     two runs with 2 threads agree bit for bit;
  *   walls_not_crossed many particles sheared hard stay inside the channel;
  *   einstein_ci/slow  dilute random dispersion: (eta_eff/eta - 1)/phi
  *                     = 2.5 within 10 % (einstein_viscosity.csv). */
@@ -169,6 +170,28 @@ SP_TEST(resume) {
   return 0;
 }
 
+/* Same thread count (2), same result, bit for bit. */
+SP_TEST(deterministic) {
+  sp_params p = channel(16, 32, 16, 0.02);
+  add_particles(&p, 6, 3, 2, 1.0);
+  sp_error err;
+  sp_sim *a = sp_sim_create(&p, &(sp_sim_opts){2}, &err);
+  sp_sim *b = sp_sim_create(&p, &(sp_sim_opts){2}, &err);
+  ASSERT_MSG(a && b, "create: %s", err.msg);
+  ASSERT(sp_sim_step(a, 25) == SP_OK && sp_sim_step(b, 25) == SP_OK);
+  double oa[SP_MAX_OBS], ob[SP_MAX_OBS];
+  ASSERT(sp_sim_observe(a, oa) == SP_OK && sp_sim_observe(b, ob) == SP_OK);
+  ASSERT(!memcmp(oa, ob, (size_t)sp_sim_observable_count(a) * sizeof(double)));
+  double pa[18], pb[18];
+  sp_sim_get_particles(a, pa, NULL, NULL, NULL, NULL);
+  sp_sim_get_particles(b, pb, NULL, NULL, NULL, NULL);
+  ASSERT(!memcmp(pa, pb, sizeof pa));
+  sp_sim_destroy(a);
+  sp_sim_destroy(b);
+  sp_params_free(&p);
+  return 0;
+}
+
 SP_TEST(walls_not_crossed) {
   /* 48 spheres (phi = 0.17) in a 32^3 channel sheared at S a^2/nu = 0.45 */
   sp_params p = channel(32, 32, 32, 0.05);
@@ -299,5 +322,5 @@ SP_TEST(einstein_env) {
   return einstein_case(n, c, a, xi, S, st, ns, 0.10);
 }
 
-SP_TEST_MAIN(T(no_particles), T(origin_shift), T(resume), T(walls_not_crossed), T(einstein_ci),
+SP_TEST_MAIN(T(no_particles), T(origin_shift), T(resume), T(deterministic), T(walls_not_crossed), T(einstein_ci),
              T(einstein_slow), T(einstein_env))
