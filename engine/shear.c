@@ -83,6 +83,10 @@
  *   shear_rate_obs = -<d_y u_x> over the channel = (u_x(0) - u_x(L_y))/L_y
  *                    (x-z mean profile, spectrally exact, all modes);
  *   stress_xy = -sigma_yx,  stress_xx = sigma_xx,  stress_zx = sigma_zx;
+ *   stress_xy_inertia = (1/V) d/dt int y' (rho_t v_x - <rho_t v_x>) dV over
+ *     the step (seed eq. 15): stress_xy - stress_xy_inertia is the
+ *     instantaneous volume-averaged stress; the term averages to zero over
+ *     long runs (it is a difference quotient of a bounded quantity);
  *   eta_eff = stress_xy / shear_rate_obs (the seed paper divides by S; the
  *     observed rate is the volume-averaged rate the stress responds to, so
  *     a pure fluid gives eta exactly.  Without particles the forced series
@@ -132,7 +136,7 @@ typedef struct sp_shear {
 
 /* highest forced mode: the six lowest odd modes, as KAPSEL v1 */
 enum { SH_JMAX = 11 };
-enum { ST_STRAIN = 0, ST_RATE = 1, ST_STRESS = 2, ST_F = 5 };
+enum { ST_STRAIN = 0, ST_RATE = 1, ST_STRESS = 2, ST_Q = 5, ST_INERTIA = 6, ST_F = 7 };
 
 /* ---- mirror mapping between the physical rows and the doubled grid ---- */
 
@@ -218,6 +222,38 @@ static double sh_rate(const sp_shear *m, double Ly) {
   double sum = 0;
   for (int j = 1; j < g2->n[1]; j += 2) sum += creal(m->uk2[0][sp__cidx(g2, 0, j, 0)]);
   return 2.0 * sum / ((double)g2->ntot * Ly);
+}
+
+/* Q = int y (rho_t v_x - <rho_t v_x>) dV at the end of a step: the rho part
+ * from the x-z mean profile (all odd cosine modes; even modes and the mean
+ * have no moment once the mean is subtracted), the (rho_p - rho) part on
+ * the stencils with the constrained velocity in s->ur. */
+static double sh_momentum_moment(const sp_sim *s, const sp_shear *m) {
+  const sp_grid *g = &s->g, *g2 = &m->g2;
+  const int ny2 = g2->n[1];
+  double q = 0;
+  for (int j = 1; j < ny2 / 2; j += 2) {
+    const double b = (creal(m->uk2[0][sp__cidx(g2, 0, j, 0)]) +
+                      creal(m->uk2[0][sp__cidx(g2, 0, ny2 - j, 0)])) /
+                     (double)g2->ntot;
+    const double k = g2->k[1][j];
+    q += b * (-2.0 / (k * k));
+  }
+  q *= s->p.fluid.rho * g->L[0] * g->L[2];
+  const int ny = g->n[1], nzp = g->nzp;
+  for (int64_t i = 0; i < s->np; i++) {
+    const double dr =
+        (s->p.particles.species[s->spec[i]].mass_ratio - 1.0) * s->p.fluid.rho * g->dV;
+    if (dr == 0) continue;
+    const sp_stencil_entry *e = s->ent + s->ent_off[i];
+    double qi = 0;
+    for (int c = 0; c < s->ent_n[i]; c++) {
+      const int jn = (int)(((size_t)e[c].idx / (size_t)nzp) % (size_t)ny);
+      qi += e[c].phi * s->ur[0][e[c].idx] * (jn * g->dx - 0.5 * g->L[1]);
+    }
+    q += dr * qi;
+  }
+  return q;
 }
 
 void sp__shear_stress(const sp_sim *s, const double x0[3], int subtract_mean, double out[3]) {
@@ -367,6 +403,15 @@ static int sh_step(sp_sim *s) {
   sh_sync_phys(s, m);
   m->st[ST_RATE] = sh_rate(m, s->g.L[1]);
   m->st[ST_STRAIN] += m->st[ST_RATE] * s->dt;
+  {
+    /* seed eq. 15: the instantaneous stress is the forcing moment minus
+     * d/dt of the momentum moment; in the frame y' = L_y - y the latter is
+     * -dQ/dt / V */
+    const double q = sh_momentum_moment(s, m);
+    const double V = s->g.L[0] * s->g.L[1] * s->g.L[2];
+    m->st[ST_INERTIA] = -(q - m->st[ST_Q]) / (V * s->dt);
+    m->st[ST_Q] = q;
+  }
   s->step++;
   s->time += s->dt;
   return sp__check_finite(s);
@@ -445,13 +490,15 @@ static int sh_init(sp_sim *s, sp_error *err) {
     if (p->fluid.fix_cell[d]) m->uk2[d][0] = 0;
   sh_sync_phys(s, m);
   m->st[ST_RATE] = sh_rate(m, Ly);
+  m->st[ST_Q] = sh_momentum_moment(s, m);
   return SP_OK;
 oom:
   return sp__seterr(err, SP_ENOMEM, "", "out of memory (shear doubled grid)");
 }
 
-static const char *const sh_obs[] = {"shear_rate_obs", "stress_xy",    "stress_xx",   "stress_zx",
-                                     "eta_eff",        "eta_einstein", "strain",      "wall_gap_min"};
+static const char *const sh_obs[] = {"shear_rate_obs", "stress_xy",    "stress_xx",
+                                     "stress_zx",      "stress_xy_inertia", "eta_eff",
+                                     "eta_einstein",   "strain",       "wall_gap_min"};
 
 static int sh_obs_setup(sp_sim *s) {
   int rc = 0;
@@ -472,6 +519,7 @@ static int sh_observe(sp_sim *s, double *v) {
   v[n++] = sxy;
   v[n++] = m->st[ST_STRESS];
   v[n++] = m->st[ST_STRESS + 2];
+  v[n++] = m->st[ST_INERTIA];
   v[n++] = rate != 0 ? sxy / rate : 0.0; /* 0 before the first step */
   v[n++] = s->p.fluid.eta * (1.0 + 2.5 * m->phi_nominal);
   v[n++] = m->st[ST_STRAIN];

@@ -3,7 +3,8 @@
  * moment (seed paper eqs. 16-22; sp-method.md §3.2(a); validation.md §3).
  *   no_particles      the mean profile is the forced band-limited series of
  *                     S (L_y/2 - y) (to 1e-6 S L_y at every node, unforced
- *                     modes < 1e-6 S L_y) and eta_eff/eta = 1 to 1e-6;
+ *                     modes < 1e-6 S L_y), eta_eff/eta = 1 to 1e-6, and the
+ *                     inertial stress term (seed eq. 15) vanishes;
  *   origin_shift      the stress about two origins agrees to 1e-12
  *                     (heavy particles, so <rho_t f> != 0 matters);
  *   resume            N + M steps == N steps, checkpoint, load, M steps,
@@ -86,6 +87,8 @@ SP_TEST(no_particles) {
   ASSERT_MSG(unf <= 1e-6 * S * L, "unforced modes %g S L_y", unf / (S * L));
   ASSERT_NEAR(rate / rate_ref, 1.0, 1e-9);
   ASSERT_NEAR(eta, 1.0, 1e-6);
+  /* steady: the momentum moment no longer changes (seed eq. 15 term) */
+  ASSERT_NEAR(obs_value(s, "stress_xy_inertia") / S, 0.0, 1e-9);
   /* the band-limited series is the closest the resolved modes get to the
    * kinked profile: the residue is the series tail, largest at the walls */
   ASSERT(dev_lin < 0.02 * S * L); /* 4 S L_y/pi^2 sum_{j > 11} 1/j^2 = 0.017 */
