@@ -129,7 +129,8 @@ typedef struct sp_shear {
   double *amp; /* target amplitudes A_j */
   double *fy;  /* f_shear,x at the physical rows y = j dx (work) */
   /* state read by the next step or by observe: strain, rate, stress[3],
-   * then the force amplitudes f_j (nmodes); one block for the checkpoint */
+   * momentum moment Q, inertial stress, then the force amplitudes f_j
+   * (nmodes); one block, so one checkpoint item */
   double *st;
   double phi_nominal;
 } sp_shear;
