@@ -28,8 +28,11 @@
  * otherwise wrap onto the opposite wall) are dropped, so the two wall
  * planes are always fluid and the walls are treated alike.  The wall force
  * of forces.c (sp__wall_forces, added in sp__other_forces) keeps centres at
- * y >= a, so at most the outer half of the interface (phi <= 1/2) is lost,
- * and only while a particle touches a wall.  No image particles: like
+ * about y >= a, so normally at most the outer half of the interface
+ * (phi <= 1/2) is lost, and only while a particle touches a wall (the
+ * dense fcc tutorial presses spheres up to 0.54 dx into the wall's LJ
+ * core, where a little more is cut: the sheared crystal has to dilate
+ * between the walls).  No image particles: like
  * KAPSEL v1, a particle only couples to the fluid in the physical half.
  *
  * Feedback force (Schumacher & Eckhardt, as in the seed paper).  The
