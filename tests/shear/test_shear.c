@@ -5,6 +5,7 @@
  *                     S (L_y/2 - y) (to 1e-6 S L_y at every node, unforced
  *                     modes < 1e-6 S L_y), eta_eff/eta = 1 to 1e-6, and the
  *                     inertial stress term (seed eq. 15) vanishes;
+ *   time_step         dt includes the shear limits dx/(S L_y), xi/(S L_y/2);
  *   origin_shift      the stress about two origins agrees to 1e-12
  *                     (heavy particles, so <rho_t f> != 0 matters);
  *   resume            N + M steps == N steps, checkpoint, load, M steps,
@@ -94,6 +95,29 @@ SP_TEST(no_particles) {
   ASSERT(dev_lin < 0.02 * S * L); /* 4 S L_y/pi^2 sum_{j > 11} 1/j^2 = 0.017 */
   sp_sim_destroy(s);
   sp_params_free(&p);
+  return 0;
+}
+
+/* dt = min(1/(nu K^2_max), dx/(S L_y), xi/(S L_y/2)) (sp-method.md §5.1) */
+SP_TEST(time_step) {
+  const double rates[3] = {0.01, 0.5, 2.0};
+  for (int c = 0; c < 3; c++) {
+    sp_params p = channel(16, 32, 16, rates[c]);
+    add_particles(&p, 2, 3, 1, 1.0);
+    sp_error err;
+    sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
+    ASSERT_MSG(s, "create: %s", err.msg);
+    const int trn[3] = {(16 + 2) / 3, (32 + 2) / 3, (16 + 2) / 3};
+    const double L[3] = {16, 32, 16};
+    double k2 = 0;
+    for (int d = 0; d < 3; d++) k2 += pow(2 * M_PI * trn[d] / L[d], 2);
+    const double want = fmin(1 / k2, fmin(1.0 / (rates[c] * 32), 1.0 / (rates[c] * 16)));
+    fprintf(stderr, "S = %g: dt = %.6g (viscous %.6g, dx/(S L_y) %.6g, xi/(S L_y/2) %.6g)\n",
+            rates[c], sp_sim_dt(s), 1 / k2, 1.0 / (rates[c] * 32), 1.0 / (rates[c] * 16));
+    ASSERT_REL(sp_sim_dt(s), want, 1e-12);
+    sp_sim_destroy(s);
+    sp_params_free(&p);
+  }
   return 0;
 }
 
@@ -325,5 +349,5 @@ SP_TEST(einstein_env) {
   return einstein_case(n, c, a, xi, S, st, ns, 0.10);
 }
 
-SP_TEST_MAIN(T(no_particles), T(origin_shift), T(resume), T(deterministic), T(walls_not_crossed), T(einstein_ci),
+SP_TEST_MAIN(T(no_particles), T(time_step), T(origin_shift), T(resume), T(deterministic), T(walls_not_crossed), T(einstein_ci),
              T(einstein_slow), T(einstein_env))
