@@ -528,8 +528,9 @@ oom:
   return sp__seterr(err, SP_ENOMEM, "", "out of memory (electrolyte fields)");
 }
 
-/* Electric body force on the fluid, rho_e (-grad Psi + E) / rho, into
- * fk (projected, masked). */
+/* Electric body force on the fluid, the ions' part (rho_e - q_s)
+ * (-grad Psi + E) / rho, into fk (projected, masked); the particles' own
+ * charge is pushed directly (sp__elec_coulomb). */
 static void sp__elec_force(sp_sim *s, const double E[3]) {
   sp_elec *e = E_(s);
   const sp_grid *g = &s->g;
@@ -621,7 +622,7 @@ static void sp__elec_ions_step(sp_sim *s, int a, const double E[3]) {
  * at the current positions, added to the other forces. */
 static void sp__elec_coulomb(sp_sim *s, const double E[3]) {
   sp_elec *e = E_(s);
-  const double xi = s->p.particles.xi, dV = s->g.dV;
+  const double xi = s->p.particles.xi;
   for (int64_t i = 0; i < s->np; i++) {
     const sp_stencil_entry *en = s->ent + s->ent_off[i];
     const double a = s->rad[i], Z = s->p.particles.species[s->spec[i]].charge;
@@ -639,8 +640,7 @@ static void sp__elec_coulomb(sp_sim *s, const double E[3]) {
       N[1] += en[m].r[2] * f[0] - en[m].r[0] * f[2];
       N[2] += en[m].r[0] * f[1] - en[m].r[1] * f[0];
     }
-    const double c = wsum > 0 ? Z / wsum : 0; /* = dV * Z / (dV wsum) */
-    (void)dV;
+    const double c = wsum > 0 ? Z / wsum : 0; /* dV q_s,i = Z w / wsum */
     for (int d = 0; d < 3; d++) {
       e->fc[3 * i + d] = c * F[d];
       e->tc[3 * i + d] = c * N[d];

@@ -16,13 +16,21 @@
  *                       shells included, 1e-12).
  *   resume_bitwise      checkpoint at N, resume to N + M == one run of
  *                       N + M steps, bit for bit (fields, ions, particles).
- *   mobility_fast       a cheap Henry check (32^3, kappa a = 1, low zeta)
- *                       at 5 %: the box is small (the double layers of the
- *                       images overlap at the e^{-3} level, phi = 0.8 %).
- *   slow set: mobility_henry_ka1, mobility_henry_ka3 (Henry, low zeta),
- *             mobility_ow_ka1 (zeta ~ 1.5, O'Brien-White with the run's
- *             m = 1/(6 pi eta lambda_B Gamma) = 2/3, values from
- *             obrien_white_table.py's solver rerun with m = 2/3).
+ *   mobility_fast       a cheap Henry check (32^3, a = 4, kappa a = 1,
+ *                       zeta~ = -0.04) at 5 %: measured -4.1 %, mostly the
+ *                       small box (the double layers of the images overlap
+ *                       at the e^{-3} level, phi = 0.8 %; a = 4 is also
+ *                       coarser than the slow set's a = 5, 6).
+ *   slow set (boxes in which the images' double layers do not overlap:
+ *   e^{-(L/2 - a)/lambda_D} < 0.5 %):
+ *     mobility_henry_ka1  64^3, a = 5, lambda_D = 5, zeta~ = -0.04: -0.2 %
+ *     mobility_henry_ka3  48^3, a = 6, lambda_D = 2, zeta~ = -0.033: -0.9 %
+ *     mobility_ow_ka1     64^3, a = 5, lambda_D = 5, zeta~ = -1.5 against
+ *                         O'Brien-White with the run's m = 1/(6 pi eta
+ *                         lambda_B Gamma) = 2/3 (obrien_white.py rerun with
+ *                         m = 2/3: Qt = 3.10275, E_m = 1.424617)
+ *   The mobility runs start from the PB equilibrium, switch E on at t = 0
+ *   and extrapolate the exponential approach (see mobility()).
  */
 #include <stdint.h>
 #include <unistd.h>
@@ -401,8 +409,8 @@ SP_TEST(resume_bitwise) {
  * max(2.5 / lambda, 6 / (D kappa^2)) and t2 = t1 + 1/lambda, lambda =
  * nu (2 pi / L)^2 the slowest fluid mode, and extrapolate the
  * single-exponential approach.  Returns the dimensionless mobility
- * E_m = 3 eta e mu / (2 eps kT) = (3/2) (2 pi ... ) in lattice units:
- * E_m = (3/2) mu / (eps kT / eta) with eps = kT = eta = e = 1. */
+ * E_m = 3 eta e mu / (2 eps kT), mu = V / E; here eta = e = eps = kT = 1,
+ * so E_m = 1.5 V / E. */
 static double mobility(int n, double a, double xi, double Z, double lD, double Ex, int adv,
                        double *Em_last) {
   sp_params p = elec_sphere(n, a, xi, Z, lD);
@@ -443,15 +451,15 @@ static double mobility(int n, double a, double xi, double Z, double lD, double E
   return 1.5 * U / Ex;
 }
 
-/* zeta~ of the charge Z from the exact PB relation of obrien_white_mobility.csv
- * (Qt = Z lambda_B / a against zeta~ at this kappa a), interpolated; DH
- * below the table. */
+/* Henry: E_m = (3/2) f(kappa a) zeta~ with f from henry_function.csv and
+ * zeta~ from the charge by Debye-Hueckel, Qt / (1 + kappa a) (at these
+ * |zeta~| <= 0.04 the exact PB relation differs by < 0.1 %). */
 static double henry_case(int n, double a, double Z, double lD, double tol) {
   const double ka = a / lD, Qt = fabs(Z) / (4 * M_PI * a);
   double x[64], y[64];
   int nh = ref_read("henry_function.csv", 0, 1, x, y, 64);
   const double f = ref_interp(x, y, nh, ka);
-  const double zt = Qt / (1 + ka); /* DH: |zeta~| <~ 0.1 here, PB differs by < 0.1 % */
+  const double zt = Qt / (1 + ka);
   double Eml;
   const double Em = mobility(n, a, 2, Z, lD, 0.01, 0, &Eml);
   const double Emh = -1.5 * f * zt;
