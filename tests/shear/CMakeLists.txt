@@ -1,6 +1,6 @@
 # Mode shear (issue 3): the seed paper's walls + feedback forcing method.
 # The fast set runs in CI; einstein_slow (longer run, more strain) is "slow".
 sp_add_tests(EXE test_shear SOURCES test_shear.c LABELS "physics;shear" TIMEOUT 900
-  TESTS no_particles time_step origin_shift resume deterministic walls_not_crossed einstein_ci)
+  TESTS no_particles time_step origin_shift resume deterministic sphere_spin walls_not_crossed einstein_ci)
 sp_add_tests(EXE test_shear_slow SOURCES test_shear.c LABELS "physics;shear;slow" TIMEOUT 5400
   TESTS einstein_slow)

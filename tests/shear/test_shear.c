@@ -11,6 +11,8 @@
  *   resume            N + M steps == N steps, checkpoint, load, M steps,
  *                     bit for bit (particles and every observable);
  *   deterministic     two runs with 2 threads agree bit for bit;
+ *   sphere_spin       a free sphere at the centre spins at the Faxen rate of
+ *                     the forced profile (3 %) and does not drift;
  *   walls_not_crossed many particles sheared hard stay inside the channel;
  *   einstein_ci/slow  dilute random dispersion: (eta_eff/eta - 1)/phi
  *                     = 2.5 within 10 % (einstein_viscosity.csv). */
@@ -197,6 +199,44 @@ SP_TEST(resume) {
   return 0;
 }
 
+/* A free sphere at the channel centre spins with half the local vorticity
+ * of the forced profile (Faxen: Omega = omega/2 averaged over the sphere
+ * volume, which multiplies the rate of a cosine mode k by
+ * 3 (sin ka - ka cos ka)/(ka)^3) and does not translate.  The excess
+ * depends on a/L only (confinement by the periodic images and walls):
+ * +1.9 % at a/L = 1/16 (a = 2, 32^3, and a = 4, 64^3), +7 % at a/L = 1/8. */
+SP_TEST(sphere_spin) {
+  const int n = 32;
+  const double S = 0.01, a = 2, L = n;
+  sp_params p = channel(n, n, n, S);
+  add_particles(&p, 1, a, 2, 1.0);
+  p.fluid.advection = 0;
+  p.particles.init.type = SP_INIT_USER;
+  p.particles.init.nuser = 1;
+  p.particles.init.user = calloc(1, sizeof(sp_user_particle));
+  for (int d = 0; d < 3; d++) p.particles.init.user[0].r[d] = 0.5 * n;
+  sp_error err;
+  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
+  ASSERT_MSG(s, "create: %s", err.msg);
+  ASSERT(sp_sim_step(s, 2000) == SP_OK);
+  double v[3], w[3];
+  sp_sim_get_particles(s, NULL, v, w, NULL, NULL);
+  double want = 0;
+  for (int j = 1; j <= 11; j += 2) {
+    const double k = M_PI * j / L, x = k * a, A = 4 * S * L / (M_PI * M_PI * j * j);
+    want += 0.5 * A * k * sin(0.5 * M_PI * j) * 3 * (sin(x) - x * cos(x)) / (x * x * x);
+  }
+  fprintf(stderr,
+          "sphere a = %g at the centre of a %d^3 channel: Omega_z/S = %.4f, Faxen of the forced "
+          "profile %.4f (error %+.2f %%), |V| = %.2e\n",
+          a, n, w[2] / S, want / S, 100 * (w[2] / want - 1), fabs(v[0]) + fabs(v[1]) + fabs(v[2]));
+  ASSERT_REL(w[2], want, 0.03);
+  ASSERT(fabs(v[0]) + fabs(v[1]) + fabs(v[2]) < 1e-9 * S * L);
+  sp_sim_destroy(s);
+  sp_params_free(&p);
+  return 0;
+}
+
 /* Same thread count (2), same result, bit for bit. */
 SP_TEST(deterministic) {
   sp_params p = channel(16, 32, 16, 0.02);
@@ -349,5 +389,5 @@ SP_TEST(einstein_env) {
   return einstein_case(n, c, a, xi, S, st, ns, 0.10);
 }
 
-SP_TEST_MAIN(T(no_particles), T(time_step), T(origin_shift), T(resume), T(deterministic), T(walls_not_crossed), T(einstein_ci),
+SP_TEST_MAIN(T(no_particles), T(time_step), T(origin_shift), T(resume), T(deterministic), T(sphere_spin), T(walls_not_crossed), T(einstein_ci),
              T(einstein_slow), T(einstein_env))
