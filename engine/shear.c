@@ -171,7 +171,8 @@ static void sh_from_phys(const sp_sim *s, sp_shear *m) {
       for (int j = 1; j < ny; j++) {
         const double *a = dst + sp__ridx(g2, il, j, 0);
         double *b = dst + sp__ridx(g2, il, 2 * ny - j, 0);
-        for (int k = 0; k < nz; k++) b[k] = par * a[k];
+        for (int k = 0; k < nz; k++)
+          b[k] = par * a[k];
       }
       if (d == 1) {
         memset(dst + sp__ridx(g2, il, 0, 0), 0, (size_t)nz * sizeof(double));
@@ -197,7 +198,8 @@ static void sh_filter_walls(sp_sim *s) {
   memset(s->phisum, 0, s->g.nreal * sizeof(double));
   for (int64_t i = 0; i < s->np; i++) {
     const sp_stencil_entry *e = s->ent + s->ent_off[i];
-    for (int q = 0; q < s->ent_n[i]; q++) s->phisum[e[q].idx] += e[q].phi;
+    for (int q = 0; q < s->ent_n[i]; q++)
+      s->phisum[e[q].idx] += e[q].phi;
   }
 }
 
@@ -224,7 +226,8 @@ static void sh_feedback(sp_sim *s, sp_shear *m) {
 static double sh_rate(const sp_shear *m, double Ly) {
   const sp_grid *g2 = &m->g2;
   double sum = 0;
-  for (int j = 1; j < g2->n[1]; j += 2) sum += creal(m->uk2[0][sp__cidx(g2, 0, j, 0)]);
+  for (int j = 1; j < g2->n[1]; j += 2)
+    sum += creal(m->uk2[0][sp__cidx(g2, 0, j, 0)]);
   return 2.0 * sum / ((double)g2->ntot * Ly);
 }
 
@@ -237,9 +240,9 @@ static double sh_momentum_moment(const sp_sim *s, const sp_shear *m) {
   const int ny2 = g2->n[1];
   double q = 0;
   for (int j = 1; j < ny2 / 2; j += 2) {
-    const double b = (creal(m->uk2[0][sp__cidx(g2, 0, j, 0)]) +
-                      creal(m->uk2[0][sp__cidx(g2, 0, ny2 - j, 0)])) /
-                     (double)g2->ntot;
+    const double b =
+        (creal(m->uk2[0][sp__cidx(g2, 0, j, 0)]) + creal(m->uk2[0][sp__cidx(g2, 0, ny2 - j, 0)])) /
+        (double)g2->ntot;
     const double k = g2->k[1][j];
     q += b * (-2.0 / (k * k));
   }
@@ -283,7 +286,8 @@ void sp__shear_stress(const sp_sim *s, const double x0[3], int subtract_mean, do
     double *fy = m->fy;
     for (int j = 0; j < ny; j++) {
       double f = 0;
-      for (int q = 0; q < m->nmodes; q++) f += F[q] * cos(M_PI * m->jm[q] * j * g->dx / Ly);
+      for (int q = 0; q < m->nmodes; q++)
+        f += F[q] * cos(M_PI * m->jm[q] * j * g->dx / Ly);
       fy[j] = f;
     }
     for (int64_t i = 0; i < s->np; i++) {
@@ -296,10 +300,12 @@ void sp__shear_stress(const sp_sim *s, const double x0[3], int subtract_mean, do
         const int jn = (int)(((size_t)e[q].idx / (size_t)nzp) % (size_t)ny);
         const double w = e[q].phi * fy[jn];
         const double X[3] = {R[0] + e[q].r[0], jn * g->dx, R[2] + e[q].r[2]};
-        for (int d = 0; d < 3; d++) pi[d] += w * (X[d] - x0[d]);
+        for (int d = 0; d < 3; d++)
+          pi[d] += w * (X[d] - x0[d]);
         gi += w;
       }
-      for (int d = 0; d < 3; d++) P[d] += dr * pi[d];
+      for (int d = 0; d < 3; d++)
+        P[d] += dr * pi[d];
       G += dr * gi;
     }
   }
@@ -333,7 +339,8 @@ void sp__shear_mean_profile(const sp_sim *s, double *ux, int n) {
 double sp__shear_target_profile(const sp_sim *s, double y) {
   const sp_shear *m = s->mode_data;
   double u = 0;
-  for (int q = 0; q < m->nmodes; q++) u += m->amp[q] * cos(M_PI * m->jm[q] * y / s->g.L[1]);
+  for (int q = 0; q < m->nmodes; q++)
+    u += m->amp[q] * cos(M_PI * m->jm[q] * y / s->g.L[1]);
   return u;
 }
 
@@ -346,7 +353,8 @@ double sp__shear_unforced_max(const sp_sim *s) {
   double mx = 0;
   for (int j = 1; j < ny2 / 2; j++) {
     int forced = 0;
-    for (int q = 0; q < m->nmodes; q++) forced |= m->jm[q] == j;
+    for (int q = 0; q < m->nmodes; q++)
+      forced |= m->jm[q] == j;
     if (forced) continue;
     /* amplitude of cos: (c_j + c_-j)/N; of sin: i (c_j - c_-j)/N */
     const sp_cplx a = m->uk2[0][sp__cidx(g2, 0, j, 0)], b = m->uk2[0][sp__cidx(g2, 0, ny2 - j, 0)];
@@ -366,7 +374,8 @@ static void sh_sync_phys(sp_sim *s, sp_shear *m) {
   sp__fluid_project(&m->g2, m->uk2, 1, &ke, &dv);
   s->ke_sum = 0.25 * ke; /* half the volume, N/2 points: (1/2)(ke/N) = (ke/4)/(N/2) */
   s->div_sum = 0.5 * dv;
-  for (int d = 0; d < 3; d++) sp__fft_r2c(s->fft, s->ur[d], s->uk[d]);
+  for (int d = 0; d < 3; d++)
+    sp__fft_r2c(s->fft, s->ur[d], s->uk[d]);
 }
 
 static int sh_step(sp_sim *s) {
@@ -375,7 +384,8 @@ static int sh_step(sp_sim *s) {
   const int first = s->step == 0;
   const int adv = s->p.fluid.advection;
   if (adv) {
-    for (int d = 0; d < 3; d++) sp__fft_c2r(m->fft2, m->uk2[d], m->ur2[d]);
+    for (int d = 0; d < 3; d++)
+      sp__fft_c2r(m->fft2, m->uk2[d], m->ur2[d]);
     sp__fluid_nonlinear(g2, m->fft2, m->ur2, m->nk2, m->wr2, m->wc2);
   }
   sp__fluid_viscous(g2, m->uk2, adv ? m->nk2 : NULL, s->nu, s->dt);
@@ -386,13 +396,15 @@ static int sh_step(sp_sim *s) {
     const double o[3] = {0, 0, 0};
     sp__shear_stress(s, o, 1, m->st + ST_STRESS);
   }
-  for (int d = 0; d < 3; d++) sp__fft_c2r(m->fft2, m->uk2[d], m->ur2[d]);
+  for (int d = 0; d < 3; d++)
+    sp__fft_c2r(m->fft2, m->uk2[d], m->ur2[d]);
   sh_to_phys(s, m);
   if (s->np > 0) {
     sp__advance_positions(s, first);
     for (int64_t i = 0; i < s->np; i++)
       if (s->img[3 * i + 1] != 0)
-        return sp__fail(s, SP_ENUMERIC, "step %lld: particle %lld crossed a wall (y = %g, L_y = %g)",
+        return sp__fail(s, SP_ENUMERIC,
+                        "step %lld: particle %lld crossed a wall (y = %g, L_y = %g)",
                         (long long)s->step, (long long)i, s->pos[3 * i + 1], s->g.L[1]);
     sp__build_profiles(s);
     sh_filter_walls(s);
@@ -403,7 +415,8 @@ static int sh_step(sp_sim *s) {
     sp__constraint(s);
   }
   sh_from_phys(s, m);
-  for (int d = 0; d < 3; d++) sp__fft_r2c(m->fft2, m->ur2[d], m->uk2[d]);
+  for (int d = 0; d < 3; d++)
+    sp__fft_r2c(m->fft2, m->ur2[d], m->uk2[d]);
   sh_sync_phys(s, m);
   m->st[ST_RATE] = sh_rate(m, s->g.L[1]);
   m->st[ST_STRAIN] += m->st[ST_RATE] * s->dt;
@@ -466,7 +479,8 @@ static int sh_init(sp_sim *s, sp_error *err) {
   }
   /* forced modes: odd j <= SH_JMAX inside the 2/3 band of the doubled grid */
   const int ny2 = m->g2.n[1];
-  for (int j = 1; j <= SH_JMAX && j < ny2 / 2; j += 2) m->nmodes += m->g2.keep[1][j] != 0;
+  for (int j = 1; j <= SH_JMAX && j < ny2 / 2; j += 2)
+    m->nmodes += m->g2.keep[1][j] != 0;
   m->jm = sp__calloc((size_t)m->nmodes + 1, sizeof *m->jm);
   m->amp = sp__calloc((size_t)m->nmodes + 1, sizeof *m->amp);
   m->fy = sp__calloc((size_t)p->mesh.n[1], sizeof *m->fy);
@@ -483,13 +497,15 @@ static int sh_init(sp_sim *s, sp_error *err) {
   /* Initial state: fluid at rest with the particles' rigid motion imposed
    * (sim.c did this with unfiltered profiles; redo it in the channel).
    * The wall force is already in fr_old (sp__other_forces). */
-  for (int d = 0; d < 3; d++) memset(s->ur[d], 0, s->g.nreal * sizeof(double));
+  for (int d = 0; d < 3; d++)
+    memset(s->ur[d], 0, s->g.nreal * sizeof(double));
   if (s->np > 0) {
     sh_filter_walls(s);
     sp__constraint(s);
   }
   sh_from_phys(s, m);
-  for (int d = 0; d < 3; d++) sp__fft_r2c(m->fft2, m->ur2[d], m->uk2[d]);
+  for (int d = 0; d < 3; d++)
+    sp__fft_r2c(m->fft2, m->ur2[d], m->uk2[d]);
   for (int d = 0; d < 3; d++)
     if (p->fluid.fix_cell[d]) m->uk2[d][0] = 0;
   sh_sync_phys(s, m);
@@ -500,13 +516,14 @@ oom:
   return sp__seterr(err, SP_ENOMEM, "", "out of memory (shear doubled grid)");
 }
 
-static const char *const sh_obs[] = {"shear_rate_obs", "stress_xy",    "stress_xx",
-                                     "stress_zx",      "stress_xy_inertia", "eta_eff",
-                                     "eta_einstein",   "strain",       "wall_gap_min"};
+static const char *const sh_obs[] = {"shear_rate_obs",    "stress_xy", "stress_xx",    "stress_zx",
+                                     "stress_xy_inertia", "eta_eff",   "eta_einstein", "strain",
+                                     "wall_gap_min"};
 
 static int sh_obs_setup(sp_sim *s) {
   int rc = 0;
-  for (size_t i = 0; i < sizeof sh_obs / sizeof *sh_obs; i++) rc |= sp__add_obs(s, sh_obs[i], "");
+  for (size_t i = 0; i < sizeof sh_obs / sizeof *sh_obs; i++)
+    rc |= sp__add_obs(s, sh_obs[i], "");
   return rc ? SP_ENOMEM : SP_OK;
 }
 
@@ -536,7 +553,9 @@ static int sh_ck_items(sp_sim *s, sp_ck_item *it) {
   static const char *const un[3] = {"shear/u2_x", "shear/u2_y", "shear/u2_z"};
   int n = 0;
   for (int d = 0; d < 3; d++)
-    it[n++] = (sp_ck_item){un[d], SP_CK_F64, 4,
+    it[n++] = (sp_ck_item){un[d],
+                           SP_CK_F64,
+                           4,
                            {(uint64_t)m->g2.n[0], (uint64_t)m->g2.n[1], (uint64_t)m->g2.nzc, 2},
                            m->uk2[d]};
   it[n++] = (sp_ck_item){"shear/state", SP_CK_F64, 1, {(uint64_t)(ST_F + m->nmodes)}, m->st};

@@ -112,7 +112,8 @@ SP_TEST(time_step) {
     const int trn[3] = {(16 + 2) / 3, (32 + 2) / 3, (16 + 2) / 3};
     const double L[3] = {16, 32, 16};
     double k2 = 0;
-    for (int d = 0; d < 3; d++) k2 += pow(2 * M_PI * trn[d] / L[d], 2);
+    for (int d = 0; d < 3; d++)
+      k2 += pow(2 * M_PI * trn[d] / L[d], 2);
     const double want = fmin(1 / k2, fmin(1.0 / (rates[c] * 32), 1.0 / (rates[c] * 16)));
     fprintf(stderr, "S = %g: dt = %.6g (viscous %.6g, dx/(S L_y) %.6g, xi/(S L_y/2) %.6g)\n",
             rates[c], sp_sim_dt(s), 1 / k2, 1.0 / (rates[c] * 32), 1.0 / (rates[c] * 16));
@@ -214,7 +215,8 @@ SP_TEST(sphere_spin) {
   p.particles.init.type = SP_INIT_USER;
   p.particles.init.nuser = 1;
   p.particles.init.user = calloc(1, sizeof(sp_user_particle));
-  for (int d = 0; d < 3; d++) p.particles.init.user[0].r[d] = 0.5 * n;
+  for (int d = 0; d < 3; d++)
+    p.particles.init.user[0].r[d] = 0.5 * n;
   sp_error err;
   sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
   ASSERT_MSG(s, "create: %s", err.msg);
@@ -323,12 +325,14 @@ static int einstein_run(int n, int count, double a, double xi, double S, int ste
   double bm[10], mean = 0;
   for (int b = 0; b < nb; b++) {
     double sum = 0;
-    for (int k = 0; k < bl; k++) sum += series[first + b * bl + k];
+    for (int k = 0; k < bl; k++)
+      sum += series[first + b * bl + k];
     bm[b] = sum / bl;
     mean += bm[b] / nb;
   }
   double var = 0;
-  for (int b = 0; b < nb; b++) var += (bm[b] - mean) * (bm[b] - mean);
+  for (int b = 0; b < nb; b++)
+    var += (bm[b] - mean) * (bm[b] - mean);
   const double se = sqrt(var / (nb * (nb - 1)));
   fprintf(stderr,
           "  seed %d: %d^3, a = %g, xi = %g, %d particles, phi = %.4f, S = %g, %d steps (dt %.4g, "
@@ -360,7 +364,8 @@ static int einstein_case(int n, int count, double a, double xi, double S, int st
   }
   const double intr = sum / nseeds;
   double var = 0;
-  for (int k = 0; k < nseeds; k++) var += pow((m[k] - 1) / phi - intr, 2);
+  for (int k = 0; k < nseeds; k++)
+    var += pow((m[k] - 1) / phi - intr, 2);
   const double err_cfg = nseeds > 1 ? sqrt(var / (nseeds * (nseeds - 1.0))) : 0;
   const double err = sqrt(err_cfg * err_cfg + se2 / (nseeds * (double)nseeds));
   double x[32], y[32], yb[32];
@@ -389,5 +394,6 @@ SP_TEST(einstein_env) {
   return einstein_case(n, c, a, xi, S, st, ns, 0.10);
 }
 
-SP_TEST_MAIN(T(no_particles), T(time_step), T(origin_shift), T(resume), T(deterministic), T(sphere_spin), T(walls_not_crossed), T(einstein_ci),
-             T(einstein_slow), T(einstein_env))
+SP_TEST_MAIN(T(no_particles), T(time_step), T(origin_shift), T(resume), T(deterministic),
+             T(sphere_spin), T(walls_not_crossed), T(einstein_ci), T(einstein_slow),
+             T(einstein_env))
