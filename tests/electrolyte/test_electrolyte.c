@@ -15,7 +15,9 @@
  *   per_particle_charge each particle carries exactly Z e (overlapping
  *                       shells included, 1e-12).
  *   resume_bitwise      checkpoint at N, resume to N + M == one run of
- *                       N + M steps, bit for bit (fields, ions, particles).
+ *                       N + M steps, bit for bit (fields, ions, particles,
+ *                       observables), ac field, two particles, advection.
+ *   threads_deterministic two 2-thread runs agree bit for bit.
  *   mobility_fast       a cheap Henry check (32^3, a = 4, kappa a = 1,
  *                       zeta~ = -0.04) at 5 %: measured -4.1 %, mostly the
  *                       small box (the double layers of the images overlap
@@ -403,6 +405,21 @@ SP_TEST(resume_bitwise) {
   return 0;
 }
 
+/* Two runs with 2 threads agree bit for bit (reductions per plane, serial
+ * scatters). */
+SP_TEST(threads_deterministic) {
+  sp_params p = resume_params(30);
+  sp_error err;
+  sp_sim *a = sp_sim_create(&p, &(sp_sim_opts){2}, &err), *b = sp_sim_create(&p, &(sp_sim_opts){2}, &err);
+  ASSERT(a && b);
+  ASSERT(sp_sim_step(a, 30) == SP_OK && sp_sim_step(b, 30) == SP_OK);
+  ASSERT_MSG(same_elec_state(a, b), "two 2-thread runs differ");
+  sp_sim_destroy(a);
+  sp_sim_destroy(b);
+  sp_params_free(&p);
+  return 0;
+}
+
 /* ---- mobility --------------------------------------------------------------------- */
 
 /* Start from the PB equilibrium, switch E on at t = 0, run to t1 =
@@ -544,6 +561,6 @@ SP_TEST(bench) {
   return 0;
 }
 
-SP_TEST_MAIN(T(bench), T(dh_equilibrium), T(conservation_moving), T(saltfree_counterions),
+SP_TEST_MAIN(T(bench), T(threads_deterministic), T(dh_equilibrium), T(conservation_moving), T(saltfree_counterions),
              T(per_particle_charge), T(field_reverse_linear), T(resume_bitwise), T(mobility_fast),
              T(mobility_henry_ka1), T(mobility_henry_ka3), T(mobility_ow_ka1), T(explore))
