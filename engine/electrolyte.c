@@ -102,6 +102,17 @@
  *   (nodes with C* <= 0, which truncation can produce, contribute 0);
  *   F_el = dV sum rho_e (Psi/2 - E.x), x the node position in [0, L) (as
  *   KAPSEL; the E.x part jumps when charge crosses the periodic boundary).
+ * Observables (after the common ones): total_charge (particles + ions),
+ *   total_ion_charge, free_energy_ideal, free_energy_electrostatic,
+ *   ion_total_positive / ion_total_negative (salt) or ion_total_counterion
+ *   (salt-free), mobility_x = vp_x / E_x with the field amplitude E_x (ac:
+ *   it oscillates; 0 without a field or with E_x = 0), and mobility_x_<s>
+ *   per species when there are several.  F^H (fh_*) excludes the Coulomb
+ *   force Q on the particles' own charge.
+ * Checkpoint: C*_k and C*(x) of each species (the real field is stored, not
+ *   recomputed, because it is the rescaled transform, which an inverse FFT
+ *   of the rescaled C*_k does not reproduce bit for bit) and the totals N_a;
+ *   everything else is derived again from them and the positions.
  * Determinism: reductions per x-plane, added in plane order; scatters run
  *   serially in particle order.
  */
@@ -125,10 +136,12 @@ typedef struct sp_elec {
   double *nrm[3];    /* shell normals (sum of r_hat) */
   sp_cplx *fk[3];    /* fluid right-hand side */
   double *jr[3];     /* real work (fluxes, forces) */
-  sp_cplx *wc, *rk;  /* complex work */
+  sp_cplx *wc;       /* complex work */
   double *wr;        /* real work */
   double *plane;     /* per-plane partial sums */
   double *fc, *tc;   /* Coulomb force/torque on the particles' own charge */
+  double *ifac[2];   /* per species: E_D = exp(-D K^2 dt) and
+                        (1 - E_D)/(D K^2) per mode (0 outside the mask) */
   int pb_iter;
 } sp_elec;
 
@@ -430,11 +443,12 @@ static void sp__elec_destroy(sp_sim *s) {
     sp__field_free(e->jr[d]);
   }
   sp__field_free(e->wc);
-  sp__field_free(e->rk);
   sp__field_free(e->wr);
   sp__free(e->plane);
   sp__free(e->fc);
   sp__free(e->tc);
+  sp__free(e->ifac[0]);
+  sp__free(e->ifac[1]);
   sp__free(e);
   s->mode_data = NULL;
 }
@@ -478,12 +492,11 @@ static int sp__elec_init(sp_sim *s, sp_error *err) {
   e->rho = sp__field_alloc(g);
   e->psik = sp__cfield_alloc(g);
   e->wc = sp__cfield_alloc(g);
-  e->rk = sp__cfield_alloc(g);
   e->wr = sp__field_alloc(g);
   e->plane = sp__calloc((size_t)g->nxl + 1, sizeof(double));
   e->fc = sp__calloc(3 * (size_t)s->np + 1, sizeof(double));
   e->tc = sp__calloc(3 * (size_t)s->np + 1, sizeof(double));
-  if (!e->qs || !e->rho || !e->psik || !e->wc || !e->rk || !e->wr || !e->plane || !e->fc || !e->tc)
+  if (!e->qs || !e->rho || !e->psik || !e->wc || !e->wr || !e->plane || !e->fc || !e->tc)
     goto oom;
   for (int d = 0; d < 3; d++) {
     e->gpsi[d] = sp__field_alloc(g);
@@ -493,6 +506,28 @@ static int sp__elec_init(sp_sim *s, sp_error *err) {
     if (!e->gpsi[d] || !e->nrm[d] || !e->fk[d] || !e->jr[d]) goto oom;
   }
   if ((size_t)g->nxl > g->nreal) goto oom; /* jr[0] doubles as a plane buffer */
+  for (int a = 0; a < e->ns; a++) {
+    e->ifac[a] = sp__malloc(2 * g->ncplx * sizeof(double));
+    if (!e->ifac[a]) goto oom;
+    double *ef = e->ifac[a], *gf = e->ifac[a] + g->ncplx;
+    for (int il = 0; il < g->nxl; il++) {
+      const int i = il + g->x0;
+      for (int j = 0; j < g->n[1]; j++)
+        for (int k = 0; k < g->nzc; k++) {
+          const size_t c = sp__cidx(g, il, j, k);
+          const double k2 = sp__k2(g, i, j, k), x = e->D[a] * k2 * s->dt;
+          if (!sp__kept(g, i, j, k)) {
+            ef[c] = gf[c] = 0;
+          } else if (k2 == 0) {
+            ef[c] = 1, gf[c] = 0;
+          } else {
+            /* (1 - e^{-x})/(D K^2) with -expm1 for accuracy at small x */
+            ef[c] = exp(-x);
+            gf[c] = -expm1(-x) / (e->D[a] * k2);
+          }
+        }
+    }
+  }
 
   /* totals: salt from the Debye length plus the counter-ions (§5.3) */
   for (size_t r = 0; r < g->nreal; r++) e->wr[r] = 1.0;
@@ -551,7 +586,7 @@ static void sp__elec_force(sp_sim *s, const double E[3]) {
 static void sp__elec_ions_step(sp_sim *s, int a, const double E[3]) {
   sp_elec *e = E_(s);
   const sp_grid *g = &s->g;
-  const double D = e->D[a], zg = e->z[a] * e->G[a], dt = s->dt;
+  const double D = e->D[a], zg = e->z[a] * e->G[a];
   const int ny = g->n[1], nz = g->n[2], nzc = g->nzc;
   for (int d = 0; d < 3; d++) {
     sp__ik(g, e->ck[a], e->wc, d);
@@ -577,41 +612,24 @@ static void sp__elec_ions_step(sp_sim *s, int a, const double E[3]) {
         for (int d = 0; d < 3; d++) e->jr[d][r] = J[d] - dif[d] - c[r] * s->ur[d][r];
       }
     }
-  /* rk = i k . J'_k */
-  memset(e->rk, 0, g->ncplx * sizeof(sp_cplx));
-  for (int d = 0; d < 3; d++) {
-    sp__fft_r2c(s->fft, e->jr[d], e->wc);
-    sp_cplx *rk = e->rk;
-    const sp_cplx *wc = e->wc;
-#pragma omp parallel for schedule(static)
-    for (int il = 0; il < g->nxl; il++) {
-      const int i = il + g->x0;
-      for (int j = 0; j < ny; j++) {
-        size_t cc = sp__cidx(g, il, j, 0);
-        for (int k = 0; k < nzc; k++, cc++) {
-          const double kd = d == 0 ? g->k[0][i] : d == 1 ? g->k[1][j] : g->k[2][k];
-          rk[cc] += I * kd * wc[cc];
-        }
-      }
-    }
-  }
+  /* J'_k (into the force arrays, free at this point), then in one pass
+   * C*_k <- E_D C*_k + G_D i k.J'_k with the factors tabulated at init */
+  for (int d = 0; d < 3; d++) sp__fft_r2c(s->fft, e->jr[d], e->fk[d]);
   sp_cplx *ck = e->ck[a];
+  const double *ef = e->ifac[a], *gf = e->ifac[a] + g->ncplx;
+  const sp_cplx *jx = e->fk[0], *jy = e->fk[1], *jz = e->fk[2];
 #pragma omp parallel for schedule(static)
   for (int il = 0; il < g->nxl; il++) {
     const int i = il + g->x0;
+    const double kx = g->k[0][i];
     for (int j = 0; j < ny; j++) {
+      const double ky = g->k[1][j];
       size_t cc = sp__cidx(g, il, j, 0);
       for (int k = 0; k < nzc; k++, cc++) {
-        if (!sp__kept(g, i, j, k)) {
-          ck[cc] = 0;
-          continue;
-        }
-        const double k2 = sp__k2(g, i, j, k);
-        if (k2 == 0) continue; /* i k.J' = 0 at k = 0: the total of C* is conserved */
-        const double x = D * k2 * dt;
-        const double ef = exp(-x);
-        /* (1 - e^{-x})/(D K^2) = dt (1 - e^{-x})/x; -expm1 keeps it accurate */
-        ck[cc] = ef * ck[cc] + (-expm1(-x)) / (D * k2) * e->rk[cc];
+        /* masked modes have ef = gf = 0; k = 0 has ef = 1, gf = 0 (i k.J'
+         * vanishes there: the total of C* is conserved) */
+        const sp_cplx div = I * (kx * jx[cc] + ky * jy[cc] + g->k[2][k] * jz[cc]);
+        ck[cc] = ef[cc] * ck[cc] + gf[cc] * div;
       }
     }
   }
