@@ -122,7 +122,6 @@
 
 #include "electrolyte.h"
 
-
 typedef struct sp_elec {
   int ns;            /* ion species: 1 (salt-free) or 2 (salt: +, -) */
   double z[2], D[2], G[2];
@@ -131,7 +130,7 @@ typedef struct sp_elec {
   sp_cplx *ck[2];    /* state: C*_a in Fourier space (2/3 mask) */
   double *cr[2];     /* state: C*_a(x), the transform of the rescaled ck */
   double *qs, *rho;  /* surface charge, total charge density */
-  sp_cplx *psik;     /* Psi_k (2/3 mask) */
+  sp_cplx *psik;     /* Psi_k (all modes) */
   double *gpsi[3];   /* grad Psi (x) */
   double *nrm[3];    /* shell normals (sum of r_hat) */
   sp_cplx *fk[3];    /* fluid right-hand side */
@@ -223,6 +222,15 @@ static void sp__mask(const sp_grid *g, sp_cplx *f) {
 
 /* ---- surface charge, normals, charge density, potential ------------------- */
 
+/* Shell weight of a stencil entry: cos(pi (a - r)/xi) on |r - a| < xi/2
+ * (the derivative of the compact-sine profile, up to its constant), or -1
+ * off the shell; *rr receives r. */
+static inline double sp__shell_w(const sp_stencil_entry *en, double a, double xi, double *rr) {
+  const double r = sqrt(en->r[0] * en->r[0] + en->r[1] * en->r[1] + en->r[2] * en->r[2]);
+  *rr = r;
+  return fabs(r - a) < 0.5 * xi ? cos(M_PI * (a - r) / xi) : -1.0;
+}
+
 /* q_s and the shell normals from the stencils at the current positions. */
 static void sp__elec_shell(sp_sim *s) {
   sp_elec *e = E_(s);
@@ -233,19 +241,17 @@ static void sp__elec_shell(sp_sim *s) {
   for (int64_t i = 0; i < s->np; i++) {
     const sp_stencil_entry *en = s->ent + s->ent_off[i];
     const double a = s->rad[i], Z = s->p.particles.species[s->spec[i]].charge;
-    double wsum = 0;
+    double wsum = 0, r;
     for (int m = 0; m < s->ent_n[i]; m++) {
-      const double r = sqrt(en[m].r[0] * en[m].r[0] + en[m].r[1] * en[m].r[1] +
-                            en[m].r[2] * en[m].r[2]);
-      if (fabs(r - a) < 0.5 * xi) wsum += cos(M_PI * (a - r) / xi);
+      const double w = sp__shell_w(&en[m], a, xi, &r);
+      if (w >= 0) wsum += w;
     }
     /* per particle: dV sum s_i = 1, so the particle carries exactly Z e */
     const double c = wsum > 0 ? Z / (g->dV * wsum) : 0;
     for (int m = 0; m < s->ent_n[i]; m++) {
-      const double r = sqrt(en[m].r[0] * en[m].r[0] + en[m].r[1] * en[m].r[1] +
-                            en[m].r[2] * en[m].r[2]);
-      if (!(fabs(r - a) < 0.5 * xi)) continue;
-      e->qs[en[m].idx] += c * cos(M_PI * (a - r) / xi);
+      const double w = sp__shell_w(&en[m], a, xi, &r);
+      if (w < 0) continue;
+      e->qs[en[m].idx] += c * w;
       for (int d = 0; d < 3; d++) e->nrm[d][en[m].idx] += en[m].r[d] / r;
     }
   }
@@ -644,12 +650,10 @@ static void sp__elec_coulomb(sp_sim *s, const double E[3]) {
   for (int64_t i = 0; i < s->np; i++) {
     const sp_stencil_entry *en = s->ent + s->ent_off[i];
     const double a = s->rad[i], Z = s->p.particles.species[s->spec[i]].charge;
-    double wsum = 0, F[3] = {0, 0, 0}, N[3] = {0, 0, 0};
+    double wsum = 0, F[3] = {0, 0, 0}, N[3] = {0, 0, 0}, r;
     for (int m = 0; m < s->ent_n[i]; m++) {
-      const double r = sqrt(en[m].r[0] * en[m].r[0] + en[m].r[1] * en[m].r[1] +
-                            en[m].r[2] * en[m].r[2]);
-      if (!(fabs(r - a) < 0.5 * xi)) continue;
-      const double w = cos(M_PI * (a - r) / xi);
+      const double w = sp__shell_w(&en[m], a, xi, &r);
+      if (w < 0) continue;
       wsum += w;
       double f[3];
       for (int d = 0; d < 3; d++) f[d] = w * (E[d] - e->gpsi[d][en[m].idx]);
