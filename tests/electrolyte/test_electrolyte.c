@@ -12,6 +12,9 @@
  *                       two particles), conserved while they move.
  *   field_reverse_linear reversing E reverses V (bitwise symmetric setup),
  *                       doubling a small E doubles V (<= 1 %).
+ *   ac_field_follows    an ac field drives the velocity back and forth
+ *                       (extrema just after the field's, equal and opposite
+ *                       to 30 %).
  *   per_particle_charge each particle carries exactly Z e (overlapping
  *                       shells included, 1e-12).
  *   resume_bitwise      checkpoint at N, resume to N + M == one run of
@@ -306,6 +309,32 @@ SP_TEST(field_reverse_linear) {
   return 0;
 }
 
+/* AC field E0 sin(2 pi f t): the particle velocity follows the field with
+ * the sign of Z E (a negative sphere moves against E), reversing with it. */
+SP_TEST(ac_field_follows) {
+  sp_params p = elec_sphere(16, 3, 2, -10, 3);
+  p.electrolyte.field_type = SP_FIELD_AC;
+  p.electrolyte.field_E[0] = 0.01;
+  p.electrolyte.field_frequency = 0.01; /* period 100, relaxation times <~ 9 */
+  sp_sim *s = mk(&p);
+  ASSERT(s);
+  double vmin = 0, vmax = 0, tmin = 0, tmax = 0, v[3];
+  while (sp_sim_time(s) < 100) {
+    ASSERT(sp_sim_step(s, 1) == SP_OK);
+    sp_sim_get_particles(s, NULL, v, NULL, NULL, NULL);
+    if (v[0] < vmin) vmin = v[0], tmin = sp_sim_time(s);
+    if (v[0] > vmax) vmax = v[0], tmax = sp_sim_time(s);
+  }
+  fprintf(stderr, "ac: V_x min %.4e at t = %.1f, max %.4e at t = %.1f (E max at 25, min at 75)\n",
+          vmin, tmin, vmax, tmax);
+  sp_sim_destroy(s);
+  sp_params_free(&p);
+  ASSERT(tmin > 25 && tmin < 50);  /* lags the field maximum a little */
+  ASSERT(tmax > 75 && tmax <= 100);
+  ASSERT_REL(vmax, -vmin, 0.3);
+  return 0;
+}
+
 /* ---- resume ---------------------------------------------------------------------- */
 
 static sp_params resume_params(int64_t steps) {
@@ -561,6 +590,6 @@ SP_TEST(bench) {
   return 0;
 }
 
-SP_TEST_MAIN(T(bench), T(threads_deterministic), T(dh_equilibrium), T(conservation_moving), T(saltfree_counterions),
+SP_TEST_MAIN(T(bench), T(ac_field_follows), T(threads_deterministic), T(dh_equilibrium), T(conservation_moving), T(saltfree_counterions),
              T(per_particle_charge), T(field_reverse_linear), T(resume_bitwise), T(mobility_fast),
              T(mobility_henry_ka1), T(mobility_henry_ka3), T(mobility_ow_ka1), T(explore))
