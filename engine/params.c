@@ -347,6 +347,10 @@ const sp__field sp__spec_derived[] = {
             "mode electrolyte"},
     {.key = "kappa_a", .type = SP__T_NUMBER, .store = SP__S_DBL, .off = DOFF(kappa_a),
      .doc = "particles.radius / debye_length"},
+    {.key = "zeta_dh", .type = SP__T_VEC, .elem = SP__T_NUMBER, .store = SP__S_DBL,
+     .off = DOFF(zeta_dh), .n = SP_MAX_SPECIES,
+     .doc = "Debye-Hueckel zeta potential of each species index, (kT/e) Z l_B / (a (1 + kappa a)) "
+            "(seed paper eq. 41) [kT/e]; 0 beyond the species count and outside mode electrolyte"},
     {0}};
 
 /* ======================================================================

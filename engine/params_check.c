@@ -489,6 +489,11 @@ sp_derived sp_params_derived(const sp_params *p0) {
     d.kappa_a = (nspecies(&p) > 0 && isfinite(d.debye_length) && d.debye_length > 0)
                     ? p.particles.radius / d.debye_length
                     : 0;
+    const double kappa = (isfinite(d.debye_length) && d.debye_length > 0) ? 1 / d.debye_length : 0;
+    for (int s = 0; s < nspecies(&p) && s < SP_MAX_SPECIES; s++) {
+      const double a = sp_params_species_radius(&p, s);
+      d.zeta_dh[s] = kT * p.particles.species[s].charge * d.bjerrum_length / (a * (1 + kappa * a));
+    }
   }
   return d;
 }

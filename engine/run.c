@@ -25,6 +25,7 @@
 #include <sys/stat.h>
 #include <time.h>
 
+#include "electrolyte.h"
 #include "sp_sim.h"
 
 typedef struct sp_runner {
@@ -201,6 +202,36 @@ static int sp__snapshot(sp_runner *r, sp_error *err) {
     sp__transpose(g, s->phisum, 0, 1, buf, 1);
     fields[nf++] = (sp_io_field){"phi", 1, buf};
     buf += npts;
+  }
+  if (p->mode == SP_MODE_ELECTROLYTE) {
+    /* charge density rho_e, potential Psi, and the physical ion
+     * concentrations (1 - phi) C*_a as ion_0, ion_1 */
+    if (p->output.fields & SP_OUT_CHARGE) {
+      sp__transpose(g, sp__elec_charge_density(s), 0, 1, buf, 0);
+      fields[nf++] = (sp_io_field){"charge", 1, buf};
+      buf += npts;
+    }
+    if (p->output.fields & SP_OUT_POTENTIAL) {
+      int prc = sp__elec_potential(s, s->ur[0]);
+      if (prc) return sp__seterr(err, prc, "", "%s", sp_sim_errmsg(s));
+      sp__transpose(g, s->ur[0], 0, 1, buf, 0);
+      fields[nf++] = (sp_io_field){"potential", 1, buf};
+      buf += npts;
+    }
+    if (p->output.fields & SP_OUT_IONS) {
+      static const char *const names[2] = {"ion_0", "ion_1"};
+      const int ns = sp__elec_nspecies(s);
+      for (int a = 0; a < ns && a < 2; a++) {
+        const double *c = sp__elec_ions(s, a);
+        for (size_t q = 0; q < g->nreal; q++) {
+          const double ph = s->phisum[q] > 1 ? 1 : s->phisum[q];
+          s->ur[1][q] = (1 - ph) * c[q];
+        }
+        sp__transpose(g, s->ur[1], 0, 1, buf, 0);
+        fields[nf++] = (sp_io_field){names[a], 1, buf};
+        buf += npts;
+      }
+    }
   }
   sp_io_grid iog = {{g->n[0], g->n[1], g->n[2]}, g->dx, {0, 0, 0}};
   sp_io_particles parts = {s->np,  s->pos, s->img, s->vel,   s->omg,   s->q,
@@ -440,8 +471,9 @@ int sp_run(const sp_params *p, const sp_run_opts *o, sp_error *err) {
     goto fail_log;
   }
   {
-    /* 3 (velocity) + 1 (pressure) + 1 (phi) float components per point */
-    size_t nfl = (size_t)s->g.ntot * 5;
+    /* velocity 3, pressure, phi, charge, potential, 2 ion species: 9 float
+     * components per point at most */
+    size_t nfl = (size_t)s->g.ntot * 9;
     r.fbuf = sp__malloc(nfl * sizeof(float));
     if (!r.fbuf) {
       rc = sp__seterr(err, SP_ENOMEM, "", "out of memory (snapshot buffer)");

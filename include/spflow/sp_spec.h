@@ -65,6 +65,10 @@ typedef struct sp_derived {
   double bjerrum_length;  /* e^2 / (4 pi eps kT), electrolyte */
   double debye_length;    /* electrolyte */
   double kappa_a;         /* electrolyte */
+  /* electrolyte: Debye-Hueckel zeta potential of each species,
+   * zeta = (kT/e) Z l_B / (a (1 + kappa a)) (seed paper eq. 41); entries
+   * beyond particles.nspecies are 0 */
+  double zeta_dh[SP_MAX_SPECIES];
 } sp_derived;
 
 SP_API sp_derived sp_params_derived(const sp_params *p);

@@ -84,6 +84,35 @@ mode)
     [ $rc -eq 0 ] || { echo "electrolyte run failed: $rc"; cat "$tmp/err"; exit 1; }
   fi
   ;;
+fields)
+  # every output field a spec can ask for lands in result.h5 (and the XDMF)
+  cat > "$tmp/e.json" <<'JSON'
+{"mode": "electrolyte", "mesh": {"n": [20, 16, 12]}, "fluid": {"fix_cell": [true, true, true]},
+ "electrolyte": {"salt": {"debye_length": 4}, "field": {"type": "dc", "E": [0.05, 0, 0]}},
+ "particles": {"radius": 3, "xi": 2, "species": [{"count": 1, "charge": -5}],
+               "init": {"type": "user", "particles": [{"r": [10, 8, 6]}]}},
+ "steps": 4, "output": {"every": 2,
+   "fields": ["velocity", "phi", "pressure", "charge", "potential", "ions"]}}
+JSON
+  "$spflow" run "$tmp/e.json" --out "$tmp/f" --threads 1 --progress none 2> "$tmp/err" || { cat "$tmp/err"; exit 1; }
+  $py - "$tmp/f" <<'PY'
+import sys, h5py
+f = h5py.File(sys.argv[1] + "/result.h5", "r")
+g = f["fields/step_00000004"]
+want = {"u": (12, 16, 20, 3), "phi": (12, 16, 20), "pressure": (12, 16, 20),
+        "charge": (12, 16, 20), "potential": (12, 16, 20), "ion_0": (12, 16, 20), "ion_1": (12, 16, 20)}
+for k, shp in want.items():
+    assert k in g, "missing field %s (have %s)" % (k, list(g.keys()))
+    assert g[k].shape == shp, (k, g[k].shape)
+# the charge density is negative near the (negative) particle, the potential too
+import numpy as np
+assert g["potential"][6, 8, 10] < 0 and float(np.abs(g["charge"][:]).max()) > 0
+x = open(sys.argv[1] + "/result.xmf").read()
+for k in want:
+    assert ('Name="%s"' % k) in x, "XDMF lacks " + k
+print("fields ok")
+PY
+  ;;
 *) echo "unknown case $what"; exit 2 ;;
 esac
 echo "ok $what"
