@@ -103,6 +103,11 @@ void sp__fft_r2c(sp_fft *f, const double *in, sp_cplx *out) {
   f->count++;
 }
 
+void sp__fft_c2r_destroy(sp_fft *f, sp_cplx *in, double *out) {
+  fftw_execute_dft_c2r(f->c2r, (fftw_complex *)in, out);
+  f->count++;
+}
+
 void sp__fft_r2c_inplace(sp_fft *f, sp_cplx *inout) {
   fftw_execute_dft_r2c(f->r2c_ip, (double *)inout, (fftw_complex *)inout);
   f->count++;

@@ -198,8 +198,8 @@ void sp__fluid_visc_tables(const sp_grid *g, double nu, double dt, double *tab[3
 }
 
 void sp__fluid_advance(const sp_grid *g, sp_fft *f, sp_cplx *u[3], double *const ur[3],
-                       sp_cplx *w[5], double nu, double dt,
-                       double *const tab[3]) {
+                       sp_cplx *w[5], double nu, double dt, double *const tab[3],
+                       double scale) {
   const int ny = g->n[1], nzc = g->nzc;
   if (ur) sp__products5(g, f, ur, w);
 #pragma omp parallel for schedule(static)
@@ -214,8 +214,11 @@ void sp__fluid_advance(const sp_grid *g, sp_fft *f, sp_cplx *u[3], double *const
       for (int k = 0; k < nzc; k++, c++) {
         const double kz = g->k[2][k];
         const double k2 = kx * kx + ky * ky + kz * kz;
-        if (k2 == 0) continue; /* the mean: no nonlinear term, no viscosity */
-        const double e = exy * tab[2][k];
+        if (k2 == 0) { /* the mean: no nonlinear term, no viscosity */
+          for (int d = 0; d < 3; d++) u[d][c] *= scale;
+          continue;
+        }
+        const double e = exy * tab[2][k] * scale;
         if (!ur || !(kyk && g->keep[2][k])) {
           u[0][c] *= e;
           u[1][c] *= e;
@@ -224,7 +227,9 @@ void sp__fluid_advance(const sp_grid *g, sp_fft *f, sp_cplx *u[3], double *const
         }
         /* (1 - E)/(nu K^2), with the series where it would cancel */
         const double x = nu * k2 * dt;
-        const double phi1 = x > 1e-4 ? (1.0 - e) / (nu * k2) : dt * (1.0 - 0.5 * x);
+        const double e1 = e / scale;
+        const double phi1 =
+            scale * (x > 1e-4 ? (1.0 - e1) / (nu * k2) : dt * (1.0 - 0.5 * x));
         const sp_cplx uxx = w[0][c], uyy = w[1][c], uxy = w[2][c], uxz = w[3][c],
                       uyz = w[4][c];
         /* -i k.U' with U'_zz = 0 */

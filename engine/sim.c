@@ -94,13 +94,18 @@ int sp_sim_get_particles(const sp_sim *s, double *pos, double *vel, double *omeg
  * per particle) and phi_sum (serial scatter, fixed order). */
 void sp__build_profiles(sp_sim *s) {
   const sp_params *p = &s->p;
+  /* phi_sum is nonzero only on the previous stencils: clear those nodes
+   * rather than the whole grid */
+  for (int64_t i = 0; i < s->np; i++) {
+    const sp_stencil_entry *e = s->ent + s->ent_off[i];
+    for (int m = 0; m < s->ent_n[i]; m++) s->phisum[e[m].idx] = 0;
+  }
 #pragma omp parallel for schedule(dynamic, 4)
   for (int64_t i = 0; i < s->np; i++) {
     const int sp = s->spec[i];
     s->ent_n[i] = sp__stencil_build(&s->g, &s->shape[sp], &s->pos[3 * i], s->rad[i],
                                     p->particles.xi, s->ent + s->ent_off[i]);
   }
-  memset(s->phisum, 0, s->g.nreal * sizeof(double));
   for (int64_t i = 0; i < s->np; i++) {
     const sp_stencil_entry *e = s->ent + s->ent_off[i];
     for (int m = 0; m < s->ent_n[i]; m++) s->phisum[e[m].idx] += e[m].phi;
@@ -314,10 +319,14 @@ static int sp__step_ns(sp_sim *s) {
   if (adv)
     for (int d = 0; d < 3; d++) sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);
   sp_cplx *w[5] = {s->nk[0], s->nk[1], s->nk[2], s->wc, s->wc2};
-  sp__fluid_advance(&s->g, s->fft, s->uk, adv ? s->ur : NULL, w, s->nu, s->dt, s->visc);
+  /* With particles u*_k is only needed as u*(x): it is made pre-scaled by
+   * 1/N and transformed in place, without the scratch copy (u_k is rebuilt
+   * from u* + f at the end of the step). */
+  const double scale = s->np > 0 ? 1.0 / (double)s->g.ntot : 1.0;
+  sp__fluid_advance(&s->g, s->fft, s->uk, adv ? s->ur : NULL, w, s->nu, s->dt, s->visc, scale);
   sp__fix_cell(s);
   if (s->np > 0) {
-    for (int d = 0; d < 3; d++) sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);
+    for (int d = 0; d < 3; d++) sp__fft_c2r_destroy(s->fft, s->uk[d], s->ur[d]);
     sp__advance_positions(s, first);
     sp__build_profiles(s);
     sp__hydro_force(s);

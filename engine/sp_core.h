@@ -51,6 +51,9 @@ sp_fft *sp__fft_create(const sp_grid *g, int threads, sp_error *err);
 void sp__fft_destroy(sp_fft *f);
 /* Forward, unnormalised: out_k = sum_x in(x) e^{-i k.x}. in is not modified. */
 void sp__fft_r2c(sp_fft *f, const double *in, sp_cplx *out);
+/* Inverse WITHOUT normalisation, destroying `in` (no scratch copy): for
+ * spectral fields that are not needed afterwards and were pre-scaled. */
+void sp__fft_c2r_destroy(sp_fft *f, sp_cplx *in, double *out);
 /* Forward in place: inout holds a padded real field on entry (read it as
  * double *) and its transform on return. */
 void sp__fft_r2c_inplace(sp_fft *f, sp_cplx *inout);
@@ -87,10 +90,12 @@ void sp__fluid_visc_tables(const sp_grid *g, double nu, double dt, double *tab[3
 /* One fluid update, fused: with ur (the real, de-aliased velocity) the five
  * products are transformed into w[0..4] and u_k <- E u_k + (1 - E) N_k /
  * (nu K^2) in one pass (N_k = -P[i k.U'], de-aliased); ur == NULL gives the
- * Stokes update u_k <- E u_k.  k = 0 is untouched.  5 forward FFTs. */
+ * Stokes update u_k <- E u_k.  k = 0 is untouched.  The result is
+ * multiplied by `scale` (1/N lets the caller run an unnormalised,
+ * destructive inverse transform next).  5 forward FFTs. */
 void sp__fluid_advance(const sp_grid *g, sp_fft *f, sp_cplx *u[3], double *const ur[3],
-                       sp_cplx *w[5], double nu, double dt,
-                       double *const tab[3]);
+                       sp_cplx *w[5], double nu, double dt, double *const tab[3],
+                       double scale);
 
 /* Pressure impulse pi_k = -i (k.w_k)/K^2 removed by projecting w. */
 void sp__fluid_pressure_impulse(const sp_grid *g, sp_cplx *const w[3], sp_cplx *pi);

@@ -331,7 +331,7 @@ SP_TEST(fused_update) {
   sp__fluid_nonlinear(g, x.f, ur, nk, wr, wc);
   sp__fluid_viscous(g, u, nk, nu, dt);
   sp__fluid_visc_tables(g, nu, dt, tab);
-  sp__fluid_advance(g, x.f, v, ur, w, nu, dt, tab);
+  sp__fluid_advance(g, x.f, v, ur, w, nu, dt, tab, 1.0);
   double e = 0, m = 0;
   for (int d = 0; d < 3; d++)
     for (size_t q = 0; q < g->ncplx; q++) {
