@@ -373,39 +373,16 @@ static int same_elec_state(sp_sim *a, sp_sim *b) {
   return 1;
 }
 
-static char *slurp(const char *path) {
-  FILE *f = fopen(path, "rb");
-  if (!f) return NULL;
-  fseek(f, 0, SEEK_END);
-  long n = ftell(f);
-  fseek(f, 0, SEEK_SET);
-  char *b = malloc((size_t)n + 1);
-  if (fread(b, 1, (size_t)n, f) != (size_t)n) n = 0;
-  b[n] = 0;
-  fclose(f);
-  return b;
-}
-
 SP_TEST(resume_bitwise) {
   char base[] = "/tmp/spflow_elec_resume_XXXXXX";
   ASSERT(mkdtemp(base));
-  char d1[600], d2[600], ck[700];
+  char d1[600], d2[600];
   snprintf(d1, sizeof d1, "%s/split", base);
   snprintf(d2, sizeof d2, "%s/whole", base);
   sp_error err;
-  sp_run_opts o = {0};
-  o.sim.threads = test_threads();
-  o.out_dir = d1;
-  sp_params p = resume_params(20);
-  ASSERT_MSG(sp_run(&p, &o, &err) == SP_OK, "run 1: %s", err.msg);
-  sp_params_free(&p);
-  p = resume_params(35);
-  snprintf(ck, sizeof ck, "%s/checkpoint.h5", d1);
-  o.resume = ck;
-  ASSERT_MSG(sp_run(&p, &o, &err) == SP_OK, "resume: %s", err.msg);
-  o.resume = NULL;
-  o.out_dir = d2;
-  ASSERT_MSG(sp_run(&p, &o, &err) == SP_OK, "run 2: %s", err.msg);
+  ASSERT_MSG(split_and_whole_runs(resume_params, 20, 35, base, &err) == SP_OK, "run: %s",
+             err.msg);
+  sp_params p = resume_params(35);
   /* final states, loaded from each run's last checkpoint */
   sp_sim *a = mk(&p), *b = mk(&p);
   ASSERT(a && b);
@@ -425,12 +402,15 @@ SP_TEST(resume_bitwise) {
   char f1[700], f2[700];
   snprintf(f1, sizeof f1, "%s/observables.csv", d1);
   snprintf(f2, sizeof f2, "%s/observables.csv", d2);
-  char *o1 = slurp(f1), *o2 = slurp(f2);
+  char *o1 = slurp_file(f1), *o2 = slurp_file(f2);
   ASSERT(o1 && o2);
   ASSERT_MSG(strcmp(o1, o2) == 0, "observables of the resumed run differ");
   ASSERT(strstr(o1, "free_energy_electrostatic") && strstr(o1, "ion_total_negative"));
   free(o1);
   free(o2);
+  char cmd[700];
+  snprintf(cmd, sizeof cmd, "rm -rf %s", base);
+  ASSERT(system(cmd) == 0);
   return 0;
 }
 

@@ -99,4 +99,47 @@ static inline sp_params one_sphere(int n, double a, double xi) {
   return p;
 }
 
+/* Whole file as a NUL-terminated string (caller frees), NULL if absent. */
+static inline char *slurp_file(const char *path) {
+  FILE *f = fopen(path, "rb");
+  if (!f) return NULL;
+  fseek(f, 0, SEEK_END);
+  long n = ftell(f);
+  fseek(f, 0, SEEK_SET);
+  char *b = malloc((size_t)n + 1);
+  if (fread(b, 1, (size_t)n, f) != (size_t)n) n = 0;
+  b[n] = 0;
+  fclose(f);
+  return b;
+}
+
+/* The resume experiment through the run driver: in base/split, n1 steps and
+ * then a resumed run to n2; in base/whole, one run of n2 steps.  mk(steps)
+ * builds the spec.  Returns SP_OK or the failing run's error (err filled). */
+static inline int split_and_whole_runs(sp_params (*mk)(int64_t), int64_t n1, int64_t n2,
+                                       const char *base, sp_error *err) {
+  char d1[600], d2[600], ck[700];
+  snprintf(d1, sizeof d1, "%s/split", base);
+  snprintf(d2, sizeof d2, "%s/whole", base);
+  snprintf(ck, sizeof ck, "%s/checkpoint.h5", d1);
+  sp_run_opts o = {0};
+  o.sim.threads = test_threads();
+  o.out_dir = d1;
+  sp_params p = mk(n1);
+  int rc = sp_run(&p, &o, err);
+  sp_params_free(&p);
+  p = mk(n2);
+  if (rc == SP_OK) {
+    o.resume = ck;
+    rc = sp_run(&p, &o, err);
+  }
+  if (rc == SP_OK) {
+    o.resume = NULL;
+    o.out_dir = d2;
+    rc = sp_run(&p, &o, err);
+  }
+  sp_params_free(&p);
+  return rc;
+}
+
 #endif

@@ -106,19 +106,6 @@ static int same_state(const sp_sim *a, const sp_sim *b) {
   return 1;
 }
 
-static char *slurp(const char *path) {
-  FILE *f = fopen(path, "rb");
-  if (!f) return NULL;
-  fseek(f, 0, SEEK_END);
-  long n = ftell(f);
-  fseek(f, 0, SEEK_SET);
-  char *b = malloc((size_t)n + 1);
-  if (fread(b, 1, (size_t)n, f) != (size_t)n) n = 0;
-  b[n] = 0;
-  fclose(f);
-  return b;
-}
-
 static sp_sim *load(const char *dir, int64_t steps) {
   sp_params p = small_suspension(steps);
   sp_error err;
@@ -140,24 +127,12 @@ static sp_sim *load(const char *dir, int64_t steps) {
 SP_TEST(resume_bitwise) {
   char base[] = "/tmp/spflow_resume_XXXXXX";
   ASSERT(mkdtemp(base));
-  char d1[600], d2[600], ck[700];
+  char d1[600], d2[600];
   snprintf(d1, sizeof d1, "%s/split", base);
   snprintf(d2, sizeof d2, "%s/whole", base);
   sp_error err;
-  sp_run_opts o = {0};
-  o.sim.threads = test_threads();
-  o.out_dir = d1;
-  sp_params p = small_suspension(20);
-  ASSERT_MSG(sp_run(&p, &o, &err) == SP_OK, "run 1: %s", err.msg);
-  sp_params_free(&p);
-  p = small_suspension(45);
-  snprintf(ck, sizeof ck, "%s/checkpoint.h5", d1);
-  o.resume = ck;
-  ASSERT_MSG(sp_run(&p, &o, &err) == SP_OK, "resume: %s", err.msg);
-  o.resume = NULL;
-  o.out_dir = d2;
-  ASSERT_MSG(sp_run(&p, &o, &err) == SP_OK, "run 2: %s", err.msg);
-  sp_params_free(&p);
+  ASSERT_MSG(split_and_whole_runs(small_suspension, 20, 45, base, &err) == SP_OK, "run: %s",
+             err.msg);
   sp_sim *a = load(d1, 45), *b = load(d2, 45);
   ASSERT(a && b);
   ASSERT_EQ_INT(sp_sim_step_count(a), 45);
@@ -167,7 +142,7 @@ SP_TEST(resume_bitwise) {
   char f1[700], f2[700];
   snprintf(f1, sizeof f1, "%s/observables.csv", d1);
   snprintf(f2, sizeof f2, "%s/observables.csv", d2);
-  char *c1 = slurp(f1), *c2 = slurp(f2);
+  char *c1 = slurp_file(f1), *c2 = slurp_file(f2);
   ASSERT(c1 && c2);
   ASSERT_MSG(strcmp(c1, c2) == 0, "observables.csv differ");
   int rows = 0;
