@@ -127,6 +127,8 @@ typedef struct sp_shear {
   sp_cplx *nk2[3];
   double *wr2;
   sp_cplx *wc2;
+  sp_cplx *wc3;     /* fifth product array of the fused update */
+  double *visc2[3]; /* per-axis viscous factors of the doubled grid */
   int nmodes;  /* forced odd modes */
   int *jm;     /* their index j (k_y = pi j / L_y) */
   double *amp; /* target amplitudes A_j */
@@ -383,12 +385,12 @@ static int sh_step(sp_sim *s) {
   sp_grid *g2 = &m->g2;
   const int first = s->step == 0;
   const int adv = s->p.fluid.advection;
-  if (adv) {
+  if (adv)
     for (int d = 0; d < 3; d++)
       sp__fft_c2r(m->fft2, m->uk2[d], m->ur2[d]);
-    sp__fluid_nonlinear(g2, m->fft2, m->ur2, m->nk2, m->wr2, m->wc2);
-  }
-  sp__fluid_viscous(g2, m->uk2, adv ? m->nk2 : NULL, s->nu, s->dt);
+  /* the fused update of fluid.c: products in place, one spectral pass */
+  sp_cplx *w[5] = {m->nk2[0], m->nk2[1], m->nk2[2], m->wc2, m->wc3};
+  sp__fluid_advance(g2, m->fft2, m->uk2, adv ? m->ur2 : NULL, w, s->nu, s->dt, m->visc2, 1.0);
   for (int d = 0; d < 3; d++)
     if (s->p.fluid.fix_cell[d]) m->uk2[d][0] = 0;
   sh_feedback(s, m);
@@ -446,6 +448,8 @@ static void sh_destroy(sp_sim *s) {
   }
   sp__field_free(m->wr2);
   sp__field_free(m->wc2);
+  sp__field_free(m->wc3);
+  for (int d = 0; d < 3; d++) sp__free(m->visc2[d]);
   sp__fft_destroy(m->fft2);
   sp__free(m->jm);
   sp__free(m->amp);
@@ -475,8 +479,14 @@ static int sh_init(sp_sim *s, sp_error *err) {
   if (p->fluid.advection) {
     m->wr2 = sp__field_alloc(&m->g2);
     m->wc2 = sp__cfield_alloc(&m->g2);
-    if (!m->wr2 || !m->wc2) goto oom;
+    m->wc3 = sp__cfield_alloc(&m->g2);
+    if (!m->wr2 || !m->wc2 || !m->wc3) goto oom;
   }
+  for (int d = 0; d < 3; d++) {
+    m->visc2[d] = sp__malloc((size_t)(d == 2 ? m->g2.nzc : m->g2.n[d]) * sizeof(double));
+    if (!m->visc2[d]) goto oom;
+  }
+  sp__fluid_visc_tables(&m->g2, s->nu, s->dt, m->visc2);
   /* forced modes: odd j <= SH_JMAX inside the 2/3 band of the doubled grid */
   const int ny2 = m->g2.n[1];
   for (int j = 1; j <= SH_JMAX && j < ny2 / 2; j += 2)
