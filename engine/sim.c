@@ -470,11 +470,6 @@ void sp_sim_destroy(sp_sim *s) {
   sp__free(s);
 }
 
-static double sp__time_step(const sp_params *p) {
-  sp_derived d = sp_params_derived(p);
-  return d.dt;
-}
-
 sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err) {
   const sp_mode_ops *ops = NULL;
   if (p->mode == SP_MODE_SHEAR && sp__shear_ops.step) ops = &sp__shear_ops;
@@ -501,11 +496,11 @@ sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err
   s->threads = (opts && opts->threads > 0) ? opts->threads : omp_get_num_procs();
   omp_set_num_threads(s->threads);
   int rc = sp__grid_init(&s->g, p->mesh.n, p->mesh.dx, err);
-  if (rc) goto fail_rc;
+  if (rc) goto fail;
   s->fft = sp__fft_create(&s->g, s->threads, err);
   if (!s->fft) goto fail;
   s->nu = p->fluid.eta / p->fluid.rho;
-  s->dt = sp__time_step(p);
+  s->dt = sp_params_derived(p).dt; /* auto: factor x the limits (params_check.c) */
   for (int d = 0; d < 3; d++) {
     s->uk[d] = sp__cfield_alloc(&s->g);
     s->ur[d] = sp__field_alloc(&s->g);
@@ -568,7 +563,7 @@ sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err
     for (int sp = 0; sp < p->particles.nspecies; sp++) {
       const double a = sp_params_species_radius(p, sp);
       rc = sp__stencil_shape_init(&s->shape[sp], a, p->particles.xi, p->mesh.dx, err);
-      if (rc) goto fail_rc;
+      if (rc) goto fail;
       if (a > rmax) rmax = a;
     }
     int64_t i = 0;
@@ -591,7 +586,7 @@ sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err
     s->ent = sp__malloc(off * sizeof *s->ent);
     if (!s->ent) goto oom;
     rc = sp__init_positions(p, s->pos, s->vel, s->omg, err);
-    if (rc) goto fail_rc;
+    if (rc) goto fail;
     if (!p->particles.rotation) memset(s->omg, 0, 3 * np * sizeof(double));
     s->lj.epsilon = p->particles.lj.epsilon;
     s->lj.powers = p->particles.lj.powers;
@@ -633,10 +628,6 @@ sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err
 oom:
   sp__seterr(err, SP_ENOMEM, "", "out of memory creating the simulation");
 fail:
-  sp_sim_destroy(s);
-  return NULL;
-fail_rc:
-  (void)rc;
   sp_sim_destroy(s);
   return NULL;
 }
