@@ -80,52 +80,70 @@ void sp__fluid_project(const sp_grid *g, sp_cplx *u[3], int dealias, double *ke_
   if (div_sum) *div_sum = dv;
 }
 
-/* One product component: accumulate -i k_a W_k into N_b (and the
- * symmetric partner when a != b). */
-static void sp__accumulate(const sp_grid *g, sp_cplx *nk[3], const sp_cplx *w, int a, int b,
-                           int first) {
-  const int ny = g->n[1], nzc = g->nzc;
+/* The five independent components of the traceless dyad, U_xx - U_zz,
+ * U_yy - U_zz, U_xy, U_xz, U_yz, formed in one pass straight into the
+ * spectral arrays w[0..4] (a padded real row has the size of a complex row)
+ * and transformed in place: 5 forward FFTs. */
+static void sp__products5(const sp_grid *g, sp_fft *f, double *const ur[3], sp_cplx *w[5]) {
+  const int ny = g->n[1], nz = g->n[2];
+  double *p0 = (double *)w[0], *p1 = (double *)w[1], *p2 = (double *)w[2], *p3 = (double *)w[3],
+         *p4 = (double *)w[4];
 #pragma omp parallel for schedule(static)
-  for (int il = 0; il < g->nxl; il++) {
-    const int i = il + g->x0;
+  for (int il = 0; il < g->nxl; il++)
     for (int j = 0; j < ny; j++) {
-      size_t c = sp__cidx(g, il, j, 0);
-      const double kv[3] = {g->k[0][i], g->k[1][j], 0};
-      for (int k = 0; k < nzc; k++, c++) {
-        double kk[3] = {kv[0], kv[1], g->k[2][k]};
-        sp_cplx m = -I * w[c];
-        if (first) nk[0][c] = nk[1][c] = nk[2][c] = 0;
-        /* (i k . U)_b = i k_a U_ab: U_ab contributes to N_b via k_a and, by
-         * symmetry, to N_a via k_b. */
-        nk[b][c] += kk[a] * m;
-        if (a != b) nk[a][c] += kk[b] * m;
+      size_t r = sp__ridx(g, il, j, 0);
+      for (int k = 0; k < nz; k++, r++) {
+        const double ux = ur[0][r], uy = ur[1][r], uz = ur[2][r], zz = uz * uz;
+        p0[r] = ux * ux - zz;
+        p1[r] = uy * uy - zz;
+        p2[r] = ux * uy;
+        p3[r] = ux * uz;
+        p4[r] = uy * uz;
       }
     }
-  }
+  for (int q = 0; q < 5; q++) sp__fft_r2c_inplace(f, w[q]);
+}
+
+/* N_k = -P[i k.U'_k] at one mode from the five product coefficients
+ * (U'_zz = 0), for k2 = |k|^2 > 0. */
+static inline void sp__nonlinear_at(double kx, double ky, double kz, double k2,
+                                    sp_cplx *const w[5], size_t c, sp_cplx n[3]) {
+  const sp_cplx uxx = w[0][c], uyy = w[1][c], uxy = w[2][c], uxz = w[3][c], uyz = w[4][c];
+  n[0] = -I * (kx * uxx + ky * uxy + kz * uxz);
+  n[1] = -I * (kx * uxy + ky * uyy + kz * uyz);
+  n[2] = -I * (kx * uxz + ky * uyz);
+  const sp_cplx kn = (kx * n[0] + ky * n[1] + kz * n[2]) / k2;
+  n[0] -= kx * kn;
+  n[1] -= ky * kn;
+  n[2] -= kz * kn;
 }
 
 void sp__fluid_nonlinear(const sp_grid *g, sp_fft *f, double *const ur[3], sp_cplx *nk[3],
                          double *work_r, sp_cplx *work_c) {
-  const int ny = g->n[1], nz = g->n[2];
-  /* (a, b, kind): kind 0 = U_ab, kind 1 = U_aa - U_zz */
-  static const int comb[5][3] = {{0, 0, 1}, {1, 1, 1}, {0, 1, 0}, {0, 2, 0}, {1, 2, 0}};
-  for (int q = 0; q < 5; q++) {
-    const int a = comb[q][0], b = comb[q][1], kind = comb[q][2];
+  /* the five products go into nk[0..2], work_c and work_r (a padded real
+   * field has the size of a spectral one); N_k then overwrites nk mode by
+   * mode, after all five coefficients of that mode were read */
+  sp_cplx *w[5] = {nk[0], nk[1], nk[2], work_c, (sp_cplx *)work_r};
+  sp__products5(g, f, ur, w);
+  const int ny = g->n[1], nzc = g->nzc;
 #pragma omp parallel for schedule(static)
-    for (int il = 0; il < g->nxl; il++) {
-      for (int j = 0; j < ny; j++) {
-        size_t r = sp__ridx(g, il, j, 0);
-        for (int k = 0; k < nz; k++, r++) {
-          double v = ur[a][r] * ur[b][r];
-          if (kind) v -= ur[2][r] * ur[2][r];
-          work_r[r] = v;
-        }
+  for (int il = 0; il < g->nxl; il++) {
+    const int i = il + g->x0;
+    const double kx = g->k[0][i];
+    for (int j = 0; j < ny; j++) {
+      const double ky = g->k[1][j];
+      const int kept = g->keep[0][i] && g->keep[1][j];
+      size_t c = sp__cidx(g, il, j, 0);
+      for (int k = 0; k < nzc; k++, c++) {
+        const double kz = g->k[2][k], k2 = kx * kx + ky * ky + kz * kz;
+        sp_cplx n[3] = {0, 0, 0};
+        if (k2 > 0 && kept && g->keep[2][k]) sp__nonlinear_at(kx, ky, kz, k2, w, c, n);
+        nk[0][c] = n[0];
+        nk[1][c] = n[1];
+        nk[2][c] = n[2];
       }
     }
-    sp__fft_r2c(f, work_r, work_c);
-    sp__accumulate(g, nk, work_c, a, b, q == 0);
   }
-  sp__fluid_project(g, nk, 1, NULL, NULL);
 }
 
 void sp__fluid_viscous(const sp_grid *g, sp_cplx *u[3], sp_cplx *const nk[3], double nu,
@@ -166,30 +184,6 @@ void sp__fluid_viscous(const sp_grid *g, sp_cplx *u[3], sp_cplx *const nk[3], do
  * projected and used at once, never stored, and the integrating factor is
  * the product of three per-axis tables, E = ex[i] ey[j] ez[k]
  * (exp is separable), so the pass has no exp() per mode. */
-/* The five independent components of the traceless dyad, U_xx - U_zz,
- * U_yy - U_zz, U_xy, U_xz, U_yz, formed in one pass straight into the
- * spectral arrays w[0..4] (a padded real row has the size of a complex row)
- * and transformed in place: 5 forward FFTs. */
-static void sp__products5(const sp_grid *g, sp_fft *f, double *const ur[3], sp_cplx *w[5]) {
-  const int ny = g->n[1], nz = g->n[2];
-  double *p0 = (double *)w[0], *p1 = (double *)w[1], *p2 = (double *)w[2], *p3 = (double *)w[3],
-         *p4 = (double *)w[4];
-#pragma omp parallel for schedule(static)
-  for (int il = 0; il < g->nxl; il++)
-    for (int j = 0; j < ny; j++) {
-      size_t r = sp__ridx(g, il, j, 0);
-      for (int k = 0; k < nz; k++, r++) {
-        const double ux = ur[0][r], uy = ur[1][r], uz = ur[2][r], zz = uz * uz;
-        p0[r] = ux * ux - zz;
-        p1[r] = uy * uy - zz;
-        p2[r] = ux * uy;
-        p3[r] = ux * uz;
-        p4[r] = uy * uz;
-      }
-    }
-  for (int q = 0; q < 5; q++) sp__fft_r2c_inplace(f, w[q]);
-}
-
 void sp__fluid_visc_tables(const sp_grid *g, double nu, double dt, double *tab[3]) {
   for (int d = 0; d < 3; d++) {
     const int len = d == 2 ? g->nzc : g->n[d];
@@ -230,19 +224,11 @@ void sp__fluid_advance(const sp_grid *g, sp_fft *f, sp_cplx *u[3], double *const
         const double e1 = e / scale;
         const double phi1 =
             scale * (x > 1e-4 ? (1.0 - e1) / (nu * k2) : dt * (1.0 - 0.5 * x));
-        const sp_cplx uxx = w[0][c], uyy = w[1][c], uxy = w[2][c], uxz = w[3][c],
-                      uyz = w[4][c];
-        /* -i k.U' with U'_zz = 0 */
-        sp_cplx nx = -I * (kx * uxx + ky * uxy + kz * uxz);
-        sp_cplx nyv = -I * (kx * uxy + ky * uyy + kz * uyz);
-        sp_cplx nzv = -I * (kx * uxz + ky * uyz);
-        const sp_cplx kn = (kx * nx + ky * nyv + kz * nzv) / k2;
-        nx -= kx * kn;
-        nyv -= ky * kn;
-        nzv -= kz * kn;
-        u[0][c] = e * u[0][c] + phi1 * nx;
-        u[1][c] = e * u[1][c] + phi1 * nyv;
-        u[2][c] = e * u[2][c] + phi1 * nzv;
+        sp_cplx n[3];
+        sp__nonlinear_at(kx, ky, kz, k2, w, c, n);
+        u[0][c] = e * u[0][c] + phi1 * n[0];
+        u[1][c] = e * u[1][c] + phi1 * n[1];
+        u[2][c] = e * u[2][c] + phi1 * n[2];
       }
     }
   }

@@ -1,6 +1,6 @@
 sp_add_tests(EXE test_fft SOURCES test_fft.c LABELS "unit;fft" TIMEOUT 60
   TESTS round_trip derivative_sine projection_divergence parseval linearity shift_phase
-        shear_wave_decay fused_update profile_range profile_volume)
+        shear_wave_decay nonlinear_exact fused_update profile_range profile_volume)
 
 # Every exported symbol of the engine carries the sp_ prefix (public sp_*,
 # internal sp__*): nothing else leaks into programs that link it.

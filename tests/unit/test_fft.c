@@ -300,6 +300,49 @@ SP_TEST(shear_wave_decay) {
   return 0;
 }
 
+/* The nonlinear term of u = (sin z, sin x, 0) (solenoidal): (u.grad)u =
+ * (0, sin z cos x, 0), itself solenoidal, so N = -P[div uu] is exactly
+ * (0, -sin z cos x, 0) -- an analytic check independent of the code. */
+SP_TEST(nonlinear_exact) {
+  fix x;
+  ASSERT(fix_init(&x, 16, 12, 16, 2 * M_PI / 16) == 0);
+  const sp_grid *g = &x.g;
+  double *ur[3], *wr = sp__field_alloc(g), *out = sp__field_alloc(g);
+  sp_cplx *nk[3], *wc = sp__cfield_alloc(g);
+  for (int d = 0; d < 3; d++) {
+    ur[d] = sp__field_alloc(g);
+    nk[d] = sp__cfield_alloc(g);
+  }
+  for (int i = 0; i < 16; i++)
+    for (int j = 0; j < 12; j++)
+      for (int k = 0; k < 16; k++) {
+        size_t r = sp__ridx(g, i, j, k);
+        ur[0][r] = sin(k * g->dx);
+        ur[1][r] = sin(i * g->dx);
+      }
+  sp__fluid_nonlinear(g, x.f, ur, nk, wr, wc);
+  double e = 0;
+  for (int d = 0; d < 3; d++) {
+    sp__fft_c2r(x.f, nk[d], out);
+    for (int i = 0; i < 16; i++)
+      for (int j = 0; j < 12; j++)
+        for (int k = 0; k < 16; k++) {
+          const double ex = d == 1 ? -sin(k * g->dx) * cos(i * g->dx) : 0;
+          e = fmax(e, fabs(out[sp__ridx(g, i, j, k)] - ex));
+        }
+  }
+  ASSERT_MSG(e < 1e-13, "nonlinear term error %g", e);
+  for (int d = 0; d < 3; d++) {
+    sp__field_free(ur[d]);
+    sp__field_free(nk[d]);
+  }
+  sp__field_free(wr);
+  sp__field_free(out);
+  sp__field_free(wc);
+  fix_free(&x);
+  return 0;
+}
+
 /* The fused update of the time loop (products in place, separable viscous
  * factors) equals nonlinear + viscous applied separately, on a random
  * de-aliased solenoidal field. */
@@ -426,5 +469,5 @@ SP_TEST(profile_volume) {
 }
 
 SP_TEST_MAIN(T(round_trip), T(derivative_sine), T(projection_divergence), T(parseval),
-             T(linearity), T(shift_phase), T(shear_wave_decay), T(fused_update), T(profile_range),
+             T(linearity), T(shift_phase), T(shear_wave_decay), T(nonlinear_exact), T(fused_update), T(profile_range),
              T(profile_volume))
