@@ -57,11 +57,11 @@ endif()
 target_link_libraries(spflow_engine PUBLIC OpenMP::OpenMP_C)
 
 # ---- command-line program ----------------------------------------------------
-file(GLOB SP_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/engine/cli/*.c)
+file(GLOB SP_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/cli/*.c)
 add_executable(spflow ${SP_CLI_SOURCES})
 target_link_libraries(spflow PRIVATE spflow_engine)
-if(EXISTS ${PROJECT_SOURCE_DIR}/engine/cli/CMakeLists.txt)
-  include(${PROJECT_SOURCE_DIR}/engine/cli/CMakeLists.txt)
+if(EXISTS ${PROJECT_SOURCE_DIR}/cli/CMakeLists.txt)
+  include(${PROJECT_SOURCE_DIR}/cli/CMakeLists.txt)
 endif()
 
 # ---- daemon ------------------------------------------------------------------

@@ -1,4 +1,4 @@
-# Job-specification layer (engine/params*.c, engine/cli/spec_cmds.c):
+# Job-specification layer (engine/params*.c, cli/spec_cmds.c):
 # strict parsing, per-field and cross-field rules, defaults, derived
 # quantities, resolved echo and round trip, JSON Schema, OOM sweep, and the
 # `spflow validate` / `spflow schema` commands.
