@@ -72,7 +72,8 @@ int main(int argc, char **argv) {
     p.particles.init.type = SP_INIT_USER;
     p.particles.init.nuser = 1;
     p.particles.init.user = calloc(1, sizeof(sp_user_particle));
-    for (int d = 0; d < 3; d++) p.particles.init.user[0].r[d] = 32;
+    for (int d = 0; d < 3; d++)
+      p.particles.init.user[0].r[d] = 32;
     p.electrolyte.has_salt = 1;
     p.electrolyte.salt_debye_length = 10;
     p.electrolyte.field_type = SP_FIELD_DC;
@@ -85,7 +86,8 @@ int main(int argc, char **argv) {
     p.particles.init.type = SP_INIT_USER;
     p.particles.init.nuser = 1;
     p.particles.init.user = calloc(1, sizeof(sp_user_particle));
-    for (int d = 0; d < 3; d++) p.particles.init.user[0].r[d] = 32.3;
+    for (int d = 0; d < 3; d++)
+      p.particles.init.user[0].r[d] = 32.3;
     if (!strcmp(cs, "stokes1")) p.fluid.advection = 0;
   }
   sp_error err;
@@ -99,8 +101,10 @@ int main(int argc, char **argv) {
    * least disturbed by whatever else the machine runs. */
   double *a = sp__field_alloc(&s->g);
   sp_cplx *c = sp__cfield_alloc(&s->g);
-  for (size_t i = 0; i < s->g.nreal; i++) a[i] = (double)(i % 17) * 0.1;
-  for (int i = 0; i < 5; i++) sp__fft_r2c(s->fft, a, c);
+  for (size_t i = 0; i < s->g.nreal; i++)
+    a[i] = (double)(i % 17) * 0.1;
+  for (int i = 0; i < 5; i++)
+    sp__fft_r2c(s->fft, a, c);
   sp_sim_step(s, 2); /* warm up */
   const int rounds = 5, nfft = 40;
   const int per = steps / rounds > 0 ? steps / rounds : 1;
@@ -108,7 +112,8 @@ int main(int argc, char **argv) {
   int64_t nff = 0, nst = 0;
   for (int r = 0; r < rounds; r++) {
     double t0 = now();
-    for (int i = 0; i < nfft; i++) sp__fft_r2c(s->fft, a, c);
+    for (int i = 0; i < nfft; i++)
+      sp__fft_r2c(s->fft, a, c);
     t_fft = fmin(t_fft, (now() - t0) / nfft);
     const int64_t f0 = sp__fft_count(s->fft);
     t0 = now();

@@ -8,14 +8,13 @@
 #include "spflow/sp.h"
 
 static void usage(FILE *f) {
-  fprintf(f,
-          "usage: spflow <command> [options]\n"
-          "  run JOB.json --out DIR [--resume CHECKPOINT] [--threads N]\n"
-          "      [--progress bar|ndjson[:FD]|none]   run a simulation\n"
-          "  validate JOB.json                       check a job spec, list every error\n"
-          "  schema                                  print the JSON Schema of job specs\n"
-          "  submit|status|watch|fetch ...           client of a running spflowd\n"
-          "  version                                 print the version\n");
+  fprintf(f, "usage: spflow <command> [options]\n"
+             "  run JOB.json --out DIR [--resume CHECKPOINT] [--threads N]\n"
+             "      [--progress bar|ndjson[:FD]|none]   run a simulation\n"
+             "  validate JOB.json                       check a job spec, list every error\n"
+             "  schema                                  print the JSON Schema of job specs\n"
+             "  submit|status|watch|fetch ...           client of a running spflowd\n"
+             "  version                                 print the version\n");
 }
 
 int main(int argc, char **argv) {

@@ -79,7 +79,8 @@ static int on_progress(const sp_progress *pr, void *ud) {
     char eta[32];
     fmt_eta(pr->eta_s, eta, sizeof eta);
     char bar[64];
-    for (int i = 0; i < width; i++) bar[i] = i < fill ? '#' : '.';
+    for (int i = 0; i < width; i++)
+      bar[i] = i < fill ? '#' : '.';
     bar[width] = 0;
     fprintf(stderr, "\r[%s] %5.1f%%  step %lld/%lld  %.1f steps/s  ETA %s   ", bar,
             100 * pr->fraction, (long long)pr->step, (long long)pr->steps, pr->steps_per_s, eta);
@@ -160,20 +161,19 @@ int sp_cli_run(int argc, char **argv) {
     else if (!strncmp(prog, "ndjson", 6)) {
       cp.mode = 2;
       int fd = 1;
-      if (prog[6] == ':') fd = atoi(prog + 7);
+      if (prog[6] == ':')
+        fd = atoi(prog + 7);
       else if (prog[6]) {
         fprintf(stderr, "spflow run: --progress: expected ndjson or ndjson:FD (got %s)\n", prog);
         return SP_EXIT_USAGE;
       }
       cp.out = fdopen(fd, "w");
       if (!cp.out) {
-        fprintf(stderr, "spflow run: --progress: cannot write to fd %d: %s\n", fd,
-                strerror(errno));
+        fprintf(stderr, "spflow run: --progress: cannot write to fd %d: %s\n", fd, strerror(errno));
         return SP_EXIT_USAGE;
       }
     } else {
-      fprintf(stderr, "spflow run: --progress: expected bar, none or ndjson[:FD] (got %s)\n",
-              prog);
+      fprintf(stderr, "spflow run: --progress: expected bar, none or ndjson[:FD] (got %s)\n", prog);
       return SP_EXIT_USAGE;
     }
   }
@@ -192,8 +192,9 @@ int sp_cli_run(int argc, char **argv) {
       fprintf(stderr, "%s: %s: %s\n", job, errs.items[i].pointer[0] ? errs.items[i].pointer : "/",
               errs.items[i].msg);
     if (cp.mode == 2)
-      fprintf(cp.out, "{\"event\":\"done\",\"state\":\"failed\",\"step\":0,\"error\":\"invalid "
-                      "spec (%d errors)\"}\n",
+      fprintf(cp.out,
+              "{\"event\":\"done\",\"state\":\"failed\",\"step\":0,\"error\":\"invalid "
+              "spec (%d errors)\"}\n",
               errs.count);
     sp_spec_errors_free(&errs);
     return SP_EXIT_USAGE;

@@ -123,24 +123,24 @@
 #include "electrolyte.h"
 
 typedef struct sp_elec {
-  int ns;            /* ion species: 1 (salt-free) or 2 (salt: +, -) */
+  int ns; /* ion species: 1 (salt-free) or 2 (salt: +, -) */
   double z[2], D[2], G[2];
-  double target[2];  /* N_a fixed at the start */
-  double scale[2];   /* last rescale factor */
-  sp_cplx *ck[2];    /* state: C*_a in Fourier space (2/3 mask) */
-  double *cr[2];     /* state: C*_a(x), the transform of the rescaled ck */
-  double *qs, *rho;  /* surface charge, total charge density */
-  sp_cplx *psik;     /* Psi_k (all modes) */
-  double *gpsi[3];   /* grad Psi (x) */
-  double *nrm[3];    /* shell normals (sum of r_hat) */
-  sp_cplx *fk[3];    /* fluid right-hand side */
-  double *jr[3];     /* real work (fluxes, forces) */
-  sp_cplx *wc;       /* complex work */
-  double *wr;        /* real work */
-  double *plane;     /* per-plane partial sums */
-  double *fc, *tc;   /* Coulomb force/torque on the particles' own charge */
-  double *ifac[2];   /* per species: E_D = exp(-D K^2 dt) and
-                        (1 - E_D)/(D K^2) per mode (0 outside the mask) */
+  double target[2]; /* N_a fixed at the start */
+  double scale[2];  /* last rescale factor */
+  sp_cplx *ck[2];   /* state: C*_a in Fourier space (2/3 mask) */
+  double *cr[2];    /* state: C*_a(x), the transform of the rescaled ck */
+  double *qs, *rho; /* surface charge, total charge density */
+  sp_cplx *psik;    /* Psi_k (all modes) */
+  double *gpsi[3];  /* grad Psi (x) */
+  double *nrm[3];   /* shell normals (sum of r_hat) */
+  sp_cplx *fk[3];   /* fluid right-hand side */
+  double *jr[3];    /* real work (fluxes, forces) */
+  sp_cplx *wc;      /* complex work */
+  double *wr;       /* real work */
+  double *plane;    /* per-plane partial sums */
+  double *fc, *tc;  /* Coulomb force/torque on the particles' own charge */
+  double *ifac[2];  /* per species: E_D = exp(-D K^2 dt) and
+                       (1 - E_D)/(D K^2) per mode (0 outside the mask) */
   int pb_iter;
 } sp_elec;
 
@@ -150,11 +150,12 @@ static sp_elec *E_(const sp_sim *s) { return (sp_elec *)s->mode_data; }
 
 static void sp__efield(const sp_sim *s, double t, double E[3]) {
   const sp_params *p = &s->p;
-  const double f = p->electrolyte.field_type == SP_FIELD_DC   ? 1.0
-                   : p->electrolyte.field_type == SP_FIELD_AC ? sin(2 * M_PI *
-                                                                    p->electrolyte.field_frequency * t)
-                                                              : 0.0;
-  for (int d = 0; d < 3; d++) E[d] = f * p->electrolyte.field_E[d];
+  const double f = p->electrolyte.field_type == SP_FIELD_DC ? 1.0
+                   : p->electrolyte.field_type == SP_FIELD_AC
+                       ? sin(2 * M_PI * p->electrolyte.field_frequency * t)
+                       : 0.0;
+  for (int d = 0; d < 3; d++)
+    E[d] = f * p->electrolyte.field_E[d];
 }
 
 static inline double sp__k2(const sp_grid *g, int i, int j, int k) {
@@ -180,12 +181,14 @@ static double sp__integrate(const sp_sim *s, const double *f, int fluid) {
     double acc = 0;
     for (int j = 0; j < ny; j++) {
       size_t r = sp__ridx(g, il, j, 0);
-      for (int k = 0; k < nz; k++, r++) acc += fluid ? (1.0 - sp__phic(s, r)) * f[r] : f[r];
+      for (int k = 0; k < nz; k++, r++)
+        acc += fluid ? (1.0 - sp__phic(s, r)) * f[r] : f[r];
     }
     pl[il] = acc;
   }
   double sum = 0;
-  for (int il = 0; il < g->nxl; il++) sum += pl[il];
+  for (int il = 0; il < g->nxl; il++)
+    sum += pl[il];
   return sum * g->dV;
 }
 
@@ -237,7 +240,8 @@ static void sp__elec_shell(sp_sim *s) {
   const sp_grid *g = &s->g;
   const double xi = s->p.particles.xi;
   memset(e->qs, 0, g->nreal * sizeof(double));
-  for (int d = 0; d < 3; d++) memset(e->nrm[d], 0, g->nreal * sizeof(double));
+  for (int d = 0; d < 3; d++)
+    memset(e->nrm[d], 0, g->nreal * sizeof(double));
   for (int64_t i = 0; i < s->np; i++) {
     const sp_stencil_entry *en = s->ent + s->ent_off[i];
     const double a = s->rad[i], Z = s->p.particles.species[s->spec[i]].charge;
@@ -252,7 +256,8 @@ static void sp__elec_shell(sp_sim *s) {
       const double w = sp__shell_w(&en[m], a, xi, &r);
       if (w < 0) continue;
       e->qs[en[m].idx] += c * w;
-      for (int d = 0; d < 3; d++) e->nrm[d][en[m].idx] += en[m].r[d] / r;
+      for (int d = 0; d < 3; d++)
+        e->nrm[d][en[m].idx] += en[m].r[d] / r;
     }
   }
 }
@@ -268,7 +273,8 @@ static void sp__elec_rho(sp_sim *s) {
       size_t r = sp__ridx(g, il, j, 0);
       for (int k = 0; k < nz; k++, r++) {
         double q = 0;
-        for (int a = 0; a < e->ns; a++) q += e->z[a] * e->cr[a][r];
+        for (int a = 0; a < e->ns; a++)
+          q += e->z[a] * e->cr[a][r];
         e->rho[r] = e->qs[r] + (1.0 - sp__phic(s, r)) * q;
       }
     }
@@ -320,9 +326,11 @@ static void sp__elec_rescale(sp_sim *s) {
     sp_cplx *ck = e->ck[a];
     double *cr = e->cr[a];
 #pragma omp parallel for schedule(static)
-    for (size_t c = 0; c < g->ncplx; c++) ck[c] *= f;
+    for (size_t c = 0; c < g->ncplx; c++)
+      ck[c] *= f;
 #pragma omp parallel for schedule(static)
-    for (size_t r = 0; r < g->nreal; r++) cr[r] *= f;
+    for (size_t r = 0; r < g->nreal; r++)
+      cr[r] *= f;
   }
 }
 
@@ -345,11 +353,13 @@ static int sp__elec_pb(sp_sim *s, sp_error *err) {
       double *c = e->cr[a];
       const double za = e->z[a];
 #pragma omp parallel for schedule(static)
-      for (size_t r = 0; r < g->nreal; r++) c[r] = exp(-za * psi[r] / kT);
+      for (size_t r = 0; r < g->nreal; r++)
+        c[r] = exp(-za * psi[r] / kT);
       const double nrm = sp__integrate(s, c, 1);
       const double f = e->target[a] / nrm;
 #pragma omp parallel for schedule(static)
-      for (size_t r = 0; r < g->nreal; r++) c[r] *= f;
+      for (size_t r = 0; r < g->nreal; r++)
+        c[r] *= f;
     }
     sp__elec_rho(s);
     /* local screening bound kappa_max^2 (per plane, deterministic) */
@@ -360,7 +370,8 @@ static int sp__elec_pb(sp_sim *s, sp_error *err) {
         size_t r = sp__ridx(g, il, j, 0);
         for (int k = 0; k < nz; k++, r++) {
           double q = 0;
-          for (int a = 0; a < e->ns; a++) q += e->z[a] * e->z[a] * e->cr[a][r];
+          for (int a = 0; a < e->ns; a++)
+            q += e->z[a] * e->z[a] * e->cr[a][r];
           q *= 1.0 - sp__phic(s, r);
           if (q > mx) mx = q;
         }
@@ -368,7 +379,8 @@ static int sp__elec_pb(sp_sim *s, sp_error *err) {
       e->plane[il] = mx;
     }
     double k2p = 0;
-    for (int il = 0; il < g->nxl; il++) k2p = fmax(k2p, e->plane[il]);
+    for (int il = 0; il < g->nxl; il++)
+      k2p = fmax(k2p, e->plane[il]);
     k2p /= eps * kT;
     sp__fft_r2c(s->fft, e->rho, e->wc);
 #pragma omp parallel for schedule(static)
@@ -417,17 +429,19 @@ static int sp__elec_pb(sp_sim *s, sp_error *err) {
         double *c = e->cr[a];
         const double za = e->z[a];
 #pragma omp parallel for schedule(static)
-        for (size_t r = 0; r < g->nreal; r++) c[r] = exp(-za * psi[r] / kT);
+        for (size_t r = 0; r < g->nreal; r++)
+          c[r] = exp(-za * psi[r] / kT);
         const double f = e->target[a] / sp__integrate(s, c, 1);
 #pragma omp parallel for schedule(static)
-        for (size_t r = 0; r < g->nreal; r++) c[r] *= f;
+        for (size_t r = 0; r < g->nreal; r++)
+          c[r] *= f;
       }
       return SP_OK;
     }
   }
   return sp__seterr(err, SP_ENUMERIC, "/electrolyte/init_profile",
-                    "Poisson-Boltzmann initialisation did not converge to %g in %d iterations",
-                    tol, maxit);
+                    "Poisson-Boltzmann initialisation did not converge to %g in %d iterations", tol,
+                    maxit);
 }
 
 /* ---- plug-in hooks --------------------------------------------------------------- */
@@ -470,8 +484,10 @@ static int sp__elec_init(sp_sim *s, sp_error *err) {
   double qneg = 0, qpos = 0;
   for (int sp = 0; sp < p->particles.nspecies; sp++) {
     const double q = p->particles.species[sp].charge * (double)p->particles.species[sp].count;
-    if (q < 0) qneg += -q;
-    else qpos += q;
+    if (q < 0)
+      qneg += -q;
+    else
+      qpos += q;
   }
   if (p->electrolyte.has_salt) {
     e->ns = 2;
@@ -487,7 +503,8 @@ static int sp__elec_init(sp_sim *s, sp_error *err) {
     e->z[0] = (qpos > 0 ? -1.0 : 1.0) * p->electrolyte.counterion_valence;
     e->G[0] = p->electrolyte.counterion_onsager;
   }
-  for (int a = 0; a < e->ns; a++) e->D[a] = kT * e->G[a];
+  for (int a = 0; a < e->ns; a++)
+    e->D[a] = kT * e->G[a];
 
   for (int a = 0; a < e->ns; a++) {
     e->ck[a] = sp__cfield_alloc(g);
@@ -502,8 +519,7 @@ static int sp__elec_init(sp_sim *s, sp_error *err) {
   e->plane = sp__calloc((size_t)g->nxl + 1, sizeof(double));
   e->fc = sp__calloc(3 * (size_t)s->np + 1, sizeof(double));
   e->tc = sp__calloc(3 * (size_t)s->np + 1, sizeof(double));
-  if (!e->qs || !e->rho || !e->psik || !e->wc || !e->wr || !e->plane || !e->fc || !e->tc)
-    goto oom;
+  if (!e->qs || !e->rho || !e->psik || !e->wc || !e->wr || !e->plane || !e->fc || !e->tc) goto oom;
   for (int d = 0; d < 3; d++) {
     e->gpsi[d] = sp__field_alloc(g);
     e->nrm[d] = sp__field_alloc(g);
@@ -536,7 +552,8 @@ static int sp__elec_init(sp_sim *s, sp_error *err) {
   }
 
   /* totals: salt from the Debye length plus the counter-ions (§5.3) */
-  for (size_t r = 0; r < g->nreal; r++) e->wr[r] = 1.0;
+  for (size_t r = 0; r < g->nreal; r++)
+    e->wr[r] = 1.0;
   /* the padding of a real row is not a node: integrate over nodes only */
   const double Vf = sp__integrate(s, e->wr, 1);
   if (!(Vf > 0))
@@ -556,7 +573,8 @@ static int sp__elec_init(sp_sim *s, sp_error *err) {
     if (rc) return rc;
   } else {
     for (int a = 0; a < e->ns; a++)
-      for (size_t r = 0; r < g->nreal; r++) e->cr[a][r] = e->target[a] / Vf;
+      for (size_t r = 0; r < g->nreal; r++)
+        e->cr[a][r] = e->target[a] / Vf;
   }
   for (int a = 0; a < e->ns; a++) {
     sp__fft_r2c(s->fft, e->cr[a], e->ck[a]);
@@ -609,18 +627,21 @@ static void sp__elec_ions_step(sp_sim *s, int a, const double E[3]) {
           dif[d] = D * e->jr[d][r];
           J[d] = dif[d] + zg * c[r] * (e->gpsi[d][r] - E[d]);
         }
-        const double n2 = e->nrm[0][r] * e->nrm[0][r] + e->nrm[1][r] * e->nrm[1][r] +
-                          e->nrm[2][r] * e->nrm[2][r];
+        const double n2 =
+            e->nrm[0][r] * e->nrm[0][r] + e->nrm[1][r] * e->nrm[1][r] + e->nrm[2][r] * e->nrm[2][r];
         if (n2 > 0) {
           const double jn = (J[0] * e->nrm[0][r] + J[1] * e->nrm[1][r] + J[2] * e->nrm[2][r]) / n2;
-          for (int d = 0; d < 3; d++) J[d] -= jn * e->nrm[d][r];
+          for (int d = 0; d < 3; d++)
+            J[d] -= jn * e->nrm[d][r];
         }
-        for (int d = 0; d < 3; d++) e->jr[d][r] = J[d] - dif[d] - c[r] * s->ur[d][r];
+        for (int d = 0; d < 3; d++)
+          e->jr[d][r] = J[d] - dif[d] - c[r] * s->ur[d][r];
       }
     }
   /* J'_k (into the force arrays, free at this point), then in one pass
    * C*_k <- E_D C*_k + G_D i k.J'_k with the factors tabulated at init */
-  for (int d = 0; d < 3; d++) sp__fft_r2c(s->fft, e->jr[d], e->fk[d]);
+  for (int d = 0; d < 3; d++)
+    sp__fft_r2c(s->fft, e->jr[d], e->fk[d]);
   sp_cplx *ck = e->ck[a];
   const double *ef = e->ifac[a], *gf = e->ifac[a] + g->ncplx;
   const sp_cplx *jx = e->fk[0], *jy = e->fk[1], *jz = e->fk[2];
@@ -656,8 +677,10 @@ static void sp__elec_coulomb(sp_sim *s, const double E[3]) {
       if (w < 0) continue;
       wsum += w;
       double f[3];
-      for (int d = 0; d < 3; d++) f[d] = w * (E[d] - e->gpsi[d][en[m].idx]);
-      for (int d = 0; d < 3; d++) F[d] += f[d];
+      for (int d = 0; d < 3; d++)
+        f[d] = w * (E[d] - e->gpsi[d][en[m].idx]);
+      for (int d = 0; d < 3; d++)
+        F[d] += f[d];
       N[0] += en[m].r[1] * f[2] - en[m].r[2] * f[1];
       N[1] += en[m].r[2] * f[0] - en[m].r[0] * f[2];
       N[2] += en[m].r[0] * f[1] - en[m].r[1] * f[0];
@@ -678,7 +701,8 @@ static int sp__elec_step(sp_sim *s) {
   sp__efield(s, s->time, E);
   sp__elec_coulomb(s, E);
   /* 1. fluid */
-  for (int d = 0; d < 3; d++) sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);
+  for (int d = 0; d < 3; d++)
+    sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);
   sp__elec_force(s, E);
   if (adv) sp__fluid_nonlinear(&s->g, s->fft, s->ur, s->nk, s->wr, s->wc);
   sp__fluid_viscous(&s->g, s->uk, adv ? s->nk : NULL, s->nu, s->dt);
@@ -690,7 +714,8 @@ static int sp__elec_step(sp_sim *s) {
     sp_cplx *fk = e->fk[d], *uk = s->uk[d];
     const double dt = s->dt;
 #pragma omp parallel for schedule(static)
-    for (size_t c = 0; c < s->g.ncplx; c++) uk[c] += dt * fk[c];
+    for (size_t c = 0; c < s->g.ncplx; c++)
+      uk[c] += dt * fk[c];
   }
   sp__fix_cell(s);
   /* 2. ions (u^n still in s->ur) */
@@ -698,7 +723,8 @@ static int sp__elec_step(sp_sim *s) {
     if (e->target[a] != 0) sp__elec_ions_step(s, a, E);
   /* 3. particles: the navier_stokes blocks */
   if (s->np > 0) {
-    for (int d = 0; d < 3; d++) sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);
+    for (int d = 0; d < 3; d++)
+      sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);
     sp__advance_positions(s, first);
     sp__build_profiles(s);
     sp__hydro_force(s);
@@ -740,10 +766,10 @@ static int sp__elec_ck_items(sp_sim *s, sp_ck_item *it) {
   static const char *const xn[2] = {"electrolyte/ions_x_0", "electrolyte/ions_x_1"};
   int n = 0;
   for (int a = 0; a < e->ns; a++) {
-    it[n++] = (sp_ck_item){kn[a], SP_CK_F64, 4,
-                           {(uint64_t)g->n[0], (uint64_t)g->n[1], (uint64_t)g->nzc, 2}, e->ck[a]};
-    it[n++] = (sp_ck_item){xn[a], SP_CK_F64, 3,
-                           {(uint64_t)g->n[0], (uint64_t)g->n[1], (uint64_t)g->nzp, 0}, e->cr[a]};
+    it[n++] = (sp_ck_item){
+        kn[a], SP_CK_F64, 4, {(uint64_t)g->n[0], (uint64_t)g->n[1], (uint64_t)g->nzc, 2}, e->ck[a]};
+    it[n++] = (sp_ck_item){
+        xn[a], SP_CK_F64, 3, {(uint64_t)g->n[0], (uint64_t)g->n[1], (uint64_t)g->nzp, 0}, e->cr[a]};
   }
   it[n++] = (sp_ck_item){"electrolyte/ion_totals", SP_CK_F64, 1, {(uint64_t)e->ns}, e->target};
   return n;
@@ -796,7 +822,8 @@ static double sp__elec_fel(sp_sim *s, const double E[3]) {
     e->plane[il] = acc;
   }
   double sk = 0;
-  for (int il = 0; il < g->nxl; il++) sk += e->plane[il];
+  for (int il = 0; il < g->nxl; il++)
+    sk += e->plane[il];
   const double fpsi = 0.5 * g->dV * sk / (double)g->ntot;
   double fex = 0;
   if (E[0] != 0 || E[1] != 0 || E[2] != 0) {
@@ -807,11 +834,13 @@ static double sp__elec_fel(sp_sim *s, const double E[3]) {
       for (int j = 0; j < ny; j++) {
         size_t r = sp__ridx(g, il, j, 0);
         const double y = j * g->dx;
-        for (int k = 0; k < nz; k++, r++) acc += e->rho[r] * (E[0] * x + E[1] * y + E[2] * k * g->dx);
+        for (int k = 0; k < nz; k++, r++)
+          acc += e->rho[r] * (E[0] * x + E[1] * y + E[2] * k * g->dx);
       }
       e->plane[il] = acc;
     }
-    for (int il = 0; il < g->nxl; il++) fex += e->plane[il];
+    for (int il = 0; il < g->nxl; il++)
+      fex += e->plane[il];
     fex *= g->dV;
   }
   return fpsi - fex;
@@ -832,10 +861,13 @@ static int sp__elec_observe(sp_sim *s, double *v) {
   for (int a = 0; a < e->ns; a++) {
     const double *c = e->cr[a];
 #pragma omp parallel for schedule(static)
-    for (size_t r = 0; r < g->nreal; r++) e->wr[r] = c[r] > 0 ? c[r] * (log(c[r]) - 1.0) : 0.0;
-    if (a == 0) memcpy(e->jr[1], e->wr, g->nreal * sizeof(double));
+    for (size_t r = 0; r < g->nreal; r++)
+      e->wr[r] = c[r] > 0 ? c[r] * (log(c[r]) - 1.0) : 0.0;
+    if (a == 0)
+      memcpy(e->jr[1], e->wr, g->nreal * sizeof(double));
     else
-      for (size_t r = 0; r < g->nreal; r++) e->jr[1][r] += e->wr[r];
+      for (size_t r = 0; r < g->nreal; r++)
+        e->jr[1][r] += e->wr[r];
   }
   const double fid = kT * sp__integrate(s, e->jr[1], 1);
   double E[3];
@@ -844,7 +876,8 @@ static int sp__elec_observe(sp_sim *s, double *v) {
   v[n++] = qion;
   v[n++] = fid;
   v[n++] = sp__elec_fel(s, E);
-  for (int a = 0; a < e->ns; a++) v[n++] = tot[a];
+  for (int a = 0; a < e->ns; a++)
+    v[n++] = tot[a];
   /* mobility: the field amplitude (ac: the mobility oscillates); 0 without E_x */
   const double Ex = s->p.electrolyte.field_type != SP_FIELD_NONE ? s->p.electrolyte.field_E[0] : 0;
   const int nsp = s->p.particles.nspecies;

@@ -118,7 +118,8 @@ void sp__fft_c2r(sp_fft *f, const sp_cplx *in, double *out) {
   const double s = f->inv_n;
   sp_cplx *sc = f->scratch;
 #pragma omp parallel for schedule(static)
-  for (size_t i = 0; i < n; i++) sc[i] = in[i] * s;
+  for (size_t i = 0; i < n; i++)
+    sc[i] = in[i] * s;
   fftw_execute_dft_c2r(f->c2r, (fftw_complex *)sc, out);
   f->count++;
 }

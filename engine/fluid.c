@@ -101,13 +101,14 @@ static void sp__products5(const sp_grid *g, sp_fft *f, double *const ur[3], sp_c
         p4[r] = uy * uz;
       }
     }
-  for (int q = 0; q < 5; q++) sp__fft_r2c_inplace(f, w[q]);
+  for (int q = 0; q < 5; q++)
+    sp__fft_r2c_inplace(f, w[q]);
 }
 
 /* N_k = -P[i k.U'_k] at one mode from the five product coefficients
  * (U'_zz = 0), for k2 = |k|^2 > 0. */
-static inline void sp__nonlinear_at(double kx, double ky, double kz, double k2,
-                                    sp_cplx *const w[5], size_t c, sp_cplx n[3]) {
+static inline void sp__nonlinear_at(double kx, double ky, double kz, double k2, sp_cplx *const w[5],
+                                    size_t c, sp_cplx n[3]) {
   const sp_cplx uxx = w[0][c], uyy = w[1][c], uxy = w[2][c], uxz = w[3][c], uyz = w[4][c];
   n[0] = -I * (kx * uxx + ky * uxy + kz * uxz);
   n[1] = -I * (kx * uxy + ky * uyy + kz * uyz);
@@ -161,7 +162,8 @@ void sp__fluid_viscous(const sp_grid *g, sp_cplx *u[3], sp_cplx *const nk[3], do
         const double k2 = kx * kx + ky * ky + kz * kz;
         if (k2 == 0) {
           if (nk)
-            for (int d = 0; d < 3; d++) u[d][c] += dt * nk[d][c];
+            for (int d = 0; d < 3; d++)
+              u[d][c] += dt * nk[d][c];
           continue;
         }
         const double nuk2 = nu * k2;
@@ -187,13 +189,13 @@ void sp__fluid_viscous(const sp_grid *g, sp_cplx *u[3], sp_cplx *const nk[3], do
 void sp__fluid_visc_tables(const sp_grid *g, double nu, double dt, double *tab[3]) {
   for (int d = 0; d < 3; d++) {
     const int len = d == 2 ? g->nzc : g->n[d];
-    for (int i = 0; i < len; i++) tab[d][i] = exp(-nu * dt * g->k[d][i] * g->k[d][i]);
+    for (int i = 0; i < len; i++)
+      tab[d][i] = exp(-nu * dt * g->k[d][i] * g->k[d][i]);
   }
 }
 
 void sp__fluid_advance(const sp_grid *g, sp_fft *f, sp_cplx *u[3], double *const ur[3],
-                       sp_cplx *w[5], double nu, double dt, double *const tab[3],
-                       double scale) {
+                       sp_cplx *w[5], double nu, double dt, double *const tab[3], double scale) {
   const int ny = g->n[1], nzc = g->nzc;
   if (ur) sp__products5(g, f, ur, w);
 #pragma omp parallel for schedule(static)
@@ -209,7 +211,8 @@ void sp__fluid_advance(const sp_grid *g, sp_fft *f, sp_cplx *u[3], double *const
         const double kz = g->k[2][k];
         const double k2 = kx * kx + ky * ky + kz * kz;
         if (k2 == 0) { /* the mean: no nonlinear term, no viscosity */
-          for (int d = 0; d < 3; d++) u[d][c] *= scale;
+          for (int d = 0; d < 3; d++)
+            u[d][c] *= scale;
           continue;
         }
         const double e = exy * tab[2][k] * scale;
@@ -222,8 +225,7 @@ void sp__fluid_advance(const sp_grid *g, sp_fft *f, sp_cplx *u[3], double *const
         /* (1 - E)/(nu K^2), with the series where it would cancel */
         const double x = nu * k2 * dt;
         const double e1 = e / scale;
-        const double phi1 =
-            scale * (x > 1e-4 ? (1.0 - e1) / (nu * k2) : dt * (1.0 - 0.5 * x));
+        const double phi1 = scale * (x > 1e-4 ? (1.0 - e1) / (nu * k2) : dt * (1.0 - 0.5 * x));
         sp_cplx n[3];
         sp__nonlinear_at(kx, ky, kz, k2, w, c, n);
         u[0][c] = e * u[0][c] + phi1 * n[0];
@@ -259,8 +261,8 @@ void sp__fluid_pressure_impulse(const sp_grid *g, sp_cplx *const w[3], sp_cplx *
   }
 }
 
-void sp__fluid_pressure_advective(const sp_grid *g, sp_fft *f, double *const ur[3],
-                                  sp_cplx *w[5], double rho, sp_cplx *pk) {
+void sp__fluid_pressure_advective(const sp_grid *g, sp_fft *f, double *const ur[3], sp_cplx *w[5],
+                                  double rho, sp_cplx *pk) {
   const int ny = g->n[1], nzc = g->nzc;
   sp__products5(g, f, ur, w);
 #pragma omp parallel for schedule(static)

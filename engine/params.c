@@ -53,10 +53,14 @@
 #define OFF(m) offsetof(sp_params, m)
 #define SOFF(m) offsetof(sp_species, m)
 #define UOFF(m) offsetof(sp_user_particle, m)
-#define B_GT0 {0, 0, SP__B_LO | SP__B_LO_OPEN}
-#define B_GE0 {0, 0, SP__B_LO}
-#define B_GE1 {1, 0, SP__B_LO}
-#define B_LT0 {0, 0, SP__B_HI | SP__B_HI_OPEN}
+#define B_GT0                                                                                      \
+  { 0, 0, SP__B_LO | SP__B_LO_OPEN }
+#define B_GE0                                                                                      \
+  { 0, 0, SP__B_LO }
+#define B_GE1                                                                                      \
+  { 1, 0, SP__B_LO }
+#define B_LT0                                                                                      \
+  { 0, 0, SP__B_HI | SP__B_HI_OPEN }
 
 static const sp__enumval ev_schema[] = {{SP__SCHEMA_ID, 0, 0}, {NULL, 0, 0}};
 static const sp__enumval ev_mode[] = {{"navier_stokes", SP_MODE_NAVIER_STOKES, 0},
@@ -70,24 +74,19 @@ static const sp__enumval ev_field[] = {
     {"dc", SP_FIELD_DC, 0}, {"ac", SP_FIELD_AC, 0}, {NULL, 0, 0}};
 static const sp__enumval ev_motion[] = {
     {"free", SP_MOTION_FREE, 0}, {"fixed", SP_MOTION_FIXED, 0}, {NULL, 0, 0}};
-static const sp__enumval ev_powers[] = {{"12:6", SP_LJ_12_6, 0},
-                                        {"24:12", SP_LJ_24_12, 0},
-                                        {"36:18", SP_LJ_36_18, 0},
-                                        {NULL, 0, 0}};
+static const sp__enumval ev_powers[] = {
+    {"12:6", SP_LJ_12_6, 0}, {"24:12", SP_LJ_24_12, 0}, {"36:18", SP_LJ_36_18, 0}, {NULL, 0, 0}};
 static const sp__enumval ev_truncate[] = {{"repulsive", SP_LJ_REPULSIVE, 0},
                                           {"attractive", SP_LJ_ATTRACTIVE, 0},
                                           {"none", SP_LJ_NONE, 0},
                                           {NULL, 0, 0}};
-static const sp__enumval ev_init[] = {{"random", SP_INIT_RANDOM, 0},
-                                      {"random_walk", SP_INIT_RANDOM_WALK, 0},
-                                      {"fcc", SP_INIT_FCC, 0},
-                                      {"bcc", SP_INIT_BCC, 0},
-                                      {"user", SP_INIT_USER, 0},
-                                      {NULL, 0, 0}};
-static const sp__enumval ev_direction[] = {{"-x", SP_DIR_MX, 0}, {"-y", SP_DIR_MY, 0},
-                                           {"-z", SP_DIR_MZ, 0}, {"+x", SP_DIR_PX, 0},
-                                           {"+y", SP_DIR_PY, 0}, {"+z", SP_DIR_PZ, 0},
-                                           {NULL, 0, 0}};
+static const sp__enumval ev_init[] = {
+    {"random", SP_INIT_RANDOM, 0}, {"random_walk", SP_INIT_RANDOM_WALK, 0},
+    {"fcc", SP_INIT_FCC, 0},       {"bcc", SP_INIT_BCC, 0},
+    {"user", SP_INIT_USER, 0},     {NULL, 0, 0}};
+static const sp__enumval ev_direction[] = {
+    {"-x", SP_DIR_MX, 0}, {"-y", SP_DIR_MY, 0}, {"-z", SP_DIR_MZ, 0}, {"+x", SP_DIR_PX, 0},
+    {"+y", SP_DIR_PY, 0}, {"+z", SP_DIR_PZ, 0}, {NULL, 0, 0}};
 static const sp__enumval ev_fields[] = {{"velocity", SP_OUT_VELOCITY, 0},
                                         {"phi", SP_OUT_PHI, 0},
                                         {"pressure", SP_OUT_PRESSURE, 0},
@@ -99,256 +98,574 @@ static const sp__enumval ev_formats[] = {
     {"hdf5", SP_FMT_HDF5, 0}, {"vtk", SP_FMT_VTK, 0}, {NULL, 0, 0}};
 
 static const sp__field t_mesh[] = {
-    {.key = "n", .type = SP__T_VEC, .elem = SP__T_INT, .store = SP__S_INT, .off = OFF(mesh.n),
-     .n = 3, .b = {{8, 1024, SP__B_LO | SP__B_HI | SP__B_EVEN}}, .flags = SP__F_REQUIRED,
+    {.key = "n",
+     .type = SP__T_VEC,
+     .elem = SP__T_INT,
+     .store = SP__S_INT,
+     .off = OFF(mesh.n),
+     .n = 3,
+     .b = {{8, 1024, SP__B_LO | SP__B_HI | SP__B_EVEN}},
+     .flags = SP__F_REQUIRED,
      .doc = "[nx, ny, nz] grid points per axis, each even, 8..1024; powers of two are not "
             "required (KAPSEL 2^NPX)"},
-    {.key = "dx", .type = SP__T_NUMBER, .store = SP__S_DBL, .off = OFF(mesh.dx), .b = {B_GT0},
-     .dflt = {1}, .doc = "grid spacing (KAPSEL DX) [length]"},
+    {.key = "dx",
+     .type = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = OFF(mesh.dx),
+     .b = {B_GT0},
+     .dflt = {1},
+     .doc = "grid spacing (KAPSEL DX) [length]"},
     {0}};
 
 static const sp__field t_fluid[] = {
-    {.key = "rho", .type = SP__T_NUMBER, .store = SP__S_DBL, .off = OFF(fluid.rho), .b = {B_GT0},
-     .dflt = {1}, .doc = "density (KAPSEL RHO) [mass/length^3]"},
-    {.key = "eta", .type = SP__T_NUMBER, .store = SP__S_DBL, .off = OFF(fluid.eta), .b = {B_GT0},
-     .dflt = {1}, .doc = "viscosity (KAPSEL ETA)"},
-    {.key = "advection", .type = SP__T_BOOL, .store = SP__S_INT, .off = OFF(fluid.advection),
-     .dflt = {1}, .doc = "false = Stokes approximation (KAPSEL switch.Stokes \"w/o advection\")"},
-    {.key = "fix_cell", .type = SP__T_VEC, .elem = SP__T_BOOL, .store = SP__S_INT,
-     .off = OFF(fluid.fix_cell), .n = 3,
+    {.key = "rho",
+     .type = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = OFF(fluid.rho),
+     .b = {B_GT0},
+     .dflt = {1},
+     .doc = "density (KAPSEL RHO) [mass/length^3]"},
+    {.key = "eta",
+     .type = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = OFF(fluid.eta),
+     .b = {B_GT0},
+     .dflt = {1},
+     .doc = "viscosity (KAPSEL ETA)"},
+    {.key = "advection",
+     .type = SP__T_BOOL,
+     .store = SP__S_INT,
+     .off = OFF(fluid.advection),
+     .dflt = {1},
+     .doc = "false = Stokes approximation (KAPSEL switch.Stokes \"w/o advection\")"},
+    {.key = "fix_cell",
+     .type = SP__T_VEC,
+     .elem = SP__T_BOOL,
+     .store = SP__S_INT,
+     .off = OFF(fluid.fix_cell),
+     .n = 3,
      .doc = "[x, y, z]: zero the mean velocity along each axis (KAPSEL FIX_CELL); needed for "
             "sedimentation; y is forced on in mode shear"},
     {0}};
 
 static const sp__field t_shear[] = {
-    {.key = "rate", .type = SP__T_NUMBER, .store = SP__S_DBL, .off = OFF(shear.rate),
+    {.key = "rate",
+     .type = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = OFF(shear.rate),
      .flags = SP__F_REQUIRED,
      .doc = "shear rate S; imposed profile v_x = S (L_y/2 - y) [1/time]"},
-    {.key = "method", .type = SP__T_ENUM, .store = SP__S_INT, .off = OFF(shear.method),
-     .enums = ev_shear_method, .dflt = {SP_SHEAR_WALLS},
+    {.key = "method",
+     .type = SP__T_ENUM,
+     .store = SP__S_INT,
+     .off = OFF(shear.method),
+     .enums = ev_shear_method,
+     .dflt = {SP_SHEAR_WALLS},
      .doc = "walls: free-slip, impermeable walls at y = 0 and y = L_y with feedback forcing of "
             "the mean profile (seed paper 3.2)"},
     {0}};
 
 static const sp__field t_salt[] = {
-    {.key = "valence", .type = SP__T_VEC, .elem = SP__T_NUMBER, .store = SP__S_DBL,
-     .off = OFF(electrolyte.salt_valence), .n = 2, .flags = SP__F_PER_ELEM,
-     .b = {B_GT0, B_LT0}, .dflt = {1, -1}, .doc = "[z+, z-], z+ > 0 > z-"},
-    {.key = "onsager", .type = SP__T_VEC, .elem = SP__T_NUMBER, .store = SP__S_DBL,
-     .off = OFF(electrolyte.salt_onsager), .n = 2, .b = {B_GT0}, .dflt = {1, 1},
+    {.key = "valence",
+     .type = SP__T_VEC,
+     .elem = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = OFF(electrolyte.salt_valence),
+     .n = 2,
+     .flags = SP__F_PER_ELEM,
+     .b = {B_GT0, B_LT0},
+     .dflt = {1, -1},
+     .doc = "[z+, z-], z+ > 0 > z-"},
+    {.key = "onsager",
+     .type = SP__T_VEC,
+     .elem = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = OFF(electrolyte.salt_onsager),
+     .n = 2,
+     .b = {B_GT0},
+     .dflt = {1, 1},
      .doc = "[G+, G-] Onsager transport coefficients; D = kT G"},
-    {.key = "debye_length", .type = SP__T_NUMBER, .store = SP__S_DBL,
-     .off = OFF(electrolyte.salt_debye_length), .b = {B_GT0}, .flags = SP__F_REQUIRED,
+    {.key = "debye_length",
+     .type = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = OFF(electrolyte.salt_debye_length),
+     .b = {B_GT0},
+     .flags = SP__F_REQUIRED,
      .doc = "Debye length; sets the bulk salt concentration [length]"},
     {0}};
 
 static const sp__field t_counterion[] = {
-    {.key = "valence", .type = SP__T_NUMBER, .store = SP__S_DBL,
-     .off = OFF(electrolyte.counterion_valence), .b = {B_GT0}, .dflt = {1},
+    {.key = "valence",
+     .type = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = OFF(electrolyte.counterion_valence),
+     .b = {B_GT0},
+     .dflt = {1},
      .doc = "valence magnitude of the counter-ion (its sign is opposite to the colloid charge)"},
-    {.key = "onsager", .type = SP__T_NUMBER, .store = SP__S_DBL,
-     .off = OFF(electrolyte.counterion_onsager), .b = {B_GT0}, .dflt = {1},
+    {.key = "onsager",
+     .type = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = OFF(electrolyte.counterion_onsager),
+     .b = {B_GT0},
+     .dflt = {1},
      .doc = "Onsager coefficient G of the counter-ion; D = kT G"},
     {0}};
 
 static const sp__field t_efield[] = {
-    {.key = "type", .type = SP__T_ENUM, .store = SP__S_INT, .off = OFF(electrolyte.field_type),
-     .enums = ev_field, .flags = SP__F_REQUIRED, .doc = "dc or ac"},
-    {.key = "E", .type = SP__T_VEC, .elem = SP__T_NUMBER, .store = SP__S_DBL,
-     .off = OFF(electrolyte.field_E), .n = 3, .flags = SP__F_REQUIRED,
+    {.key = "type",
+     .type = SP__T_ENUM,
+     .store = SP__S_INT,
+     .off = OFF(electrolyte.field_type),
+     .enums = ev_field,
+     .flags = SP__F_REQUIRED,
+     .doc = "dc or ac"},
+    {.key = "E",
+     .type = SP__T_VEC,
+     .elem = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = OFF(electrolyte.field_E),
+     .n = 3,
+     .flags = SP__F_REQUIRED,
      .doc = "[Ex, Ey, Ez] amplitude"},
-    {.key = "frequency", .type = SP__T_NUMBER, .store = SP__S_DBL,
-     .off = OFF(electrolyte.field_frequency), .b = {B_GT0},
-     .cond_key = "type", .cond_val = "ac", .flags = SP__F_COND_REQ | SP__F_COND_ONLY,
+    {.key = "frequency",
+     .type = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = OFF(electrolyte.field_frequency),
+     .b = {B_GT0},
+     .cond_key = "type",
+     .cond_val = "ac",
+     .flags = SP__F_COND_REQ | SP__F_COND_ONLY,
      .doc = "f in E(t) = E sin(2 pi f t); required for ac, not allowed for dc [1/time]"},
     {0}};
 
 static const sp__field t_electrolyte[] = {
-    {.key = "kT", .type = SP__T_NUMBER, .store = SP__S_DBL, .off = OFF(electrolyte.kT),
-     .b = {B_GT0}, .dflt = {1}, .doc = "thermal energy (KAPSEL kBT) [energy]"},
-    {.key = "dielectric", .type = SP__T_NUMBER, .store = SP__S_DBL,
-     .off = OFF(electrolyte.dielectric), .b = {B_GT0}, .dflt = {1},
+    {.key = "kT",
+     .type = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = OFF(electrolyte.kT),
+     .b = {B_GT0},
+     .dflt = {1},
+     .doc = "thermal energy (KAPSEL kBT) [energy]"},
+    {.key = "dielectric",
+     .type = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = OFF(electrolyte.dielectric),
+     .b = {B_GT0},
+     .dflt = {1},
      .doc = "permittivity epsilon (KAPSEL Dielectric_cst)"},
-    {.key = "init_profile", .type = SP__T_ENUM, .store = SP__S_INT,
-     .off = OFF(electrolyte.init_profile), .enums = ev_profile, .dflt = {SP_PROFILE_UNIFORM},
+    {.key = "init_profile",
+     .type = SP__T_ENUM,
+     .store = SP__S_INT,
+     .off = OFF(electrolyte.init_profile),
+     .enums = ev_profile,
+     .dflt = {SP_PROFILE_UNIFORM},
      .doc = "initial ion distribution"},
-    {.key = "salt", .type = SP__T_OBJECT, .sub = t_salt, .aux = OFF(electrolyte.has_salt),
+    {.key = "salt",
+     .type = SP__T_OBJECT,
+     .sub = t_salt,
+     .aux = OFF(electrolyte.has_salt),
      .flags = SP__F_NULLABLE | SP__F_PRESENCE,
      .doc = "null = salt-free: only the counter-ions of the colloids"},
-    {.key = "counterion", .type = SP__T_OBJECT, .sub = t_counterion, .cond_key = "salt",
-     .cond_val = NULL, .flags = SP__F_COND_ONLY,
+    {.key = "counterion",
+     .type = SP__T_OBJECT,
+     .sub = t_counterion,
+     .cond_key = "salt",
+     .cond_val = NULL,
+     .flags = SP__F_COND_ONLY,
      .doc = "salt-free only: valence magnitude and Onsager coefficient of the counter-ion"},
-    {.key = "field", .type = SP__T_OBJECT, .sub = t_efield, .aux = OFF(electrolyte.field_type),
-     .flags = SP__F_NULLABLE | SP__F_PRESENCE, .doc = "external electric field; null = none"},
+    {.key = "field",
+     .type = SP__T_OBJECT,
+     .sub = t_efield,
+     .aux = OFF(electrolyte.field_type),
+     .flags = SP__F_NULLABLE | SP__F_PRESENCE,
+     .doc = "external electric field; null = none"},
     {0}};
 
 static const sp__field t_species[] = {
-    {.key = "count", .type = SP__T_INT, .store = SP__S_I64, .off = SOFF(count), .b = {B_GE0},
-     .flags = SP__F_REQUIRED, .doc = "number of particles of this species (KAPSEL Particle_number)"},
-    {.key = "mass_ratio", .type = SP__T_NUMBER, .store = SP__S_DBL, .off = SOFF(mass_ratio),
-     .b = {B_GT0}, .dflt = {1}, .doc = "rho_p / rho (KAPSEL MASS_RATIO)"},
-    {.key = "charge", .type = SP__T_NUMBER, .store = SP__S_DBL, .off = SOFF(charge),
+    {.key = "count",
+     .type = SP__T_INT,
+     .store = SP__S_I64,
+     .off = SOFF(count),
+     .b = {B_GE0},
+     .flags = SP__F_REQUIRED,
+     .doc = "number of particles of this species (KAPSEL Particle_number)"},
+    {.key = "mass_ratio",
+     .type = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = SOFF(mass_ratio),
+     .b = {B_GT0},
+     .dflt = {1},
+     .doc = "rho_p / rho (KAPSEL MASS_RATIO)"},
+    {.key = "charge",
+     .type = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = SOFF(charge),
      .doc = "surface charge Z in units of e (KAPSEL Surface_charge); mode electrolyte only"},
-    {.key = "radius", .type = SP__T_NUMBER, .store = SP__S_DBL, .off = SOFF(radius),
-     .b = {B_GT0}, .flags = SP__F_RESOLVED, .dflt_doc = "particles.radius",
+    {.key = "radius",
+     .type = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = SOFF(radius),
+     .b = {B_GT0},
+     .flags = SP__F_RESOLVED,
+     .dflt_doc = "particles.radius",
      .doc = "per-species radius (polydisperse) [length]"},
-    {.key = "force", .type = SP__T_VEC, .elem = SP__T_NUMBER, .store = SP__S_DBL,
-     .off = SOFF(force), .n = 3, .doc = "constant external force on each particle, lab frame"},
-    {.key = "torque", .type = SP__T_VEC, .elem = SP__T_NUMBER, .store = SP__S_DBL,
-     .off = SOFF(torque), .n = 3, .doc = "constant external torque on each particle, lab frame"},
-    {.key = "motion", .type = SP__T_ENUM, .store = SP__S_INT, .off = SOFF(motion),
-     .enums = ev_motion, .dflt = {SP_MOTION_FREE},
+    {.key = "force",
+     .type = SP__T_VEC,
+     .elem = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = SOFF(force),
+     .n = 3,
+     .doc = "constant external force on each particle, lab frame"},
+    {.key = "torque",
+     .type = SP__T_VEC,
+     .elem = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = SOFF(torque),
+     .n = 3,
+     .doc = "constant external torque on each particle, lab frame"},
+    {.key = "motion",
+     .type = SP__T_ENUM,
+     .store = SP__S_INT,
+     .off = SOFF(motion),
+     .enums = ev_motion,
+     .dflt = {SP_MOTION_FREE},
      .doc = "fixed: the particles move with the prescribed velocity and omega; hydrodynamic "
             "force and torque are still measured"},
-    {.key = "velocity", .type = SP__T_VEC, .elem = SP__T_NUMBER, .store = SP__S_DBL,
-     .off = SOFF(velocity), .n = 3, .doc = "prescribed velocity for fixed (initial velocity otherwise)"},
-    {.key = "omega", .type = SP__T_VEC, .elem = SP__T_NUMBER, .store = SP__S_DBL,
-     .off = SOFF(omega), .n = 3, .doc = "prescribed angular velocity for fixed"},
+    {.key = "velocity",
+     .type = SP__T_VEC,
+     .elem = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = SOFF(velocity),
+     .n = 3,
+     .doc = "prescribed velocity for fixed (initial velocity otherwise)"},
+    {.key = "omega",
+     .type = SP__T_VEC,
+     .elem = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = SOFF(omega),
+     .n = 3,
+     .doc = "prescribed angular velocity for fixed"},
     {0}};
 
 static const sp__field t_lj[] = {
-    {.key = "epsilon", .type = SP__T_NUMBER, .store = SP__S_DBL, .off = OFF(particles.lj.epsilon),
-     .b = {B_GE0}, .dflt = {1}, .doc = "energy scale (KAPSEL EPSILON) [energy]"},
-    {.key = "powers", .type = SP__T_ENUM, .store = SP__S_INT, .off = OFF(particles.lj.powers),
-     .enums = ev_powers, .dflt = {SP_LJ_12_6}, .doc = "exponents (KAPSEL LJ_powers)"},
-    {.key = "truncate", .type = SP__T_ENUM, .store = SP__S_INT,
-     .off = OFF(particles.lj.truncate), .enums = ev_truncate, .dflt = {SP_LJ_REPULSIVE},
+    {.key = "epsilon",
+     .type = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = OFF(particles.lj.epsilon),
+     .b = {B_GE0},
+     .dflt = {1},
+     .doc = "energy scale (KAPSEL EPSILON) [energy]"},
+    {.key = "powers",
+     .type = SP__T_ENUM,
+     .store = SP__S_INT,
+     .off = OFF(particles.lj.powers),
+     .enums = ev_powers,
+     .dflt = {SP_LJ_12_6},
+     .doc = "exponents (KAPSEL LJ_powers)"},
+    {.key = "truncate",
+     .type = SP__T_ENUM,
+     .store = SP__S_INT,
+     .off = OFF(particles.lj.truncate),
+     .enums = ev_truncate,
+     .dflt = {SP_LJ_REPULSIVE},
      .doc = "repulsive: cut at the potential minimum; attractive: full potential cut at 2.5 "
             "sigma; none: no pair force (KAPSEL LJ_truncate ON/OFF/NONE)"},
     {0}};
 
-static const sp__field t_user[] = {
-    {.key = "r", .type = SP__T_VEC, .elem = SP__T_NUMBER, .store = SP__S_DBL, .off = UOFF(r),
-     .n = 3, .flags = SP__F_REQUIRED, .doc = "position, inside the box [length]"},
-    {.key = "v", .type = SP__T_VEC, .elem = SP__T_NUMBER, .store = SP__S_DBL, .off = UOFF(v),
-     .n = 3, .doc = "initial velocity"},
-    {.key = "omega", .type = SP__T_VEC, .elem = SP__T_NUMBER, .store = SP__S_DBL,
-     .off = UOFF(omega), .n = 3, .doc = "initial angular velocity"},
-    {0}};
+static const sp__field t_user[] = {{.key = "r",
+                                    .type = SP__T_VEC,
+                                    .elem = SP__T_NUMBER,
+                                    .store = SP__S_DBL,
+                                    .off = UOFF(r),
+                                    .n = 3,
+                                    .flags = SP__F_REQUIRED,
+                                    .doc = "position, inside the box [length]"},
+                                   {.key = "v",
+                                    .type = SP__T_VEC,
+                                    .elem = SP__T_NUMBER,
+                                    .store = SP__S_DBL,
+                                    .off = UOFF(v),
+                                    .n = 3,
+                                    .doc = "initial velocity"},
+                                   {.key = "omega",
+                                    .type = SP__T_VEC,
+                                    .elem = SP__T_NUMBER,
+                                    .store = SP__S_DBL,
+                                    .off = UOFF(omega),
+                                    .n = 3,
+                                    .doc = "initial angular velocity"},
+                                   {0}};
 
 static const sp__field t_init[] = {
-    {.key = "type", .type = SP__T_ENUM, .store = SP__S_INT, .off = OFF(particles.init.type),
-     .enums = ev_init, .dflt = {SP_INIT_RANDOM},
+    {.key = "type",
+     .type = SP__T_ENUM,
+     .store = SP__S_INT,
+     .off = OFF(particles.init.type),
+     .enums = ev_init,
+     .dflt = {SP_INIT_RANDOM},
      .doc = "random (random sequential addition), random_walk (fcc shifted randomly), fcc, "
             "bcc, user (KAPSEL switch.INIT_distribution)"},
-    {.key = "iterations", .type = SP__T_INT, .store = SP__S_I64,
-     .off = OFF(particles.init.iterations), .b = {B_GE0}, .dflt = {100},
+    {.key = "iterations",
+     .type = SP__T_INT,
+     .store = SP__S_I64,
+     .off = OFF(particles.init.iterations),
+     .b = {B_GE0},
+     .dflt = {100},
      .doc = "random-walk cycles (used by random_walk only)"},
-    {.key = "particles", .type = SP__T_ARRAY, .sub = t_user, .off = OFF(particles.init.user),
-     .aux = OFF(particles.init.nuser), .n = 0, .nmax = 1 << 30,
-     .stride = sizeof(sp_user_particle), .cond_key = "type", .cond_val = "user",
+    {.key = "particles",
+     .type = SP__T_ARRAY,
+     .sub = t_user,
+     .off = OFF(particles.init.user),
+     .aux = OFF(particles.init.nuser),
+     .n = 0,
+     .nmax = 1 << 30,
+     .stride = sizeof(sp_user_particle),
+     .cond_key = "type",
+     .cond_val = "user",
      .flags = SP__F_HEAP | SP__F_COND_REQ | SP__F_COND_ONLY,
      .doc = "type user only: one entry per particle, in species order"},
     {0}};
 
 static const sp__field t_particles[] = {
-    {.key = "radius", .type = SP__T_NUMBER, .store = SP__S_DBL, .off = OFF(particles.radius),
-     .b = {B_GT0}, .flags = SP__F_REQUIRED, .doc = "radius a (KAPSEL A) [length]"},
-    {.key = "xi", .type = SP__T_NUMBER, .store = SP__S_DBL, .off = OFF(particles.xi),
-     .b = {B_GT0}, .flags = SP__F_REQUIRED,
+    {.key = "radius",
+     .type = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = OFF(particles.radius),
+     .b = {B_GT0},
+     .flags = SP__F_REQUIRED,
+     .doc = "radius a (KAPSEL A) [length]"},
+    {.key = "xi",
+     .type = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = OFF(particles.xi),
+     .b = {B_GT0},
+     .flags = SP__F_REQUIRED,
      .doc = "interface thickness xi (KAPSEL A_XI); >= 2 dx in mode electrolyte [length]"},
-    {.key = "species", .type = SP__T_ARRAY, .sub = t_species, .off = OFF(particles.species),
-     .aux = OFF(particles.nspecies), .n = 1, .nmax = SP_MAX_SPECIES,
-     .stride = sizeof(sp_species), .flags = SP__F_REQUIRED, .doc = "1..16 species"},
-    {.key = "rotation", .type = SP__T_BOOL, .store = SP__S_INT, .off = OFF(particles.rotation),
-     .dflt = {1}, .doc = "solve rotational motion (KAPSEL switch.ROTATION)"},
-    {.key = "lj", .type = SP__T_OBJECT, .sub = t_lj,
+    {.key = "species",
+     .type = SP__T_ARRAY,
+     .sub = t_species,
+     .off = OFF(particles.species),
+     .aux = OFF(particles.nspecies),
+     .n = 1,
+     .nmax = SP_MAX_SPECIES,
+     .stride = sizeof(sp_species),
+     .flags = SP__F_REQUIRED,
+     .doc = "1..16 species"},
+    {.key = "rotation",
+     .type = SP__T_BOOL,
+     .store = SP__S_INT,
+     .off = OFF(particles.rotation),
+     .dflt = {1},
+     .doc = "solve rotational motion (KAPSEL switch.ROTATION)"},
+    {.key = "lj",
+     .type = SP__T_OBJECT,
+     .sub = t_lj,
      .doc = "pair potential of the Lennard-Jones family, sigma = a_i + a_j"},
-    {.key = "init", .type = SP__T_OBJECT, .sub = t_init,
+    {.key = "init",
+     .type = SP__T_OBJECT,
+     .sub = t_init,
      .doc = "initial configuration (KAPSEL switch.INIT_distribution)"},
     {0}};
 
 static const sp__field t_gravity[] = {
-    {.key = "g", .type = SP__T_NUMBER, .store = SP__S_DBL, .off = OFF(gravity.g), .b = {B_GE0},
+    {.key = "g",
+     .type = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = OFF(gravity.g),
+     .b = {B_GE0},
      .doc = "acceleration (KAPSEL gravity.G); force on particle i: g rho (rho_p/rho - 1) V_i "
             "along direction [length/time^2]"},
-    {.key = "direction", .type = SP__T_ENUM, .store = SP__S_INT, .off = OFF(gravity.direction),
-     .enums = ev_direction, .dflt = {SP_DIR_MY}, .doc = "direction gravity points to"},
+    {.key = "direction",
+     .type = SP__T_ENUM,
+     .store = SP__S_INT,
+     .off = OFF(gravity.direction),
+     .enums = ev_direction,
+     .dflt = {SP_DIR_MY},
+     .doc = "direction gravity points to"},
     {0}};
 
 static const sp__field t_time[] = {
-    {.key = "dt", .type = SP__T_DT, .store = SP__S_DBL, .off = OFF(time.dt),
-     .aux = OFF(time.dt_auto), .b = {B_GT0}, .dflt = {1},
+    {.key = "dt",
+     .type = SP__T_DT,
+     .store = SP__S_DBL,
+     .off = OFF(time.dt),
+     .aux = OFF(time.dt_auto),
+     .b = {B_GT0},
+     .dflt = {1},
      .doc = "\"auto\" (factor x the smallest stability limit: viscous, ion diffusion, shear; "
             "KAPSEL time_increment.auto) or a number > 0 [time]"},
-    {.key = "factor", .type = SP__T_NUMBER, .store = SP__S_DBL, .off = OFF(time.factor),
-     .b = {{0, 2, SP__B_LO | SP__B_LO_OPEN | SP__B_HI}}, .dflt = {1},
+    {.key = "factor",
+     .type = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = OFF(time.factor),
+     .b = {{0, 2, SP__B_LO | SP__B_LO_OPEN | SP__B_HI}},
+     .dflt = {1},
      .doc = "multiplier of the auto time step, in (0, 2]; unused with a numeric dt"},
     {0}};
 
 static const sp__field t_output[] = {
-    {.key = "every", .type = SP__T_INT, .store = SP__S_I64, .off = OFF(output.every),
-     .b = {B_GE1}, .dflt = {0}, .flags = SP__F_RESOLVED, .dflt_doc = "max(1, steps/100)",
+    {.key = "every",
+     .type = SP__T_INT,
+     .store = SP__S_I64,
+     .off = OFF(output.every),
+     .b = {B_GE1},
+     .dflt = {0},
+     .flags = SP__F_RESOLVED,
+     .dflt_doc = "max(1, steps/100)",
      .doc = "steps between snapshots (KAPSEL GTS)"},
-    {.key = "fields", .type = SP__T_FLAGS, .store = SP__S_INT, .off = OFF(output.fields),
-     .enums = ev_fields, .dflt = {SP_OUT_VELOCITY | SP_OUT_PHI},
+    {.key = "fields",
+     .type = SP__T_FLAGS,
+     .store = SP__S_INT,
+     .off = OFF(output.fields),
+     .enums = ev_fields,
+     .dflt = {SP_OUT_VELOCITY | SP_OUT_PHI},
      .doc = "grid fields in each snapshot; charge, potential and ions only in mode electrolyte"},
-    {.key = "formats", .type = SP__T_FLAGS, .store = SP__S_INT, .off = OFF(output.formats),
-     .enums = ev_formats, .dflt = {SP_FMT_HDF5},
+    {.key = "formats",
+     .type = SP__T_FLAGS,
+     .store = SP__S_INT,
+     .off = OFF(output.formats),
+     .enums = ev_formats,
+     .dflt = {SP_FMT_HDF5},
      .doc = "hdf5: result.h5 with an XDMF sidecar; vtk: .vti/.vtp per snapshot plus .pvd series"},
-    {.key = "checkpoint_every", .type = SP__T_INT, .store = SP__S_I64,
-     .off = OFF(output.checkpoint_every), .b = {B_GE0}, .dflt = {-1}, .flags = SP__F_RESOLVED,
-     .dflt_doc = "10 x every", .doc = "steps between restart checkpoints (0 = only at the end)"},
-    {.key = "observables_every", .type = SP__T_INT, .store = SP__S_I64,
-     .off = OFF(output.observables_every), .b = {B_GE1}, .dflt = {1},
+    {.key = "checkpoint_every",
+     .type = SP__T_INT,
+     .store = SP__S_I64,
+     .off = OFF(output.checkpoint_every),
+     .b = {B_GE0},
+     .dflt = {-1},
+     .flags = SP__F_RESOLVED,
+     .dflt_doc = "10 x every",
+     .doc = "steps between restart checkpoints (0 = only at the end)"},
+    {.key = "observables_every",
+     .type = SP__T_INT,
+     .store = SP__S_I64,
+     .off = OFF(output.observables_every),
+     .b = {B_GE1},
+     .dflt = {1},
      .doc = "steps between rows of the observables time series"},
     {0}};
 
 const sp__field sp__spec_root[] = {
-    {.key = "schema", .type = SP__T_CONST, .enums = ev_schema,
+    {.key = "schema",
+     .type = SP__T_CONST,
+     .enums = ev_schema,
      .doc = "schema id; other values are rejected"},
-    {.key = "name", .type = SP__T_STRING, .off = OFF(name), .n = 128,
+    {.key = "name",
+     .type = SP__T_STRING,
+     .off = OFF(name),
+     .n = 128,
      .doc = "label shown in lists, at most 128 bytes (UTF-8)"},
-    {.key = "mode", .type = SP__T_ENUM, .store = SP__S_INT, .off = OFF(mode), .enums = ev_mode,
+    {.key = "mode",
+     .type = SP__T_ENUM,
+     .store = SP__S_INT,
+     .off = OFF(mode),
+     .enums = ev_mode,
      .flags = SP__F_REQUIRED,
      .doc = "KAPSEL constitutive_eq: Navier_Stokes, Shear_Navier_Stokes, Electrolyte"},
-    {.key = "mesh", .type = SP__T_OBJECT, .sub = t_mesh, .flags = SP__F_REQUIRED,
+    {.key = "mesh",
+     .type = SP__T_OBJECT,
+     .sub = t_mesh,
+     .flags = SP__F_REQUIRED,
      .doc = "grid, periodic in all directions (mode shear: walls in y)"},
     {.key = "fluid", .type = SP__T_OBJECT, .sub = t_fluid, .doc = "solvent"},
-    {.key = "shear", .type = SP__T_OBJECT, .sub = t_shear, .cond_key = "mode",
-     .cond_val = "shear", .flags = SP__F_COND_REQ | SP__F_COND_ONLY,
+    {.key = "shear",
+     .type = SP__T_OBJECT,
+     .sub = t_shear,
+     .cond_key = "mode",
+     .cond_val = "shear",
+     .flags = SP__F_COND_REQ | SP__F_COND_ONLY,
      .doc = "imposed shear flow; required with mode shear, not allowed otherwise"},
-    {.key = "electrolyte", .type = SP__T_OBJECT, .sub = t_electrolyte, .cond_key = "mode",
-     .cond_val = "electrolyte", .flags = SP__F_COND_REQ | SP__F_COND_ONLY,
+    {.key = "electrolyte",
+     .type = SP__T_OBJECT,
+     .sub = t_electrolyte,
+     .cond_key = "mode",
+     .cond_val = "electrolyte",
+     .flags = SP__F_COND_REQ | SP__F_COND_ONLY,
      .doc = "ions, charges, field; required with mode electrolyte, not allowed otherwise"},
-    {.key = "particles", .type = SP__T_OBJECT, .sub = t_particles,
-     .aux = OFF(particles.nspecies), .flags = SP__F_PRESENCE,
+    {.key = "particles",
+     .type = SP__T_OBJECT,
+     .sub = t_particles,
+     .aux = OFF(particles.nspecies),
+     .flags = SP__F_PRESENCE,
      .doc = "colloids; absent = no particles"},
     {.key = "gravity", .type = SP__T_OBJECT, .sub = t_gravity, .doc = "body force on particles"},
     {.key = "time", .type = SP__T_OBJECT, .sub = t_time, .doc = "time step"},
-    {.key = "steps", .type = SP__T_INT, .store = SP__S_I64, .off = OFF(steps), .b = {B_GE1},
+    {.key = "steps",
+     .type = SP__T_INT,
+     .store = SP__S_I64,
+     .off = OFF(steps),
+     .b = {B_GE1},
      .flags = SP__F_REQUIRED,
      .doc = "the run ends at this step number (KAPSEL GTS x Num_snap)"},
-    {.key = "output", .type = SP__T_OBJECT, .sub = t_output,
+    {.key = "output",
+     .type = SP__T_OBJECT,
+     .sub = t_output,
      .doc = "what is written and how often"},
-    {.key = "seed", .type = SP__T_INT, .store = SP__S_U64, .off = OFF(seed), .b = {B_GE0},
-     .dflt = {1}, .doc = "seed of every random number the run draws"},
-    {.key = "derived", .type = SP__T_IGNORE, .sub = sp__spec_derived,
+    {.key = "seed",
+     .type = SP__T_INT,
+     .store = SP__S_U64,
+     .off = OFF(seed),
+     .b = {B_GE0},
+     .dflt = {1},
+     .doc = "seed of every random number the run draws"},
+    {.key = "derived",
+     .type = SP__T_IGNORE,
+     .sub = sp__spec_derived,
      .doc = "written by the engine in the resolved spec (defaults filled in); ignored on input"},
     {0}};
 
 #define DOFF(m) offsetof(sp_derived, m)
 const sp__field sp__spec_derived[] = {
-    {.key = "dt", .type = SP__T_NUMBER, .store = SP__S_DBL, .off = DOFF(dt),
+    {.key = "dt",
+     .type = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = DOFF(dt),
      .doc = "the time step used [time]"},
-    {.key = "dt_viscous", .type = SP__T_NUMBER, .store = SP__S_DBL, .off = DOFF(dt_viscous),
+    {.key = "dt_viscous",
+     .type = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = DOFF(dt_viscous),
      .doc = "viscous limit 1/(nu K^2_max), K^2_max = sum_d (2 pi TRN_d / L_d)^2"},
-    {.key = "box", .type = SP__T_VEC, .elem = SP__T_NUMBER, .store = SP__S_DBL, .off = DOFF(box),
-     .n = 3, .doc = "box lengths L = n dx"},
-    {.key = "volume_fraction", .type = SP__T_NUMBER, .store = SP__S_DBL,
-     .off = DOFF(volume_fraction), .doc = "sum of (4/3) pi a^3 over particles / V"},
-    {.key = "reynolds", .type = SP__T_NUMBER, .store = SP__S_DBL, .off = DOFF(reynolds),
+    {.key = "box",
+     .type = SP__T_VEC,
+     .elem = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = DOFF(box),
+     .n = 3,
+     .doc = "box lengths L = n dx"},
+    {.key = "volume_fraction",
+     .type = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = DOFF(volume_fraction),
+     .doc = "sum of (4/3) pi a^3 over particles / V"},
+    {.key = "reynolds",
+     .type = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = DOFF(reynolds),
      .doc = "2 a U rho / eta, U the largest particle velocity scale (Stokes velocity under "
             "gravity and species force, prescribed velocity, shear S a); 0 if none"},
-    {.key = "bjerrum_length", .type = SP__T_NUMBER, .store = SP__S_DBL,
-     .off = DOFF(bjerrum_length), .doc = "e^2/(4 pi eps kT); 0 outside mode electrolyte"},
-    {.key = "debye_length", .type = SP__T_NUMBER, .store = SP__S_DBL, .off = DOFF(debye_length),
+    {.key = "bjerrum_length",
+     .type = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = DOFF(bjerrum_length),
+     .doc = "e^2/(4 pi eps kT); 0 outside mode electrolyte"},
+    {.key = "debye_length",
+     .type = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = DOFF(debye_length),
      .doc = "salt: the given one; salt-free: (4 pi l_B z^2 c)^-1/2; null if infinite; 0 outside "
             "mode electrolyte"},
-    {.key = "kappa_a", .type = SP__T_NUMBER, .store = SP__S_DBL, .off = DOFF(kappa_a),
+    {.key = "kappa_a",
+     .type = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = DOFF(kappa_a),
      .doc = "particles.radius / debye_length"},
-    {.key = "zeta_dh", .type = SP__T_VEC, .elem = SP__T_NUMBER, .store = SP__S_DBL,
-     .off = DOFF(zeta_dh), .n = SP_MAX_SPECIES,
+    {.key = "zeta_dh",
+     .type = SP__T_VEC,
+     .elem = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = DOFF(zeta_dh),
+     .n = SP_MAX_SPECIES,
      .doc = "Debye-Hueckel zeta potential of each species index, (kT/e) Z l_B / (a (1 + kappa a)) "
             "(seed paper eq. 41) [kT/e]; 0 beyond the species count and outside mode electrolyte"},
     {0}};
@@ -440,8 +757,8 @@ void sp__fmt_double(double v, char *buf, size_t n) {
 }
 
 void sp__field_rule(int kind, const sp__bound *b, char *buf, size_t n) {
-  const char *what = kind == SP__T_INT ? ((b->flags & SP__B_EVEN) ? "an even integer" : "an integer")
-                                       : "a number";
+  const char *what =
+      kind == SP__T_INT ? ((b->flags & SP__B_EVEN) ? "an even integer" : "an integer") : "a number";
   char lo[32], hi[32];
   sp__fmt_double(b->lo, lo, sizeof lo);
   sp__fmt_double(b->hi, hi, sizeof hi);
@@ -489,7 +806,8 @@ void sp__fill_defaults(const sp__field *tab, char *base) {
         *(void **)a = NULL;
         *(int64_t *)(base + f->aux) = 0;
       } else {
-        for (int i = 0; i < f->nmax; i++) sp__fill_defaults(f->sub, a + (size_t)i * f->stride);
+        for (int i = 0; i < f->nmax; i++)
+          sp__fill_defaults(f->sub, a + (size_t)i * f->stride);
         *(int *)(base + f->aux) = 0;
       }
       break;
@@ -499,7 +817,8 @@ void sp__fill_defaults(const sp__field *tab, char *base) {
     case SP__T_ENUM:
     case SP__T_FLAGS: sp__field_set(a, f->store, f->dflt[0]); break;
     case SP__T_VEC:
-      for (int i = 0; i < f->n; i++) sp__field_set(a + i * store_size(f->store), f->store, f->dflt[i]);
+      for (int i = 0; i < f->n; i++)
+        sp__field_set(a + i * store_size(f->store), f->store, f->dflt[i]);
       break;
     case SP__T_STRING: a[0] = '\0'; break;
     case SP__T_DT:
@@ -563,8 +882,8 @@ void sp__params_resolve(sp_params *p) {
   if (p->output.every == 0) p->output.every = p->steps / 100 > 1 ? p->steps / 100 : 1;
   if (p->output.checkpoint_every == -1) {
     double c = 10.0 * (double)p->output.every;
-    p->output.checkpoint_every = c > SP__INT_MAX_EXACT ? (int64_t)SP__INT_MAX_EXACT
-                                                       : 10 * p->output.every;
+    p->output.checkpoint_every =
+        c > SP__INT_MAX_EXACT ? (int64_t)SP__INT_MAX_EXACT : 10 * p->output.every;
   }
   int ns = p->particles.nspecies;
   if (ns > SP_MAX_SPECIES) ns = SP_MAX_SPECIES;
@@ -629,7 +948,8 @@ static void safe_text(char *dst, size_t n, const char *src, size_t max) {
   size_t len = strlen(src), k = 0;
   if (max + 4 > n) max = n > 4 ? n - 4 : 0;
   size_t take = len < max ? len : max;
-  while (take < len && take > 0 && ((unsigned char)src[take] & 0xC0) == 0x80) take--;
+  while (take < len && take > 0 && ((unsigned char)src[take] & 0xC0) == 0x80)
+    take--;
   for (size_t i = 0; i < take; i++) {
     unsigned char ch = (unsigned char)src[i];
     dst[k++] = (ch < 0x20 || ch == '"' || ch == '\\' || ch == 0x7f) ? '?' : (char)ch;
@@ -674,8 +994,7 @@ static void fmt_value(double v, int kind, char *buf, size_t n) {
 
 /* Range, parity and integrality of a number already known to be a number
  * (kind SP__T_INT or SP__T_NUMBER).  got: text of the received value. */
-static int check_number(sp__pctx *c, int kind, const sp__bound *b, double v,
-                        const char *got) {
+static int check_number(sp__pctx *c, int kind, const sp__bound *b, double v, const char *got) {
   char rule[96];
   sp__field_rule(kind, b, rule, sizeof rule);
   if (!isfinite(v)) {
@@ -783,8 +1102,9 @@ static int parse_value(sp__pctx *c, const sp__field *f, const cJSON *it, char *b
   }
 
   case SP__T_VEC: {
-    const char *ename = f->elem == SP__T_INT ? "integers" : f->elem == SP__T_BOOL ? "booleans"
-                                                                                  : "numbers";
+    const char *ename = f->elem == SP__T_INT    ? "integers"
+                        : f->elem == SP__T_BOOL ? "booleans"
+                                                : "numbers";
     if (!cJSON_IsArray(it) || cJSON_GetArraySize(it) != f->n) {
       perr(c, cJSON_IsArray(it) ? "items" : "type", "must be an array of %d %s (got %s)", f->n,
            ename, got);
@@ -853,8 +1173,8 @@ static int parse_value(sp__pctx *c, const sp__field *f, const cJSON *it, char *b
       return 0;
     }
     if (!cJSON_IsObject(it)) {
-      perr(c, "type", "must be an object%s (got %s)",
-           (f->flags & SP__F_NULLABLE) ? " or null" : "", got);
+      perr(c, "type", "must be an object%s (got %s)", (f->flags & SP__F_NULLABLE) ? " or null" : "",
+           got);
       return 1;
     }
     if (f->flags & SP__F_PRESENCE) *(int *)(base + f->aux) = 1;
@@ -888,7 +1208,8 @@ static int parse_value(sp__pctx *c, const sp__field *f, const cJSON *it, char *b
           c->oom = 1;
           return 1;
         }
-        for (int i = 0; i < n; i++) sp__fill_defaults(f->sub, *slot + (size_t)i * f->stride);
+        for (int i = 0; i < n; i++)
+          sp__fill_defaults(f->sub, *slot + (size_t)i * f->stride);
       }
       *(int64_t *)(base + f->aux) = n;
     } else {
@@ -932,7 +1253,9 @@ static void cond_actual(const sp__field *tab, const sp__field *f, const char *ba
     snprintf(buf, n, "%s is an object", s->key);
   else
     snprintf(buf, n, "%s is \"%s\"", s->key,
-             sp__enum_name(s->enums, get_int(base, s->off)) ? sp__enum_name(s->enums, get_int(base, s->off)) : "?");
+             sp__enum_name(s->enums, get_int(base, s->off))
+                 ? sp__enum_name(s->enums, get_int(base, s->off))
+                 : "?");
 }
 
 /* Walk obj's members: unknown and duplicate keys, each known value (those
@@ -942,7 +1265,8 @@ static int parse_object(sp__pctx *c, const sp__field *tab, const cJSON *obj, cha
   const cJSON *items[MAXF] = {0};
   unsigned char bad[MAXF] = {0};
   int nf = 0, anybad = 0;
-  while (tab[nf].type != SP__T_END) nf++;
+  while (tab[nf].type != SP__T_END)
+    nf++;
   size_t len = c->plen;
 
   for (const cJSON *m = obj->child; m; m = m->next) {
@@ -1054,9 +1378,9 @@ static size_t utf8_len(const unsigned char *s, size_t n) {
   if (k == 0 || c > 0xF4 || k > n) return 0;
   for (size_t i = 1; i < k; i++)
     if ((s[i] & 0xC0) != 0x80) return 0;
-  if (c == 0xE0 && s[1] < 0xA0) return 0; /* overlong */
+  if (c == 0xE0 && s[1] < 0xA0) return 0;  /* overlong */
   if (c == 0xED && s[1] >= 0xA0) return 0; /* surrogate */
-  if (c == 0xF0 && s[1] < 0x90) return 0; /* overlong */
+  if (c == 0xF0 && s[1] < 0x90) return 0;  /* overlong */
   if (c == 0xF4 && s[1] >= 0x90) return 0; /* > U+10FFFF */
   return k;
 }
@@ -1102,7 +1426,8 @@ static int strict_scan(const char *s, size_t len, size_t *off, const char **what
       if (i < len && s[i] == '0') {
         i++;
       } else if (i < len && is_digit(s[i])) {
-        while (i < len && is_digit(s[i])) i++;
+        while (i < len && is_digit(s[i]))
+          i++;
       } else {
         *off = start, *what = "invalid JSON number: a digit must follow '-'";
         return 1;
@@ -1117,7 +1442,8 @@ static int strict_scan(const char *s, size_t len, size_t *off, const char **what
           *off = start, *what = "invalid JSON number: a digit must follow '.'";
           return 1;
         }
-        while (i < len && is_digit(s[i])) i++;
+        while (i < len && is_digit(s[i]))
+          i++;
       }
       if (i < len && (s[i] == 'e' || s[i] == 'E')) {
         i++;
@@ -1126,7 +1452,8 @@ static int strict_scan(const char *s, size_t len, size_t *off, const char **what
           *off = start, *what = "invalid JSON number: a digit must follow the exponent";
           return 1;
         }
-        while (i < len && is_digit(s[i])) i++;
+        while (i < len && is_digit(s[i]))
+          i++;
       }
     } else if (c <= 0x20 && c != ' ' && c != '\t' && c != '\n' && c != '\r') {
       *off = i, *what = "invalid JSON: control character outside a string";
@@ -1158,8 +1485,8 @@ int sp_spec_parse(const char *json, size_t len, sp_params *out, sp_spec_errors *
     goto done;
   }
   size_t off = end ? (size_t)(end - json) : len;
-  while (off < len && (json[off] == ' ' || json[off] == '\t' || json[off] == '\n' ||
-                       json[off] == '\r'))
+  while (off < len &&
+         (json[off] == ' ' || json[off] == '\t' || json[off] == '\n' || json[off] == '\r'))
     off++;
   if (off < len) {
     cJSON_Delete(root);
@@ -1232,7 +1559,8 @@ static void check_struct(sp__pctx *c, const sp__field *tab, char *base) {
     }
     case SP__T_FLAGS: {
       int allowed = 0, v = get_int(base, f->off);
-      for (const sp__enumval *e = f->enums; e->name; e++) allowed |= e->value;
+      for (const sp__enumval *e = f->enums; e->name; e++)
+        allowed |= e->value;
       if (v & ~allowed) perr(c, "enum", "has unknown bits 0x%x", (unsigned)(v & ~allowed));
       break;
     }
@@ -1255,7 +1583,8 @@ static void check_struct(sp__pctx *c, const sp__field *tab, char *base) {
       if (!get_int(base, f->aux)) {
         double v = *(double *)a;
         sp__fmt_double(v, got, sizeof got);
-        if (!isfinite(v) || !(v > 0)) perr(c, "range", "must be \"auto\" or a number > 0 (got %s)", got);
+        if (!isfinite(v) || !(v > 0))
+          perr(c, "range", "must be \"auto\" or a number > 0 (got %s)", got);
       }
       break;
     case SP__T_OBJECT:
@@ -1349,7 +1678,8 @@ static int equal_walk(const sp__field *tab, const char *a, const char *b, sp__pc
         for (int64_t i = 0; i < na; i++) {
           size_t l2 = c->plen;
           push_index(c, i);
-          if (!equal_walk(f->sub, sp__array_elem(f, (char *)a, i), sp__array_elem(f, (char *)b, i), c))
+          if (!equal_walk(f->sub, sp__array_elem(f, (char *)a, i), sp__array_elem(f, (char *)b, i),
+                          c))
             return 0;
           pop_to(c, l2);
         }

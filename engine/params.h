@@ -26,13 +26,13 @@ typedef enum sp__ftype {
   SP__T_INT,     /* whole JSON number, |v| <= 2^53 */
   SP__T_NUMBER,  /* finite JSON number */
   SP__T_BOOL,
-  SP__T_ENUM,    /* string from .enums, stored as its value */
-  SP__T_STRING,  /* string of at most .n bytes, stored in a char array */
-  SP__T_CONST,   /* string that must equal .enums[0].name; not stored */
-  SP__T_VEC,     /* array of exactly .n scalars of kind .elem */
-  SP__T_FLAGS,   /* array of distinct strings from .enums, stored as the OR of their values */
-  SP__T_DT,      /* "auto" or a number; .aux is the int flag "auto" */
-  SP__T_IGNORE   /* accepted object, not stored (the echoed "derived") */
+  SP__T_ENUM,   /* string from .enums, stored as its value */
+  SP__T_STRING, /* string of at most .n bytes, stored in a char array */
+  SP__T_CONST,  /* string that must equal .enums[0].name; not stored */
+  SP__T_VEC,    /* array of exactly .n scalars of kind .elem */
+  SP__T_FLAGS,  /* array of distinct strings from .enums, stored as the OR of their values */
+  SP__T_DT,     /* "auto" or a number; .aux is the int flag "auto" */
+  SP__T_IGNORE  /* accepted object, not stored (the echoed "derived") */
 } sp__ftype;
 
 /* Storage of a scalar (or of each element of a VEC). */
@@ -64,25 +64,26 @@ enum {
   SP__F_REQUIRED = 1u << 0, /* key must be present */
   SP__F_NULLABLE = 1u << 1, /* OBJECT may be null (presence flag 0) */
   SP__F_PRESENCE = 1u << 2, /* OBJECT: int at .aux is 1 when present, 0 when absent/null */
-  SP__F_HEAP = 1u << 3,     /* ARRAY: .off is a pointer to sp__malloc'ed elements, .aux an int64 count */
-  SP__F_COND_REQ = 1u << 4, /* required when the condition holds */
-  SP__F_COND_ONLY = 1u << 5,/* allowed only when the condition holds */
-  SP__F_PER_ELEM = 1u << 6, /* VEC: .b[i] bounds element i (else .b[0] for all) */
-  SP__F_RESOLVED = 1u << 7  /* default depends on other fields (.dflt_doc); resolved after parsing */
+  SP__F_HEAP =
+      1u << 3, /* ARRAY: .off is a pointer to sp__malloc'ed elements, .aux an int64 count */
+  SP__F_COND_REQ = 1u << 4,  /* required when the condition holds */
+  SP__F_COND_ONLY = 1u << 5, /* allowed only when the condition holds */
+  SP__F_PER_ELEM = 1u << 6,  /* VEC: .b[i] bounds element i (else .b[0] for all) */
+  SP__F_RESOLVED = 1u << 7 /* default depends on other fields (.dflt_doc); resolved after parsing */
 };
 
 typedef struct sp__field {
   const char *key;
-  int type;   /* sp__ftype */
-  int elem;   /* VEC: element kind (SP__T_INT, SP__T_NUMBER or SP__T_BOOL) */
-  int store;  /* sp__store of the scalar / elements */
-  size_t off; /* offset from the base (sp_params, or the array element) */
-  size_t aux; /* DT: auto flag; ARRAY: count (int for inline, int64 for heap); PRESENCE: flag */
-  int n;      /* VEC: length; STRING: max bytes; ARRAY: min items */
-  int nmax;   /* ARRAY: max items */
-  size_t stride;               /* ARRAY: element size */
-  sp__bound b[3];              /* bounds (b[0], or per element with SP__F_PER_ELEM) */
-  double dflt[3];              /* default scalar / VEC elements / FLAGS mask / ENUM value */
+  int type;       /* sp__ftype */
+  int elem;       /* VEC: element kind (SP__T_INT, SP__T_NUMBER or SP__T_BOOL) */
+  int store;      /* sp__store of the scalar / elements */
+  size_t off;     /* offset from the base (sp_params, or the array element) */
+  size_t aux;     /* DT: auto flag; ARRAY: count (int for inline, int64 for heap); PRESENCE: flag */
+  int n;          /* VEC: length; STRING: max bytes; ARRAY: min items */
+  int nmax;       /* ARRAY: max items */
+  size_t stride;  /* ARRAY: element size */
+  sp__bound b[3]; /* bounds (b[0], or per element with SP__F_PER_ELEM) */
+  double dflt[3]; /* default scalar / VEC elements / FLAGS mask / ENUM value */
   const sp__enumval *enums;    /* ENUM, FLAGS, CONST */
   const struct sp__field *sub; /* OBJECT, ARRAY: child table */
   const char *cond_key;        /* condition: sibling key ... */
@@ -161,9 +162,9 @@ typedef struct sp__jw {
   size_t len, cap;
   int oom;
   int depth;
-  int after_key;  /* a key was just written: the next value needs no separator */
-  int count[48];  /* items written in the container at each depth */
-  int inl[48];    /* container at each depth is written on one line */
+  int after_key; /* a key was just written: the next value needs no separator */
+  int count[48]; /* items written in the container at each depth */
+  int inl[48];   /* container at each depth is written on one line */
 } sp__jw;
 void sp__jw_raw(sp__jw *w, const char *s, size_t n);
 void sp__jw_str(sp__jw *w, const char *s); /* quoted, escaped */

@@ -69,11 +69,16 @@ unsigned sp__sections_of(const sp_spec_errors *e, int from) {
   static const struct {
     const char *name;
     unsigned bit;
-  } map[] = {{"mode", SP__SEC_MODE},         {"mesh", SP__SEC_MESH},
-             {"fluid", SP__SEC_FLUID},       {"shear", SP__SEC_SHEAR},
-             {"electrolyte", SP__SEC_ELECTROLYTE}, {"particles", SP__SEC_PARTICLES},
-             {"gravity", SP__SEC_GRAVITY},   {"time", SP__SEC_TIME},
-             {"steps", SP__SEC_STEPS},       {"output", SP__SEC_OUTPUT}};
+  } map[] = {{"mode", SP__SEC_MODE},
+             {"mesh", SP__SEC_MESH},
+             {"fluid", SP__SEC_FLUID},
+             {"shear", SP__SEC_SHEAR},
+             {"electrolyte", SP__SEC_ELECTROLYTE},
+             {"particles", SP__SEC_PARTICLES},
+             {"gravity", SP__SEC_GRAVITY},
+             {"time", SP__SEC_TIME},
+             {"steps", SP__SEC_STEPS},
+             {"output", SP__SEC_OUTPUT}};
   unsigned m = 0;
   if (!e) return 0;
   for (int i = from; i < e->count; i++) {
@@ -174,7 +179,7 @@ static void check_sizes(const sp_params *p, sp__xctx *x) {
     const double a = max_radius(p), Ly = p->mesh.n[1] * dx;
     if (a > 0 && 2 * a + 2 * p->particles.xi > Ly)
       xerr(x, "/particles/radius", "channel",
-           "particles must fit in the channel: 2 a + 2 xi = %s > L_y = %s", 
+           "particles must fit in the channel: 2 a + 2 xi = %s > L_y = %s",
            g(2 * a + 2 * p->particles.xi, b1), g(Ly, b2));
   }
 }
@@ -232,7 +237,8 @@ static void check_electrolyte(const sp_params *p, sp__xctx *x) {
 
 /* Volume available to particle centres; 0 if none. */
 static double centre_volume(const sp_params *p, double L[3]) {
-  for (int d = 0; d < 3; d++) L[d] = p->mesh.n[d] * p->mesh.dx;
+  for (int d = 0; d < 3; d++)
+    L[d] = p->mesh.n[d] * p->mesh.dx;
   double Ly = L[1];
   if (p->mode == SP_MODE_SHEAR) Ly -= 2 * max_radius(p);
   return Ly > 0 ? L[0] * Ly * L[2] : 0;
@@ -357,21 +363,25 @@ static int check_user(const sp_params *p, sp__xctx *x) {
   }
   int64_t k = 0;
   for (int s = 0; s < nspecies(p); s++)
-    for (int64_t c = 0; c < p->particles.species[s].count && k < N; c++) rad[k++] = species_radius(p, s);
+    for (int64_t c = 0; c < p->particles.species[s].count && k < N; c++)
+      rad[k++] = species_radius(p, s);
 
   int inside = 1;
   for (int64_t i = 0; i < N; i++) {
     snprintf(ptr, sizeof ptr, "/particles/init/particles/%lld/r", (long long)i);
     int out = 0;
-    for (int d = 0; d < 3; d++) out |= !(u[i].r[d] >= 0 && u[i].r[d] < L[d]);
+    for (int d = 0; d < 3; d++)
+      out |= !(u[i].r[d] >= 0 && u[i].r[d] < L[d]);
     if (out) {
       xerr(x, ptr, "box", "must lie inside the box [0, L) with L = [%s, %s, %s] (got [%s, %s, %s])",
            g(L[0], b1), g(L[1], b2), g(L[2], b3), g(u[i].r[0], (char[32]){0}),
            g(u[i].r[1], (char[32]){0}), g(u[i].r[2], (char[32]){0}));
       inside = 0;
     } else if (p->mode == SP_MODE_SHEAR && (u[i].r[1] < rad[i] || u[i].r[1] > L[1] - rad[i])) {
-      xerr(x, ptr, "channel", "must keep the particle between the walls: a <= y <= L_y - a = %s "
-           "(a = %s, got y = %s)", g(L[1] - rad[i], b1), g(rad[i], b2), g(u[i].r[1], b3));
+      xerr(x, ptr, "channel",
+           "must keep the particle between the walls: a <= y <= L_y - a = %s "
+           "(a = %s, got y = %s)",
+           g(L[1] - rad[i], b1), g(rad[i], b2), g(u[i].r[1], b3));
       inside = 0;
     }
     xs[i].x = u[i].r[0];
@@ -433,7 +443,8 @@ sp_derived sp_params_derived(const sp_params *p0) {
   sp_params p = *p0; /* shallow; resolved species radii */
   sp__params_resolve(&p);
   const double dx = p.mesh.dx, rho = p.fluid.rho, eta = p.fluid.eta, nu = eta / rho;
-  for (int k = 0; k < 3; k++) d.box[k] = p.mesh.n[k] * dx;
+  for (int k = 0; k < 3; k++)
+    d.box[k] = p.mesh.n[k] * dx;
   const double V = d.box[0] * d.box[1] * d.box[2];
   const double K2 = k2max(&p);
   d.dt_viscous = 1.0 / (nu * K2);

@@ -35,7 +35,8 @@ void sp__jw_raw(sp__jw *w, const char *s, size_t n) {
   if (w->oom) return;
   if (w->len + n + 1 > w->cap) {
     size_t cap = w->cap ? w->cap : 1024;
-    while (cap < w->len + n + 1) cap *= 2;
+    while (cap < w->len + n + 1)
+      cap *= 2;
     char *b = sp__realloc(w->buf, cap);
     if (!b) {
       w->oom = 1;
@@ -78,7 +79,8 @@ static void jw_sep(sp__jw *w) {
     if (w->count[d] > 0) jw_s(w, " ");
   } else {
     jw_s(w, "\n");
-    for (int i = 0; i < d; i++) jw_s(w, "  ");
+    for (int i = 0; i < d; i++)
+      jw_s(w, "  ");
   }
   w->count[d]++;
 }
@@ -115,7 +117,8 @@ static void jw_close(sp__jw *w, const char *ch) {
   if (d <= 0) return;
   if (!w->inl[d] && w->count[d] > 0) {
     jw_s(w, "\n");
-    for (int i = 0; i < d - 1; i++) jw_s(w, "  ");
+    for (int i = 0; i < d - 1; i++)
+      jw_s(w, "  ");
   }
   w->depth--;
   jw_s(w, ch);
@@ -211,7 +214,8 @@ static void write_value(sp__jw *w, const sp__field *f, char *base, const sp_para
   case SP__T_STRING: jw_string(w, a); break;
   case SP__T_VEC:
     jw_open(w, "[", 1);
-    for (int i = 0; i < f->n; i++) write_scalar(w, f->elem, f->store, a + (size_t)i * ssize(f->store));
+    for (int i = 0; i < f->n; i++)
+      write_scalar(w, f->elem, f->store, a + (size_t)i * ssize(f->store));
     jw_close(w, "]");
     break;
   case SP__T_FLAGS: {
@@ -358,9 +362,7 @@ static void schema_field(sp__jw *w, const sp__field *f, char *base) {
     jw_key(w, "enum");
     schema_enum_list(w, f->enums, 0);
     break;
-  case SP__T_CONST:
-    jw_kstr(w, "const", f->enums[0].name);
-    break;
+  case SP__T_CONST: jw_kstr(w, "const", f->enums[0].name); break;
   case SP__T_STRING:
     jw_kstr(w, "type", "string");
     jw_kint(w, "maxLength", f->n);
@@ -408,7 +410,9 @@ static void schema_field(sp__jw *w, const sp__field *f, char *base) {
     jw_close(w, "}");
     jw_close(w, "]");
     break;
-  case SP__T_OBJECT: schema_object_members(w, f->sub, (f->flags & SP__F_NULLABLE) != 0, NULL, base); break;
+  case SP__T_OBJECT:
+    schema_object_members(w, f->sub, (f->flags & SP__F_NULLABLE) != 0, NULL, base);
+    break;
   case SP__T_ARRAY:
     jw_kstr(w, "type", "array");
     jw_kint(w, "minItems", f->n);
@@ -479,7 +483,8 @@ static void schema_required_one(sp__jw *w, const char *key, int negate) {
 /* if/then/else for the keys of tab that depend on a sibling. */
 static void schema_conditions(sp__jw *w, const sp__field *tab, sp__schema_extra extra) {
   int any = extra != NULL;
-  for (const sp__field *f = tab; f->type != SP__T_END; f++) any |= f->cond_key != NULL;
+  for (const sp__field *f = tab; f->type != SP__T_END; f++)
+    any |= f->cond_key != NULL;
   if (!any) return;
   jw_key(w, "allOf");
   jw_open(w, "[", 0);
@@ -553,7 +558,8 @@ static void schema_object_members(sp__jw *w, const sp__field *tab, int nullable,
   }
   jw_close(w, "}");
   int nreq = 0;
-  for (const sp__field *f = tab; f->type != SP__T_END; f++) nreq += (f->flags & SP__F_REQUIRED) != 0;
+  for (const sp__field *f = tab; f->type != SP__T_END; f++)
+    nreq += (f->flags & SP__F_REQUIRED) != 0;
   if (nreq) {
     jw_key(w, "required");
     jw_open(w, "[", 1);
@@ -610,17 +616,16 @@ char *sp_spec_schema(void) {
   jw_kstr(&w, "$id", "urn:spflow:job:1");
   jw_kstr(&w, "title", "spflow job specification (" SP__SCHEMA_ID ")");
   jw_key(&w, "description");
-  jw_string(&w,
-            "One simulation. Lattice units (length in mesh.dx, time in rho dx^2/eta, e = 1). "
-            "Cross-field rules checked by the engine and not expressed here: particle "
-            "radius >= 2 dx and diameter <= L/2 on every axis; xi >= 2 dx in mode "
-            "electrolyte; salt.debye_length >= dx; init.particles has one entry per particle, "
-            "inside the box and without overlaps; fcc/random_walk lattice constant "
-            "(4V/N)^(1/3) >= sqrt(2) sigma, bcc nearest-neighbour distance >= sigma, random "
-            "placement needs an exclusion volume fraction (radius 1.05 a) <= 0.30; mode shear: "
-            "2a + 2 xi <= L_y; species charge only in mode electrolyte, of one sign when "
-            "salt-free; mode electrolyte with numeric dt: dt <= 2 min(1/(nu K2max), "
-            "1/(kT Gamma_max K2max)).");
+  jw_string(&w, "One simulation. Lattice units (length in mesh.dx, time in rho dx^2/eta, e = 1). "
+                "Cross-field rules checked by the engine and not expressed here: particle "
+                "radius >= 2 dx and diameter <= L/2 on every axis; xi >= 2 dx in mode "
+                "electrolyte; salt.debye_length >= dx; init.particles has one entry per particle, "
+                "inside the box and without overlaps; fcc/random_walk lattice constant "
+                "(4V/N)^(1/3) >= sqrt(2) sigma, bcc nearest-neighbour distance >= sigma, random "
+                "placement needs an exclusion volume fraction (radius 1.05 a) <= 0.30; mode shear: "
+                "2a + 2 xi <= L_y; species charge only in mode electrolyte, of one sign when "
+                "salt-free; mode electrolyte with numeric dt: dt <= 2 min(1/(nu K2max), "
+                "1/(kT Gamma_max K2max)).");
   /* the root's allOf gets one more element: the mode rule of output.fields */
   sp_params d = sp_params_default();
   schema_object_members(&w, sp__spec_root, 0, schema_mode_fields, (char *)&d);

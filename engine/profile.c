@@ -63,8 +63,8 @@ static inline int sp__wrap(int i, int n) {
   return i < 0 ? i + n : i;
 }
 
-int sp__stencil_build(const sp_grid *g, const sp_stencil_shape *shape, const double R[3],
-                      double a, double xi, sp_stencil_entry *out) {
+int sp__stencil_build(const sp_grid *g, const sp_stencil_shape *shape, const double R[3], double a,
+                      double xi, sp_stencil_entry *out) {
   const double dx = g->dx;
   int xint[3];
   double s[3];

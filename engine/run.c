@@ -37,8 +37,8 @@ typedef struct sp_runner {
   char *spec_json;
   sp_h5_result *h5;
   sp_vtk_series *vtk;
-  float *fbuf;  /* transposed field buffer, [nz][ny][nx][3] */
-  double *obs;  /* current observables row */
+  float *fbuf; /* transposed field buffer, [nz][ny][nx][3] */
+  double *obs; /* current observables row */
   const char **obs_names;
 } sp_runner;
 
@@ -182,14 +182,17 @@ static int sp__snapshot(sp_runner *r, sp_error *err) {
     /* p = rho pi / dt (the constraint impulse of the last step) plus, with
      * advection, the advective pressure of the current velocity */
     const double c = p->fluid.rho / s->dt;
-    for (size_t q = 0; q < g->ncplx; q++) s->pik[q] *= c;
+    for (size_t q = 0; q < g->ncplx; q++)
+      s->pik[q] *= c;
     if (p->fluid.advection) {
       if (!(p->output.fields & SP_OUT_VELOCITY))
-        for (int d = 0; d < 3; d++) sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);
+        for (int d = 0; d < 3; d++)
+          sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);
       sp_cplx *w[5] = {s->nk[0], s->nk[1], s->nk[2], s->wc, s->wc2};
       sp__fluid_pressure_advective(g, s->fft, s->ur, w, p->fluid.rho, s->pik);
       sp__fft_c2r(s->fft, s->pik, s->wr);
-      for (size_t q = 0; q < g->nreal; q++) s->wr[q] -= p->fluid.rho * s->ur[2][q] * s->ur[2][q];
+      for (size_t q = 0; q < g->nreal; q++)
+        s->wr[q] -= p->fluid.rho * s->ur[2][q] * s->ur[2][q];
       sp__transpose(g, s->wr, 0, 1, buf, 0);
     } else {
       sp__fft_c2r(s->fft, s->pik, s->ur[0]);
@@ -234,8 +237,8 @@ static int sp__snapshot(sp_runner *r, sp_error *err) {
     }
   }
   sp_io_grid iog = {{g->n[0], g->n[1], g->n[2]}, g->dx, {0, 0, 0}};
-  sp_io_particles parts = {s->np,  s->pos, s->img, s->vel,   s->omg,   s->q,
-                           s->fh,  s->th,  s->spec, s->rad};
+  sp_io_particles parts = {s->np, s->pos, s->img, s->vel,  s->omg,
+                           s->q,  s->fh,  s->th,  s->spec, s->rad};
   int rc = SP_OK;
   if (r->h5) rc = sp__h5_result_write(r->h5, s->step, s->time, fields, nf, &parts, err);
   if (!rc && r->vtk) rc = sp__vtk_write(r->vtk, &iog, s->step, s->time, fields, nf, &parts, err);
@@ -296,12 +299,14 @@ static int sp__write_summary(sp_runner *r, double wall_s, const char *state, sp_
   SP__W("  \"wall_seconds\": %.6g,\n  \"average_from_step\": %lld,\n", wall_s, (long long)start);
   /* rows in the averaging window */
   size_t first = 0;
-  while (first < nrows && rows[first * nobs] <= (double)start) first++;
+  while (first < nrows && rows[first * nobs] <= (double)start)
+    first++;
   const size_t m = nrows - first;
   SP__W("  \"average_rows\": %zu,\n  \"averages\": {", m);
   for (int i = 2; i < nobs; i++) {
     double mean = 0;
-    for (size_t k = first; k < nrows; k++) mean += rows[k * nobs + i];
+    for (size_t k = first; k < nrows; k++)
+      mean += rows[k * nobs + i];
     mean = m ? mean / (double)m : NAN;
     double se = NAN;
     const int nb = 10;
@@ -310,25 +315,36 @@ static int sp__write_summary(sp_runner *r, double wall_s, const char *state, sp_
       const size_t bl = m / nb;
       for (int b = 0; b < nb; b++) {
         double sum = 0;
-        for (size_t k = 0; k < bl; k++) sum += rows[(first + b * bl + k) * nobs + i];
+        for (size_t k = 0; k < bl; k++)
+          sum += rows[(first + b * bl + k) * nobs + i];
         bm[b] = sum / (double)bl;
         bmean += bm[b] / nb;
       }
       double var = 0;
-      for (int b = 0; b < nb; b++) var += (bm[b] - bmean) * (bm[b] - bmean);
+      for (int b = 0; b < nb; b++)
+        var += (bm[b] - bmean) * (bm[b] - bmean);
       se = sqrt(var / (nb * (nb - 1)));
     }
     SP__W("%s\n    \"%s\": {\"mean\": ", i > 2 ? "," : "", sp_sim_observable_name(r->sim, i));
-    if (isfinite(mean)) SP__W("%.17g", mean); else SP__W("null");
+    if (isfinite(mean))
+      SP__W("%.17g", mean);
+    else
+      SP__W("null");
     SP__W(", \"stderr\": ");
-    if (isfinite(se)) SP__W("%.6g", se); else SP__W("null");
+    if (isfinite(se))
+      SP__W("%.6g", se);
+    else
+      SP__W("null");
     SP__W("}");
   }
   SP__W("\n  },\n  \"final\": {");
   for (int i = 0; i < nobs; i++) {
     double v = nrows ? rows[(nrows - 1) * nobs + i] : NAN;
     SP__W("%s\n    \"%s\": ", i ? "," : "", sp_sim_observable_name(r->sim, i));
-    if (isfinite(v)) SP__W("%.17g", v); else SP__W("null");
+    if (isfinite(v))
+      SP__W("%.17g", v);
+    else
+      SP__W("null");
   }
   SP__W("\n  }\n}\n");
 #undef SP__W
@@ -416,8 +432,7 @@ int sp_run(const sp_params *p, const sp_run_opts *o, sp_error *err) {
   r.log = fopen(lp, o->resume ? "a" : "w");
   sp__free(lp);
   if (!r.log) {
-    rc = sp__seterr(err, SP_EIO, "out", "cannot write %s/log.txt: %s", o->out_dir,
-                    strerror(errno));
+    rc = sp__seterr(err, SP_EIO, "out", "cannot write %s/log.txt: %s", o->out_dir, strerror(errno));
     goto done;
   }
   sp__rlog(&r, 1, "spflow %s: %s run of \"%s\" into %s", SP_VERSION_STRING,
@@ -448,8 +463,9 @@ int sp_run(const sp_params *p, const sp_run_opts *o, sp_error *err) {
              s->dt, d.dt_viscous, (long long)s->np, d.volume_fraction, d.reynolds,
              (long long)s->p.steps);
     if (s->np > 0) {
-      const double kmin = 2 * M_PI * fmin(fmin(s->g.trn[0] / s->g.L[0], s->g.trn[1] / s->g.L[1]),
-                                          s->g.trn[2] / s->g.L[2]);
+      const double kmin =
+          2 * M_PI *
+          fmin(fmin(s->g.trn[0] / s->g.L[0], s->g.trn[1] / s->g.L[1]), s->g.trn[2] / s->g.L[2]);
       sp__rlog(&r, 1, "resolution k_max min(a, xi) = %.3g (should exceed pi)",
                kmin * fmin(s->p.particles.radius, s->p.particles.xi));
     }
@@ -480,7 +496,8 @@ int sp_run(const sp_params *p, const sp_run_opts *o, sp_error *err) {
       goto fail_log;
     }
   }
-  for (int i = 0; i < nobs; i++) r.obs_names[i] = sp_sim_observable_name(s, i);
+  for (int i = 0; i < nobs; i++)
+    r.obs_names[i] = sp_sim_observable_name(s, i);
   const int64_t step0 = s->step;
   const int64_t resume_step = o->resume ? step0 : -1;
   rc = sp__csv_open(&r, resume_step, err);
@@ -500,10 +517,10 @@ int sp_run(const sp_params *p, const sp_run_opts *o, sp_error *err) {
       goto fail_log;
     }
   }
-  const int64_t every = s->p.output.every > 0 ? s->p.output.every
-                                              : (s->p.steps / 100 > 1 ? s->p.steps / 100 : 1);
-  const int64_t ck_every = s->p.output.checkpoint_every < 0 ? 10 * every
-                                                            : s->p.output.checkpoint_every;
+  const int64_t every =
+      s->p.output.every > 0 ? s->p.output.every : (s->p.steps / 100 > 1 ? s->p.steps / 100 : 1);
+  const int64_t ck_every =
+      s->p.output.checkpoint_every < 0 ? 10 * every : s->p.output.checkpoint_every;
   const int64_t obs_every = s->p.output.observables_every > 0 ? s->p.output.observables_every : 1;
   const double t0 = sp__now();
   double last_progress = -1e300;
@@ -557,7 +574,8 @@ int sp_run(const sp_params *p, const sp_run_opts *o, sp_error *err) {
   state = "completed";
   rc = SP_OK;
   sp__rlog(&r, 1, "completed %lld steps in %.3f s (%.3f ms/step)", (long long)(s->step - step0),
-           sp__now() - t0, 1e3 * (sp__now() - t0) / (double)(s->step > step0 ? s->step - step0 : 1));
+           sp__now() - t0,
+           1e3 * (sp__now() - t0) / (double)(s->step > step0 ? s->step - step0 : 1));
 done_summary:
   fflush(r.csv);
   {

@@ -129,10 +129,10 @@ typedef struct sp_shear {
   sp_cplx *wc2;
   sp_cplx *wc3;     /* fifth product array of the fused update */
   double *visc2[3]; /* per-axis viscous factors of the doubled grid */
-  int nmodes;  /* forced odd modes */
-  int *jm;     /* their index j (k_y = pi j / L_y) */
-  double *amp; /* target amplitudes A_j */
-  double *fy;  /* f_shear,x at the physical rows y = j dx (work) */
+  int nmodes;       /* forced odd modes */
+  int *jm;          /* their index j (k_y = pi j / L_y) */
+  double *amp;      /* target amplitudes A_j */
+  double *fy;       /* f_shear,x at the physical rows y = j dx (work) */
   /* state read by the next step or by observe: strain, rate, stress[3],
    * momentum moment Q, inertial stress, then the force amplitudes f_j
    * (nmodes); one block, so one checkpoint item */
@@ -449,7 +449,8 @@ static void sh_destroy(sp_sim *s) {
   sp__field_free(m->wr2);
   sp__field_free(m->wc2);
   sp__field_free(m->wc3);
-  for (int d = 0; d < 3; d++) sp__free(m->visc2[d]);
+  for (int d = 0; d < 3; d++)
+    sp__free(m->visc2[d]);
   sp__fft_destroy(m->fft2);
   sp__free(m->jm);
   sp__free(m->amp);

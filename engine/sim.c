@@ -77,8 +77,8 @@ double sp_sim_time(const sp_sim *s) { return s->time; }
 double sp_sim_dt(const sp_sim *s) { return s->dt; }
 int64_t sp_sim_nparticles(const sp_sim *s) { return s->np; }
 
-int sp_sim_get_particles(const sp_sim *s, double *pos, double *vel, double *omega,
-                         double *force_h, double *torque_h) {
+int sp_sim_get_particles(const sp_sim *s, double *pos, double *vel, double *omega, double *force_h,
+                         double *torque_h) {
   size_t n = (size_t)s->np * 3 * sizeof(double);
   if (pos) memcpy(pos, s->pos, n);
   if (vel) memcpy(vel, s->vel, n);
@@ -98,7 +98,8 @@ void sp__build_profiles(sp_sim *s) {
    * rather than the whole grid */
   for (int64_t i = 0; i < s->np; i++) {
     const sp_stencil_entry *e = s->ent + s->ent_off[i];
-    for (int m = 0; m < s->ent_n[i]; m++) s->phisum[e[m].idx] = 0;
+    for (int m = 0; m < s->ent_n[i]; m++)
+      s->phisum[e[m].idx] = 0;
   }
 #pragma omp parallel for schedule(dynamic, 4)
   for (int64_t i = 0; i < s->np; i++) {
@@ -108,7 +109,8 @@ void sp__build_profiles(sp_sim *s) {
   }
   for (int64_t i = 0; i < s->np; i++) {
     const sp_stencil_entry *e = s->ent + s->ent_off[i];
-    for (int m = 0; m < s->ent_n[i]; m++) s->phisum[e[m].idx] += e[m].phi;
+    for (int m = 0; m < s->ent_n[i]; m++)
+      s->phisum[e[m].idx] += e[m].phi;
   }
 }
 
@@ -127,7 +129,8 @@ void sp__hydro_force(sp_sim *s) {
       double wr[3] = {0, 0, 0};
       if (rot) sp__cross(W, e[m].r, wr);
       double du[3];
-      for (int d = 0; d < 3; d++) du[d] = w * (s->ur[d][e[m].idx] - V[d] - wr[d]);
+      for (int d = 0; d < 3; d++)
+        du[d] = w * (s->ur[d][e[m].idx] - V[d] - wr[d]);
       double rxdu[3];
       sp__cross(e[m].r, du, rxdu);
       for (int d = 0; d < 3; d++) {
@@ -150,10 +153,10 @@ int sp__other_forces(sp_sim *s) {
   if (s->np == 0) return SP_OK;
   if (p->particles.lj.truncate != SP_LJ_NONE && s->np > 1) {
     /* mode shear: walls in y, so no periodic image across them */
-    int rc = p->mode == SP_MODE_SHEAR
-                 ? sp__lj_forces_channel(s->cl, &s->lj, s->np, s->pos, s->rad, s->g.L, s->fr,
-                                         &s->epot)
-                 : sp__lj_forces(s->cl, &s->lj, s->np, s->pos, s->rad, s->g.L, s->fr, &s->epot);
+    int rc =
+        p->mode == SP_MODE_SHEAR
+            ? sp__lj_forces_channel(s->cl, &s->lj, s->np, s->pos, s->rad, s->g.L, s->fr, &s->epot)
+            : sp__lj_forces(s->cl, &s->lj, s->np, s->pos, s->rad, s->g.L, s->fr, &s->epot);
     if (rc) return sp__fail(s, rc, "pair forces failed at step %lld", (long long)s->step);
   } else {
     memset(s->fr, 0, (size_t)s->np * 3 * sizeof(double));
@@ -208,7 +211,8 @@ void sp__constraint(sp_sim *s) {
       const double w = ps > 1.0 ? e[m].phi / ps : e[m].phi;
       double wr[3] = {0, 0, 0};
       if (rot) sp__cross(W, e[m].r, wr);
-      for (int d = 0; d < 3; d++) s->ur[d][e[m].idx] += w * (V[d] + wr[d]);
+      for (int d = 0; d < 3; d++)
+        s->ur[d][e[m].idx] += w * (V[d] + wr[d]);
     }
   }
 }
@@ -244,7 +248,8 @@ void sp__advance_positions(sp_sim *s, int first) {
         norm += q[c] * q[c];
       }
       norm = 1.0 / sqrt(norm);
-      for (int c = 0; c < 4; c++) q[c] *= norm;
+      for (int c = 0; c < 4; c++)
+        q[c] *= norm;
       memcpy(&s->qdot_old[4 * i], dq, sizeof dq);
     }
   }
@@ -281,7 +286,8 @@ void sp__advance_velocities(sp_sim *s, int first) {
 
 /* u_k = P[FFT ur], truncated; refreshes the spectral sums. */
 void sp__to_spectral(sp_sim *s) {
-  for (int d = 0; d < 3; d++) sp__fft_r2c(s->fft, s->ur[d], s->uk[d]);
+  for (int d = 0; d < 3; d++)
+    sp__fft_r2c(s->fft, s->ur[d], s->uk[d]);
   if (s->pik) sp__fluid_pressure_impulse(&s->g, s->uk, s->pik);
   sp__fluid_project(&s->g, s->uk, 1, &s->ke_sum, &s->div_sum);
 }
@@ -317,7 +323,8 @@ static int sp__step_ns(sp_sim *s) {
   const int first = s->step == 0;
   const int adv = s->p.fluid.advection;
   if (adv)
-    for (int d = 0; d < 3; d++) sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);
+    for (int d = 0; d < 3; d++)
+      sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);
   sp_cplx *w[5] = {s->nk[0], s->nk[1], s->nk[2], s->wc, s->wc2};
   /* With particles u*_k is only needed as u*(x): it is made pre-scaled by
    * 1/N and transformed in place, without the scratch copy (u_k is rebuilt
@@ -326,7 +333,8 @@ static int sp__step_ns(sp_sim *s) {
   sp__fluid_advance(&s->g, s->fft, s->uk, adv ? s->ur : NULL, w, s->nu, s->dt, s->visc, scale);
   sp__fix_cell(s);
   if (s->np > 0) {
-    for (int d = 0; d < 3; d++) sp__fft_c2r_destroy(s->fft, s->uk[d], s->ur[d]);
+    for (int d = 0; d < 3; d++)
+      sp__fft_c2r_destroy(s->fft, s->uk[d], s->ur[d]);
     sp__advance_positions(s, first);
     sp__build_profiles(s);
     sp__hydro_force(s);
@@ -384,13 +392,16 @@ static int sp__setup_observables(sp_sim *s) {
                                      "mean_velocity_y",
                                      "mean_velocity_z"};
   int rc = 0;
-  for (size_t i = 0; i < sizeof base / sizeof *base; i++) rc |= sp__add_obs(s, base[i], "");
-  for (int c = 0; c < 12; c++) rc |= sp__add_obs(s, sp__pobs[c], "");
+  for (size_t i = 0; i < sizeof base / sizeof *base; i++)
+    rc |= sp__add_obs(s, base[i], "");
+  for (int c = 0; c < 12; c++)
+    rc |= sp__add_obs(s, sp__pobs[c], "");
   if (s->p.particles.nspecies > 1)
     for (int sp = 0; sp < s->p.particles.nspecies; sp++) {
       char suf[16];
       snprintf(suf, sizeof suf, "_%d", sp);
-      for (int c = 0; c < 12; c++) rc |= sp__add_obs(s, sp__pobs[c], suf);
+      for (int c = 0; c < 12; c++)
+        rc |= sp__add_obs(s, sp__pobs[c], suf);
     }
   return rc ? SP_ENOMEM : SP_OK;
 }
@@ -415,7 +426,8 @@ static void sp__particle_means(const sp_sim *s, int sp, double out[12]) {
     }
   }
   if (cnt)
-    for (int c = 0; c < 12; c++) out[c] /= (double)cnt;
+    for (int c = 0; c < 12; c++)
+      out[c] /= (double)cnt;
 }
 
 int sp_sim_observe(sp_sim *s, double *v) {
@@ -428,14 +440,17 @@ int sp_sim_observe(sp_sim *s, double *v) {
   /* |div u(x)| <= (1/N) sum_k w |k.u_k| for every x: a rigorous bound on
    * the maximum divergence, without an extra inverse FFT. */
   v[n++] = s->div_sum / (double)g->ntot;
-  for (int d = 0; d < 3; d++) v[n++] = creal(s->uk[d][0]) / (double)g->ntot;
+  for (int d = 0; d < 3; d++)
+    v[n++] = creal(s->uk[d][0]) / (double)g->ntot;
   double m[12];
   sp__particle_means(s, -1, m);
-  for (int c = 0; c < 12; c++) v[n++] = m[c];
+  for (int c = 0; c < 12; c++)
+    v[n++] = m[c];
   if (s->p.particles.nspecies > 1)
     for (int sp = 0; sp < s->p.particles.nspecies; sp++) {
       sp__particle_means(s, sp, m);
-      for (int c = 0; c < 12; c++) v[n++] = m[c];
+      for (int c = 0; c < 12; c++)
+        v[n++] = m[c];
     }
   if (s->mode_ops && s->mode_ops->observe) return s->mode_ops->observe(s, v + n);
   return SP_OK;
@@ -454,17 +469,21 @@ void sp_sim_destroy(sp_sim *s) {
   sp__field_free(s->wc);
   sp__field_free(s->wc2);
   sp__field_free(s->pik);
-  for (int d = 0; d < 3; d++) sp__free(s->visc[d]);
+  for (int d = 0; d < 3; d++)
+    sp__free(s->visc[d]);
   sp__field_free(s->phisum);
   sp__fft_destroy(s->fft);
-  void *parr[] = {s->spec,    s->img,     s->rad,      s->mass, s->inertia, s->fixed,
-                  s->pos,     s->vel,     s->omg,      s->q,    s->vel_old, s->omg_old,
-                  s->qdot_old, s->fr,     s->tr,       s->fr_old, s->tr_old, s->fh,
-                  s->th,      s->ent,     s->ent_off,  s->ent_n};
-  for (size_t i = 0; i < sizeof parr / sizeof *parr; i++) sp__free(parr[i]);
-  for (int i = 0; i < SP_MAX_SPECIES; i++) sp__stencil_shape_free(&s->shape[i]);
+  void *parr[] = {s->spec,     s->img, s->rad,     s->mass,   s->inertia, s->fixed,
+                  s->pos,      s->vel, s->omg,     s->q,      s->vel_old, s->omg_old,
+                  s->qdot_old, s->fr,  s->tr,      s->fr_old, s->tr_old,  s->fh,
+                  s->th,       s->ent, s->ent_off, s->ent_n};
+  for (size_t i = 0; i < sizeof parr / sizeof *parr; i++)
+    sp__free(parr[i]);
+  for (int i = 0; i < SP_MAX_SPECIES; i++)
+    sp__stencil_shape_free(&s->shape[i]);
   if (s->cl) sp__celllist_destroy(s->cl);
-  for (int i = 0; i < s->nobs; i++) sp__free(s->obs_names[i]);
+  for (int i = 0; i < s->nobs; i++)
+    sp__free(s->obs_names[i]);
   sp__grid_free(&s->g);
   sp_params_free(&s->p);
   sp__free(s);
@@ -476,8 +495,7 @@ sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err
   if (p->mode == SP_MODE_ELECTROLYTE && sp__electrolyte_ops.step) ops = &sp__electrolyte_ops;
   if (p->mode != SP_MODE_NAVIER_STOKES && !ops) {
     static const char *const names[] = {"navier_stokes", "shear", "electrolyte"};
-    sp__seterr(err, SP_ENOTSUP, "mode",
-               "mode: \"%s\" is not implemented yet in this version",
+    sp__seterr(err, SP_ENOTSUP, "mode", "mode: \"%s\" is not implemented yet in this version",
                (p->mode >= 0 && p->mode < 3) ? names[p->mode] : "?");
     return NULL;
   }
@@ -531,10 +549,10 @@ sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err
   /* particles */
   s->np = sp_params_nparticles(p);
   const size_t np = (size_t)s->np;
-#define SP__ALLOC(ptr, n) \
-  do { \
-    (ptr) = sp__calloc((size_t)(n) > 0 ? (size_t)(n) : 1, sizeof *(ptr)); \
-    if (!(ptr)) goto oom; \
+#define SP__ALLOC(ptr, n)                                                                          \
+  do {                                                                                             \
+    (ptr) = sp__calloc((size_t)(n) > 0 ? (size_t)(n) : 1, sizeof *(ptr));                          \
+    if (!(ptr)) goto oom;                                                                          \
   } while (0)
   SP__ALLOC(s->spec, np);
   SP__ALLOC(s->img, 3 * np);
@@ -602,7 +620,8 @@ sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err
    * imposed once through the constraint. */
   memcpy(s->vel_old, s->vel, 3 * np * sizeof(double));
   memcpy(s->omg_old, s->omg, 3 * np * sizeof(double));
-  for (size_t i = 0; i < np; i++) sp__qdot(&s->q[4 * i], &s->omg[3 * i], &s->qdot_old[4 * i]);
+  for (size_t i = 0; i < np; i++)
+    sp__qdot(&s->q[4 * i], &s->omg[3 * i], &s->qdot_old[4 * i]);
   if (s->np > 0) {
     sp__build_profiles(s);
     rc = sp__other_forces(s);
@@ -647,7 +666,9 @@ static int sp__ck_items(sp_sim *s, sp_ck_item *it, int64_t *meta_i, double *meta
   it[n++] = (sp_ck_item){"meta/rng", SP_CK_U64, 1, {4}, rngw};
   static const char *const un[3] = {"fluid/u_x", "fluid/u_y", "fluid/u_z"};
   for (int d = 0; d < 3; d++)
-    it[n++] = (sp_ck_item){un[d], SP_CK_F64, 4,
+    it[n++] = (sp_ck_item){un[d],
+                           SP_CK_F64,
+                           4,
                            {(uint64_t)s->g.n[0], (uint64_t)s->g.n[1], (uint64_t)s->g.nzc, 2},
                            s->uk[d]};
   if (np) {
@@ -655,11 +676,16 @@ static int sp__ck_items(sp_sim *s, sp_ck_item *it, int64_t *meta_i, double *meta
       const char *name;
       double *p;
       int w;
-    } pa[] = {{"particles/position", s->pos, 3},      {"particles/velocity", s->vel, 3},
-              {"particles/omega", s->omg, 3},         {"particles/quaternion", s->q, 4},
-              {"particles/velocity_old", s->vel_old, 3}, {"particles/omega_old", s->omg_old, 3},
-              {"particles/qdot_old", s->qdot_old, 4}, {"particles/force_other_old", s->fr_old, 3},
-              {"particles/torque_other_old", s->tr_old, 3}, {"particles/force_h", s->fh, 3},
+    } pa[] = {{"particles/position", s->pos, 3},
+              {"particles/velocity", s->vel, 3},
+              {"particles/omega", s->omg, 3},
+              {"particles/quaternion", s->q, 4},
+              {"particles/velocity_old", s->vel_old, 3},
+              {"particles/omega_old", s->omg_old, 3},
+              {"particles/qdot_old", s->qdot_old, 4},
+              {"particles/force_other_old", s->fr_old, 3},
+              {"particles/torque_other_old", s->tr_old, 3},
+              {"particles/force_h", s->fh, 3},
               {"particles/torque_h", s->th, 3}};
     for (size_t i = 0; i < sizeof pa / sizeof *pa; i++)
       it[n++] = (sp_ck_item){pa[i].name, SP_CK_F64, 2, {np, (uint64_t)pa[i].w}, pa[i].p};
@@ -677,7 +703,8 @@ int sp_sim_save_checkpoint(sp_sim *s, const char *path) {
   memcpy(rngw, s->rng.s, sizeof rngw);
   int64_t *img64 = sp__malloc(((size_t)s->np * 3 + 1) * sizeof(int64_t));
   if (!img64) return sp__fail(s, SP_ENOMEM, "out of memory writing a checkpoint");
-  for (int64_t i = 0; i < 3 * s->np; i++) img64[i] = s->img[i];
+  for (int64_t i = 0; i < 3 * s->np; i++)
+    img64[i] = s->img[i];
   int n = sp__ck_items(s, it, meta_i, meta_d, img64, rngw);
   char *spec = sp_spec_to_json(&s->p);
   sp_error err = {0};
@@ -697,8 +724,9 @@ static const char *sp__resume_mismatch(const sp_params *a, const sp_params *b) {
       a->fluid.advection != b->fluid.advection ||
       memcmp(a->fluid.fix_cell, b->fluid.fix_cell, sizeof a->fluid.fix_cell))
     return "fluid";
-  if (a->particles.nspecies != b->particles.nspecies || a->particles.radius != b->particles.radius ||
-      a->particles.xi != b->particles.xi || a->particles.rotation != b->particles.rotation)
+  if (a->particles.nspecies != b->particles.nspecies ||
+      a->particles.radius != b->particles.radius || a->particles.xi != b->particles.xi ||
+      a->particles.rotation != b->particles.rotation)
     return "particles";
   for (int i = 0; i < a->particles.nspecies; i++) {
     const sp_species *x = &a->particles.species[i], *y = &b->particles.species[i];
@@ -757,7 +785,8 @@ int sp_sim_load_checkpoint(sp_sim *s, const char *path) {
   }
   rc = sp__ckpt_read(path, it, n, NULL, &err);
   if (rc == SP_OK) {
-    for (int64_t i = 0; i < 3 * s->np; i++) s->img[i] = (int32_t)img64[i];
+    for (int64_t i = 0; i < 3 * s->np; i++)
+      s->img[i] = (int32_t)img64[i];
     s->step = meta_i[0];
     s->time = meta_d[0];
     if (meta_d[1] != s->dt) rc = SP_EINVAL;

@@ -13,19 +13,19 @@ typedef double complex sp_cplx;
 
 /* ---- grid (grid.c) ------------------------------------------------------ */
 typedef struct sp_grid {
-  int n[3];       /* nx, ny, nz */
-  double dx;      /* spacing */
-  double L[3];    /* box lengths n dx */
-  int nzp;        /* padded real row length 2 (nz/2 + 1) */
-  int nzc;        /* complex row length nz/2 + 1 */
-  int x0, nxl;    /* local x-slab [x0, x0 + nxl) (serial: 0, nx) */
-  size_t nreal;   /* doubles in a local real field: nxl ny nzp */
-  size_t ncplx;   /* complex values in a local spectral field: nxl ny nzc */
-  int64_t ntot;   /* nx ny nz */
-  double dV;      /* dx^3 */
-  int trn[3];     /* 2/3-rule cut: keep |n_d| < trn[d] = floor((N_d + 2) / 3) */
-  double k2max;   /* sum_d (2 pi trn_d / L_d)^2 (KAPSEL's K^2_max) */
-  double *k[3];   /* k[d][index]: wavenumber of the index along d (k[2] has nzc entries) */
+  int n[3];               /* nx, ny, nz */
+  double dx;              /* spacing */
+  double L[3];            /* box lengths n dx */
+  int nzp;                /* padded real row length 2 (nz/2 + 1) */
+  int nzc;                /* complex row length nz/2 + 1 */
+  int x0, nxl;            /* local x-slab [x0, x0 + nxl) (serial: 0, nx) */
+  size_t nreal;           /* doubles in a local real field: nxl ny nzp */
+  size_t ncplx;           /* complex values in a local spectral field: nxl ny nzc */
+  int64_t ntot;           /* nx ny nz */
+  double dV;              /* dx^3 */
+  int trn[3];             /* 2/3-rule cut: keep |n_d| < trn[d] = floor((N_d + 2) / 3) */
+  double k2max;           /* sum_d (2 pi trn_d / L_d)^2 (KAPSEL's K^2_max) */
+  double *k[3];           /* k[d][index]: wavenumber of the index along d (k[2] has nzc entries) */
   unsigned char *keep[3]; /* dealias mask per index along d */
 } sp_grid;
 
@@ -82,8 +82,7 @@ void sp__fluid_nonlinear(const sp_grid *g, sp_fft *f, double *const ur[3], sp_cp
 /* Exact viscous integration over dt with N_k constant:
  * u_k <- E u_k + (1 - E)/(nu K^2) N_k, E = exp(-nu K^2 dt); nk may be NULL
  * (Stokes).  k = 0 gets u_0 += dt N_0 (= 0). */
-void sp__fluid_viscous(const sp_grid *g, sp_cplx *u[3], sp_cplx *const nk[3], double nu,
-                       double dt);
+void sp__fluid_viscous(const sp_grid *g, sp_cplx *u[3], sp_cplx *const nk[3], double nu, double dt);
 
 /* Per-axis factors tab[d][i] = exp(-nu dt k_d(i)^2) (sizes nx, ny, nzc). */
 void sp__fluid_visc_tables(const sp_grid *g, double nu, double dt, double *tab[3]);
@@ -94,15 +93,14 @@ void sp__fluid_visc_tables(const sp_grid *g, double nu, double dt, double *tab[3
  * multiplied by `scale` (1/N lets the caller run an unnormalised,
  * destructive inverse transform next).  5 forward FFTs. */
 void sp__fluid_advance(const sp_grid *g, sp_fft *f, sp_cplx *u[3], double *const ur[3],
-                       sp_cplx *w[5], double nu, double dt, double *const tab[3],
-                       double scale);
+                       sp_cplx *w[5], double nu, double dt, double *const tab[3], double scale);
 
 /* Pressure impulse pi_k = -i (k.w_k)/K^2 removed by projecting w. */
 void sp__fluid_pressure_impulse(const sp_grid *g, sp_cplx *const w[3], sp_cplx *pi);
 /* Adds the advective pressure -rho k.U'_k.k/K^2 of the real velocity ur to
  * pk (the -rho U_zz part is the caller's, in real space); w[5] scratch. */
-void sp__fluid_pressure_advective(const sp_grid *g, sp_fft *f, double *const ur[3],
-                                  sp_cplx *w[5], double rho, sp_cplx *pk);
+void sp__fluid_pressure_advective(const sp_grid *g, sp_fft *f, double *const ur[3], sp_cplx *w[5],
+                                  double rho, sp_cplx *pk);
 
 /* ---- smoothed profile (profile.c) ------------------------------------------ */
 /* KAPSEL's profile g(r) for radius a, interface xi, grid spacing dx. */
@@ -127,7 +125,7 @@ int sp__stencil_shape_init(sp_stencil_shape *s, double a, double xi, double dx, 
 void sp__stencil_shape_free(sp_stencil_shape *s);
 /* Fill out[] (capacity shape->count) for a particle at R; returns the
  * number of entries with phi > 0. */
-int sp__stencil_build(const sp_grid *g, const sp_stencil_shape *shape, const double R[3],
-                      double a, double xi, sp_stencil_entry *out);
+int sp__stencil_build(const sp_grid *g, const sp_stencil_shape *shape, const double R[3], double a,
+                      double xi, sp_stencil_entry *out);
 
 #endif

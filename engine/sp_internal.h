@@ -50,8 +50,8 @@ typedef struct sp_rng {
 } sp_rng;
 void sp__rng_seed(sp_rng *r, uint64_t seed);
 uint64_t sp__rng_next(sp_rng *r);
-double sp__rng_uniform(sp_rng *r);  /* [0, 1) with 53 random bits */
-double sp__rng_normal(sp_rng *r);   /* standard normal (polar method, no cached value) */
+double sp__rng_uniform(sp_rng *r); /* [0, 1) with 53 random bits */
+double sp__rng_normal(sp_rng *r);  /* standard normal (polar method, no cached value) */
 
 /* ---- LJ family and neighbour search (forces.c) ------------------------- */
 typedef struct sp_lj {
@@ -135,13 +135,12 @@ void sp__cell_grid_dims(const double L[3], double minside, int64_t n, int nc[3])
  * lattice denser than close packing, particle larger than L/2): never hangs,
  * never overlaps.  vel/omega (may be NULL) receive the initial velocities
  * (user configuration; species velocity otherwise). */
-int sp__init_positions(const sp_params *p, double *pos, double *vel, double *omega,
-                       sp_error *err);
+int sp__init_positions(const sp_params *p, double *pos, double *vel, double *omega, sp_error *err);
 
 /* ---- output files (io_hdf5.c, io_vtk.c) -------------------------------- */
 typedef struct sp_io_grid {
-  int n[3];     /* nx, ny, nz */
-  double dx;    /* spacing */
+  int n[3];  /* nx, ny, nz */
+  double dx; /* spacing */
   double origin[3];
 } sp_io_grid;
 
@@ -203,15 +202,14 @@ typedef struct sp_ck_item {
   int type;         /* sp_ck_type */
   int rank;         /* 1..4 */
   uint64_t dims[4];
-  void *data;       /* read: filled (must be dims-sized); write: source */
+  void *data; /* read: filled (must be dims-sized); write: source */
 } sp_ck_item;
 int sp__ckpt_write(const char *path, const sp_ck_item *items, int nitems, const char *spec_json,
                    sp_error *err);
 /* Reads each item, checking rank and dims match exactly (error otherwise).
  * *spec_json (may be NULL) receives a malloc'ed copy (sp__free) of the
  * stored spec. */
-int sp__ckpt_read(const char *path, sp_ck_item *items, int nitems, char **spec_json,
-                  sp_error *err);
+int sp__ckpt_read(const char *path, sp_ck_item *items, int nitems, char **spec_json, sp_error *err);
 
 /* Whole-file helpers for small text outputs: write temp, fsync, rename. */
 int sp__write_file_atomic(const char *path, const char *data, size_t len, sp_error *err);

@@ -38,14 +38,14 @@ struct sp_sim {
 
   /* fluid: solenoidal spectral velocity (state) and work fields */
   sp_cplx *uk[3];
-  double *ur[3];   /* real velocity: u^n, then u*, then u* + f */
-  sp_cplx *nk[3];  /* nonlinear term (advection only) */
-  double *wr;      /* real work field */
-  sp_cplx *wc;     /* complex work field */
-  sp_cplx *wc2;    /* second complex work field (the 5 products use nk, wc, wc2) */
-  double *visc[3]; /* per-axis viscous factors exp(-nu dt k_d^2) */
-  sp_cplx *pik;    /* pressure impulse of the last constraint (only with pressure output) */
-  double *phisum;  /* sum_i phi_i at the current positions */
+  double *ur[3];          /* real velocity: u^n, then u*, then u* + f */
+  sp_cplx *nk[3];         /* nonlinear term (advection only) */
+  double *wr;             /* real work field */
+  sp_cplx *wc;            /* complex work field */
+  sp_cplx *wc2;           /* second complex work field (the 5 products use nk, wc, wc2) */
+  double *visc[3];        /* per-axis viscous factors exp(-nu dt k_d^2) */
+  sp_cplx *pik;           /* pressure impulse of the last constraint (only with pressure output) */
+  double *phisum;         /* sum_i phi_i at the current positions */
   double ke_sum, div_sum; /* spectral sums of the current u_k (see fluid.c) */
 
   /* particles, arrays of np (x3 / x4) */

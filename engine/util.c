@@ -56,7 +56,7 @@ char *sp__strdup(const char *s) {
 const char *sp_err_name(int code) {
   switch (code) {
   case SP_OK: return "OK";
-#define SP__XX(name, val, txt)                                                 \
+#define SP__XX(name, val, txt)                                                                     \
   case SP_##name: return #name;
     SP_ERRNO_MAP(SP__XX)
 #undef SP__XX
@@ -67,7 +67,7 @@ const char *sp_err_name(int code) {
 const char *sp_strerror(int code) {
   switch (code) {
   case SP_OK: return "success";
-#define SP__XX(name, val, txt)                                                 \
+#define SP__XX(name, val, txt)                                                                     \
   case SP_##name: return txt;
     SP_ERRNO_MAP(SP__XX)
 #undef SP__XX
@@ -123,7 +123,8 @@ static uint64_t sp__splitmix64(uint64_t *x) {
 
 void sp__rng_seed(sp_rng *r, uint64_t seed) {
   uint64_t x = seed;
-  for (int i = 0; i < 4; i++) r->s[i] = sp__splitmix64(&x);
+  for (int i = 0; i < 4; i++)
+    r->s[i] = sp__splitmix64(&x);
 }
 
 static inline uint64_t sp__rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }

@@ -41,7 +41,7 @@ static void usage(FILE *f) {
              "  --max-queued N         queued jobs before 503 (100)\n"
              "  --engine PATH          engine executable (the spflow next to spflowd)\n"
              "  --threads N            --threads passed to the engine (default: not passed\n"
-          "                         with --max-running 1, else cores / max-running)\n"
+             "                         with --max-running 1, else cores / max-running)\n"
              "  --examples DIR         example specs (source examples/)\n"
              "  --web DIR              static web page (source web/)\n"
              "  --max-body BYTES       request body limit (65536)\n"

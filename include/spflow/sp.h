@@ -92,8 +92,8 @@ typedef struct sp_progress {
   double eta_s;       /* estimated seconds to the end */
   int nobs;           /* number of observables */
   const char *const *obs_names;
-  const double *obs;  /* latest observables row */
-  const char *event;  /* "progress", "snapshot", "checkpoint" */
+  const double *obs; /* latest observables row */
+  const char *event; /* "progress", "snapshot", "checkpoint" */
 } sp_progress;
 
 /* Return nonzero to stop the run (it then checkpoints and returns
@@ -103,15 +103,15 @@ typedef int (*sp_progress_fn)(const sp_progress *pr, void *ud);
 typedef void (*sp_log_fn)(int level, const char *line, void *ud);
 
 typedef struct sp_run_opts {
-  const char *out_dir;        /* output directory (created if missing) */
-  const char *resume;         /* checkpoint to continue from, or NULL */
-  sp_progress_fn progress;    /* may be NULL */
+  const char *out_dir;     /* output directory (created if missing) */
+  const char *resume;      /* checkpoint to continue from, or NULL */
+  sp_progress_fn progress; /* may be NULL */
   void *progress_ud;
   double progress_interval_s; /* minimum seconds between progress calls (0 = every row) */
   sp_log_fn log;              /* may be NULL */
   void *log_ud;
-  atomic_int *stop;           /* set nonzero (e.g. from a signal handler) to stop cleanly */
-  sp_sim_opts sim;            /* threads */
+  atomic_int *stop; /* set nonzero (e.g. from a signal handler) to stop cleanly */
+  sp_sim_opts sim;  /* threads */
 } sp_run_opts;
 
 /* Run the job described by *p to p->steps, writing spec.json,

@@ -18,15 +18,15 @@ extern "C" {
 #endif
 
 /* The list of error codes, once: generates the enum, the names and texts. */
-#define SP_ERRNO_MAP(XX)                                                       \
-  XX(EINVAL, -1, "invalid argument or specification")                         \
-  XX(ENOMEM, -2, "out of memory")                                              \
-  XX(EIO, -3, "input/output error")                                            \
-  XX(EFFTW, -4, "FFTW planning failed")                                        \
-  XX(EHDF5, -5, "HDF5 error")                                                  \
-  XX(ENUMERIC, -6, "numerical blow-up (NaN or overflow)")                      \
-  XX(ECANCELED, -7, "cancelled")                                               \
-  XX(ESTATE, -8, "internal state error")                                       \
+#define SP_ERRNO_MAP(XX)                                                                           \
+  XX(EINVAL, -1, "invalid argument or specification")                                              \
+  XX(ENOMEM, -2, "out of memory")                                                                  \
+  XX(EIO, -3, "input/output error")                                                                \
+  XX(EFFTW, -4, "FFTW planning failed")                                                            \
+  XX(EHDF5, -5, "HDF5 error")                                                                      \
+  XX(ENUMERIC, -6, "numerical blow-up (NaN or overflow)")                                          \
+  XX(ECANCELED, -7, "cancelled")                                                                   \
+  XX(ESTATE, -8, "internal state error")                                                           \
   XX(ENOTSUP, -9, "not supported")
 
 enum sp_errno {

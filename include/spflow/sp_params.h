@@ -70,15 +70,15 @@ enum {
 enum { SP_FMT_HDF5 = 1 << 0, SP_FMT_VTK = 1 << 1 };
 
 typedef struct sp_species {
-  int64_t count;       /* species[].count, >= 0 */
-  double mass_ratio;   /* rho_p / rho, default 1 */
-  double charge;       /* surface charge Z in units of e, default 0 */
-  double radius;       /* per-species radius; 0 in the struct = particles.radius */
-  double force[3];     /* constant external force on each particle, lab frame */
-  double torque[3];    /* constant external torque on each particle, lab frame */
-  int motion;          /* sp_motion: free or fixed (prescribed velocity/omega) */
-  double velocity[3];  /* prescribed velocity when fixed (and initial velocity) */
-  double omega[3];     /* prescribed angular velocity when fixed */
+  int64_t count;      /* species[].count, >= 0 */
+  double mass_ratio;  /* rho_p / rho, default 1 */
+  double charge;      /* surface charge Z in units of e, default 0 */
+  double radius;      /* per-species radius; 0 in the struct = particles.radius */
+  double force[3];    /* constant external force on each particle, lab frame */
+  double torque[3];   /* constant external torque on each particle, lab frame */
+  int motion;         /* sp_motion: free or fixed (prescribed velocity/omega) */
+  double velocity[3]; /* prescribed velocity when fixed (and initial velocity) */
+  double omega[3];    /* prescribed angular velocity when fixed */
 } sp_species;
 
 typedef struct sp_user_particle {
@@ -109,22 +109,22 @@ typedef struct sp_params {
   } shear;
 
   struct {
-    double kT;                  /* electrolyte.kT, default 1 */
-    double dielectric;          /* electrolyte.dielectric, default 1 */
-    int init_profile;           /* sp_init_profile */
-    int has_salt;               /* electrolyte.salt is an object (not null) */
-    double salt_valence[2];     /* salt.valence [z+, z-], default [1,-1] */
-    double salt_onsager[2];     /* salt.onsager [G+, G-], default [1,1] */
-    double salt_debye_length;   /* salt.debye_length, required with salt */
-    double counterion_valence;  /* counterion.valence (magnitude), default 1 */
-    double counterion_onsager;  /* counterion.onsager, default 1 */
-    int field_type;             /* sp_field_type; NONE when field is null */
-    double field_E[3];          /* field.E amplitude */
-    double field_frequency;     /* field.frequency (ac) */
+    double kT;                 /* electrolyte.kT, default 1 */
+    double dielectric;         /* electrolyte.dielectric, default 1 */
+    int init_profile;          /* sp_init_profile */
+    int has_salt;              /* electrolyte.salt is an object (not null) */
+    double salt_valence[2];    /* salt.valence [z+, z-], default [1,-1] */
+    double salt_onsager[2];    /* salt.onsager [G+, G-], default [1,1] */
+    double salt_debye_length;  /* salt.debye_length, required with salt */
+    double counterion_valence; /* counterion.valence (magnitude), default 1 */
+    double counterion_onsager; /* counterion.onsager, default 1 */
+    int field_type;            /* sp_field_type; NONE when field is null */
+    double field_E[3];         /* field.E amplitude */
+    double field_frequency;    /* field.frequency (ac) */
   } electrolyte;
 
   struct {
-    int nspecies; /* number of entries in species[]; 0 = no particles */
+    int nspecies;  /* number of entries in species[]; 0 = no particles */
     double radius; /* particles.radius a */
     double xi;     /* particles.xi interface thickness */
     sp_species species[SP_MAX_SPECIES];
@@ -135,10 +135,10 @@ typedef struct sp_params {
       int truncate;   /* sp_lj_truncate, default repulsive */
     } lj;
     struct {
-      int type;                /* sp_init_type, default random */
-      int64_t iterations;      /* init.iterations (random_walk), default 100 */
-      int64_t nuser;           /* entries in user[] */
-      sp_user_particle *user;  /* init.particles; owned by this struct */
+      int type;               /* sp_init_type, default random */
+      int64_t iterations;     /* init.iterations (random_walk), default 100 */
+      int64_t nuser;          /* entries in user[] */
+      sp_user_particle *user; /* init.particles; owned by this struct */
     } init;
   } particles;
 
@@ -156,11 +156,11 @@ typedef struct sp_params {
   int64_t steps; /* steps: the run ends at this step number */
 
   struct {
-    int64_t every;            /* steps between snapshots; 0 = max(1, steps/100) */
-    int fields;               /* SP_OUT_* bits, default velocity|phi */
-    int formats;              /* SP_FMT_* bits, default hdf5 */
-    int64_t checkpoint_every; /* -1 = default 10*every; 0 = only at the end */
-    int64_t observables_every;/* default 1 */
+    int64_t every;             /* steps between snapshots; 0 = max(1, steps/100) */
+    int fields;                /* SP_OUT_* bits, default velocity|phi */
+    int formats;               /* SP_FMT_* bits, default hdf5 */
+    int64_t checkpoint_every;  /* -1 = default 10*every; 0 = only at the end */
+    int64_t observables_every; /* default 1 */
   } output;
 
   uint64_t seed; /* seed, default 1 */

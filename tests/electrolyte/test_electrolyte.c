@@ -120,7 +120,9 @@ static int dh_check(int n, double a, double xi, double Z, double lD, int steps) 
   for (int i = 0; i < m; i++) {
     const double f = A * a / r_[i] * exp(-kappa * (r_[i] - a)) + B;
     worst = fmax(worst, fabs(y_[i] - f) / fabs(y_[i] - B));
-    if (getenv("SPX_DEBUG")) fprintf(stderr, "  r=%g psi=%.6g fit=%.6g dev=%.4f\n", r_[i], y_[i], f, (y_[i]-f)/(y_[i]-B));
+    if (getenv("SPX_DEBUG"))
+      fprintf(stderr, "  r=%g psi=%.6g fit=%.6g dev=%.4f\n", r_[i], y_[i], f,
+              (y_[i] - f) / (y_[i] - B));
   }
   /* DH surface potential for the charge Z (seed eq. 41), for reference */
   const double zdh = Z / (4 * M_PI * a * (1 + kappa * a));
@@ -166,8 +168,10 @@ SP_TEST(conservation_moving) {
   }
   double pos[3];
   sp_sim_get_particles(s, pos, NULL, NULL, NULL, NULL);
-  fprintf(stderr, "conservation: N+ %.15g N- %.15g  worst rel change %.3g  worst |Q| %.3g  "
-          "particle at %.3f %.3f\n", n0, n1, worst, qworst, pos[0], pos[1]);
+  fprintf(stderr,
+          "conservation: N+ %.15g N- %.15g  worst rel change %.3g  worst |Q| %.3g  "
+          "particle at %.3f %.3f\n",
+          n0, n1, worst, qworst, pos[0], pos[1]);
   sp_sim_destroy(s);
   sp_params_free(&p);
   ASSERT(worst <= 1e-10);
@@ -185,8 +189,10 @@ static int saltfree_case(int profile) {
   p.particles.init.nuser = 2;
   p.particles.init.user = realloc(p.particles.init.user, 2 * sizeof(sp_user_particle));
   memset(p.particles.init.user, 0, 2 * sizeof(sp_user_particle));
-  p.particles.init.user[0].r[0] = 8, p.particles.init.user[0].r[1] = 8, p.particles.init.user[0].r[2] = 8;
-  p.particles.init.user[1].r[0] = 24, p.particles.init.user[1].r[1] = 20, p.particles.init.user[1].r[2] = 16;
+  p.particles.init.user[0].r[0] = 8, p.particles.init.user[0].r[1] = 8,
+  p.particles.init.user[0].r[2] = 8;
+  p.particles.init.user[1].r[0] = 24, p.particles.init.user[1].r[1] = 20,
+  p.particles.init.user[1].r[2] = 16;
   sp_sim *s = mk(&p);
   ASSERT(s);
   ASSERT_EQ_INT(sp__elec_nspecies(s), 1);
@@ -198,7 +204,8 @@ static int saltfree_case(int profile) {
     w = fmax(w, fabs(qi - 60) / 60);
     ASSERT_NEAR(qi, 2 * nc, 1e-12 * 60);
   }
-  fprintf(stderr, "saltfree (%s): counter-ion charge %.15g (-sum Z = 60), worst rel dev %.3g, PB its %d\n",
+  fprintf(stderr,
+          "saltfree (%s): counter-ion charge %.15g (-sum Z = 60), worst rel dev %.3g, PB its %d\n",
           profile ? "PB" : "uniform", obs(s, "total_ion_charge"), w, sp__elec_pb_iterations(s));
   sp_sim_destroy(s);
   sp_params_free(&p);
@@ -234,7 +241,8 @@ static double field_sum(const sp_sim *s, const double *q) {
   double t = 0;
   for (int i = 0; i < g->n[0]; i++)
     for (int j = 0; j < g->n[1]; j++)
-      for (int k = 0; k < g->n[2]; k++) t += q[sp__ridx(g, i, j, k)];
+      for (int k = 0; k < g->n[2]; k++)
+        t += q[sp__ridx(g, i, j, k)];
   return t * g->dV;
 }
 
@@ -257,7 +265,8 @@ SP_TEST(per_particle_charge) {
     const double Q = field_sum(s1, q1);
     fprintf(stderr, "particle %d alone: charge %.15g (Z = %g)\n", w, Q, Zs[w]);
     ASSERT_NEAR(Q, Zs[w], 1e-12 * fabs(Zs[w]));
-    for (size_t r = 0; r < g->nreal; r++) sum[r] += q1[r];
+    for (size_t r = 0; r < g->nreal; r++)
+      sum[r] += q1[r];
     sp_sim_destroy(s1);
     sp_params_free(&p1);
   }
@@ -268,8 +277,10 @@ SP_TEST(per_particle_charge) {
     qmax = fmax(qmax, fabs(q[r]));
   }
   const double Q = field_sum(s, q), qt = obs(s, "total_charge");
-  fprintf(stderr, "three particles: surface charge %.15g (sum Z = -37), max |q - sum q_i| %.3g "
-          "(max q %.3g), total charge with ions %.3g\n", Q, dmax, qmax, qt);
+  fprintf(stderr,
+          "three particles: surface charge %.15g (sum Z = -37), max |q - sum q_i| %.3g "
+          "(max q %.3g), total charge with ions %.3g\n",
+          Q, dmax, qmax, qt);
   ASSERT(dmax <= 1e-14 * qmax);
   ASSERT_NEAR(Q, -37, 1e-11);
   ASSERT(fabs(qt) <= 1e-10 * 63);
@@ -300,7 +311,8 @@ SP_TEST(field_reverse_linear) {
   int64_t n;
   const int steps = 300;
   const double E = 0.002;
-  const double v1 = vx_after(E, steps, &n), vm = vx_after(-E, steps, &n), v2 = vx_after(2 * E, steps, &n);
+  const double v1 = vx_after(E, steps, &n), vm = vx_after(-E, steps, &n),
+               v2 = vx_after(2 * E, steps, &n);
   fprintf(stderr, "field: V(E)=%.10e V(-E)=%.10e V(2E)=%.10e  V(2E)/V(E)=%.6f  (%lld steps)\n", v1,
           vm, v2, v2 / v1, (long long)n);
   ASSERT(v1 < 0); /* Z < 0 moves against E */
@@ -329,7 +341,7 @@ SP_TEST(ac_field_follows) {
           vmin, tmin, vmax, tmax);
   sp_sim_destroy(s);
   sp_params_free(&p);
-  ASSERT(tmin > 25 && tmin < 50);  /* lags the field maximum a little */
+  ASSERT(tmin > 25 && tmin < 50); /* lags the field maximum a little */
   ASSERT(tmax > 75 && tmax <= 100);
   ASSERT_REL(vmax, -vmin, 0.3);
   return 0;
@@ -345,8 +357,10 @@ static sp_params resume_params(int64_t steps) {
   p.particles.init.nuser = 2;
   p.particles.init.user = realloc(p.particles.init.user, 2 * sizeof(sp_user_particle));
   memset(p.particles.init.user, 0, 2 * sizeof(sp_user_particle));
-  p.particles.init.user[0].r[0] = 4.2, p.particles.init.user[0].r[1] = 4, p.particles.init.user[0].r[2] = 5;
-  p.particles.init.user[1].r[0] = 12, p.particles.init.user[1].r[1] = 11.5, p.particles.init.user[1].r[2] = 10.8;
+  p.particles.init.user[0].r[0] = 4.2, p.particles.init.user[0].r[1] = 4,
+  p.particles.init.user[0].r[2] = 5;
+  p.particles.init.user[1].r[0] = 12, p.particles.init.user[1].r[1] = 11.5,
+  p.particles.init.user[1].r[2] = 10.8;
   p.electrolyte.field_type = SP_FIELD_AC;
   p.electrolyte.field_E[0] = 0.05;
   p.electrolyte.field_E[1] = 0.02;
@@ -380,8 +394,7 @@ SP_TEST(resume_bitwise) {
   snprintf(d1, sizeof d1, "%s/split", base);
   snprintf(d2, sizeof d2, "%s/whole", base);
   sp_error err;
-  ASSERT_MSG(split_and_whole_runs(resume_params, 20, 35, base, &err) == SP_OK, "run: %s",
-             err.msg);
+  ASSERT_MSG(split_and_whole_runs(resume_params, 20, 35, base, &err) == SP_OK, "run: %s", err.msg);
   sp_params p = resume_params(35);
   /* final states, loaded from each run's last checkpoint */
   sp_sim *a = mk(&p), *b = mk(&p);
@@ -419,7 +432,8 @@ SP_TEST(resume_bitwise) {
 SP_TEST(threads_deterministic) {
   sp_params p = resume_params(30);
   sp_error err;
-  sp_sim *a = sp_sim_create(&p, &(sp_sim_opts){2}, &err), *b = sp_sim_create(&p, &(sp_sim_opts){2}, &err);
+  sp_sim *a = sp_sim_create(&p, &(sp_sim_opts){2}, &err),
+         *b = sp_sim_create(&p, &(sp_sim_opts){2}, &err);
   ASSERT(a && b);
   ASSERT(sp_sim_step(a, 30) == SP_OK && sp_sim_step(b, 30) == SP_OK);
   ASSERT_MSG(same_elec_state(a, b), "two 2-thread runs differ");
@@ -466,11 +480,13 @@ static double mobility(int n, double a, double xi, double Z, double lD, double E
     for (int i = 0; i < n; i++) {
       const size_t r = sp__ridx(g, i, n / 2, n / 2);
       fprintf(stderr, "x=%2d phi=%.3f C+=%.6e C-=%.6e psi=%.4e rho=%.3e\n", i, s->phisum[r],
-              sp__elec_ions(s, 0)[r], sp__elec_ions(s, 1)[r], psi[r], sp__elec_charge_density(s)[r]);
+              sp__elec_ions(s, 0)[r], sp__elec_ions(s, 1)[r], psi[r],
+              sp__elec_charge_density(s)[r]);
     }
     sp__field_free(psi);
   }
-  fprintf(stderr, "  mobility run: L=%d a=%g lD=%g Z=%g E=%g: V %.6e (last %.6e, at t1 %.6e), %lld steps\n",
+  fprintf(stderr,
+          "  mobility run: L=%d a=%g lD=%g Z=%g E=%g: V %.6e (last %.6e, at t1 %.6e), %lld steps\n",
           n, a, lD, Z, Ex, U, q2, q1, (long long)sp_sim_step_count(s));
   sp_sim_destroy(s);
   sp_params_free(&p);
@@ -490,8 +506,10 @@ static double henry_case(int n, double a, double Z, double lD, double tol) {
   const double Em = mobility(n, a, 2, Z, lD, 0.01, 0, &Eml);
   const double Emh = -1.5 * f * zt;
   const double err = (Em - Emh) / Emh;
-  fprintf(stderr, "henry: L=%d a=%g kappa a=%g zeta~=%.4f f=%.5f  E_m sim %.5f (last %.5f)  Henry %.5f  "
-          "error %+.2f%%\n", n, a, ka, -zt, f, Em, Eml, Emh, 100 * err);
+  fprintf(stderr,
+          "henry: L=%d a=%g kappa a=%g zeta~=%.4f f=%.5f  E_m sim %.5f (last %.5f)  Henry %.5f  "
+          "error %+.2f%%\n",
+          n, a, ka, -zt, f, Em, Eml, Emh, 100 * err);
   return fabs(err) <= tol ? 0 : 1;
 }
 
@@ -507,8 +525,8 @@ SP_TEST(mobility_ow_ka1) {
   double Eml;
   const double Em = mobility(64, a, 2, Z, lD, 0.01, 0, &Eml);
   const double err = (-Em - Em_ow) / Em_ow;
-  fprintf(stderr, "ow: kappa a=1 zeta~=1.5 Z=%.2f  E_m sim %.5f  OW %.5f  error %+.2f%%\n", Z, -Em, Em_ow,
-          100 * err);
+  fprintf(stderr, "ow: kappa a=1 zeta~=1.5 Z=%.2f  E_m sim %.5f  OW %.5f  error %+.2f%%\n", Z, -Em,
+          Em_ow, 100 * err);
   ASSERT(fabs(err) <= 0.05);
   return 0;
 }
@@ -552,17 +570,21 @@ SP_TEST(bench) {
   const double ffts = (double)(sp__fft_count(s->fft) - f0) / nst;
   double *r = sp__field_alloc(&s->g);
   sp_cplx *c = sp__cfield_alloc(&s->g);
-  for (size_t i = 0; i < s->g.nreal; i++) r[i] = sin(0.001 * (double)i);
+  for (size_t i = 0; i < s->g.nreal; i++)
+    r[i] = sin(0.001 * (double)i);
   const int nf = 200;
   t0 = now_s();
-  for (int i = 0; i < nf; i++) sp__fft_r2c(s->fft, r, c);
+  for (int i = 0; i < nf; i++)
+    sp__fft_r2c(s->fft, r, c);
   const double ms_fft = 1e3 * (now_s() - t0) / nf;
   t0 = now_s();
-  for (int i = 0; i < nf; i++) sp__fft_c2r(s->fft, c, r);
+  for (int i = 0; i < nf; i++)
+    sp__fft_c2r(s->fft, c, r);
   const double ms_ifft = 1e3 * (now_s() - t0) / nf;
-  fprintf(stderr, "bench %d^3 electrolyte salt, 1 particle, %d threads: %.2f ms/step, %.1f FFTs/step; "
-          "r2c %.3f ms, c2r %.3f ms; step / r2c = %.1f\n", n, test_threads(), ms_step, ffts, ms_fft,
-          ms_ifft, ms_step / ms_fft);
+  fprintf(stderr,
+          "bench %d^3 electrolyte salt, 1 particle, %d threads: %.2f ms/step, %.1f FFTs/step; "
+          "r2c %.3f ms, c2r %.3f ms; step / r2c = %.1f\n",
+          n, test_threads(), ms_step, ffts, ms_fft, ms_ifft, ms_step / ms_fft);
   sp__field_free(r);
   sp__field_free(c);
   sp_sim_destroy(s);
@@ -570,6 +592,7 @@ SP_TEST(bench) {
   return 0;
 }
 
-SP_TEST_MAIN(T(bench), T(ac_field_follows), T(threads_deterministic), T(dh_equilibrium), T(conservation_moving), T(saltfree_counterions),
-             T(per_particle_charge), T(field_reverse_linear), T(resume_bitwise), T(mobility_fast),
-             T(mobility_henry_ka1), T(mobility_henry_ka3), T(mobility_ow_ka1), T(explore))
+SP_TEST_MAIN(T(bench), T(ac_field_follows), T(threads_deterministic), T(dh_equilibrium),
+             T(conservation_moving), T(saltfree_counterions), T(per_particle_charge),
+             T(field_reverse_linear), T(resume_bitwise), T(mobility_fast), T(mobility_henry_ka1),
+             T(mobility_henry_ka3), T(mobility_ow_ka1), T(explore))

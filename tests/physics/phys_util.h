@@ -57,7 +57,8 @@ static inline int ref_read(const char *name, int x_col, int y_col, double *x, do
 /* 4-point Lagrange interpolation of y(x) on a sorted table. */
 static inline double ref_interp(const double *x, const double *y, int n, double xv) {
   int i = 1;
-  while (i < n - 2 && x[i + 1] < xv) i++;
+  while (i < n - 2 && x[i + 1] < xv)
+    i++;
   int i0 = i - 1;
   if (i0 < 0) i0 = 0;
   if (i0 > n - 4) i0 = n - 4;
@@ -94,7 +95,8 @@ static inline sp_params one_sphere(int n, double a, double xi) {
   p.particles.init.type = SP_INIT_USER;
   p.particles.init.nuser = 1;
   p.particles.init.user = calloc(1, sizeof(sp_user_particle));
-  for (int d = 0; d < 3; d++) p.particles.init.user[0].r[d] = 0.5 * n;
+  for (int d = 0; d < 3; d++)
+    p.particles.init.user[0].r[d] = 0.5 * n;
   p.steps = 1000000;
   return p;
 }

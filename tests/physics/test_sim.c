@@ -47,7 +47,8 @@ SP_TEST(momentum_conservation) {
   for (int it = 0; it < 400; it++) {
     ASSERT(sp_sim_step(s, 1) == 0);
     double P[3];
-    for (int d = 0; d < 3; d++) P[d] = p.fluid.rho * box * creal(s->uk[d][0]) / s->g.ntot;
+    for (int d = 0; d < 3; d++)
+      P[d] = p.fluid.rho * box * creal(s->uk[d][0]) / s->g.ntot;
     for (int64_t i = 0; i < s->np; i++) {
       double mt = 0;
       for (int m = 0; m < s->ent_n[i]; m++) {
@@ -146,7 +147,8 @@ SP_TEST(resume_bitwise) {
   ASSERT(c1 && c2);
   ASSERT_MSG(strcmp(c1, c2) == 0, "observables.csv differ");
   int rows = 0;
-  for (char *q = c1; *q; q++) rows += *q == '\n';
+  for (char *q = c1; *q; q++)
+    rows += *q == '\n';
   ASSERT_EQ_INT(rows, 47); /* header + steps 0..45 */
   free(c1);
   free(c2);
@@ -244,5 +246,5 @@ SP_TEST(refuses_unimplemented_mode) {
   return 0;
 }
 
-SP_TEST_MAIN(T(momentum_conservation), T(resume_bitwise), T(two_sims_deterministic), T(threads_deterministic),
-             T(blowup_reported), T(refuses_unimplemented_mode))
+SP_TEST_MAIN(T(momentum_conservation), T(resume_bitwise), T(two_sims_deterministic),
+             T(threads_deterministic), T(blowup_reported), T(refuses_unimplemented_mode))

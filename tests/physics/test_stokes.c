@@ -66,11 +66,11 @@ static int drag_case(int n, double a, double xi) {
   fprintf(stderr,
           "drag: L=%d a=%g xi=%g phi=%.5f  U=%.6e (last %.6e)  K=%.5f  K_ref=%.5f  error %+.2f%%  "
           "(%lld steps)\n",
-          n, a, xi, phi_of(a, n), st.U, st.U_last, K, Kr, 100 * e,
-          (long long)sp_sim_step_count(s));
+          n, a, xi, phi_of(a, n), st.U, st.U_last, K, Kr, 100 * e, (long long)sp_sim_step_count(s));
   /* translating sphere at a symmetric position: no spin */
   const double wn = sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
-  ASSERT_MSG(wn * a <= 1e-8 * fabs(v[0]), "translating sphere spins: |W| a / U = %g", wn * a / v[0]);
+  ASSERT_MSG(wn * a <= 1e-8 * fabs(v[0]), "translating sphere spins: |W| a / U = %g",
+             wn * a / v[0]);
   ASSERT_MSG(fabs(v[1]) + fabs(v[2]) <= 1e-8 * fabs(v[0]), "sideways drift %g %g", v[1], v[2]);
   sp_sim_destroy(s);
   sp_params_free(&p);
@@ -80,10 +80,9 @@ static int drag_case(int n, double a, double xi) {
 
 /* a = 6, xi = 2, default time step (factor 1): phi = 0.085 (L = 22),
  * 0.0194 (L = 36), 0.0052 (L = 56); the slow set adds a = 4 at
- * phi = 0.0049 (L = 38).  At phi = 0.113 (L = 20) the error is -2.1 %.  (With a = 4 the nominal-radius errors
- * are -2.5 % at phi = 0.098 and -2.3 % at 0.019: the SP hydrodynamic
- * radius is slightly smaller than a, by an amount that depends on xi/a
- * and on nu dt / xi^2.) */
+ * phi = 0.0049 (L = 38).  At phi = 0.113 (L = 20) the error is -2.1 %.  (With a = 4 the
+ * nominal-radius errors are -2.5 % at phi = 0.098 and -2.3 % at 0.019: the SP hydrodynamic radius
+ * is slightly smaller than a, by an amount that depends on xi/a and on nu dt / xi^2.) */
 SP_TEST(drag_phi_0085) { return drag_case(22, 6, 2); }
 SP_TEST(drag_phi_0019) { return drag_case(36, 6, 2); }
 SP_TEST(drag_phi_0005) { return drag_case(56, 6, 2); }
@@ -106,9 +105,10 @@ static int torque_case(int n, double a, double xi) {
   const double e = (ratio - ref) / ref;
   double v[3], w[3];
   sp_sim_get_particles(s, NULL, v, w, NULL, NULL);
-  fprintf(stderr,
-          "torque: L=%d a=%g xi=%g phi=%.5f  W=%.6e  T/(8 pi a^3 W)=%.5f  ref=%.5f  error %+.2f%%\n",
-          n, a, xi, phi_of(a, n), st.U, ratio, ref, 100 * e);
+  fprintf(
+      stderr,
+      "torque: L=%d a=%g xi=%g phi=%.5f  W=%.6e  T/(8 pi a^3 W)=%.5f  ref=%.5f  error %+.2f%%\n", n,
+      a, xi, phi_of(a, n), st.U, ratio, ref, 100 * e);
   /* spinning sphere: no drift */
   const double vn = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
   ASSERT_MSG(vn <= 1e-8 * fabs(w[2]) * a, "spinning sphere drifts: |V| / (W a) = %g",
@@ -124,5 +124,5 @@ SP_TEST(torque_phi_0085) { return torque_case(22, 6, 2); }
 SP_TEST(torque_phi_0019) { return torque_case(36, 6, 2); }
 SP_TEST(torque_a4_phi_0098) { return torque_case(14, 4, 2); }
 
-SP_TEST_MAIN(T(drag_phi_0085), T(drag_phi_0019), T(drag_phi_0005),
-             T(drag_a4_phi_0049), T(torque_phi_0085), T(torque_phi_0019), T(torque_a4_phi_0098))
+SP_TEST_MAIN(T(drag_phi_0085), T(drag_phi_0019), T(drag_phi_0005), T(drag_a4_phi_0049),
+             T(torque_phi_0085), T(torque_phi_0019), T(torque_a4_phi_0098))

@@ -23,10 +23,10 @@
 
 /* ---- helpers ------------------------------------------------------------ */
 
-static const char *BASE_NS = "{\"mode\":\"navier_stokes\",\"mesh\":{\"n\":[32,32,32]},\"steps\":100}";
-static const char *BASE_P =
-    "{\"mode\":\"navier_stokes\",\"mesh\":{\"n\":[32,32,32]},\"steps\":100,"
-    "\"particles\":{\"radius\":4,\"xi\":1,\"species\":[{\"count\":2}]}}";
+static const char *BASE_NS =
+    "{\"mode\":\"navier_stokes\",\"mesh\":{\"n\":[32,32,32]},\"steps\":100}";
+static const char *BASE_P = "{\"mode\":\"navier_stokes\",\"mesh\":{\"n\":[32,32,32]},\"steps\":100,"
+                            "\"particles\":{\"radius\":4,\"xi\":1,\"species\":[{\"count\":2}]}}";
 static const char *BASE_SHEAR =
     "{\"mode\":\"shear\",\"mesh\":{\"n\":[32,32,32]},\"steps\":100,\"shear\":{\"rate\":0.01},"
     "\"particles\":{\"radius\":4,\"xi\":1,\"species\":[{\"count\":2}]}}";
@@ -37,7 +37,8 @@ static const char *BASE_EL =
 static const char *BASE_USER =
     "{\"mode\":\"navier_stokes\",\"mesh\":{\"n\":[32,32,32]},\"steps\":100,"
     "\"particles\":{\"radius\":4,\"xi\":1,\"species\":[{\"count\":2}],"
-    "\"init\":{\"type\":\"user\",\"particles\":[{\"r\":[5,5,5]},{\"r\":[20,20,20],\"v\":[1,0,0]}]}}}";
+    "\"init\":{\"type\":\"user\",\"particles\":[{\"r\":[5,5,5]},{\"r\":[20,20,20],\"v\":[1,0,0]}]}}"
+    "}";
 
 /* Copy of base with the value at path ("a/b/0/c") replaced by the JSON
  * text val, or removed when val is NULL; missing objects on the way are
@@ -73,7 +74,8 @@ static char *edit(const char *base, const char *path, const char *val) {
       }
       break;
     }
-    cJSON *child = isarr ? cJSON_GetArrayItem(node, idx) : cJSON_GetObjectItemCaseSensitive(node, tok);
+    cJSON *child =
+        isarr ? cJSON_GetArrayItem(node, idx) : cJSON_GetObjectItemCaseSensitive(node, tok);
     if (!child) child = cJSON_AddObjectToObject(node, tok);
     node = child;
     tok = next;
@@ -142,46 +144,46 @@ static int expect_ok(const char *doc, sp_params *out, int line) {
   return rc != SP_OK;
 }
 
-#define EXPECT_ERR(doc, ptr, rule, part)                                                  \
-  do {                                                                                    \
-    if (expect_err((doc), (ptr), (rule), (part), __LINE__)) return 1;                     \
+#define EXPECT_ERR(doc, ptr, rule, part)                                                           \
+  do {                                                                                             \
+    if (expect_err((doc), (ptr), (rule), (part), __LINE__)) return 1;                              \
   } while (0)
 /* Edit one value of base, expect an error. */
-#define EXPECT_EDIT(base, path, val, ptr, rule, part)                                     \
-  do {                                                                                    \
-    char *d_ = edit((base), (path), (val));                                               \
-    ASSERT(d_);                                                                           \
-    int r_ = expect_err(d_, (ptr), (rule), (part), __LINE__);                             \
-    free(d_);                                                                             \
-    if (r_) return 1;                                                                     \
+#define EXPECT_EDIT(base, path, val, ptr, rule, part)                                              \
+  do {                                                                                             \
+    char *d_ = edit((base), (path), (val));                                                        \
+    ASSERT(d_);                                                                                    \
+    int r_ = expect_err(d_, (ptr), (rule), (part), __LINE__);                                      \
+    free(d_);                                                                                      \
+    if (r_) return 1;                                                                              \
   } while (0)
-#define EXPECT_EDIT_OK(base, path, val)                                                   \
-  do {                                                                                    \
-    char *d_ = edit((base), (path), (val));                                               \
-    ASSERT(d_);                                                                           \
-    int r_ = expect_ok(d_, NULL, __LINE__);                                               \
-    free(d_);                                                                             \
-    if (r_) return 1;                                                                     \
+#define EXPECT_EDIT_OK(base, path, val)                                                            \
+  do {                                                                                             \
+    char *d_ = edit((base), (path), (val));                                                        \
+    ASSERT(d_);                                                                                    \
+    int r_ = expect_ok(d_, NULL, __LINE__);                                                        \
+    free(d_);                                                                                      \
+    if (r_) return 1;                                                                              \
   } while (0)
-#define EXPECT_EDIT2(base, p1, v1, p2, v2, ptr, rule, part)                              \
-  do {                                                                                    \
-    char *d_ = edit2((base), (p1), (v1), (p2), (v2));                                     \
-    ASSERT(d_);                                                                           \
-    int r_ = expect_err(d_, (ptr), (rule), (part), __LINE__);                             \
-    free(d_);                                                                             \
-    if (r_) return 1;                                                                     \
+#define EXPECT_EDIT2(base, p1, v1, p2, v2, ptr, rule, part)                                        \
+  do {                                                                                             \
+    char *d_ = edit2((base), (p1), (v1), (p2), (v2));                                              \
+    ASSERT(d_);                                                                                    \
+    int r_ = expect_err(d_, (ptr), (rule), (part), __LINE__);                                      \
+    free(d_);                                                                                      \
+    if (r_) return 1;                                                                              \
   } while (0)
-#define EXPECT_EDIT2_OK(base, p1, v1, p2, v2)                                             \
-  do {                                                                                    \
-    char *d_ = edit2((base), (p1), (v1), (p2), (v2));                                     \
-    ASSERT(d_);                                                                           \
-    int r_ = expect_ok(d_, NULL, __LINE__);                                               \
-    free(d_);                                                                             \
-    if (r_) return 1;                                                                     \
+#define EXPECT_EDIT2_OK(base, p1, v1, p2, v2)                                                      \
+  do {                                                                                             \
+    char *d_ = edit2((base), (p1), (v1), (p2), (v2));                                              \
+    ASSERT(d_);                                                                                    \
+    int r_ = expect_ok(d_, NULL, __LINE__);                                                        \
+    free(d_);                                                                                      \
+    if (r_) return 1;                                                                              \
   } while (0)
-#define EXPECT_OK(doc, out)                                                               \
-  do {                                                                                    \
-    if (expect_ok((doc), (out), __LINE__)) return 1;                                      \
+#define EXPECT_OK(doc, out)                                                                        \
+  do {                                                                                             \
+    if (expect_ok((doc), (out), __LINE__)) return 1;                                               \
   } while (0)
 
 static const char *EXAMPLE =
@@ -202,15 +204,21 @@ static const char *FULL =
     "{\"schema\":\"spflow/job/1\",\"name\":\"all \\\"keys\\\" \\u00e9\",\"mode\":\"electrolyte\","
     "\"mesh\":{\"n\":[32,48,64],\"dx\":0.5},"
     "\"fluid\":{\"rho\":2,\"eta\":3,\"advection\":false,\"fix_cell\":[true,false,true]},"
-    "\"electrolyte\":{\"kT\":0.5,\"dielectric\":2,\"init_profile\":\"poisson_boltzmann\",\"salt\":null,"
-    "\"counterion\":{\"valence\":2,\"onsager\":0.25},\"field\":{\"type\":\"ac\",\"E\":[0.1,0,0],\"frequency\":0.001}},"
+    "\"electrolyte\":{\"kT\":0.5,\"dielectric\":2,\"init_profile\":\"poisson_boltzmann\",\"salt\":"
+    "null,"
+    "\"counterion\":{\"valence\":2,\"onsager\":0.25},\"field\":{\"type\":\"ac\",\"E\":[0.1,0,0],"
+    "\"frequency\":0.001}},"
     "\"particles\":{\"radius\":3,\"xi\":1.5,\"rotation\":false,"
     "\"species\":[{\"count\":1,\"mass_ratio\":2,\"charge\":-5,\"radius\":2.5,\"force\":[1,2,3],"
-    "\"torque\":[4,5,6],\"motion\":\"fixed\",\"velocity\":[0.1,0.2,0.3],\"omega\":[0,0,1]},{\"count\":1,\"charge\":-1}],"
+    "\"torque\":[4,5,6],\"motion\":\"fixed\",\"velocity\":[0.1,0.2,0.3],\"omega\":[0,0,1]},{"
+    "\"count\":1,\"charge\":-1}],"
     "\"lj\":{\"epsilon\":0.5,\"powers\":\"36:18\",\"truncate\":\"attractive\"},"
-    "\"init\":{\"type\":\"user\",\"iterations\":7,\"particles\":[{\"r\":[1,8,1],\"v\":[1,2,3],\"omega\":[3,2,1]},{\"r\":[8,20,9]}]}},"
-    "\"gravity\":{\"g\":9.8,\"direction\":\"+x\"},\"time\":{\"dt\":0.001,\"factor\":0.3},\"steps\":77,"
-    "\"output\":{\"every\":7,\"fields\":[\"ions\",\"velocity\"],\"formats\":[\"vtk\"],\"checkpoint_every\":0,"
+    "\"init\":{\"type\":\"user\",\"iterations\":7,\"particles\":[{\"r\":[1,8,1],\"v\":[1,2,3],"
+    "\"omega\":[3,2,1]},{\"r\":[8,20,9]}]}},"
+    "\"gravity\":{\"g\":9.8,\"direction\":\"+x\"},\"time\":{\"dt\":0.001,\"factor\":0.3},\"steps\":"
+    "77,"
+    "\"output\":{\"every\":7,\"fields\":[\"ions\",\"velocity\"],\"formats\":[\"vtk\"],\"checkpoint_"
+    "every\":0,"
     "\"observables_every\":3},\"seed\":123456789}";
 
 /* ---- documents that parse -------------------------------------------------- */
@@ -220,7 +228,8 @@ SP_TEST(example_parses) {
   EXPECT_OK(EXAMPLE, &p);
   ASSERT_EQ_INT(p.mode, SP_MODE_SHEAR);
   ASSERT_STR_EQ(p.name, "shear, 288 particles, phi 0.29");
-  for (int d = 0; d < 3; d++) ASSERT_EQ_INT(p.mesh.n[d], 64);
+  for (int d = 0; d < 3; d++)
+    ASSERT_EQ_INT(p.mesh.n[d], 64);
   ASSERT_NEAR(p.shear.rate, 0.01, 0);
   ASSERT_EQ_INT(p.shear.method, SP_SHEAR_WALLS);
   ASSERT_EQ_INT(p.particles.nspecies, 1);
@@ -245,7 +254,8 @@ SP_TEST(defaults_filled) {
   ASSERT_NEAR(p.fluid.rho, 1, 0);
   ASSERT_NEAR(p.fluid.eta, 1, 0);
   ASSERT_EQ_INT(p.fluid.advection, 1);
-  for (int d = 0; d < 3; d++) ASSERT_EQ_INT(p.fluid.fix_cell[d], 0);
+  for (int d = 0; d < 3; d++)
+    ASSERT_EQ_INT(p.fluid.fix_cell[d], 0);
   ASSERT_EQ_INT(p.particles.nspecies, 0);
   ASSERT_NEAR(p.gravity.g, 0, 0);
   ASSERT_EQ_INT(p.gravity.direction, SP_DIR_MY);
@@ -271,7 +281,8 @@ SP_TEST(defaults_filled) {
   ASSERT_NEAR(s->charge, 0, 0);
   ASSERT_NEAR(s->radius, 4, 0);
   ASSERT_EQ_INT(s->motion, SP_MOTION_FREE);
-  for (int k = 0; k < 3; k++) ASSERT(s->force[k] == 0 && s->velocity[k] == 0 && s->omega[k] == 0);
+  for (int k = 0; k < 3; k++)
+    ASSERT(s->force[k] == 0 && s->velocity[k] == 0 && s->omega[k] == 0);
   ASSERT_EQ_INT(p.particles.rotation, 1);
   ASSERT_NEAR(p.particles.lj.epsilon, 1, 0);
   ASSERT_EQ_INT(p.particles.lj.powers, SP_LJ_12_6);
@@ -310,7 +321,8 @@ SP_TEST(params_default) {
   ASSERT_EQ_INT(p.steps, 0);
   ASSERT_EQ_INT(p.output.every, 0);             /* resolved later */
   ASSERT_EQ_INT(p.output.checkpoint_every, -1); /* resolved later */
-  for (int s = 0; s < SP_MAX_SPECIES; s++) ASSERT_NEAR(p.particles.species[s].mass_ratio, 1, 0);
+  for (int s = 0; s < SP_MAX_SPECIES; s++)
+    ASSERT_NEAR(p.particles.species[s].mass_ratio, 1, 0);
   ASSERT_NEAR(p.electrolyte.salt_valence[1], -1, 0);
   ASSERT_EQ_INT(p.particles.init.iterations, 100);
   ASSERT_EQ_INT(p.time.dt_auto, 1);
@@ -331,7 +343,8 @@ SP_TEST(wrong_type) {
   EXPECT_EDIT(BASE_NS, "mesh/n", "[64,64]", "/mesh/n", "items", "got an array of 2");
   EXPECT_EDIT(BASE_NS, "mesh/n/1", "true", "/mesh/n/1", "type", NULL);
   EXPECT_EDIT(BASE_NS, "mesh", "[]", "/mesh", "type", "must be an object");
-  EXPECT_EDIT(BASE_NS, "fluid/advection", "1", "/fluid/advection", "type", "must be a boolean (got 1)");
+  EXPECT_EDIT(BASE_NS, "fluid/advection", "1", "/fluid/advection", "type",
+              "must be a boolean (got 1)");
   EXPECT_EDIT(BASE_NS, "fluid/fix_cell", "[false,true,0]", "/fluid/fix_cell/2", "type", NULL);
   EXPECT_EDIT(BASE_NS, "mode", "1", "/mode", "type", NULL);
   EXPECT_EDIT(BASE_NS, "steps", "\"100\"", "/steps", "type", "must be an integer >= 1");
@@ -351,24 +364,28 @@ SP_TEST(wrong_type) {
 
 SP_TEST(non_finite) {
   /* cJSON rejects the NaN / Infinity literals: a parse error at their offset */
-  const char *nan_doc = "{\"mode\":\"navier_stokes\",\"mesh\":{\"n\":[32,32,32],\"dx\":NaN},\"steps\":1}";
+  const char *nan_doc =
+      "{\"mode\":\"navier_stokes\",\"mesh\":{\"n\":[32,32,32],\"dx\":NaN},\"steps\":1}";
   char at[64];
   snprintf(at, sizeof at, "at byte %d", (int)(strstr(nan_doc, "NaN") - nan_doc));
   EXPECT_ERR(nan_doc, "", "parse", at);
   EXPECT_ERR(nan_doc, "", "parse", "NaN");
-  const char *inf_doc = "{\"mode\":\"navier_stokes\",\"mesh\":{\"n\":[32,32,32]},\"steps\":Infinity}";
+  const char *inf_doc =
+      "{\"mode\":\"navier_stokes\",\"mesh\":{\"n\":[32,32,32]},\"steps\":Infinity}";
   snprintf(at, sizeof at, "at byte %d", (int)(strstr(inf_doc, "Infinity") - inf_doc));
   EXPECT_ERR(inf_doc, "", "parse", at);
   /* 1e400 parses as inf in cJSON: rejected as non-finite */
   EXPECT_ERR("{\"mode\":\"navier_stokes\",\"mesh\":{\"n\":[32,32,32],\"dx\":1e400},\"steps\":1}",
              "/mesh/dx", "finite", "overflows to infinity");
-  EXPECT_ERR("{\"mode\":\"shear\",\"mesh\":{\"n\":[32,32,32]},\"shear\":{\"rate\":-1e400},\"steps\":1}",
-             "/shear/rate", "finite", "-infinity");
+  EXPECT_ERR(
+      "{\"mode\":\"shear\",\"mesh\":{\"n\":[32,32,32]},\"shear\":{\"rate\":-1e400},\"steps\":1}",
+      "/shear/rate", "finite", "-infinity");
   EXPECT_ERR("{\"mode\":\"navier_stokes\",\"mesh\":{\"n\":[32,32,32]},\"steps\":1e400}", "/steps",
              "finite", NULL);
-  EXPECT_ERR("{\"mode\":\"navier_stokes\",\"mesh\":{\"n\":[32,32,32]},\"steps\":1,"
-             "\"particles\":{\"radius\":4,\"xi\":1,\"species\":[{\"count\":1,\"force\":[0,1e999,0]}]}}",
-             "/particles/species/0/force/1", "finite", NULL);
+  EXPECT_ERR(
+      "{\"mode\":\"navier_stokes\",\"mesh\":{\"n\":[32,32,32]},\"steps\":1,"
+      "\"particles\":{\"radius\":4,\"xi\":1,\"species\":[{\"count\":1,\"force\":[0,1e999,0]}]}}",
+      "/particles/species/0/force/1", "finite", NULL);
   return 0;
 }
 
@@ -385,22 +402,26 @@ SP_TEST(integer_rules) {
   /* (literal: cJSON prints large numbers with 15 digits) */
   sp_params p;
   EXPECT_OK("{\"mode\":\"navier_stokes\",\"mesh\":{\"n\":[32,32,32]},\"steps\":1,"
-            "\"seed\":9007199254740992}", &p);
+            "\"seed\":9007199254740992}",
+            &p);
   ASSERT(p.seed == 9007199254740992ULL);
   sp_params_free(&p);
   return 0;
 }
 
 SP_TEST(duplicate_key) {
-  EXPECT_ERR("{\"mode\":\"navier_stokes\",\"mesh\":{\"n\":[32,32,32],\"dx\":1,\"dx\":2},\"steps\":1}",
-             "/mesh/dx", "duplicate", "duplicate key \"dx\"");
-  EXPECT_ERR("{\"mode\":\"navier_stokes\",\"mode\":\"shear\",\"mesh\":{\"n\":[32,32,32]},\"steps\":1}",
-             "/mode", "duplicate", NULL);
+  EXPECT_ERR(
+      "{\"mode\":\"navier_stokes\",\"mesh\":{\"n\":[32,32,32],\"dx\":1,\"dx\":2},\"steps\":1}",
+      "/mesh/dx", "duplicate", "duplicate key \"dx\"");
+  EXPECT_ERR(
+      "{\"mode\":\"navier_stokes\",\"mode\":\"shear\",\"mesh\":{\"n\":[32,32,32]},\"steps\":1}",
+      "/mode", "duplicate", NULL);
   EXPECT_ERR("{\"mode\":\"navier_stokes\",\"mesh\":{\"n\":[32,32,32]},\"steps\":1,"
              "\"particles\":{\"radius\":4,\"xi\":1,\"species\":[{\"count\":1,\"count\":1}]}}",
              "/particles/species/0/count", "duplicate", NULL);
   /* the first value is kept, the duplicate is reported once */
-  const char *doc = "{\"mode\":\"navier_stokes\",\"mesh\":{\"n\":[32,32,32]},\"steps\":1,\"steps\":2}";
+  const char *doc =
+      "{\"mode\":\"navier_stokes\",\"mesh\":{\"n\":[32,32,32]},\"steps\":1,\"steps\":2}";
   sp_params p;
   sp_spec_errors e = {0, 0, NULL};
   ASSERT_EQ_INT(sp_spec_parse(doc, strlen(doc), &p, &e), SP_EINVAL);
@@ -446,14 +467,18 @@ SP_TEST(out_of_range) {
   EXPECT_EDIT_OK(BASE_NS, "output/checkpoint_every", "0");
   EXPECT_EDIT(BASE_P, "particles/radius", "0", "/particles/radius", "range", NULL);
   EXPECT_EDIT(BASE_P, "particles/xi", "-1", "/particles/xi", "range", NULL);
-  EXPECT_EDIT(BASE_P, "particles/species/0/count", "-1", "/particles/species/0/count", "range", NULL);
+  EXPECT_EDIT(BASE_P, "particles/species/0/count", "-1", "/particles/species/0/count", "range",
+              NULL);
   EXPECT_EDIT(BASE_P, "particles/species/0/mass_ratio", "0", "/particles/species/0/mass_ratio",
               "range", NULL);
-  EXPECT_EDIT(BASE_P, "particles/species/0/radius", "-2", "/particles/species/0/radius", "range", NULL);
+  EXPECT_EDIT(BASE_P, "particles/species/0/radius", "-2", "/particles/species/0/radius", "range",
+              NULL);
   EXPECT_EDIT(BASE_P, "particles/lj/epsilon", "-1", "/particles/lj/epsilon", "range", NULL);
   EXPECT_EDIT_OK(BASE_P, "particles/lj/epsilon", "0");
-  EXPECT_EDIT(BASE_P, "particles/init/iterations", "-5", "/particles/init/iterations", "range", NULL);
-  EXPECT_EDIT(BASE_P, "particles/species", "[]", "/particles/species", "items", "1 to 16 entries (got 0)");
+  EXPECT_EDIT(BASE_P, "particles/init/iterations", "-5", "/particles/init/iterations", "range",
+              NULL);
+  EXPECT_EDIT(BASE_P, "particles/species", "[]", "/particles/species", "items",
+              "1 to 16 entries (got 0)");
   {
     char *d = strdup(BASE_P), *e;
     for (int i = 1; i < 16; i++) {
@@ -479,7 +504,8 @@ SP_TEST(out_of_range) {
               "must be a number < 0 (got 1)");
   EXPECT_EDIT(BASE_EL, "electrolyte/salt/valence", "[0,-1]", "/electrolyte/salt/valence/0", "range",
               "> 0");
-  EXPECT_EDIT(BASE_EL, "electrolyte/salt/onsager", "[1,0]", "/electrolyte/salt/onsager/1", "range", NULL);
+  EXPECT_EDIT(BASE_EL, "electrolyte/salt/onsager", "[1,0]", "/electrolyte/salt/onsager/1", "range",
+              NULL);
   EXPECT_EDIT(BASE_EL, "electrolyte/salt/debye_length", "0", "/electrolyte/salt/debye_length",
               "range", NULL);
   EXPECT_EDIT(BASE_EL, "electrolyte/field", "{\"type\":\"ac\",\"E\":[1,0,0],\"frequency\":0}",
@@ -498,7 +524,8 @@ SP_TEST(missing_required) {
   EXPECT_EDIT(BASE_P, "particles/species/0", "{\"mass_ratio\":2}", "/particles/species/0/count",
               "required", NULL);
   EXPECT_EDIT(BASE_SHEAR, "shear/rate", NULL, "/shear/rate", "required", NULL);
-  EXPECT_EDIT(BASE_EL, "electrolyte/salt", "{}", "/electrolyte/salt/debye_length", "required", NULL);
+  EXPECT_EDIT(BASE_EL, "electrolyte/salt", "{}", "/electrolyte/salt/debye_length", "required",
+              NULL);
   EXPECT_EDIT(BASE_EL, "electrolyte/field", "{\"E\":[1,0,0]}", "/electrolyte/field/type",
               "required", NULL);
   EXPECT_EDIT(BASE_EL, "electrolyte/field", "{\"type\":\"dc\"}", "/electrolyte/field/E", "required",
@@ -520,7 +547,8 @@ SP_TEST(bad_enum) {
   EXPECT_EDIT(BASE_NS, "output/formats", "[\"png\"]", "/output/formats/0", "enum", NULL);
   EXPECT_EDIT(BASE_NS, "output/fields", "[\"phi\",\"phi\"]", "/output/fields/1", "unique", NULL);
   EXPECT_EDIT(BASE_SHEAR, "shear/method", "\"lees_edwards\"", "/shear/method", "enum", NULL);
-  EXPECT_EDIT(BASE_EL, "electrolyte/init_profile", "\"pb\"", "/electrolyte/init_profile", "enum", NULL);
+  EXPECT_EDIT(BASE_EL, "electrolyte/init_profile", "\"pb\"", "/electrolyte/init_profile", "enum",
+              NULL);
   EXPECT_EDIT(BASE_EL, "electrolyte/field", "{\"type\":\"rf\",\"E\":[1,0,0]}",
               "/electrolyte/field/type", "enum", NULL);
   EXPECT_EDIT_OK(BASE_NS, "output/fields", "[]");
@@ -563,12 +591,14 @@ SP_TEST(mode_sections) {
               "/electrolyte/field/frequency", "required", "type \"ac\"");
   EXPECT_EDIT(BASE_EL, "electrolyte/field", "{\"type\":\"dc\",\"E\":[1,0,0],\"frequency\":1}",
               "/electrolyte/field/frequency", "condition", NULL);
-  EXPECT_EDIT_OK(BASE_EL, "electrolyte/field", "{\"type\":\"ac\",\"E\":[1,0,0],\"frequency\":0.01}");
+  EXPECT_EDIT_OK(BASE_EL, "electrolyte/field",
+                 "{\"type\":\"ac\",\"E\":[1,0,0],\"frequency\":0.01}");
   EXPECT_EDIT_OK(BASE_EL, "electrolyte/field", "null");
   /* init.particles only for type user, required there */
   EXPECT_EDIT(BASE_USER, "particles/init/type", "\"random\"", "/particles/init/particles",
               "condition", "only allowed with type \"user\"");
-  EXPECT_EDIT(BASE_USER, "particles/init/particles", NULL, "/particles/init/particles", "required", NULL);
+  EXPECT_EDIT(BASE_USER, "particles/init/particles", NULL, "/particles/init/particles", "required",
+              NULL);
   /* a bad mode does not also report the sections as misplaced */
   char *d = edit(BASE_SHEAR, "mode", "\"sheer\"");
   sp_params p;
@@ -586,7 +616,8 @@ SP_TEST(output_fields_mode) {
               "\"charge\" is only available in mode electrolyte");
   EXPECT_EDIT(BASE_SHEAR, "output/fields", "[\"ions\"]", "/output/fields", "mode", NULL);
   EXPECT_EDIT(BASE_NS, "output/fields", "[\"potential\"]", "/output/fields", "mode", NULL);
-  EXPECT_EDIT_OK(BASE_EL, "output/fields", "[\"velocity\",\"phi\",\"pressure\",\"charge\",\"potential\",\"ions\"]");
+  EXPECT_EDIT_OK(BASE_EL, "output/fields",
+                 "[\"velocity\",\"phi\",\"pressure\",\"charge\",\"potential\",\"ions\"]");
   sp_params p;
   char *d = edit(BASE_EL, "output/fields", "[\"charge\",\"ions\"]");
   EXPECT_OK(d, &p);
@@ -613,7 +644,8 @@ SP_TEST(user_particles) {
   /* one entry per particle */
   EXPECT_EDIT(BASE_USER, "particles/species/0/count", "3", "/particles/init/particles", "count",
               "3 particles (sum of species counts), got 2 entries");
-  EXPECT_EDIT(BASE_USER, "particles/init/particles", "[]", "/particles/init/particles", "count", NULL);
+  EXPECT_EDIT(BASE_USER, "particles/init/particles", "[]", "/particles/init/particles", "count",
+              NULL);
   /* inside the box */
   EXPECT_EDIT(BASE_USER, "particles/init/particles/1/r", "[20,32,20]",
               "/particles/init/particles/1/r", "box", "inside the box");
@@ -627,7 +659,8 @@ SP_TEST(user_particles) {
   EXPECT_EDIT_OK(BASE_USER, "particles/init/particles/1/r", "[29,5,5]"); /* distance 8 */
   /* polydisperse: the second particle belongs to species 1 (radius 2) */
   static const char *poly = "[{\"count\":1},{\"count\":1,\"radius\":2}]";
-  EXPECT_EDIT2_OK(BASE_USER, "particles/species", poly, "particles/init/particles/1/r", "[11.5,5,5]");
+  EXPECT_EDIT2_OK(BASE_USER, "particles/species", poly, "particles/init/particles/1/r",
+                  "[11.5,5,5]");
   EXPECT_EDIT2(BASE_USER, "particles/species", poly, "particles/init/particles/1/r", "[10.9,5,5]",
                "/particles/init/particles/1", "overlap", "a_i + a_j = 6");
   /* many overlaps: the first 10 listed and the rest counted */
@@ -635,10 +668,12 @@ SP_TEST(user_particles) {
     char *d = edit(BASE_USER, "particles/species/0/count", "30");
     char *list = malloc(4096);
     size_t k = (size_t)snprintf(list, 4096, "[");
-    for (int i = 0; i < 30; i++) k += (size_t)snprintf(list + k, 4096 - k, "%s{\"r\":[16,16,%d.5]}", i ? "," : "", i);
+    for (int i = 0; i < 30; i++)
+      k += (size_t)snprintf(list + k, 4096 - k, "%s{\"r\":[16,16,%d.5]}", i ? "," : "", i);
     snprintf(list + k, 4096 - k, "]");
     char *e = edit(d, "particles/init/particles", list);
-    int r = expect_err(e, "/particles/init/particles", "overlap", "more overlapping pairs", __LINE__);
+    int r =
+        expect_err(e, "/particles/init/particles", "overlap", "more overlapping pairs", __LINE__);
     free(e);
     free(list);
     free(d);
@@ -646,12 +681,15 @@ SP_TEST(user_particles) {
   }
   /* mode shear: inside the channel */
   {
-    char *d = edit(BASE_SHEAR, "particles/init", "{\"type\":\"user\",\"particles\":[{\"r\":[5,5,5]},{\"r\":[20,2,20]}]}");
-    int r = expect_err(d, "/particles/init/particles/1/r", "channel", "between the walls", __LINE__);
+    char *d = edit(BASE_SHEAR, "particles/init",
+                   "{\"type\":\"user\",\"particles\":[{\"r\":[5,5,5]},{\"r\":[20,2,20]}]}");
+    int r =
+        expect_err(d, "/particles/init/particles/1/r", "channel", "between the walls", __LINE__);
     free(d);
     if (r) return 1;
     /* no periodic image in y with walls: y = 4.5 and y = 27.5 do not overlap */
-    d = edit(BASE_SHEAR, "particles/init", "{\"type\":\"user\",\"particles\":[{\"r\":[5,4.5,5]},{\"r\":[5,27.5,5]}]}");
+    d = edit(BASE_SHEAR, "particles/init",
+             "{\"type\":\"user\",\"particles\":[{\"r\":[5,4.5,5]},{\"r\":[5,27.5,5]}]}");
     r = expect_ok(d, NULL, __LINE__);
     free(d);
     if (r) return 1;
@@ -668,7 +706,8 @@ SP_TEST(electrolyte_rules) {
   EXPECT_EDIT2(BASE_EL, "electrolyte/salt", "null", "particles/species",
                "[{\"count\":1,\"charge\":10},{\"count\":1,\"charge\":-10}]", "/particles/species",
                "neutrality", "one sign");
-  EXPECT_EDIT_OK(BASE_EL, "particles/species", "[{\"count\":1,\"charge\":10},{\"count\":1,\"charge\":-10}]");
+  EXPECT_EDIT_OK(BASE_EL, "particles/species",
+                 "[{\"count\":1,\"charge\":10},{\"count\":1,\"charge\":-10}]");
   EXPECT_EDIT(BASE_EL, "electrolyte/salt/debye_length", "0.5", "/electrolyte/salt/debye_length",
               "resolution", NULL);
   /* explicit viscous / diffusion terms: dt <= 2 T */
@@ -683,16 +722,19 @@ SP_TEST(electrolyte_rules) {
 
 SP_TEST(impossible_configs) {
   /* particle larger than L/2 */
-  EXPECT_EDIT(BASE_P, "particles/radius", "9", "/particles/radius", "box", "particle larger than L/2");
+  EXPECT_EDIT(BASE_P, "particles/radius", "9", "/particles/radius", "box",
+              "particle larger than L/2");
   {
     char *d = edit(BASE_P, "mesh/n", "[32,14,32]");
     int r = expect_err(d, "/particles/radius", "box", "diameter 8 > L_y/2 = 7", __LINE__);
     free(d);
     if (r) return 1;
   }
-  EXPECT_EDIT(BASE_P, "particles/species/0/radius", "10", "/particles/species/0/radius", "box", NULL);
+  EXPECT_EDIT(BASE_P, "particles/species/0/radius", "10", "/particles/species/0/radius", "box",
+              NULL);
   /* resolution: radius >= 2 dx */
-  EXPECT_EDIT(BASE_P, "particles/radius", "1.5", "/particles/radius", "resolution", "2 grid spacings");
+  EXPECT_EDIT(BASE_P, "particles/radius", "1.5", "/particles/radius", "resolution",
+              "2 grid spacings");
   /* a species with count 0 is not checked */
   EXPECT_EDIT_OK(BASE_P, "particles/species/1", "{\"count\":0,\"radius\":100}");
   /* fcc: (4 V / N)^(1/3) >= sqrt(2) sigma; 32^3 box, a = 4: N = 4 * 8 = 32 at a_lat = 16 */
@@ -732,16 +774,19 @@ SP_TEST(impossible_configs) {
     if (r) return 1;
   }
   /* mode shear: the channel */
-  EXPECT_EDIT(BASE_SHEAR, "particles/xi", "13", "/particles/radius", "channel", "fit in the channel");
+  EXPECT_EDIT(BASE_SHEAR, "particles/xi", "13", "/particles/radius", "channel",
+              "fit in the channel");
   /* a huge count is caught without placing anything */
-  EXPECT_EDIT(BASE_P, "particles/species/0/count", "1000000000000", "/particles/init/type", "packing", NULL);
+  EXPECT_EDIT(BASE_P, "particles/species/0/count", "1000000000000", "/particles/init/type",
+              "packing", NULL);
   return 0;
 }
 
 /* One document with many problems reports all of them. */
 SP_TEST(many_errors) {
   const char *doc =
-      "{\"schema\":\"spflow/job/0\",\"mode\":\"navier_stokes\",\"mesh\":{\"n\":[64,63,64],\"dx\":1,\"dx\":1},"
+      "{\"schema\":\"spflow/job/"
+      "0\",\"mode\":\"navier_stokes\",\"mesh\":{\"n\":[64,63,64],\"dx\":1,\"dx\":1},"
       "\"fluid\":{\"rho\":-1,\"colour\":\"red\"},\"shear\":{\"rate\":1},"
       "\"particles\":{\"radius\":4,\"xi\":\"1\",\"species\":[{\"count\":2.5},{\"count\":1e400}]},"
       "\"time\":{\"factor\":3},\"output\":{\"formats\":[\"png\"]},\"seed\":0.5}";
@@ -788,7 +833,8 @@ SP_TEST(many_errors) {
 }
 
 SP_TEST(malformed_json) {
-  EXPECT_ERR("{\"mode\": \"navier_stokes\", \"mesh\": {\"n\": [32, 32, 32]}", "", "parse", "invalid JSON at byte");
+  EXPECT_ERR("{\"mode\": \"navier_stokes\", \"mesh\": {\"n\": [32, 32, 32]}", "", "parse",
+             "invalid JSON at byte");
   EXPECT_ERR("{\"mode\": \"navier_stokes\",\n \"steps\": 1,,}", "", "parse", "line 2");
   EXPECT_ERR("{\"steps\": 1} {}", "", "parse", "text after the document at byte 13");
   EXPECT_ERR("", "", "parse", "empty");
@@ -1059,9 +1105,14 @@ SP_TEST(schema_valid) {
   ASSERT(strstr(s, "\"multipleOf\": 2"));
   ASSERT(strstr(s, "\"const\": \"spflow/job/1\""));
   ASSERT(strstr(s, "\"if\""));
-  const cJSON *mesh = cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(root, "properties"), "mesh");
-  const cJSON *n = cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(mesh, "properties"), "n");
-  ASSERT_NEAR(cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(n, "items"), "maximum")->valuedouble, 1024, 0);
+  const cJSON *mesh = cJSON_GetObjectItemCaseSensitive(
+      cJSON_GetObjectItemCaseSensitive(root, "properties"), "mesh");
+  const cJSON *n =
+      cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(mesh, "properties"), "n");
+  ASSERT_NEAR(
+      cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(n, "items"), "maximum")
+          ->valuedouble,
+      1024, 0);
   cJSON_Delete(root);
   free(s);
   return 0;
@@ -1240,12 +1291,18 @@ SP_TEST(schema_jsonschema) {
     write_file(path, valid[i]);
   }
   static const char *bad[][3] = {
-      {"mesh/n/1", "33", NULL},          {"mesh/dx", "0", NULL},
-      {"steps", "2.5", NULL},            {"mode", "\"stokes\"", NULL},
-      {"fluid/colour", "1", NULL},       {"shear", "{\"rate\":1}", NULL},
-      {"output/fields", "[\"charge\"]", NULL}, {"time/factor", "3", NULL},
-      {"time/dt", "\"fast\"", NULL},   {"particles/species", "[]", NULL},
-      {"name", "7", NULL},               {"particles/init/particles", "[]", NULL},
+      {"mesh/n/1", "33", NULL},
+      {"mesh/dx", "0", NULL},
+      {"steps", "2.5", NULL},
+      {"mode", "\"stokes\"", NULL},
+      {"fluid/colour", "1", NULL},
+      {"shear", "{\"rate\":1}", NULL},
+      {"output/fields", "[\"charge\"]", NULL},
+      {"time/factor", "3", NULL},
+      {"time/dt", "\"fast\"", NULL},
+      {"particles/species", "[]", NULL},
+      {"name", "7", NULL},
+      {"particles/init/particles", "[]", NULL},
   };
   const int nbad = (int)(sizeof bad / sizeof bad[0]);
   for (int i = 0; i < nbad; i++) {
@@ -1256,20 +1313,19 @@ SP_TEST(schema_jsonschema) {
     free(d);
   }
   snprintf(path, sizeof path, "%s/check.py", dir);
-  write_file(path,
-             "import glob, json, sys, jsonschema\n"
-             "d = sys.argv[1]\n"
-             "s = json.load(open(d + '/schema.json'))\n"
-             "jsonschema.Draft202012Validator.check_schema(s)\n"
-             "v = jsonschema.Draft202012Validator(s)\n"
-             "bad = 0\n"
-             "for f in sorted(glob.glob(d + '/valid_*.json')):\n"
-             "    for e in v.iter_errors(json.load(open(f))):\n"
-             "        print(f, 'should be valid:', e.message); bad = 1\n"
-             "for f in sorted(glob.glob(d + '/invalid_*.json')):\n"
-             "    if v.is_valid(json.load(open(f))):\n"
-             "        print(f, 'should be invalid'); bad = 1\n"
-             "sys.exit(bad)\n");
+  write_file(path, "import glob, json, sys, jsonschema\n"
+                   "d = sys.argv[1]\n"
+                   "s = json.load(open(d + '/schema.json'))\n"
+                   "jsonschema.Draft202012Validator.check_schema(s)\n"
+                   "v = jsonschema.Draft202012Validator(s)\n"
+                   "bad = 0\n"
+                   "for f in sorted(glob.glob(d + '/valid_*.json')):\n"
+                   "    for e in v.iter_errors(json.load(open(f))):\n"
+                   "        print(f, 'should be valid:', e.message); bad = 1\n"
+                   "for f in sorted(glob.glob(d + '/invalid_*.json')):\n"
+                   "    if v.is_valid(json.load(open(f))):\n"
+                   "        print(f, 'should be invalid'); bad = 1\n"
+                   "sys.exit(bad)\n");
   char cmd[1200];
   snprintf(cmd, sizeof cmd, "python3 %s/check.py %s", dir, dir);
   int rc = system(cmd);
@@ -1294,14 +1350,16 @@ SP_TEST(cli_validate) {
   snprintf(good, sizeof good, "%s/good.json", dir);
   snprintf(out, sizeof out, "%s/out.txt", dir);
   snprintf(err, sizeof err, "%s/err.txt", dir);
-  write_file(bad, "{\"mode\":\"navier_stokes\",\"mesh\":{\"n\":[32,32,32]},\"steps\":10,"
-                  "\"particles\":{\"radius\":4,\"xi\":1,\"species\":[{\"count\":2.5}]},\"extra\":1}");
+  write_file(bad,
+             "{\"mode\":\"navier_stokes\",\"mesh\":{\"n\":[32,32,32]},\"steps\":10,"
+             "\"particles\":{\"radius\":4,\"xi\":1,\"species\":[{\"count\":2.5}]},\"extra\":1}");
   write_file(good, EXAMPLE);
   snprintf(cmd, sizeof cmd, "%s/bin/spflow validate %s >%s 2>%s", SP_BINARY_DIR, bad, out, err);
   ASSERT_EQ_INT(run(cmd), 2);
   char *e = slurp(err);
   ASSERT(e);
-  ASSERT_MSG(strstr(e, "/particles/species/0/count: must be an integer >= 0 (got 2.5)"), "stderr: %s", e);
+  ASSERT_MSG(strstr(e, "/particles/species/0/count: must be an integer >= 0 (got 2.5)"),
+             "stderr: %s", e);
   ASSERT_MSG(strstr(e, "/extra: unknown key"), "stderr: %s", e);
   free(e);
   snprintf(cmd, sizeof cmd, "%s/bin/spflow validate %s >%s 2>%s", SP_BINARY_DIR, good, out, err);
@@ -1323,7 +1381,8 @@ SP_TEST(cli_validate) {
   e = slurp(err);
   ASSERT_MSG(strstr(e, "invalid JSON at byte 9"), "stderr: %s", e);
   free(e);
-  snprintf(cmd, sizeof cmd, "%s/bin/spflow validate %s/none.json >%s 2>%s", SP_BINARY_DIR, dir, out, err);
+  snprintf(cmd, sizeof cmd, "%s/bin/spflow validate %s/none.json >%s 2>%s", SP_BINARY_DIR, dir, out,
+           err);
   ASSERT_EQ_INT(run(cmd), 2);
   snprintf(cmd, sizeof cmd, "%s/bin/spflow validate >%s 2>%s", SP_BINARY_DIR, out, err);
   ASSERT_EQ_INT(run(cmd), 2);
@@ -1357,5 +1416,5 @@ SP_TEST_MAIN(T(example_parses), T(defaults_filled), T(params_default), T(wrong_t
              T(missing_required), T(bad_enum), T(schema_and_name), T(mode_sections),
              T(output_fields_mode), T(user_particles), T(electrolyte_rules), T(impossible_configs),
              T(many_errors), T(malformed_json), T(derived_values), T(round_trip),
-             T(derived_key_ignored), T(schema_valid), T(schema_jsonschema), T(validate_struct), T(oom_sweep),
-             T(cli_validate), T(cli_schema))
+             T(derived_key_ignored), T(schema_valid), T(schema_jsonschema), T(validate_struct),
+             T(oom_sweep), T(cli_validate), T(cli_schema))

@@ -32,7 +32,8 @@ SP_TEST(round_trip) {
   sp__rng_seed(&r, 7);
   for (int i = 0; i < 12; i++)
     for (int j = 0; j < 10; j++)
-      for (int k = 0; k < 8; k++) a[sp__ridx(&x.g, i, j, k)] = sp__rng_uniform(&r) - 0.5;
+      for (int k = 0; k < 8; k++)
+        a[sp__ridx(&x.g, i, j, k)] = sp__rng_uniform(&r) - 0.5;
   sp__fft_r2c(x.f, a, c);
   sp__fft_c2r(x.f, c, b);
   double err = 0;
@@ -47,7 +48,8 @@ SP_TEST(round_trip) {
   double mean = 0;
   for (int i = 0; i < 12; i++)
     for (int j = 0; j < 10; j++)
-      for (int k = 0; k < 8; k++) mean += a[sp__ridx(&x.g, i, j, k)];
+      for (int k = 0; k < 8; k++)
+        mean += a[sp__ridx(&x.g, i, j, k)];
   ASSERT_NEAR(creal(c[0]), mean, 1e-12);
   sp__field_free(a);
   sp__field_free(b);
@@ -113,14 +115,16 @@ SP_TEST(projection_divergence) {
     v[d] = sp__cfield_alloc(g);
     for (int i = 0; i < 16; i++)
       for (int j = 0; j < 16; j++)
-        for (int k = 0; k < 16; k++) r[sp__ridx(g, i, j, k)] = sp__rng_uniform(&rg) - 0.5;
+        for (int k = 0; k < 16; k++)
+          r[sp__ridx(g, i, j, k)] = sp__rng_uniform(&rg) - 0.5;
     sp__fft_r2c(x.f, r, u[d]);
   }
   double ke, dv;
   sp__fluid_project(g, u, 1, &ke, &dv);
   /* real-space divergence */
   sp_cplx *dk = sp__cfield_alloc(g);
-  for (size_t q = 0; q < g->ncplx; q++) dk[q] = 0;
+  for (size_t q = 0; q < g->ncplx; q++)
+    dk[q] = 0;
   for (int i = 0; i < 16; i++)
     for (int j = 0; j < 16; j++)
       for (int k = 0; k < g->nzc; k++) {
@@ -131,19 +135,23 @@ SP_TEST(projection_divergence) {
   double maxdiv = 0, maxu = 0;
   for (int i = 0; i < 16; i++)
     for (int j = 0; j < 16; j++)
-      for (int k = 0; k < 16; k++) maxdiv = fmax(maxdiv, fabs(r[sp__ridx(g, i, j, k)]));
+      for (int k = 0; k < 16; k++)
+        maxdiv = fmax(maxdiv, fabs(r[sp__ridx(g, i, j, k)]));
   for (int d = 0; d < 3; d++) {
     sp__fft_c2r(x.f, u[d], r);
-    for (size_t q = 0; q < g->nreal; q++) maxu = fmax(maxu, fabs(r[q]));
+    for (size_t q = 0; q < g->nreal; q++)
+      maxu = fmax(maxu, fabs(r[q]));
   }
   ASSERT(maxu > 0.05);
   ASSERT_MSG(maxdiv < 1e-12, "max |div u| = %g", maxdiv);
   ASSERT_MSG(dv / g->ntot < 1e-12, "divergence bound %g", dv / g->ntot);
-  for (int d = 0; d < 3; d++) memcpy(v[d], u[d], g->ncplx * sizeof(sp_cplx));
+  for (int d = 0; d < 3; d++)
+    memcpy(v[d], u[d], g->ncplx * sizeof(sp_cplx));
   sp__fluid_project(g, v, 1, NULL, NULL);
   double diff = 0;
   for (int d = 0; d < 3; d++)
-    for (size_t q = 0; q < g->ncplx; q++) diff = fmax(diff, cabs(v[d][q] - u[d][q]));
+    for (size_t q = 0; q < g->ncplx; q++)
+      diff = fmax(diff, cabs(v[d][q] - u[d][q]));
   ASSERT_MSG(diff < 1e-13, "projection not idempotent: %g", diff);
   for (int d = 0; d < 3; d++) {
     sp__field_free(u[d]);
@@ -208,7 +216,8 @@ SP_TEST(linearity) {
   sp__fft_r2c(x.f, h, ch);
   sp__fft_r2c(x.f, s, cs);
   double e = 0;
-  for (size_t q = 0; q < g->ncplx; q++) e = fmax(e, cabs(cs[q] - (2.5 * cf[q] - 1.5 * ch[q])));
+  for (size_t q = 0; q < g->ncplx; q++)
+    e = fmax(e, cabs(cs[q] - (2.5 * cf[q] - 1.5 * ch[q])));
   ASSERT(e < 1e-12);
   sp__field_free(f);
   sp__field_free(h);
@@ -231,10 +240,12 @@ SP_TEST(shift_phase) {
   sp__rng_seed(&rg, 9);
   for (int i = 0; i < 8; i++)
     for (int j = 0; j < 6; j++)
-      for (int k = 0; k < 8; k++) f[sp__ridx(g, i, j, k)] = sp__rng_uniform(&rg);
+      for (int k = 0; k < 8; k++)
+        f[sp__ridx(g, i, j, k)] = sp__rng_uniform(&rg);
   for (int i = 0; i < 8; i++)
     for (int j = 0; j < 6; j++)
-      for (int k = 0; k < 8; k++) h[sp__ridx(g, (i + 1) % 8, j, k)] = f[sp__ridx(g, i, j, k)];
+      for (int k = 0; k < 8; k++)
+        h[sp__ridx(g, (i + 1) % 8, j, k)] = f[sp__ridx(g, i, j, k)];
   sp__fft_r2c(x.f, f, cf);
   sp__fft_r2c(x.f, h, ch);
   double e = 0;
@@ -272,15 +283,18 @@ SP_TEST(shear_wave_decay) {
   }
   for (int i = 0; i < 16; i++)
     for (int j = 0; j < 32; j++)
-      for (int k = 0; k < 8; k++) ur[0][sp__ridx(g, i, j, k)] = A * sin(ky * j * g->dx);
+      for (int k = 0; k < 8; k++)
+        ur[0][sp__ridx(g, i, j, k)] = A * sin(ky * j * g->dx);
   sp__fft_r2c(x.f, ur[0], u[0]);
   const int steps = 200;
   for (int s = 0; s < steps; s++) {
-    for (int d = 0; d < 3; d++) sp__fft_c2r(x.f, u[d], ur[d]);
+    for (int d = 0; d < 3; d++)
+      sp__fft_c2r(x.f, u[d], ur[d]);
     sp__fluid_nonlinear(g, x.f, ur, nk, wr, wc);
     sp__fluid_viscous(g, u, nk, nu, dt);
   }
-  for (int d = 0; d < 3; d++) sp__fft_c2r(x.f, u[d], ur[d]);
+  for (int d = 0; d < 3; d++)
+    sp__fft_c2r(x.f, u[d], ur[d]);
   const double amp = A * exp(-nu * ky * ky * dt * steps);
   double e = 0;
   for (int i = 0; i < 16; i++)
@@ -362,10 +376,12 @@ SP_TEST(fused_update) {
     nk[d] = sp__cfield_alloc(g);
     ur[d] = sp__field_alloc(g);
     tab[d] = malloc(sizeof(double) * 16);
-    for (size_t q = 0; q < g->nreal; q++) wr[q] = sp__rng_uniform(&rg) - 0.5;
+    for (size_t q = 0; q < g->nreal; q++)
+      wr[q] = sp__rng_uniform(&rg) - 0.5;
     sp__fft_r2c(x.f, wr, u[d]);
   }
-  for (int q = 0; q < 5; q++) w[q] = sp__cfield_alloc(g);
+  for (int q = 0; q < 5; q++)
+    w[q] = sp__cfield_alloc(g);
   sp__fluid_project(g, u, 1, NULL, NULL);
   for (int d = 0; d < 3; d++) {
     memcpy(v[d], u[d], g->ncplx * sizeof(sp_cplx));
@@ -390,7 +406,8 @@ SP_TEST(fused_update) {
     sp__field_free(ur[d]);
     free(tab[d]);
   }
-  for (int q = 0; q < 5; q++) sp__field_free(w[q]);
+  for (int q = 0; q < 5; q++)
+    sp__field_free(w[q]);
   sp__field_free(wr);
   sp__field_free(wc);
   fix_free(&x);
@@ -449,18 +466,20 @@ SP_TEST(profile_volume) {
       for (int m = 0; m < n; m++) {
         ASSERT(e[m].phi > 0 && e[m].phi <= 1);
         vol += e[m].phi;
-        for (int d = 0; d < 3; d++) mom[d] += e[m].phi * e[m].r[d];
+        for (int d = 0; d < 3; d++)
+          mom[d] += e[m].phi * e[m].r[d];
       }
       const double v0 = 4.0 / 3.0 * M_PI * a * a * a, vc = profile_volume_continuum(a, xi);
       fprintf(stderr, "a=%g xi=%g: grid %.4f continuum %.4f sphere %.4f (%+.3f%% vs sphere)\n", a,
               xi, vol, vc, v0, 100 * (vol - v0) / v0);
-      ASSERT_MSG(fabs(vol - vc) < (xi >= 2 ? 0.002 : 0.01) * vc, "a=%g xi=%g: grid %g vs continuum %g", a, xi, vol,
-                 vc);
+      ASSERT_MSG(fabs(vol - vc) < (xi >= 2 ? 0.002 : 0.01) * vc,
+                 "a=%g xi=%g: grid %g vs continuum %g", a, xi, vol, vc);
       if ((xi == 1 && a >= 4) || (xi == 2 && a >= 5.5))
         ASSERT_MSG(fabs(vol - v0) < 0.01 * v0, "a=%g xi=%g: int phi = %g vs %g (%.3f%%)", a, xi,
                    vol, v0, 100 * (vol - v0) / v0);
       /* the profile is centred: first moment small compared to a V */
-      for (int d = 0; d < 3; d++) ASSERT(fabs(mom[d]) < 1e-2 * a * v0);
+      for (int d = 0; d < 3; d++)
+        ASSERT(fabs(mom[d]) < 1e-2 * a * v0);
       free(e);
       sp__stencil_shape_free(&sh);
     }
@@ -468,6 +487,6 @@ SP_TEST(profile_volume) {
   return 0;
 }
 
-SP_TEST_MAIN(T(round_trip), T(derivative_sine), T(projection_divergence), T(parseval),
-             T(linearity), T(shift_phase), T(shear_wave_decay), T(nonlinear_exact), T(fused_update), T(profile_range),
-             T(profile_volume))
+SP_TEST_MAIN(T(round_trip), T(derivative_sine), T(projection_divergence), T(parseval), T(linearity),
+             T(shift_phase), T(shear_wave_decay), T(nonlinear_exact), T(fused_update),
+             T(profile_range), T(profile_volume))
