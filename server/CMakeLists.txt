@@ -6,7 +6,7 @@ find_package(Threads REQUIRED)
 
 add_executable(spflowd
   main.c http.c routes_jobs.c routes_files.c routes_misc.c
-  store.c jobqueue.c events.c slice.c jsonutil.c)
+  store.c jobqueue.c events.c conn.c slice.c jsonutil.c)
 target_include_directories(spflowd PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
   ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(spflowd PRIVATE SP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -5,13 +5,18 @@
  * the last SRV_RING events; a stream resumes after Last-Event-ID with what
  * is still in the ring.  Readers run in their connection's own thread
  * (MHD_USE_THREAD_PER_CONNECTION), so they block on the condvar with a
- * heartbeat timeout; they never return 0 (which would spin).
+ * heartbeat timeout; they never return 0 (which would spin).  While waiting
+ * they look at the socket once a second, so a client that went away (a
+ * closed browser tab) frees its stream slot within a second instead of at
+ * the next heartbeat.
  *
  * The same streams come as NDJSON (one {"id","event","data"} object per line,
  * heartbeats {"event":"ping"}) when the client asks for
  * Accept: application/x-ndjson (curl | jq).
  */
+#define _GNU_SOURCE /* POLLRDHUP */
 #include <errno.h>
+#include <poll.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -98,8 +103,16 @@ typedef struct sse {
   size_t len, off;
   int end_after; /* end once buf is flushed */
   int ndjson;    /* application/x-ndjson instead of text/event-stream */
+  int fd;        /* the connection's socket (owned by MHD), -1 unknown */
   double next_hb;
 } sse;
+
+/* The peer closed its end (or the socket failed). */
+static int peer_gone(int fd) {
+  if (fd < 0) return 0;
+  struct pollfd p = {fd, POLLRDHUP, 0};
+  return poll(&p, 1, 0) > 0 && (p.revents & (POLLRDHUP | POLLHUP | POLLERR | POLLNVAL));
+}
 
 static void sse_set(sse *s, char *text) {
   free(s->buf);
@@ -137,7 +150,7 @@ static ssize_t sse_reader(void *cls, uint64_t pos, char *buf, size_t max) {
     if (s->end_after) return MHD_CONTENT_READER_END_OF_STREAM;
     pthread_mutex_lock(&mu);
     for (;;) {
-      if (ended || atomic_load(&g_srv.shutting_down)) {
+      if (ended || atomic_load(&g_srv.shutting_down) || peer_gone(s->fd)) {
         pthread_mutex_unlock(&mu);
         return MHD_CONTENT_READER_END_OF_STREAM;
       }
@@ -166,6 +179,7 @@ static ssize_t sse_reader(void *cls, uint64_t pos, char *buf, size_t max) {
       struct timespec ts;
       clock_gettime(CLOCK_MONOTONIC, &ts);
       double wait = s->next_hb - now;
+      if (wait > 1.0) wait = 1.0;
       ts.tv_sec += (time_t)wait;
       ts.tv_nsec += (long)((wait - (double)(time_t)wait) * 1e9);
       if (ts.tv_nsec >= 1000000000L) {
@@ -203,8 +217,9 @@ int64_t srv_events_current(void) {
 }
 
 struct MHD_Response *srv_sse_response(const char *job, int64_t last_id, const char *initial,
-                                      int64_t cur_id, int ndjson) {
+                                      int64_t cur_id, int ndjson, int fd) {
   sse *s = calloc(1, sizeof *s);
+  s->fd = fd;
   snprintf(s->job, sizeof s->job, "%s", job ? job : "");
   s->ndjson = ndjson;
   int initial_terminal = 0;

@@ -1,11 +1,25 @@
 /* spflowd: libmicrohttpd setup, the route table, authentication and the
  * request lifecycle.
  *
- * Thread per connection (handlers and SSE readers may block).  Lifecycle of
- * a request (libmicrohttpd 0.9.75 contract):
- *   1st call  (*con_cls == NULL): Host check, route, auth, Content-Type and
- *             Content-Length checks; an error is answered at once (MHD then
- *             drops the body and closes the connection).
+ * Thread per connection (MHD_USE_THREAD_PER_CONNECTION with poll): handlers
+ * may block -- SQLite commits with synchronous=FULL, HDF5 reads under one
+ * mutex, SSE readers waiting on the event ring -- and with one thread per
+ * connection a slow handler delays only its own client.  In a thread pool
+ * (epoll + suspend/resume) one slow HDF5 read would stall every connection
+ * assigned to that pool thread, and suspended streams would still count
+ * against libmicrohttpd's connection limits.  The price is a thread per
+ * open connection (1 MiB of virtual stack, little of it touched), which is
+ * fine for the few hundred connections a loopback daemon sees; conn.c keeps
+ * the event streams and the requests in separate budgets and gives every
+ * request a deadline.
+ *
+ * Lifecycle of a request (libmicrohttpd 0.9.75 contract):
+ *   1st call  (*con_cls == NULL): header sanity (one Host, one
+ *             Content-Length), Host check, route, auth (bearer or session
+ *             cookie; a cookie-authenticated unsafe method must be
+ *             same-origin), Content-Type and Content-Length checks; an error
+ *             is answered at once (MHD then drops the body and closes the
+ *             connection).
  *   body      appended into our own buffer, capped at --max-body.
  *   last call (*upload_data_size == 0): the handler runs and queues a reply.
  *   completed (MHD_OPTION_NOTIFY_COMPLETED): the request state is freed.
@@ -153,6 +167,7 @@ enum MHD_Result srv_queue(srv_req *r, unsigned status, struct MHD_Response *resp
   MHD_add_response_header(resp, "Referrer-Policy", "no-referrer");
   if (!strncmp(r->url, "/api/", 5) && !MHD_get_response_header(resp, "Cache-Control"))
     MHD_add_response_header(resp, "Cache-Control", "no-store");
+  srv_conn_request_read(r->conn);
   enum MHD_Result ret = MHD_queue_response(r->conn, status, resp);
   MHD_destroy_response(resp);
   r->replied = 1;
@@ -264,8 +279,10 @@ static int host_allowed(srv_req *r) {
   return 0;
 }
 
-/* 0 ok, 1 nothing sent, 2 wrong credentials */
-static int check_auth(srv_req *r) {
+/* 0 ok, 1 nothing sent, 2 wrong credentials; *by_cookie when the session
+ * cookie (not the bearer header) authenticated the request. */
+static int check_auth(srv_req *r, int *by_cookie) {
+  *by_cookie = 0;
   const char *a = srv_header(r, "Authorization");
   if (a) {
     if (strncasecmp(a, "Bearer ", 7) != 0) return 2;
@@ -275,8 +292,54 @@ static int check_auth(srv_req *r) {
     return srv_ct_equal(a, g_srv.token) ? 0 : 2;
   }
   const char *c = MHD_lookup_connection_value(r->conn, MHD_COOKIE_KIND, "spflow_session");
-  if (c) return srv_ct_equal(c, g_srv.session_value) ? 0 : 2;
+  if (c) {
+    *by_cookie = 1;
+    return srv_session_valid(c) ? 0 : 2;
+  }
   return 1;
+}
+
+/* CSRF: SameSite does not separate the ports of one host, so a page on
+ * http://127.0.0.1:<other port> could make the browser send our cookie.  A
+ * cookie-authenticated POST or DELETE must therefore name this daemon as its
+ * origin: Origin equal to http://<Host>, or (without Origin) Sec-Fetch-Site:
+ * same-origin.  Browsers send at least one of them on such requests; a
+ * request with neither is not trusted with the cookie. */
+static int same_origin(srv_req *r) {
+  const char *sfs = srv_header(r, "Sec-Fetch-Site");
+  const char *origin = srv_header(r, "Origin");
+  if (sfs && strcmp(sfs, "same-origin") != 0) return 0;
+  if (origin) {
+    const char *host = srv_header(r, "Host");
+    char want[300];
+    if (!host || snprintf(want, sizeof want, "http://%s", host) >= (int)sizeof want) return 0;
+    return strcasecmp(origin, want) == 0;
+  }
+  return sfs != NULL;
+}
+
+static int is_safe_method(const char *m) {
+  return !strcmp(m, "GET") || !strcmp(m, "HEAD") || !strcmp(m, "OPTIONS");
+}
+
+typedef struct hcount {
+  const char *name;
+  int n;
+} hcount;
+
+static enum MHD_Result count_header(void *cls, enum MHD_ValueKind kind, const char *key,
+                                    const char *value) {
+  (void)kind;
+  (void)value;
+  hcount *h = cls;
+  if (key && !strcasecmp(key, h->name)) h->n++;
+  return MHD_YES;
+}
+
+static int header_count(srv_req *r, const char *name) {
+  hcount h = {name, 0};
+  MHD_get_connection_values(r->conn, MHD_HEADER_KIND, count_header, &h);
+  return h.n;
 }
 
 static enum MHD_Result reply_401(srv_req *r, int why) {
@@ -306,6 +369,14 @@ static int is_json_type(const char *ct) {
 
 static enum MHD_Result first_call(req_state *s) {
   srv_req *r = &s->r;
+  /* a second Host could be the one a proxy or the browser acted on; two
+   * Content-Lengths make the body boundary ambiguous (RFC 9112 6.3) */
+  if (header_count(r, "Host") > 1)
+    return srv_reply_problem(r, MHD_HTTP_BAD_REQUEST, "bad-request", "Bad request",
+                             "more than one Host header");
+  if (header_count(r, "Content-Length") > 1)
+    return srv_reply_problem(r, MHD_HTTP_BAD_REQUEST, "bad-request", "Bad request",
+                             "more than one Content-Length header");
   if (!host_allowed(r))
     return srv_reply_problem(r, MHD_HTTP_MISDIRECTED_REQUEST, "misdirected", "Host not allowed",
                              "the Host header must name this loopback daemon");
@@ -319,10 +390,17 @@ static enum MHD_Result first_call(req_state *s) {
   }
   r->route = ri;
   s->route_body = routes[ri].body;
+  int by_cookie = 0;
   if (routes[ri].auth) {
-    int a = check_auth(r);
+    int a = check_auth(r, &by_cookie);
     if (a) return reply_401(r, a);
+  } else if (MHD_lookup_connection_value(r->conn, MHD_COOKIE_KIND, "spflow_session")) {
+    by_cookie = !srv_header(r, "Authorization"); /* DELETE /session with the cookie */
   }
+  if (by_cookie && !is_safe_method(r->method) && !same_origin(r))
+    return srv_reply_problem(r, MHD_HTTP_FORBIDDEN, "forbidden", "Cross-origin request refused",
+                             "a request authenticated by the session cookie must come from this "
+                             "daemon's own page (Origin or Sec-Fetch-Site)");
   const char *te = srv_header(r, "Transfer-Encoding");
   const char *cl = srv_header(r, "Content-Length");
   if (te && cl)
@@ -350,10 +428,9 @@ static enum MHD_Result first_call(req_state *s) {
   return MHD_YES;
 }
 
-static enum MHD_Result access_handler(void *cls, struct MHD_Connection *conn, const char *url,
-                                      const char *method, const char *version,
-                                      const char *upload_data, size_t *upload_data_size,
-                                      void **con_cls) {
+enum MHD_Result srv_http_access(void *cls, struct MHD_Connection *conn, const char *url,
+                                const char *method, const char *version, const char *upload_data,
+                                size_t *upload_data_size, void **con_cls) {
   (void)cls;
   (void)version;
   req_state *s = *con_cls;
@@ -400,6 +477,7 @@ static enum MHD_Result access_handler(void *cls, struct MHD_Connection *conn, co
     return MHD_YES;
   }
   s->replied = 1;
+  srv_conn_request_read(conn);
   if (s->r.too_large) {
     char d[96];
     snprintf(d, sizeof d, "the body is limited to %zu bytes", g_srv.cfg.max_body);
@@ -412,11 +490,11 @@ static enum MHD_Result access_handler(void *cls, struct MHD_Connection *conn, co
   return routes[s->r.route].handler(&s->r);
 }
 
-static void completed_cb(void *cls, struct MHD_Connection *conn, void **con_cls,
-                         enum MHD_RequestTerminationCode toe) {
+void srv_http_completed(void *cls, struct MHD_Connection *conn, void **con_cls,
+                        enum MHD_RequestTerminationCode toe) {
   (void)cls;
-  (void)conn;
   (void)toe;
+  srv_conn_request_done(conn);
   req_state *s = *con_cls;
   if (!s) return;
   free(s->r.body);
@@ -438,7 +516,7 @@ int srv_http_start(void) {
   const srv_config *c = &g_srv.cfg;
   struct sockaddr_storage ss;
   memset(&ss, 0, sizeof ss);
-  unsigned flags = MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_THREAD_PER_CONNECTION | MHD_USE_ITC |
+  unsigned flags = MHD_USE_POLL_INTERNAL_THREAD | MHD_USE_THREAD_PER_CONNECTION | MHD_USE_ITC |
                    MHD_USE_ERROR_LOG;
   if (strchr(c->listen_host, ':')) {
     struct sockaddr_in6 *a6 = (struct sockaddr_in6 *)&ss;
@@ -453,14 +531,17 @@ int srv_http_start(void) {
     const char *h = !strcmp(c->listen_host, "localhost") ? "127.0.0.1" : c->listen_host;
     if (inet_pton(AF_INET, h, &a4->sin_addr) != 1) return -1;
   }
+  /* the two budgets of conn.c: requests + streams */
+  unsigned limit = c->conn_limit + c->max_streams;
   g_srv.mhd = MHD_start_daemon(
-      flags, 0, NULL, NULL, access_handler, NULL, MHD_OPTION_EXTERNAL_LOGGER, mhd_logger, NULL,
+      flags, 0, NULL, NULL, srv_http_access, NULL, MHD_OPTION_EXTERNAL_LOGGER, mhd_logger, NULL,
       MHD_OPTION_SOCK_ADDR, (struct sockaddr *)&ss, MHD_OPTION_CONNECTION_TIMEOUT,
-      (unsigned)c->conn_timeout_s, MHD_OPTION_CONNECTION_LIMIT, (unsigned)c->conn_limit,
+      (unsigned)c->conn_timeout_s, MHD_OPTION_CONNECTION_LIMIT, limit,
       MHD_OPTION_PER_IP_CONNECTION_LIMIT, (unsigned)c->per_ip_limit,
       MHD_OPTION_CONNECTION_MEMORY_LIMIT, (size_t)c->header_memory, MHD_OPTION_THREAD_STACK_SIZE,
-      (size_t)(1024 * 1024), MHD_OPTION_NOTIFY_COMPLETED, completed_cb, NULL,
-      MHD_OPTION_STRICT_FOR_CLIENT, (int)1, MHD_OPTION_END);
+      (size_t)(1024 * 1024), MHD_OPTION_NOTIFY_COMPLETED, srv_http_completed, NULL,
+      MHD_OPTION_NOTIFY_CONNECTION, srv_conn_notify, NULL, MHD_OPTION_LISTEN_BACKLOG_SIZE,
+      (unsigned)1024, MHD_OPTION_STRICT_FOR_CLIENT, (int)1, MHD_OPTION_END);
   return g_srv.mhd ? 0 : -1;
 }
 

@@ -272,19 +272,34 @@ int srv_ct_equal(const char *a, const char *b) {
 
 char *srv_json_print(const cJSON *j) { return cJSON_PrintUnformatted(j); }
 
+/* One line per message: control characters (a percent-decoded %0a in a URL,
+ * an engine's stray escape sequence) are written as \xNN, so a client cannot
+ * forge or hide log lines. */
 void srv_log(const char *fmt, ...) {
   static pthread_mutex_t mu = PTHREAD_MUTEX_INITIALIZER;
-  char ts[32];
+  char ts[32], msg[2048], out[4 * sizeof msg];
   srv_now_iso(ts);
   va_list ap;
   va_start(ap, fmt);
+  vsnprintf(msg, sizeof msg, fmt, ap);
+  va_end(ap);
+  size_t o = 0;
+  for (const unsigned char *p = (const unsigned char *)msg; *p; p++) {
+    if (*p < 0x20 || *p == 0x7f || *p == '\\') {
+      static const char hx[] = "0123456789abcdef";
+      out[o++] = '\\';
+      out[o++] = 'x';
+      out[o++] = hx[*p >> 4];
+      out[o++] = hx[*p & 15];
+    } else {
+      out[o++] = (char)*p;
+    }
+  }
+  out[o] = 0;
   pthread_mutex_lock(&mu);
-  fprintf(stderr, "%s spflowd: ", ts);
-  vfprintf(stderr, fmt, ap);
-  fputc('\n', stderr);
+  fprintf(stderr, "%s spflowd: %s\n", ts, out);
   fflush(stderr);
   pthread_mutex_unlock(&mu);
-  va_end(ap);
 }
 
 const char *srv_media_type(const char *name) {

@@ -46,13 +46,28 @@ static void usage(FILE *f) {
              "  --web DIR              static web page (source web/)\n"
              "  --max-body BYTES       request body limit (65536)\n"
              "  --header-memory BYTES  header/URI memory per connection (32768)\n"
-             "  --conn-timeout S       idle connection timeout (30)\n"
-             "  --conn-limit N         connections in total (64)\n"
-             "  --per-ip-limit N       connections per client address (16)\n"
+             "Connections (every loopback client shares one address, so the budgets are\n"
+             "for all clients together; event streams and requests are counted apart):\n"
+             "  --conn-limit N         connections that are not event streams (256); one\n"
+             "                         more is refused (reset) while N are open\n"
+             "  --max-streams N        SSE/NDJSON event streams open at once (64); one more\n"
+             "                         gets 503 + Retry-After.  The web page opens one per\n"
+             "                         tab, `spflow watch` one per job\n"
+             "  --request-timeout S    a request's headers and body must arrive within S\n"
+             "                         seconds of the connection being ready for it (10);\n"
+             "                         slower ones are cut (slow-loris); this also ends a\n"
+             "                         kept-alive connection that sends nothing new\n"
+             "  --conn-timeout S       idle timeout while a response is sent (30); event\n"
+             "                         streams send a heartbeat every --heartbeat S\n"
+             "  --per-ip-limit N       connections per client address (0 = off, the\n"
+             "                         default: all loopback clients share 127.0.0.1)\n"
              "  --max-grid-points N    nx*ny*nz per job (16777216)\n"
+             "  --max-steps N          steps per job (100000000)\n"
              "  --max-particles N      particles per job (1000000)\n"
-             "  --disk-quota BYTES     job directory size limit, K/M/G suffix, 0 = none (10G)\n"
-             "  --quota-check S        seconds between quota checks (2)\n"
+             "  --disk-quota BYTES     job directory size limit, K/M/G suffix, 0 = none (10G);\n"
+             "                         no file of the engine may grow past what is left of\n"
+             "                         it (RLIMIT_FSIZE) and the total is checked every\n"
+             "  --quota-check S        seconds (0.5); the job fails \"disk quota exceeded\"\n"
              "  --min-free BYTES       free space DATA needs to accept a job, K/M/G/T (100M)\n"
              "  --heartbeat S          SSE heartbeat interval (15)\n"
              "  --cancel-grace S       SIGTERM -> SIGKILL grace period (10)\n"
@@ -130,9 +145,7 @@ static int load_token(int *explicit_token) {
   }
   snprintf(g_srv.token, sizeof g_srv.token, "%s", text);
   free(text);
-  char seed[200];
-  snprintf(seed, sizeof seed, "spflow-session\n%s", g_srv.token);
-  srv_sha256_hex(seed, strlen(seed), g_srv.session_value);
+  srv_sha256_hex(g_srv.token, strlen(g_srv.token), g_srv.token_hash);
   return 0;
 }
 
@@ -160,13 +173,16 @@ static int parse_args(int argc, char **argv) {
   c->max_body = 64 * 1024;
   c->header_memory = 32 * 1024;
   c->conn_timeout_s = 30;
-  c->conn_limit = 64;
-  c->per_ip_limit = 16;
+  c->request_timeout_s = 10;
+  c->conn_limit = 256;
+  c->max_streams = 64;
+  c->per_ip_limit = 0;
   c->max_grid_points = 256LL * 256 * 256;
   c->max_particles = 1000000;
   c->disk_quota = 10LL << 30;
   c->min_free = 100LL << 20;
-  c->quota_check_s = 2;
+  c->max_steps = 100000000;
+  c->quota_check_s = 0.5;
   c->heartbeat_s = 15;
   c->cancel_grace_s = 10;
   for (int i = 1; i < argc; i++) {
@@ -232,6 +248,12 @@ static int parse_args(int argc, char **argv) {
       NUM(c->conn_timeout_s, 1);
     } else if (!strcmp(a, "--conn-limit")) {
       NUM(c->conn_limit, 1);
+    } else if (!strcmp(a, "--max-streams")) {
+      NUM(c->max_streams, 0);
+    } else if (!strcmp(a, "--request-timeout")) {
+      SEC(c->request_timeout_s);
+    } else if (!strcmp(a, "--max-steps")) {
+      NUM(c->max_steps, 1);
     } else if (!strcmp(a, "--per-ip-limit")) {
       NUM(c->per_ip_limit, 0);
     } else if (!strcmp(a, "--max-grid-points")) {
@@ -322,7 +344,7 @@ int main(int argc, char **argv) {
   snprintf(path, sizeof path, "%s/jobs.db", c->data_dir);
   if (srv_store_open(path) != 0) return 1;
   srv_queue_recover();
-  if (srv_queue_start() != 0) return 1;
+  if (srv_queue_start() != 0 || srv_conn_start() != 0) return 1;
   if (srv_http_start() != 0) {
     srv_log("cannot listen on %s:%d: %s", c->listen_host, c->listen_port, strerror(errno));
     atomic_store(&g_srv.shutting_down, 1);
@@ -350,6 +372,7 @@ int main(int argc, char **argv) {
   srv_events_shutdown();
   srv_queue_stop();
   srv_http_stop();
+  srv_conn_stop();
   pthread_mutex_lock(&g_srv.lock);
   /* an engine that outlived the grace period still has a monitor thread
    * using the store: leave it open (WAL commits are already durable) */

@@ -156,6 +156,11 @@ static int validate_spec(srv_req *r, const char *text, size_t len, char **resolv
              (long long)g_srv.cfg.max_grid_points);
     add_error(lim, "/mesh/n", "limit", d);
   }
+  if (g_srv.cfg.max_steps > 0 && p.steps > g_srv.cfg.max_steps) {
+    snprintf(d, sizeof d, "%lld steps exceed this daemon's limit of %lld", (long long)p.steps,
+             (long long)g_srv.cfg.max_steps);
+    add_error(lim, "/steps", "limit", d);
+  }
   int64_t np = sp_params_nparticles(&p);
   if (g_srv.cfg.max_particles >= 0 && np > g_srv.cfg.max_particles) {
     snprintf(d, sizeof d, "%lld particles exceed this daemon's limit of %lld", (long long)np,
@@ -554,11 +559,33 @@ static int64_t last_event_id(srv_req *r) {
   return 0;
 }
 
+/* A stream slot for this connection, else a 503 is queued (-1). */
+static int stream_slot(srv_req *r, enum MHD_Result *ret) {
+  if (srv_conn_stream_acquire(r->conn) == 0) return 0;
+  char d[200];
+  snprintf(d, sizeof d,
+           "%u event streams are open (the --max-streams limit); close one (another tab) or "
+           "retry later",
+           g_srv.cfg.max_streams);
+  *ret = srv_reply_problem(r, MHD_HTTP_SERVICE_UNAVAILABLE, "unavailable", "Too many streams", d);
+  return -1;
+}
+
+static int conn_fd(srv_req *r) {
+  const union MHD_ConnectionInfo *i =
+      MHD_get_connection_info(r->conn, MHD_CONNECTION_INFO_CONNECTION_FD);
+  return i ? (int)i->connect_fd : -1;
+}
+
 enum MHD_Result srv_h_job_events(srv_req *r) {
   int64_t cur = srv_events_current();
   srv_job j;
   enum MHD_Result ret;
   if (load_job(r, &j, &ret) != 0) return ret;
+  if (stream_slot(r, &ret) != 0) {
+    srv_job_free(&j);
+    return ret;
+  }
   cJSON *o = cJSON_CreateObject();
   cJSON_AddStringToObject(o, "job", j.id);
   cJSON_AddStringToObject(o, "state", j.state);
@@ -566,7 +593,7 @@ enum MHD_Result srv_h_job_events(srv_req *r) {
   char *initial = srv_json_print(o);
   cJSON_Delete(o);
   struct MHD_Response *resp =
-      srv_sse_response(j.id, last_event_id(r), initial, cur, wants_ndjson(r));
+      srv_sse_response(j.id, last_event_id(r), initial, cur, wants_ndjson(r), conn_fd(r));
   free(initial);
   srv_job_free(&j);
   return srv_queue(r, MHD_HTTP_OK, resp);
@@ -574,6 +601,9 @@ enum MHD_Result srv_h_job_events(srv_req *r) {
 
 enum MHD_Result srv_h_events(srv_req *r) {
   int64_t cur = srv_events_current();
-  return srv_queue(r, MHD_HTTP_OK,
-                   srv_sse_response(NULL, last_event_id(r), NULL, cur, wants_ndjson(r)));
+  enum MHD_Result ret;
+  if (stream_slot(r, &ret) != 0) return ret;
+  return srv_queue(
+      r, MHD_HTTP_OK,
+      srv_sse_response(NULL, last_event_id(r), NULL, cur, wants_ndjson(r), conn_fd(r)));
 }

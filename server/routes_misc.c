@@ -6,6 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "spflow/sp.h"
@@ -31,10 +32,13 @@ enum MHD_Result srv_h_info(srv_req *r) {
   cJSON_AddNumberToObject(l, "max_queued", c->max_queued);
   cJSON_AddNumberToObject(l, "max_grid_points", (double)c->max_grid_points);
   cJSON_AddNumberToObject(l, "max_particles", (double)c->max_particles);
+  cJSON_AddNumberToObject(l, "max_steps", (double)c->max_steps);
   cJSON_AddNumberToObject(l, "disk_quota_bytes", (double)c->disk_quota);
   cJSON_AddNumberToObject(l, "min_free_bytes", (double)c->min_free);
   cJSON_AddNumberToObject(l, "connection_timeout_s", c->conn_timeout_s);
+  cJSON_AddNumberToObject(l, "request_timeout_s", c->request_timeout_s);
   cJSON_AddNumberToObject(l, "connection_limit", c->conn_limit);
+  cJSON_AddNumberToObject(l, "max_streams", c->max_streams);
   cJSON_AddNumberToObject(l, "per_ip_connection_limit", c->per_ip_limit);
   cJSON_AddNumberToObject(l, "heartbeat_s", c->heartbeat_s);
   cJSON_AddNumberToObject(l, "cancel_grace_s", c->cancel_grace_s);
@@ -49,6 +53,11 @@ enum MHD_Result srv_h_info(srv_req *r) {
   cJSON_AddNumberToObject(q, "queued", srv_store_count_state("queued"));
   cJSON_AddNumberToObject(q, "running", g_srv.nrunning);
   pthread_mutex_unlock(&g_srv.lock);
+  int nconn = 0, nstream = 0;
+  srv_conn_counts(&nconn, &nstream);
+  cJSON *cn = cJSON_AddObjectToObject(o, "connections");
+  cJSON_AddNumberToObject(cn, "open", nconn);
+  cJSON_AddNumberToObject(cn, "streams", nstream);
   return srv_reply_json(r, MHD_HTTP_OK, o);
 }
 
@@ -106,18 +115,58 @@ static enum MHD_Result session_reply(srv_req *r, const char *cookie) {
   return srv_queue(r, MHD_HTTP_NO_CONTENT, resp);
 }
 
+/* Sessions: the cookie is 32 random bytes (hex); the store keeps only its
+ * sha256, bound to the token's hash (a new token ends every session), for
+ * SESSION_TTL_S; DELETE /session deletes it, so a copied cookie stops
+ * working at logout.  At most SESSION_KEEP live sessions (the oldest go). */
+#define SESSION_TTL_S (7 * 24 * 3600)
+#define SESSION_KEEP 64
+
+int srv_session_valid(const char *cookie) {
+  if (strlen(cookie) != 64) return 0;
+  char h[65];
+  srv_sha256_hex(cookie, 64, h);
+  pthread_mutex_lock(&g_srv.lock);
+  int rc = srv_store_session_check(h, g_srv.token_hash, (int64_t)time(NULL));
+  pthread_mutex_unlock(&g_srv.lock);
+  return rc == 0;
+}
+
 enum MHD_Result srv_h_session_post(srv_req *r) {
   /* only the bearer header may open a session (not the cookie itself) */
   if (!srv_header(r, "Authorization"))
     return srv_reply_problem(r, MHD_HTTP_UNAUTHORIZED, "unauthorized", "Unauthorized",
                              "POST /session needs the bearer token");
-  char c[160];
-  snprintf(c, sizeof c, "spflow_session=%s; HttpOnly; SameSite=Strict; Path=/",
-           g_srv.session_value);
+  unsigned char rnd[32];
+  char id[65], h[65];
+  if (srv_random_bytes(rnd, sizeof rnd) != 0)
+    return srv_reply_problem(r, MHD_HTTP_INTERNAL_SERVER_ERROR, "internal", "Internal error",
+                             "no random bytes");
+  for (int i = 0; i < 32; i++)
+    snprintf(id + 2 * i, 3, "%02x", rnd[i]);
+  srv_sha256_hex(id, 64, h);
+  int64_t now = (int64_t)time(NULL);
+  pthread_mutex_lock(&g_srv.lock);
+  int rc = srv_store_session_put(h, g_srv.token_hash, now + SESSION_TTL_S, now, SESSION_KEEP);
+  pthread_mutex_unlock(&g_srv.lock);
+  if (rc != 0)
+    return srv_reply_problem(r, MHD_HTTP_INSUFFICIENT_STORAGE, "insufficient-storage",
+                             "Cannot store the session", "the job database could not be written");
+  char c[200];
+  snprintf(c, sizeof c, "spflow_session=%s; HttpOnly; SameSite=Strict; Path=/; Max-Age=%d", id,
+           SESSION_TTL_S);
   return session_reply(r, c);
 }
 
 enum MHD_Result srv_h_session_delete(srv_req *r) {
+  const char *c = MHD_lookup_connection_value(r->conn, MHD_COOKIE_KIND, "spflow_session");
+  if (c && strlen(c) == 64) {
+    char h[65];
+    srv_sha256_hex(c, 64, h);
+    pthread_mutex_lock(&g_srv.lock);
+    srv_store_session_delete(h);
+    pthread_mutex_unlock(&g_srv.lock);
+  }
   return session_reply(r, "spflow_session=; HttpOnly; SameSite=Strict; Path=/; Max-Age=0");
 }
 

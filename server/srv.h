@@ -6,6 +6,7 @@
  *   store.c       SQLite job records and file manifests
  *   jobqueue.c    scheduler, engine children, NDJSON progress, quota
  *   events.c      the numbered event ring and SSE streams
+ *   conn.c        the connection and stream budgets, the request deadline
  *   slice.c       HDF5 reads for /slice and /particles
  *   jsonutil.c    small cJSON, time, hashing and file helpers
  *
@@ -42,10 +43,13 @@ typedef struct srv_config {
   size_t max_body;
   size_t header_memory;
   unsigned conn_timeout_s;
-  unsigned conn_limit;
+  double request_timeout_s; /* headers + body of one request */
+  unsigned conn_limit;      /* connections that are not event streams */
+  unsigned max_streams;     /* event streams open at once */
   unsigned per_ip_limit;
   int64_t max_grid_points;
   int64_t max_particles;
+  int64_t max_steps;
   int64_t disk_quota; /* bytes per job directory; 0 = unlimited */
   int64_t min_free;   /* submits get 507 when DATA has less free space */
   double heartbeat_s;
@@ -74,9 +78,9 @@ typedef struct srv_run {
 typedef struct srv {
   srv_config cfg;
   char token[128];
-  char session_value[65]; /* hex sha256 derived from the token */
-  void *db;               /* sqlite3* */
-  pthread_mutex_t lock;   /* store + runs list */
+  char token_hash[65];  /* sha256 of the token: sessions are bound to it */
+  void *db;             /* sqlite3* */
+  pthread_mutex_t lock; /* store + runs list */
   pthread_cond_t sched_cv;
   srv_run *runs;
   int nrunning;
@@ -167,6 +171,11 @@ int srv_store_put_file(const char *id, const srv_file *f);
 int srv_store_get_file(const char *id, const char *name, srv_file *out); /* 0 found, 1 not */
 int srv_store_list_files(const char *id, srv_file **items, int *count);
 int srv_store_clear_files(const char *id);
+/* Sessions by the sha256 of their cookie value, bound to the token's hash. */
+int srv_store_session_put(const char *hash, const char *token_hash, int64_t expires, int64_t now,
+                          int keep);
+int srv_store_session_check(const char *hash, const char *token_hash, int64_t now); /* 0 valid */
+int srv_store_session_delete(const char *hash);
 
 /* ---- jobqueue.c ------------------------------------------------------------- */
 int srv_queue_start(void);
@@ -193,7 +202,17 @@ int64_t srv_events_current(void);
  * last_id (> 0) or starts after cur_id with `initial` (a state event's data)
  * as its first event. */
 struct MHD_Response *srv_sse_response(const char *job, int64_t last_id, const char *initial,
-                                      int64_t cur_id, int ndjson);
+                                      int64_t cur_id, int ndjson, int fd);
+
+/* ---- conn.c ------------------------------------------------------------------ */
+int srv_conn_start(void); /* the deadline reaper */
+void srv_conn_stop(void);
+void srv_conn_notify(void *cls, struct MHD_Connection *c, void **socket_context,
+                     enum MHD_ConnectionNotificationCode code);
+void srv_conn_request_read(struct MHD_Connection *c);  /* headers + body in: no deadline */
+void srv_conn_request_done(struct MHD_Connection *c);  /* response sent: next deadline */
+int srv_conn_stream_acquire(struct MHD_Connection *c); /* 0 ok, -1 every slot taken */
+void srv_conn_counts(int *conns, int *streams);
 
 /* ---- http.c --------------------------------------------------------------------- */
 typedef struct srv_req {
@@ -215,6 +234,13 @@ typedef struct srv_req {
 typedef enum MHD_Result (*srv_handler)(srv_req *r);
 
 int srv_http_start(void);
+/* libmicrohttpd's access handler and completion callback (the fuzz harness
+ * calls them directly) */
+enum MHD_Result srv_http_access(void *cls, struct MHD_Connection *conn, const char *url,
+                                const char *method, const char *version, const char *upload_data,
+                                size_t *upload_data_size, void **con_cls);
+void srv_http_completed(void *cls, struct MHD_Connection *conn, void **con_cls,
+                        enum MHD_RequestTerminationCode toe);
 void srv_http_quiesce(void);
 void srv_http_stop(void);
 int srv_http_port(void);
@@ -253,6 +279,9 @@ enum MHD_Result srv_h_job_files(srv_req *r);
 enum MHD_Result srv_h_job_file(srv_req *r);
 enum MHD_Result srv_h_job_slice(srv_req *r);
 enum MHD_Result srv_h_job_particles(srv_req *r);
+
+/* Browser sessions (routes_misc.c): random ids, stored server-side. */
+int srv_session_valid(const char *cookie);
 
 /* Job -> JSON (full: with spec). Expects no lock held; reads live progress. */
 cJSON *srv_job_to_json(const srv_job *j, int full);

@@ -42,7 +42,9 @@ static const char *schema_sql =
     "CREATE TABLE IF NOT EXISTS files("
     " job_id TEXT NOT NULL, name TEXT NOT NULL, size INTEGER NOT NULL,"
     " sha256 TEXT NOT NULL, media_type TEXT NOT NULL, step INTEGER,"
-    " PRIMARY KEY(job_id, name));";
+    " PRIMARY KEY(job_id, name));"
+    "CREATE TABLE IF NOT EXISTS sessions("
+    " hash TEXT PRIMARY KEY, token_hash TEXT NOT NULL, expires INTEGER NOT NULL);";
 
 int srv_store_open(const char *path) {
   if (sqlite3_open_v2(path, &db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX,
@@ -418,5 +420,54 @@ int srv_store_clear_files(const char *id) {
   if (sqlite3_prepare_v2(db, "DELETE FROM files WHERE job_id=?", -1, &st, NULL) != SQLITE_OK)
     return -1;
   sqlite3_bind_text(st, 1, id, -1, SQLITE_TRANSIENT);
+  return step_done(st);
+}
+
+/* ---- browser sessions: sha256 of the cookie value, never the value ---- */
+
+int srv_store_session_put(const char *hash, const char *token_hash, int64_t expires, int64_t now,
+                          int keep) {
+  sqlite3_stmt *st;
+  if (sqlite3_prepare_v2(db, "DELETE FROM sessions WHERE expires<=? OR token_hash<>?", -1, &st,
+                         NULL) != SQLITE_OK)
+    return -1;
+  sqlite3_bind_int64(st, 1, now);
+  sqlite3_bind_text(st, 2, token_hash, -1, SQLITE_TRANSIENT);
+  if (step_done(st) != 0) return -1;
+  /* the oldest go first when there are too many */
+  if (sqlite3_prepare_v2(db,
+                         "DELETE FROM sessions WHERE hash IN (SELECT hash FROM sessions "
+                         "ORDER BY expires DESC LIMIT -1 OFFSET ?)",
+                         -1, &st, NULL) != SQLITE_OK)
+    return -1;
+  sqlite3_bind_int(st, 1, keep - 1);
+  if (step_done(st) != 0) return -1;
+  if (sqlite3_prepare_v2(db, "INSERT INTO sessions(hash,token_hash,expires) VALUES(?,?,?)", -1, &st,
+                         NULL) != SQLITE_OK)
+    return -1;
+  sqlite3_bind_text(st, 1, hash, -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(st, 2, token_hash, -1, SQLITE_TRANSIENT);
+  sqlite3_bind_int64(st, 3, expires);
+  return step_done(st);
+}
+
+int srv_store_session_check(const char *hash, const char *token_hash, int64_t now) {
+  sqlite3_stmt *st;
+  if (sqlite3_prepare_v2(db, "SELECT 1 FROM sessions WHERE hash=? AND token_hash=? AND expires>?",
+                         -1, &st, NULL) != SQLITE_OK)
+    return -1;
+  sqlite3_bind_text(st, 1, hash, -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(st, 2, token_hash, -1, SQLITE_TRANSIENT);
+  sqlite3_bind_int64(st, 3, now);
+  int rc = sqlite3_step(st) == SQLITE_ROW ? 0 : 1;
+  sqlite3_finalize(st);
+  return rc;
+}
+
+int srv_store_session_delete(const char *hash) {
+  sqlite3_stmt *st;
+  if (sqlite3_prepare_v2(db, "DELETE FROM sessions WHERE hash=?", -1, &st, NULL) != SQLITE_OK)
+    return -1;
+  sqlite3_bind_text(st, 1, hash, -1, SQLITE_TRANSIENT);
   return step_done(st);
 }

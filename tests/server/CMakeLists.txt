@@ -13,7 +13,8 @@ target_compile_definitions(spflowd_mkh5 PRIVATE ${HDF5_C_DEFINITIONS} ${HDF5_DEF
 target_link_libraries(spflowd_mkh5 PRIVATE ${HDF5_C_LIBRARIES} ${HDF5_LIBRARIES})
 
 set(SP_SERVER_TESTS basic errors session cancel resume sse kill9 crash quota traversal
-    concurrent slice shutdown queue_limits examples limits fuzz client real_engine)
+    concurrent slice shutdown queue_limits examples limits fuzz client real_engine
+    slow_clients slow_budget streams load session_revoke csrf dup_headers)
 foreach(t ${SP_SERVER_TESTS})
   add_test(NAME server.${t}
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_server.py ${t})

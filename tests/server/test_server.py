@@ -422,6 +422,125 @@ def t_session(d):
     check(any(e.get("comment") == "ping" for e in ev), "SSE with cookie, heartbeat")
 
 
+def raw(port, text, timeout=5):
+    """Send raw request bytes, return the status line's code (0 if closed)."""
+    s = socket.create_connection(("127.0.0.1", port))
+    s.settimeout(timeout)
+    try:
+        s.sendall(text if isinstance(text, bytes) else text.encode())
+        data = b""
+        while b"\r\n" not in data:
+            k = s.recv(4096)
+            if not k:
+                break
+            data += k
+    except (ConnectionResetError, BrokenPipeError):
+        data = b""
+    finally:
+        s.close()
+    parts = data.split(b" ", 2)
+    return int(parts[1]) if len(parts) > 1 and parts[1].isdigit() else 0
+
+
+def t_session_revoke(d):
+    """issue 13 item 5: session ids are random, stored server-side and
+    revoked by DELETE /session (a kept copy of the cookie stops working);
+    two sessions are independent; a restart keeps them, a new token not."""
+    cookies = []
+    for _ in range(2):
+        r = d.req("POST", "/api/v1/session")
+        check(r.status == 204, "session")
+        cookies.append(r.header("Set-Cookie").split(";")[0])
+    check(cookies[0] != cookies[1], "a new random id per session")
+    for f in os.listdir(d.data):
+        if f.startswith("jobs.db"):
+            check(cookies[0].split("=")[1].encode() not in open(os.path.join(d.data, f), "rb").read(),
+                  "the session id itself is not stored (%s)" % f)
+    for c in cookies:
+        check(d.req("GET", "/api/v1/info", token=False, headers={"Cookie": c}).status == 200, "ok")
+    r = d.req("DELETE", "/api/v1/session", token=False,
+              headers={"Cookie": cookies[0], "Origin": "http://127.0.0.1:%d" % d.port})
+    check(r.status == 204 and "Max-Age=0" in r.header("Set-Cookie"), "logout %d" % r.status)
+    r = d.req("GET", "/api/v1/info", token=False, headers={"Cookie": cookies[0]})
+    check(r.status == 401, "revoked cookie refused: %d" % r.status)
+    check(d.req("GET", "/api/v1/info", token=False, headers={"Cookie": cookies[1]}).status == 200,
+          "the other session lives on")
+    d.stop()
+    d.start()
+    check(d.req("GET", "/api/v1/info", token=False, headers={"Cookie": cookies[1]}).status == 200,
+          "sessions survive a restart")
+    d.stop()
+    open(os.path.join(d.data, "token"), "w").write("f" * 64 + "\n")
+    d.start()
+    check(d.req("GET", "/api/v1/info", token=False, headers={"Cookie": cookies[1]}).status == 401,
+          "a new token ends every session")
+
+
+def t_csrf(d):
+    """issue 13 item 4: a cookie-authenticated POST/DELETE from another origin
+    (another localhost port) is refused 403 and changes nothing; the page's
+    own origin, Sec-Fetch-Site: same-origin and the bearer header work."""
+    jid = d.submit(spec(name="fake:delay=0.1", steps=200))
+    d.wait_step(jid, 1)
+    cookie = d.req("POST", "/api/v1/session").header("Set-Cookie").split(";")[0]
+    own = "http://127.0.0.1:%d" % d.port
+    for h in ({"Origin": "http://127.0.0.1:%d" % (d.port + 1)},
+              {"Origin": "http://localhost:%d" % d.port},
+              {"Origin": "null"},
+              {"Sec-Fetch-Site": "same-site"},
+              {"Sec-Fetch-Site": "cross-site", "Origin": own},
+              {}):
+        h = dict(h, Cookie=cookie)
+        r = d.req("POST", "/api/v1/jobs/%s/cancel" % jid, token=False, headers=h)
+        check(r.status == 403 and r.json()["error"]["code"] == "forbidden",
+              "forged %s -> %d" % (h, r.status))
+        r = d.req("POST", "/api/v1/jobs", spec(), token=False, headers=h)
+        check(r.status == 403, "forged submit %s -> %d" % (h, r.status))
+    check(d.job(jid)["state"] == "running", "nothing was cancelled")
+    check(len(d.req("GET", "/api/v1/jobs").json()["items"]) == 1, "nothing was submitted")
+    r = d.req("GET", "/api/v1/jobs/" + jid, token=False,
+              headers={"Cookie": cookie, "Origin": "http://evil.example"})
+    check(r.status == 200, "safe methods are not affected")
+    r = d.req("POST", "/api/v1/jobs/%s/cancel" % jid, token=False,
+              headers={"Cookie": cookie, "Sec-Fetch-Site": "same-origin"})
+    check(r.status == 202, "same-origin cancel %d" % r.status)
+    d.wait(jid, ["cancelled"])
+    r = d.req("POST", "/api/v1/jobs?dry_run=1", spec(), token=False,
+              headers={"Cookie": cookie, "Origin": own, "Sec-Fetch-Site": "same-origin"})
+    check(r.status == 200, "own origin %d" % r.status)
+    r = d.req("POST", "/api/v1/jobs?dry_run=1", spec(),
+              headers={"Origin": "http://127.0.0.1:1"})
+    check(r.status == 200, "bearer requests are not cookie requests: %d" % r.status)
+
+
+def t_dup_headers(d):
+    """issue 13 item 10: two Host headers (loopback then another name) and
+    two Content-Lengths are 400; the log escapes control characters (a %0a in
+    the URL cannot forge a log line)."""
+    auth = "Authorization: Bearer %s\r\n" % d.token
+    st = raw(d.port, "GET /api/v1/info HTTP/1.1\r\nHost: 127.0.0.1\r\nHost: evil.example\r\n"
+             + auth + "\r\n")
+    check(st == 400, "duplicate Host -> %d" % st)
+    st = raw(d.port, "GET /api/v1/info HTTP/1.1\r\nHost: evil.example\r\nHost: 127.0.0.1\r\n"
+             + auth + "\r\n")
+    check(st == 400, "duplicate Host (other order) -> %d" % st)
+    body = json.dumps(spec())
+    st = raw(d.port, "POST /api/v1/jobs?dry_run=1 HTTP/1.1\r\nHost: 127.0.0.1\r\n" + auth +
+             "Content-Type: application/json\r\nContent-Length: %d\r\nContent-Length: 2\r\n\r\n%s"
+             % (len(body), body))
+    check(st == 400, "two Content-Lengths -> %d" % st)
+    st = raw(d.port, "POST /api/v1/jobs?dry_run=1 HTTP/1.1\r\nHost: 127.0.0.1\r\n" + auth +
+             "Content-Type: application/json\r\nContent-Length: %d\r\n\r\n%s" % (len(body), body))
+    check(st == 200, "one Content-Length -> %d" % st)
+    st = raw(d.port, "GET /nothing%0a2026-01-01T00:00:00Z%20spflowd:%20forged HTTP/1.1\r\n"
+             "Host: 127.0.0.1\r\n\r\n")
+    check(st == 404, "control chars in the URL -> %d" % st)
+    time.sleep(0.2)
+    log = d.daemon_log()
+    check("forged" in log and not any(l.startswith("2026-01-01T00:00:00Z spflowd: forged")
+                                      for l in log.splitlines()), "log line forged:\n" + log)
+
+
 def t_cancel(d):
     """cancel a queued job (200, cancelled) and a running one (202 ->
     cancelling -> cancelled); cancel is idempotent; DELETE rules."""
@@ -786,6 +905,19 @@ def t_queue_limits(d):
     shutil.rmtree(tmp, ignore_errors=True)
 
 
+def open_streams(d, n):
+    """n raw /api/v1/events connections, each checked to answer 200."""
+    socks = []
+    for i in range(n):
+        c = socket.create_connection(("127.0.0.1", d.port))
+        c.sendall(("GET /api/v1/events HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Bearer %s"
+                   "\r\n\r\n" % d.token).encode())
+        c.settimeout(5)
+        check(c.recv(4096).startswith(b"HTTP/1.1 200"), "stream %d opened" % i)
+        socks.append(c)
+    return socks
+
+
 def t_limits(d):
     """--conn-timeout closes a half-sent request (slowloris); SSE streams
     outlive it thanks to heartbeats; --per-ip-limit refuses the excess."""
@@ -800,14 +932,7 @@ def t_limits(d):
     el = time.time() - t0
     check(data == b"" and 1.0 < el < 6, "slowloris closed after %.1fs (%r)" % (el, data))
     s.close()
-    streams = []
-    for i in range(4):
-        c = socket.create_connection(("127.0.0.1", d.port))
-        c.sendall(("GET /api/v1/events HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Bearer %s"
-                   "\r\n\r\n" % d.token).encode())
-        c.settimeout(5)
-        check(c.recv(4096).startswith(b"HTTP/1.1 200"), "stream %d opened" % i)
-        streams.append(c)
+    streams = open_streams(d, 4)
     refused = False
     try:
         c = d.conn(timeout=5)
@@ -823,6 +948,153 @@ def t_limits(d):
         c.close()
     time.sleep(2)  # a closed stream frees its slot at its next heartbeat write
     check(d.req("GET", "/api/v1/health", token=False).status == 200, "served again")
+
+
+def trickle(port, first, gap, stop_after):
+    """A connection that sends `first` then one more header byte every `gap`
+    seconds (a slow-loris client).  Returns (seconds until the daemon closed
+    it, or None if still open after stop_after)."""
+    s = socket.create_connection(("127.0.0.1", port))
+    t0 = time.time()
+    try:
+        s.sendall(first)
+        s.settimeout(gap)
+        while time.time() - t0 < stop_after:
+            try:
+                if s.recv(4096) == b"":
+                    return time.time() - t0
+            except socket.timeout:
+                pass
+            s.sendall(b"X")
+    except (ConnectionResetError, BrokenPipeError):
+        return time.time() - t0
+    finally:
+        s.close()
+    return None
+
+
+def t_slow_clients(d):
+    """issue 13 item 1: the request deadline cuts slow-loris clients that keep
+    sending (the idle timeout alone never does), an idle connection and a
+    trickled body; while they are open the request budget still serves."""
+    hdr = b"GET /api/v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: "
+    results = [None] * 24
+    def one(i):
+        results[i] = trickle(d.port, hdr, 0.4, 8)
+    ts = [threading.Thread(target=one, args=(i,)) for i in range(len(results))]
+    for t in ts:
+        t.start()
+    time.sleep(0.5)
+    for i in range(20):  # 24 slow connections take nothing from the others
+        check(d.req("GET", "/api/v1/health", token=False).status == 200, "served while slow")
+    for t in ts:
+        t.join()
+    check(all(r is not None and 1.5 < r < 4.5 for r in results),
+          "slow-loris connections cut at the 2 s request deadline: %s" % results)
+    # a POST whose body trickles in
+    body_hdr = ("POST /api/v1/jobs HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Bearer %s\r\n"
+                "Content-Type: application/json\r\nContent-Length: 1000\r\n\r\n{" % d.token)
+    el = trickle(d.port, body_hdr.encode(), 0.4, 8)
+    check(el is not None and 1.5 < el < 4.5, "trickled body cut after %s s" % el)
+    # a connection that sends nothing, and a kept-alive one after its response
+    s = socket.create_connection(("127.0.0.1", d.port))
+    s.settimeout(8)
+    t0 = time.time()
+    try:
+        got = s.recv(100)
+    except ConnectionResetError:
+        got = b""
+    el = time.time() - t0
+    check(got == b"" and 1.5 < el < 4.5, "silent connection closed after %.1fs" % el)
+    s.close()
+    c = d.conn(timeout=8)
+    c.request("GET", "/api/v1/health")
+    r = c.getresponse()
+    r.read()
+    check(r.status == 200, "keep-alive request")
+    t0 = time.time()
+    try:
+        got = c.sock.recv(100)
+    except ConnectionResetError:
+        got = b""
+    el = time.time() - t0
+    check(got == b"" and 1.5 < el < 4.5, "idle kept-alive connection closed after %.1fs" % el)
+    c.close()
+    check("did not send a complete request within 2 s" in d.daemon_log(), "logged")
+
+
+def t_slow_budget(d):
+    """with the whole request budget (--conn-limit 6, no stream slots) held by
+    slow-loris clients, the daemon serves again within the deadline."""
+    hdr = b"GET /api/v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: "
+    ts = [threading.Thread(target=trickle, args=(d.port, hdr, 0.3, 6)) for _ in range(6)]
+    for t in ts:
+        t.start()
+    time.sleep(0.5)
+    t0 = time.time()
+    ok = False
+    refused = 0
+    while time.time() - t0 < 6 and not ok:
+        try:
+            c = d.conn(timeout=5)
+            c.request("GET", "/api/v1/health")
+            ok = c.getresponse().status == 200
+            c.close()
+        except (ConnectionResetError, http.client.RemoteDisconnected, BrokenPipeError):
+            refused += 1
+            time.sleep(0.1)
+    for t in ts:
+        t.join()
+    check(refused > 0, "the slow clients held the whole budget")
+    check(ok, "served again after the slow clients' deadline (%.1fs)" % (time.time() - t0))
+
+
+def t_streams(d):
+    """issue 13 item 1: event streams have their own budget (--max-streams 3):
+    the 4th gets 503 + Retry-After, requests are still served while 3 are
+    open, and a stream whose client went away frees its slot within ~1 s."""
+    socks = open_streams(d, 3)
+    r = d.req("GET", "/api/v1/events")
+    check(r.status == 503 and r.header("Retry-After") and b"--max-streams" in r.body,
+          "4th stream: %d %s" % (r.status, r.body[:200]))
+    info = d.req("GET", "/api/v1/info").json()
+    check(info["connections"]["streams"] == 3 and info["limits"]["max_streams"] == 3,
+          "info: %s" % info["connections"])
+    for i in range(30):
+        check(d.req("GET", "/api/v1/health", token=False).status == 200, "requests served")
+    socks.pop().close()
+    t0 = time.time()
+    while time.time() - t0 < 5:
+        c = d.conn(timeout=5)
+        c.request("GET", "/api/v1/events", headers={"Authorization": "Bearer " + d.token})
+        r = c.getresponse()
+        st = r.status
+        c.close()
+        if st == 200:
+            break
+        time.sleep(0.2)
+    check(st == 200 and time.time() - t0 < 4, "slot freed after %.1fs" % (time.time() - t0))
+    for c in socks:
+        c.close()
+
+
+def t_load(d):
+    """issue 13 item 1: 200 concurrent clients, 10,000 mixed requests, 50 SSE
+    subscribers open the whole time: 0 errors (timings are bench/'s job)."""
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..",
+                                    "bench"))
+    import spflowd_load
+    jobs = [d.submit(spec(steps=10)) for _ in range(2)]
+    for j in jobs:
+        d.wait(j, ["completed"])
+    res = spflowd_load.run_load(d.port, d.token, clients=200, requests=10000, streams=50,
+                                job_ids=jobs)
+    check(res["n"] == 10000, "requests made: %d" % res["n"])
+    check(not res["errors"], "%d errors, e.g. %s" % (len(res["errors"]), res["errors"][:5]))
+    check(res["streams_open"] == 50 and res["streams_closed_early"] == 0,
+          "streams: %d open, %d closed early" % (res["streams_open"],
+                                                 res["streams_closed_early"]))
+    print("load: %.0f requests/s, p99 %.0f ms (not asserted)" % (res["rps"], 1e3 * res["p99"]))
 
 
 def t_fuzz(d):
@@ -1015,6 +1287,14 @@ TESTS = {
     "fuzz": (t_fuzz, []),
     "limits": (t_limits, ["--conn-timeout", "2", "--per-ip-limit", "4"]),
     "client": (t_client, []),
+    "slow_clients": (t_slow_clients, ["--request-timeout", "2"]),
+    "slow_budget": (t_slow_budget, ["--request-timeout", "2", "--conn-limit", "6",
+                                    "--max-streams", "0"]),
+    "streams": (t_streams, ["--max-streams", "3"]),
+    "load": (t_load, []),
+    "session_revoke": (t_session_revoke, []),
+    "csrf": (t_csrf, []),
+    "dup_headers": (t_dup_headers, []),
     "real_engine": (t_real_engine, None),
 }
 
