@@ -38,23 +38,8 @@ if(SP_ASAN)
 endif()
 add_compile_definitions(_POSIX_C_SOURCE=200809L)
 
-# ---- engine library --------------------------------------------------------
-file(GLOB SP_ENGINE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/engine/*.c)
-add_library(spflow_engine STATIC ${SP_ENGINE_SOURCES})
-add_library(spflow::engine ALIAS spflow_engine)
-target_include_directories(spflow_engine PUBLIC
-  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
-  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
-  PRIVATE ${PROJECT_SOURCE_DIR}/engine)
-target_compile_definitions(spflow_engine PRIVATE SP_BUILDING_LIBRARY)
-target_include_directories(spflow_engine PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
-target_compile_definitions(spflow_engine PRIVATE ${HDF5_C_DEFINITIONS} ${HDF5_DEFINITIONS})
-target_link_libraries(spflow_engine PRIVATE ${FFTW3_OMP_LIB} PkgConfig::FFTW3 PkgConfig::CJSON
-  ${HDF5_C_LIBRARIES} ${HDF5_LIBRARIES} OpenMP::OpenMP_C)
-if(M_LIB)
-  target_link_libraries(spflow_engine PUBLIC ${M_LIB})
-endif()
-target_link_libraries(spflow_engine PUBLIC OpenMP::OpenMP_C)
+# ---- engine library (engine/CMakeLists.txt: one object library per layer) ---
+add_subdirectory(engine)
 
 # ---- command-line program ----------------------------------------------------
 file(GLOB SP_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/cli/*.c)

@@ -20,7 +20,7 @@
 #include <string.h>
 #include <time.h>
 
-#include "sp_sim.h"
+#include "sim.h"
 
 static double now(void) {
   struct timespec ts;

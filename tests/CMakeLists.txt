@@ -7,7 +7,7 @@
 function(sp_add_tests)
   cmake_parse_arguments(A "" "EXE;TIMEOUT" "SOURCES;LABELS;TESTS;LIBS" ${ARGN})
   add_executable(${A_EXE} ${A_SOURCES})
-  target_include_directories(${A_EXE} PRIVATE ${PROJECT_SOURCE_DIR}/tests ${PROJECT_SOURCE_DIR}/engine)
+  target_include_directories(${A_EXE} PRIVATE ${PROJECT_SOURCE_DIR}/tests ${SP_ENGINE_INTERNAL_INCLUDES})
   target_link_libraries(${A_EXE} PRIVATE spflow_engine ${A_LIBS})
   target_compile_definitions(${A_EXE} PRIVATE
     SP_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"

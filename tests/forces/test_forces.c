@@ -2,7 +2,7 @@
  * its own derivative, the cutoffs, the cell list against all pairs in
  * boxes with fewer than 3 cells per axis and in large boxes, Newton's
  * third law, the wall force and the channel (no y image) variant. */
-#include "sp_internal.h"
+#include "forces.h"
 #include "sp_test.h"
 
 static const int powers_[3] = {SP_LJ_12_6, SP_LJ_24_12, SP_LJ_36_18};

@@ -5,7 +5,8 @@
  * keeps the centres out of the wall-force range. */
 #include <time.h>
 
-#include "sp_internal.h"
+#include "forces.h"
+#include "init.h"
 #include "sp_test.h"
 
 /* A parameter set built by hand (independent of params.c). */

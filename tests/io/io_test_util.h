@@ -11,7 +11,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include "sp_internal.h"
+#include "io.h"
 
 /* Exit code ctest reports as "skipped" (SKIP_RETURN_CODE in CMakeLists). */
 #define IO_SKIP 77

@@ -5,7 +5,7 @@
 #include <unistd.h>
 
 #include "phys_util.h"
-#include "sp_sim.h"
+#include "sim.h"
 #include "sp_test.h"
 
 /* Two spheres of different radius and density pushed by opposite forces,

@@ -80,28 +80,10 @@
 #include <sys/stat.h>
 
 #include <cjson/cJSON.h>
-#include <hdf5.h>
 
-#include "sp_internal.h"
+#include "io_h5.h"
 
-/* ======================================================================
- * Shared HDF5 helpers (also used by io_ckpt.c, which declares them; they
- * belong in sp_internal.h once that header can include hdf5.h types).
- * ==================================================================== */
-
-typedef struct sp__h5_guard {
-  H5E_auto2_t func; /* the caller's automatic error handler, restored on unlock */
-  void *data;
-} sp__h5_guard;
-
-void sp__h5_lock(sp__h5_guard *g);
-void sp__h5_unlock(sp__h5_guard *g);
-int sp__h5_fail(sp_error *err, int code, const char *fmt, ...)
-    __attribute__((format(printf, 3, 4)));
-void sp__h5_close(hid_t *id);
-hid_t sp__h5_fapl(void);
-int sp__h5_attr_str(hid_t obj, const char *name, const char *val);
-int sp__h5_attr_read_str(hid_t obj, const char *name, char **out);
+/* ---- shared HDF5 helpers (declared in io_h5.h, also used by io_ckpt.c) ---- */
 
 static pthread_mutex_t sp__h5_mutex = PTHREAD_MUTEX_INITIALIZER;
 

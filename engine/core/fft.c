@@ -19,7 +19,7 @@
 #include <pthread.h>
 #include <string.h>
 
-#include "sp_core.h"
+#include "fft.h"
 
 struct sp_fft {
   const sp_grid *g;

@@ -38,7 +38,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include "sp_internal.h"
+#include "io.h"
 
 typedef struct sp__pvd_entry {
   int64_t step;

@@ -1,9 +1,9 @@
 /* spflow engine: mode electrolyte, introspection for tests and benchmarks.
- * The mode itself plugs in through sp__electrolyte_ops (sp_sim.h). */
+ * The mode itself plugs in through sp__electrolyte_ops (sim.h, modes.h). */
 #ifndef SPFLOW_ELECTROLYTE_H
 #define SPFLOW_ELECTROLYTE_H
 
-#include "sp_sim.h"
+#include "sim.h"
 
 /* Number of ion species (1 salt-free, 2 with salt); 0 if s is not an
  * electrolyte simulation. */

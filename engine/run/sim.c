@@ -1,36 +1,7 @@
-/* spflow engine: the Smoothed-Profile time step (mode navier_stokes).
- *
- * Model (Nakayama & Yamamoto, PRE 71, 036707 (2005); KAPSEL seed paper §2;
- * sp-method.md §1.4, §2, §3.1): one velocity field u is defined in the
- * whole box, inside the particles too, with
- *   du/dt + (u.grad)u = -grad p/rho + nu lap u + phi f_p,   div u = 0,
- *   M_i dV_i/dt = F_i^H + F_i^r,  I_i dW_i/dt = N_i^H + N_i^r,  dR_i/dt = V_i,
- * where phi = min(sum_i phi_i, 1) and phi f_p is the force that makes the
- * fluid move rigidly with the particles.  It is never formed: it is the
- * velocity correction (the rigidity constraint) below.
- *
- * One step, in this order (sp-method.md §3.1 / §12):
- *  1. u(x) = IFFT u_k (3 inverse); N_k = -P[i k.(uu)] (5 forward);
- *     u*_k = E u_k + (1 - E) N_k / (nu K^2)  (exact viscous factor).
- *     FIX_CELL: zero the mean of u*_k along the flagged axes.
- *  2. u*(x) = IFFT u*_k (3 inverse).
- *  3. R^{n+1} = R^n + dt (3 V^n - V^{n-1})/2, quaternion likewise (Euler at
- *     the first step); profiles phi_i at the new positions.
- *  4. F^H_i = (rho dV/dt) sum_x phit_i (u* - V_i^n - W_i^n x r),
- *     N^H_i = (rho dV/dt) sum_x phit_i r x (u* - V_i^n - W_i^n x r),
- *     with the overlap weight phit_i = phi_i / max(sum phi, 1).
- *  5. V^{n+1} = V^n + dt (2 F^H + F^r(R^{n+1}) + F^r(R^n)) / (2M) (Euler
- *     at the first step), W likewise with the torques, I = 2/5 M a^2.
- *  6. Constraint: u <- u* + phi (u_p - u*) with
- *     phi u_p = sum_i phit_i (V_i + W_i x r); then u_k = P[FFT u]
- *     (3 forward), truncated to the 2/3 mask.
- * The state is kept truncated, as in KAPSEL (its u* comes from a truncated
- * zeta), so u* and the products are alias-free.  Keeping the modes beyond
- * the mask in the state instead was tried: it changes the drag of a sphere
- * by -1 to -3 % (a = 4, xi = 2, default dt) and was not kept.
- * 14 FFTs per step (KAPSEL v3 uses 20; the projection of the correction is
- * redundant, sp-method.md §10.4); 6 in the Stokes approximation
- * (fluid.advection = false drops the nonlinear term).
+/* spflow engine: the simulation object behind the public API (sp.h) --
+ * creation with the initial state, the step loop over the mode's step,
+ * observables, checkpoints and resume.  The step itself is the mode's
+ * (modes/), built from the blocks of core/.
  *
  * Determinism: grid reductions are summed per plane and then in plane
  * order; particle-to-grid scatters run serially in particle order; all
@@ -44,30 +15,11 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "sp_sim.h"
-
-int sp__fail(sp_sim *s, int code, const char *fmt, ...) {
-  va_list ap;
-  va_start(ap, fmt);
-  vsnprintf(s->errmsg, sizeof s->errmsg, fmt, ap);
-  va_end(ap);
-  return code;
-}
-
-/* ---- small vector helpers ------------------------------------------------ */
-static inline void sp__cross(const double a[3], const double b[3], double c[3]) {
-  c[0] = a[1] * b[2] - a[2] * b[1];
-  c[1] = a[2] * b[0] - a[0] * b[2];
-  c[2] = a[0] * b[1] - a[1] * b[0];
-}
-
-/* dq/dt = 1/2 (0, W) o q for a space-frame angular velocity W. */
-static void sp__qdot(const double q[4], const double w[3], double dq[4]) {
-  dq[0] = -0.5 * (w[0] * q[1] + w[1] * q[2] + w[2] * q[3]);
-  dq[1] = 0.5 * (q[0] * w[0] + w[1] * q[3] - w[2] * q[2]);
-  dq[2] = 0.5 * (q[0] * w[1] + w[2] * q[1] - w[0] * q[3]);
-  dq[3] = 0.5 * (q[0] * w[2] + w[0] * q[2] - w[1] * q[1]);
-}
+#include "forces.h"
+#include "init.h"
+#include "io.h"
+#include "modes.h"
+#include "vec.h"
 
 /* ---- accessors -------------------------------------------------------------- */
 const char *sp_sim_errmsg(const sp_sim *s) { return s ? s->errmsg : "no simulation"; }
@@ -88,297 +40,19 @@ int sp_sim_get_particles(const sp_sim *s, double *pos, double *vel, double *omeg
   return SP_OK;
 }
 
-/* ---- particle-grid coupling ---------------------------------------------- */
-
-/* Profiles at the current positions: stencil entries (parallel, disjoint
- * per particle) and phi_sum (serial scatter, fixed order). */
-void sp__build_profiles(sp_sim *s) {
-  const sp_params *p = &s->p;
-  /* phi_sum is nonzero only on the previous stencils: clear those nodes
-   * rather than the whole grid */
-  for (int64_t i = 0; i < s->np; i++) {
-    const sp_stencil_entry *e = s->ent + s->ent_off[i];
-    for (int m = 0; m < s->ent_n[i]; m++)
-      s->phisum[e[m].idx] = 0;
-  }
-#pragma omp parallel for schedule(dynamic, 4)
-  for (int64_t i = 0; i < s->np; i++) {
-    const int sp = s->spec[i];
-    s->ent_n[i] = sp__stencil_build(&s->g, &s->shape[sp], &s->pos[3 * i], s->rad[i],
-                                    p->particles.xi, s->ent + s->ent_off[i]);
-  }
-  for (int64_t i = 0; i < s->np; i++) {
-    const sp_stencil_entry *e = s->ent + s->ent_off[i];
-    for (int m = 0; m < s->ent_n[i]; m++)
-      s->phisum[e[m].idx] += e[m].phi;
-  }
-}
-
-/* Hydrodynamic force and torque from the fluid velocity ur (u*). */
-void sp__hydro_force(sp_sim *s) {
-  const double c = s->p.fluid.rho * s->g.dV / s->dt;
-  const int rot = s->p.particles.rotation;
-#pragma omp parallel for schedule(dynamic, 4)
-  for (int64_t i = 0; i < s->np; i++) {
-    const sp_stencil_entry *e = s->ent + s->ent_off[i];
-    const double *V = &s->vel[3 * i], *W = &s->omg[3 * i];
-    double F[3] = {0, 0, 0}, N[3] = {0, 0, 0};
-    for (int m = 0; m < s->ent_n[i]; m++) {
-      const double ps = s->phisum[e[m].idx];
-      const double w = ps > 1.0 ? e[m].phi / ps : e[m].phi;
-      double wr[3] = {0, 0, 0};
-      if (rot) sp__cross(W, e[m].r, wr);
-      double du[3];
-      for (int d = 0; d < 3; d++)
-        du[d] = w * (s->ur[d][e[m].idx] - V[d] - wr[d]);
-      double rxdu[3];
-      sp__cross(e[m].r, du, rxdu);
-      for (int d = 0; d < 3; d++) {
-        F[d] += du[d];
-        N[d] += rxdu[d];
-      }
-    }
-    for (int d = 0; d < 3; d++) {
-      s->fh[3 * i + d] = c * F[d];
-      s->th[3 * i + d] = c * N[d];
-    }
-  }
-}
-
-/* Other forces at the current positions: pair forces (LJ family), gravity
- * with buoyancy, and each species' constant force and torque. */
-int sp__other_forces(sp_sim *s) {
-  const sp_params *p = &s->p;
-  s->epot = 0;
-  if (s->np == 0) return SP_OK;
-  if (p->particles.lj.truncate != SP_LJ_NONE && s->np > 1) {
-    /* mode shear: walls in y, so no periodic image across them */
-    int rc =
-        p->mode == SP_MODE_SHEAR
-            ? sp__lj_forces_channel(s->cl, &s->lj, s->np, s->pos, s->rad, s->g.L, s->fr, &s->epot)
-            : sp__lj_forces(s->cl, &s->lj, s->np, s->pos, s->rad, s->g.L, s->fr, &s->epot);
-    if (rc) return sp__fail(s, rc, "pair forces failed at step %lld", (long long)s->step);
-  } else {
-    memset(s->fr, 0, (size_t)s->np * 3 * sizeof(double));
-  }
-  memset(s->tr, 0, (size_t)s->np * 3 * sizeof(double));
-  const int gd = p->gravity.direction % 3;
-  const double gsign = p->gravity.direction >= 3 ? 1.0 : -1.0;
-  for (int64_t i = 0; i < s->np; i++) {
-    const sp_species *sp = &p->particles.species[s->spec[i]];
-    for (int d = 0; d < 3; d++) {
-      s->fr[3 * i + d] += sp->force[d];
-      s->tr[3 * i + d] += sp->torque[d];
-    }
-    if (p->gravity.g > 0) {
-      const double a = s->rad[i];
-      const double vol = 4.0 / 3.0 * M_PI * a * a * a;
-      s->fr[3 * i + gd] += gsign * p->gravity.g * p->fluid.rho * (sp->mass_ratio - 1.0) * vol;
-    }
-  }
-  if (p->mode == SP_MODE_SHEAR) { /* repulsive walls at y = 0 and y = L_y (forces.c) */
-    double ew = 0;
-    int rc = sp__wall_forces(&s->lj, s->np, s->pos, s->rad, s->g.L[1], s->fr, &ew);
-    if (rc) return sp__fail(s, rc, "wall forces failed at step %lld", (long long)s->step);
-    s->epot += ew;
-  }
-  return SP_OK;
-}
-
-/* Rigidity constraint: ur <- ur (1 - phi) + sum_i phit_i (V_i + W_i x r). */
-void sp__constraint(sp_sim *s) {
-  const sp_grid *g = &s->g;
-  const int ny = g->n[1], nz = g->n[2];
-#pragma omp parallel for schedule(static)
-  for (int il = 0; il < g->nxl; il++)
-    for (int j = 0; j < ny; j++) {
-      size_t r = sp__ridx(g, il, j, 0);
-      for (int k = 0; k < nz; k++, r++) {
-        const double ps = s->phisum[r];
-        if (ps == 0) continue;
-        const double keep = ps >= 1.0 ? 0.0 : 1.0 - ps;
-        s->ur[0][r] *= keep;
-        s->ur[1][r] *= keep;
-        s->ur[2][r] *= keep;
-      }
-    }
-  const int rot = s->p.particles.rotation;
-  for (int64_t i = 0; i < s->np; i++) {
-    const sp_stencil_entry *e = s->ent + s->ent_off[i];
-    const double *V = &s->vel[3 * i], *W = &s->omg[3 * i];
-    for (int m = 0; m < s->ent_n[i]; m++) {
-      const double ps = s->phisum[e[m].idx];
-      const double w = ps > 1.0 ? e[m].phi / ps : e[m].phi;
-      double wr[3] = {0, 0, 0};
-      if (rot) sp__cross(W, e[m].r, wr);
-      for (int d = 0; d < 3; d++)
-        s->ur[d][e[m].idx] += w * (V[d] + wr[d]);
-    }
-  }
-}
-
-/* R^{n+1} (AB2; Euler at the first step), wrapped with image counters;
- * quaternions likewise, renormalised. */
-void sp__advance_positions(sp_sim *s, int first) {
-  const double dt = s->dt;
-  const int rot = s->p.particles.rotation;
-  for (int64_t i = 0; i < s->np; i++) {
-    double *R = &s->pos[3 * i];
-    for (int d = 0; d < 3; d++) {
-      const double v = s->vel[3 * i + d], vo = s->vel_old[3 * i + d];
-      R[d] += first ? dt * v : 0.5 * dt * (3.0 * v - vo);
-      const double L = s->g.L[d];
-      while (R[d] >= L) {
-        R[d] -= L;
-        s->img[3 * i + d]++;
-      }
-      while (R[d] < 0) {
-        R[d] += L;
-        s->img[3 * i + d]--;
-      }
-      /* R + L - L can round to exactly L */
-      if (R[d] >= L) R[d] = 0;
-    }
-    if (rot) {
-      double *q = &s->q[4 * i], dq[4];
-      sp__qdot(q, &s->omg[3 * i], dq);
-      double norm = 0;
-      for (int c = 0; c < 4; c++) {
-        q[c] += first ? dt * dq[c] : 0.5 * dt * (3.0 * dq[c] - s->qdot_old[4 * i + c]);
-        norm += q[c] * q[c];
-      }
-      norm = 1.0 / sqrt(norm);
-      for (int c = 0; c < 4; c++)
-        q[c] *= norm;
-      memcpy(&s->qdot_old[4 * i], dq, sizeof dq);
-    }
-  }
-}
-
-/* V^{n+1}, W^{n+1} from F^H (this step) and F^r at the new (fr) and old
- * (fr_old) positions. */
-void sp__advance_velocities(sp_sim *s, int first) {
-  const double dt = s->dt;
-  const int rot = s->p.particles.rotation;
-  for (int64_t i = 0; i < s->np; i++) {
-    double *V = &s->vel[3 * i], *W = &s->omg[3 * i];
-    memcpy(&s->vel_old[3 * i], V, 3 * sizeof(double));
-    memcpy(&s->omg_old[3 * i], W, 3 * sizeof(double));
-    const sp_species *sp = &s->p.particles.species[s->spec[i]];
-    if (s->fixed[i]) {
-      memcpy(V, sp->velocity, 3 * sizeof(double));
-      if (rot) memcpy(W, sp->omega, 3 * sizeof(double));
-      continue;
-    }
-    const double m = s->mass[i], inert = s->inertia[i];
-    for (int d = 0; d < 3; d++) {
-      const double fh = s->fh[3 * i + d], f1 = s->fr[3 * i + d], f0 = s->fr_old[3 * i + d];
-      V[d] += first ? dt / m * (fh + f1) : 0.5 * dt / m * (2.0 * fh + f1 + f0);
-      if (rot) {
-        const double nh = s->th[3 * i + d], n1 = s->tr[3 * i + d], n0 = s->tr_old[3 * i + d];
-        W[d] += first ? dt / inert * (nh + n1) : 0.5 * dt / inert * (2.0 * nh + n1 + n0);
-      }
-    }
-  }
-  memcpy(s->fr_old, s->fr, (size_t)s->np * 3 * sizeof(double));
-  memcpy(s->tr_old, s->tr, (size_t)s->np * 3 * sizeof(double));
-}
-
-/* u_k = P[FFT ur], truncated; refreshes the spectral sums. */
-void sp__to_spectral(sp_sim *s) {
-  for (int d = 0; d < 3; d++)
-    sp__fft_r2c(s->fft, s->ur[d], s->uk[d]);
-  if (s->pik) sp__fluid_pressure_impulse(&s->g, s->uk, s->pik);
-  sp__fluid_project(&s->g, s->uk, 1, &s->ke_sum, &s->div_sum);
-}
-
-void sp__fix_cell(sp_sim *s) {
-  if (s->g.x0 != 0) return; /* k = 0 lives on the first slab */
-  for (int d = 0; d < 3; d++)
-    if (s->p.fluid.fix_cell[d]) s->uk[d][0] = 0;
-}
-
-/* ---- the step ---------------------------------------------------------------- */
-int sp__check_finite(sp_sim *s) {
-  if (!isfinite(s->ke_sum))
-    return sp__fail(s, SP_ENUMERIC, "step %lld: kinetic_energy is %g (the fluid blew up)",
-                    (long long)s->step, s->ke_sum);
-  for (int64_t i = 0; i < s->np; i++)
-    for (int d = 0; d < 3; d++) {
-      if (!isfinite(s->vel[3 * i + d]) || !isfinite(s->pos[3 * i + d]) ||
-          !isfinite(s->omg[3 * i + d]))
-        return sp__fail(s, SP_ENUMERIC,
-                        "step %lld: particle %lld velocity/position is not finite (v = %g %g %g)",
-                        (long long)s->step, (long long)i, s->vel[3 * i], s->vel[3 * i + 1],
-                        s->vel[3 * i + 2]);
-      /* a particle crossing more than a box length per step is a blow-up */
-      if (fabs(s->vel[3 * i + d]) * s->dt > s->g.L[d])
-        return sp__fail(s, SP_ENUMERIC, "step %lld: particle %lld speed %g exceeds L/dt",
-                        (long long)s->step, (long long)i, fabs(s->vel[3 * i + d]));
-    }
-  return SP_OK;
-}
-
-static int sp__step_ns(sp_sim *s) {
-  const int first = s->step == 0;
-  const int adv = s->p.fluid.advection;
-  if (adv)
-    for (int d = 0; d < 3; d++)
-      sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);
-  sp_cplx *w[5] = {s->nk[0], s->nk[1], s->nk[2], s->wc, s->wc2};
-  /* With particles u*_k is only needed as u*(x): it is made pre-scaled by
-   * 1/N and transformed in place, without the scratch copy (u_k is rebuilt
-   * from u* + f at the end of the step). */
-  const double scale = s->np > 0 ? 1.0 / (double)s->g.ntot : 1.0;
-  sp__fluid_advance(&s->g, s->fft, s->uk, adv ? s->ur : NULL, w, s->nu, s->dt, s->visc, scale);
-  sp__fix_cell(s);
-  if (s->np > 0) {
-    for (int d = 0; d < 3; d++)
-      sp__fft_c2r_destroy(s->fft, s->uk[d], s->ur[d]);
-    sp__advance_positions(s, first);
-    sp__build_profiles(s);
-    sp__hydro_force(s);
-    int rc = sp__other_forces(s);
-    if (rc) return rc;
-    sp__advance_velocities(s, first);
-    sp__constraint(s);
-    sp__to_spectral(s);
-  } else {
-    sp__fluid_project(&s->g, s->uk, 1, &s->ke_sum, &s->div_sum);
-  }
-  s->step++;
-  s->time += s->dt;
-  return sp__check_finite(s);
-}
-
 int sp_sim_step(sp_sim *s, int64_t n) {
   if (!s) return SP_EINVAL;
   /* the thread count is a per-thread OpenMP setting: set it for the caller's
    * thread on every call, so simulations with different counts coexist */
   omp_set_num_threads(s->threads);
   for (int64_t t = 0; t < n; t++) {
-    int rc;
-    switch (s->p.mode) {
-    case SP_MODE_NAVIER_STOKES: rc = sp__step_ns(s); break;
-    case SP_MODE_SHEAR: rc = s->mode_ops ? s->mode_ops->step(s) : SP_ENOTSUP; break;
-    case SP_MODE_ELECTROLYTE: rc = s->mode_ops ? s->mode_ops->step(s) : SP_ENOTSUP; break;
-    default: rc = sp__fail(s, SP_ENOTSUP, "mode %d is not implemented", s->p.mode);
-    }
+    int rc = s->mode_ops->step(s);
     if (rc) return rc;
   }
   return SP_OK;
 }
 
 /* ---- observables -------------------------------------------------------------- */
-int sp__add_obs(sp_sim *s, const char *name, const char *suffix) {
-  if (s->nobs >= SP_MAX_OBS) return SP_ENOMEM;
-  char buf[64];
-  snprintf(buf, sizeof buf, "%s%s", name, suffix);
-  s->obs_names[s->nobs] = sp__strdup(buf);
-  if (!s->obs_names[s->nobs]) return SP_ENOMEM;
-  s->nobs++;
-  return SP_OK;
-}
 
 static const char *const sp__pobs[] = {"vp_x", "vp_y", "vp_z", "wp_x", "wp_y", "wp_z",
                                        "fh_x", "fh_y", "fh_z", "th_x", "th_y", "th_z"};
@@ -490,7 +164,7 @@ void sp_sim_destroy(sp_sim *s) {
 }
 
 sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err) {
-  const sp_mode_ops *ops = NULL;
+  const sp_mode_ops *ops = p->mode == SP_MODE_NAVIER_STOKES ? &sp__ns_ops : NULL;
   if (p->mode == SP_MODE_SHEAR && sp__shear_ops.step) ops = &sp__shear_ops;
   if (p->mode == SP_MODE_ELECTROLYTE && sp__electrolyte_ops.step) ops = &sp__electrolyte_ops;
   if (p->mode != SP_MODE_NAVIER_STOKES && !ops) {

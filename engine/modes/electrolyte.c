@@ -62,7 +62,7 @@
  *      exactly.
  *   3. u*(x) (3 inverse); positions (AB2), profiles at R^{n+1}; F^H, N^H from
  *      u*; velocities with F^r + Q; rigidity constraint; u_k = P[FFT u]
- *      (3 forward) — the navier_stokes blocks of sim.c.
+ *      (3 forward) — the particle step of core/ (as navier_stokes).
  *   4. Rescale: the physical totals N_a = dV sum (1 - phi) C*_a are NOT
  *      conserved by (1) when phi moves (nor exactly by the discrete shell
  *      projection), so each species is multiplied by one factor that
@@ -121,6 +121,7 @@
 #include <string.h>
 
 #include "electrolyte.h"
+#include "modes.h"
 
 typedef struct sp_elec {
   int ns; /* ion species: 1 (salt-free) or 2 (salt: +, -) */

@@ -3,7 +3,7 @@
 #ifndef SPFLOW_SHEAR_H
 #define SPFLOW_SHEAR_H
 
-#include "sp_sim.h"
+#include "sim.h"
 
 /* The forcing-moment stress of the last step about the origin x0
  * (original coordinates x, y, z), with the mean force subtracted:

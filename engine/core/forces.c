@@ -53,7 +53,7 @@
 #include <math.h>
 #include <string.h>
 
-#include "sp_internal.h"
+#include "forces.h"
 
 /* ---- the pair law ------------------------------------------------------ */
 

@@ -15,7 +15,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "sp_core.h"
+#include "grid.h"
 
 int sp__grid_init(sp_grid *g, const int n[3], double dx, sp_error *err) {
   memset(g, 0, sizeof *g);

@@ -26,7 +26,8 @@
 #include <time.h>
 
 #include "electrolyte.h"
-#include "sp_sim.h"
+#include "io.h"
+#include "sim.h"
 
 typedef struct sp_runner {
   const sp_run_opts *o;

@@ -70,7 +70,8 @@
 #include <math.h>
 #include <string.h>
 
-#include "sp_internal.h"
+#include "forces.h"
+#include "init.h"
 
 #define INIT_FIELD "particles.init"
 #define RSA_EXCLUSION 1.05            /* KAPSEL: reject within 1.05 sigma */

@@ -2,7 +2,7 @@
  * Shear_Navier_Stokes (KAPSEL v1; seed paper §3.1.2, §3.2, eqs. 5-7 and
  * 16-22; sp-method.md §3.2(a), §5.1).
  *
- * Equations.  The SP equations of sim.c with the sustaining force f_shear:
+ * Equations.  The SP equations of navier_stokes.c with the sustaining force f_shear:
  *   du/dt + (u.grad)u = -grad p/rho + nu lap u + phi f_p + f_shear,  div u = 0   (5)
  * in the channel 0 <= y <= L_y, periodic in x and z, between impermeable
  * free-slip walls: u_y = 0, d_y u_x = d_y u_z = 0 at y = 0 and y = L_y.
@@ -20,7 +20,7 @@
  * halve the FFT work, a possible later optimisation.)  The particles live
  * on the physical grid s->g (n_x x n_y x n_z, nodes y = j dx, j < n_y);
  * each step the physical half j = 0 .. n_y - 1 of u* is copied to s->ur,
- * the SP coupling of sim.c (hydrodynamic force, rigidity constraint) runs
+ * the SP coupling of core/coupling.c (hydrodynamic force, rigidity constraint) runs
  * there unchanged, and the doubled field is rebuilt from it by the mirror
  * rule (row 2n_y - j from row j; rows j = 0 and j = n_y are the walls,
  * where u_y = 0).  Profile entries on or behind a wall (node y <= 0 or
@@ -105,15 +105,16 @@
  * min(1/(nu K^2_max), dx/(S L_y), xi/(S L_y/2)) (sp-method.md §5.1); the
  * doubled grid has the same k_max along y.
  *
- * FFTs per step: 14 on the doubled grid (as sim.c's step: 3 + 5 for
+ * FFTs per step: 14 on the doubled grid (as navier_stokes.c's step: 3 + 5 for
  * advection, 3 for u*, 3 after the constraint) plus 3 forward transforms
  * of the physical half, which keep s->uk (used by the snapshots and the
- * mean-velocity observables of sim.c/run.c) equal to the physical field.
+ * mean-velocity observables of run/sim.c and run.c) equal to the physical field.
  *
  * Determinism: loops write disjoint data; sums are serial in a fixed
- * order; the doubled-grid FFT is planned like sim.c's.  Checkpoint: the
+ * order; the doubled-grid FFT is planned like the physical one.  Checkpoint: the
  * doubled spectral velocity and the kick/stress/strain state.
  */
+#include "modes.h"
 #include "shear.h"
 
 #include <math.h>
@@ -370,7 +371,7 @@ double sp__shear_unforced_max(const sp_sim *s) {
 
 /* s->uk = FFT of the physical half (for snapshots and the mean velocity);
  * the energy and divergence sums of the doubled field, rescaled to the
- * physical half for sim.c's observables. */
+ * physical half for the common observables. */
 static void sh_sync_phys(sp_sim *s, sp_shear *m) {
   double ke, dv;
   sp__fluid_project(&m->g2, m->uk2, 1, &ke, &dv);
@@ -506,7 +507,7 @@ static int sh_init(sp_sim *s, sp_error *err) {
   }
   m->phi_nominal = sp_params_derived(p).volume_fraction;
   /* Initial state: fluid at rest with the particles' rigid motion imposed
-   * (sim.c did this with unfiltered profiles; redo it in the channel).
+   * (run/sim.c did this with unfiltered profiles; redo it in the channel).
    * The wall force is already in fr_old (sp__other_forces). */
   for (int d = 0; d < 3; d++)
     memset(s->ur[d], 0, s->g.nreal * sizeof(double));
@@ -573,7 +574,7 @@ static int sh_ck_items(sp_sim *s, sp_ck_item *it) {
   return n;
 }
 
-/* sim.c rebuilt the profiles at the restored positions: drop the wall
+/* run/sim.c rebuilt the profiles at the restored positions: drop the wall
  * entries again, as every step does. */
 static int sh_after_load(sp_sim *s) {
   if (s->np > 0) sh_filter_walls(s);

@@ -23,7 +23,7 @@
  */
 #include <math.h>
 
-#include "sp_core.h"
+#include "fluid.h"
 
 void sp__fluid_project(const sp_grid *g, sp_cplx *u[3], int dealias, double *ke_sum,
                        double *div_sum) {

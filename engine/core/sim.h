@@ -1,14 +1,17 @@
-/* spflow engine: the simulation object (shared by sim.c and run.c). */
+/* spflow engine: the simulation object and the mode plug-in interface,
+ * shared by core/, modes/ and run/. */
 #ifndef SPFLOW_SP_SIM_H
 #define SPFLOW_SP_SIM_H
 
+#include "forces.h"
+#include "io.h"
 #include "sp_core.h"
 
 #define SP_MAX_OBS 256
 
-/* Mode-specific parts (shear.c, electrolyte.c) plug in through this table;
- * the navier_stokes step is sim.c's own.  Each hook returns SP_OK or an
- * error (with sp__fail for a message). */
+/* Every mode (modes/navier_stokes.c, shear.c, electrolyte.c) plugs in
+ * through this table; only `step` is required.  Each hook returns SP_OK or
+ * an error (with sp__fail for a message). */
 typedef struct sp_mode_ops {
   /* after the common creation (grid, FFT, particles, initial constraint) */
   int (*init)(sp_sim *s, sp_error *err);
@@ -75,13 +78,14 @@ struct sp_sim {
   void *mode_data;
 };
 
-/* ---- building blocks of a step (sim.c), for the mode plug-ins ---------- */
+/* ---- building blocks of a step, for the mode plug-ins ------------------ */
+/* state.c */
 int sp__fail(sp_sim *s, int code, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
-/* profiles phi_i at the current positions, phisum */
+/* coupling.c: profiles phi_i at the current positions, phisum */
 void sp__build_profiles(sp_sim *s);
 /* F^H, N^H from the velocity field in s->ur (u*) */
 void sp__hydro_force(sp_sim *s);
-/* F^r, N^r at the current positions into s->fr, s->tr */
+/* particles.c: F^r, N^r at the current positions into s->fr, s->tr */
 int sp__other_forces(sp_sim *s);
 /* ur <- ur (1 - phi) + sum_i phit_i (V_i + W_i x r) */
 void sp__constraint(sp_sim *s);
@@ -92,9 +96,5 @@ void sp__to_spectral(sp_sim *s);
 void sp__fix_cell(sp_sim *s);
 int sp__check_finite(sp_sim *s);
 int sp__add_obs(sp_sim *s, const char *name, const char *suffix);
-
-/* the plug-ins (shear.c, electrolyte.c); a NULL step = not implemented */
-extern const sp_mode_ops sp__shear_ops;
-extern const sp_mode_ops sp__electrolyte_ops;
 
 #endif

@@ -27,25 +27,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include <hdf5.h>
-
-#include "sp_internal.h"
-
-/* Shared with io_hdf5.c (defined there; see its first section).  These
- * declarations must match; they would live in sp_internal.h if that header
- * could name HDF5 types. */
-typedef struct sp__h5_guard {
-  H5E_auto2_t func;
-  void *data;
-} sp__h5_guard;
-void sp__h5_lock(sp__h5_guard *g);
-void sp__h5_unlock(sp__h5_guard *g);
-int sp__h5_fail(sp_error *err, int code, const char *fmt, ...)
-    __attribute__((format(printf, 3, 4)));
-void sp__h5_close(hid_t *id);
-hid_t sp__h5_fapl(void);
-int sp__h5_attr_str(hid_t obj, const char *name, const char *val);
-int sp__h5_attr_read_str(hid_t obj, const char *name, char **out);
+#include "io_h5.h"
 
 #define SP__CK_FORMAT "spflow-checkpoint-1"
 

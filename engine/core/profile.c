@@ -15,7 +15,7 @@
  */
 #include <math.h>
 
-#include "sp_core.h"
+#include "profile.h"
 
 double sp__profile(double r, double a, double xi, double dx) {
   const double x1 = a + 0.5 * xi - r, x2 = r - a + 0.5 * xi;

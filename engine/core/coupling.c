@@ -1,0 +1,104 @@
+/* spflow engine: the Smoothed-Profile coupling between the particles and
+ * the fluid (sp-method.md §1.4, §2; the step of navier_stokes.c's file comment, items
+ * 3, 4 and 6):
+ *   phi_i(x) = g(|x - R_i|) on each particle's stencil, phi = sum_i phi_i;
+ *   F^H_i = (rho dV/dt) sum_x phit_i (u* - V_i - W_i x r),
+ *   N^H_i = (rho dV/dt) sum_x phit_i r x (u* - V_i - W_i x r),
+ *   u <- u* (1 - phi) + sum_i phit_i (V_i + W_i x r)   (rigidity constraint),
+ * with the overlap weight phit_i = phi_i / max(phi, 1).
+ *
+ * Determinism: the per-particle loops write disjoint data; the scatters
+ * into grid fields run serially in particle order. */
+#include <string.h>
+
+#include "sim.h"
+#include "vec.h"
+
+/* ---- particle-grid coupling ---------------------------------------------- */
+
+/* Profiles at the current positions: stencil entries (parallel, disjoint
+ * per particle) and phi_sum (serial scatter, fixed order). */
+void sp__build_profiles(sp_sim *s) {
+  const sp_params *p = &s->p;
+  /* phi_sum is nonzero only on the previous stencils: clear those nodes
+   * rather than the whole grid */
+  for (int64_t i = 0; i < s->np; i++) {
+    const sp_stencil_entry *e = s->ent + s->ent_off[i];
+    for (int m = 0; m < s->ent_n[i]; m++)
+      s->phisum[e[m].idx] = 0;
+  }
+#pragma omp parallel for schedule(dynamic, 4)
+  for (int64_t i = 0; i < s->np; i++) {
+    const int sp = s->spec[i];
+    s->ent_n[i] = sp__stencil_build(&s->g, &s->shape[sp], &s->pos[3 * i], s->rad[i],
+                                    p->particles.xi, s->ent + s->ent_off[i]);
+  }
+  for (int64_t i = 0; i < s->np; i++) {
+    const sp_stencil_entry *e = s->ent + s->ent_off[i];
+    for (int m = 0; m < s->ent_n[i]; m++)
+      s->phisum[e[m].idx] += e[m].phi;
+  }
+}
+
+/* Hydrodynamic force and torque from the fluid velocity ur (u*). */
+void sp__hydro_force(sp_sim *s) {
+  const double c = s->p.fluid.rho * s->g.dV / s->dt;
+  const int rot = s->p.particles.rotation;
+#pragma omp parallel for schedule(dynamic, 4)
+  for (int64_t i = 0; i < s->np; i++) {
+    const sp_stencil_entry *e = s->ent + s->ent_off[i];
+    const double *V = &s->vel[3 * i], *W = &s->omg[3 * i];
+    double F[3] = {0, 0, 0}, N[3] = {0, 0, 0};
+    for (int m = 0; m < s->ent_n[i]; m++) {
+      const double ps = s->phisum[e[m].idx];
+      const double w = ps > 1.0 ? e[m].phi / ps : e[m].phi;
+      double wr[3] = {0, 0, 0};
+      if (rot) sp__cross(W, e[m].r, wr);
+      double du[3];
+      for (int d = 0; d < 3; d++)
+        du[d] = w * (s->ur[d][e[m].idx] - V[d] - wr[d]);
+      double rxdu[3];
+      sp__cross(e[m].r, du, rxdu);
+      for (int d = 0; d < 3; d++) {
+        F[d] += du[d];
+        N[d] += rxdu[d];
+      }
+    }
+    for (int d = 0; d < 3; d++) {
+      s->fh[3 * i + d] = c * F[d];
+      s->th[3 * i + d] = c * N[d];
+    }
+  }
+}
+
+/* Rigidity constraint: ur <- ur (1 - phi) + sum_i phit_i (V_i + W_i x r). */
+void sp__constraint(sp_sim *s) {
+  const sp_grid *g = &s->g;
+  const int ny = g->n[1], nz = g->n[2];
+#pragma omp parallel for schedule(static)
+  for (int il = 0; il < g->nxl; il++)
+    for (int j = 0; j < ny; j++) {
+      size_t r = sp__ridx(g, il, j, 0);
+      for (int k = 0; k < nz; k++, r++) {
+        const double ps = s->phisum[r];
+        if (ps == 0) continue;
+        const double keep = ps >= 1.0 ? 0.0 : 1.0 - ps;
+        s->ur[0][r] *= keep;
+        s->ur[1][r] *= keep;
+        s->ur[2][r] *= keep;
+      }
+    }
+  const int rot = s->p.particles.rotation;
+  for (int64_t i = 0; i < s->np; i++) {
+    const sp_stencil_entry *e = s->ent + s->ent_off[i];
+    const double *V = &s->vel[3 * i], *W = &s->omg[3 * i];
+    for (int m = 0; m < s->ent_n[i]; m++) {
+      const double ps = s->phisum[e[m].idx];
+      const double w = ps > 1.0 ? e[m].phi / ps : e[m].phi;
+      double wr[3] = {0, 0, 0};
+      if (rot) sp__cross(W, e[m].r, wr);
+      for (int d = 0; d < 3; d++)
+        s->ur[d][e[m].idx] += w * (V[d] + wr[d]);
+    }
+  }
+}

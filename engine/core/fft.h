@@ -1,0 +1,30 @@
+/* spflow engine: 3-D real-to-complex FFTs and field allocation (fft.c). */
+#ifndef SPFLOW_FFT_H
+#define SPFLOW_FFT_H
+
+#include "grid.h"
+
+/* ---- FFT (fft.c) ------------------------------------------------------------ */
+typedef struct sp_fft sp_fft;
+/* Plans once (FFTW_ESTIMATE, deterministic) with `threads` threads. */
+sp_fft *sp__fft_create(const sp_grid *g, int threads, sp_error *err);
+void sp__fft_destroy(sp_fft *f);
+/* Forward, unnormalised: out_k = sum_x in(x) e^{-i k.x}. in is not modified. */
+void sp__fft_r2c(sp_fft *f, const double *in, sp_cplx *out);
+/* Inverse WITHOUT normalisation, destroying `in` (no scratch copy): for
+ * spectral fields that are not needed afterwards and were pre-scaled. */
+void sp__fft_c2r_destroy(sp_fft *f, sp_cplx *in, double *out);
+/* Forward in place: inout holds a padded real field on entry (read it as
+ * double *) and its transform on return. */
+void sp__fft_r2c_inplace(sp_fft *f, sp_cplx *inout);
+/* Inverse, normalised (1/N): out(x) = (1/N) sum_k in_k e^{i k.x}; in is not
+ * modified (a scratch copy is transformed). */
+void sp__fft_c2r(sp_fft *f, const sp_cplx *in, double *out);
+/* FFTW-aligned field allocation (zeroed), and release. */
+double *sp__field_alloc(const sp_grid *g);
+sp_cplx *sp__cfield_alloc(const sp_grid *g);
+void sp__field_free(void *p);
+/* Number of r2c/c2r executions so far (for the benchmark's FFT count). */
+int64_t sp__fft_count(const sp_fft *f);
+
+#endif

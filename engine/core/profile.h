@@ -1,0 +1,33 @@
+/* spflow engine: the smoothed profile and its stencils (profile.c). */
+#ifndef SPFLOW_PROFILE_H
+#define SPFLOW_PROFILE_H
+
+#include "grid.h"
+
+/* ---- smoothed profile (profile.c) ------------------------------------------ */
+/* KAPSEL's profile g(r) for radius a, interface xi, grid spacing dx. */
+double sp__profile(double r, double a, double xi, double dx);
+
+/* One particle's stencil entries: node index, phi_i, and the vector r from
+ * the particle centre to the node (minimum image through the stencil). */
+typedef struct sp_stencil_entry {
+  int32_t idx; /* real-field index of the node */
+  float pad_;
+  double phi;  /* phi_i(node) */
+  double r[3]; /* node - R_i */
+} sp_stencil_entry;
+
+/* The offsets of a stencil of support radius a + xi/2 (in dx units) plus the
+ * sqrt(3) dx anchoring margin. */
+typedef struct sp_stencil_shape {
+  int count;
+  int (*c)[3];
+} sp_stencil_shape;
+int sp__stencil_shape_init(sp_stencil_shape *s, double a, double xi, double dx, sp_error *err);
+void sp__stencil_shape_free(sp_stencil_shape *s);
+/* Fill out[] (capacity shape->count) for a particle at R; returns the
+ * number of entries with phi > 0. */
+int sp__stencil_build(const sp_grid *g, const sp_stencil_shape *shape, const double R[3], double a,
+                      double xi, sp_stencil_entry *out);
+
+#endif

@@ -1,0 +1,88 @@
+/* spflow engine: output files -- result.h5 + XDMF, VTK series,
+ * checkpoints (io_hdf5.c, io_vtk.c, io_ckpt.c).
+ *
+ * This layer knows arrays, grids and names, never the simulation: it is
+ * compiled without the include directories of core/, modes/ and run/
+ * (engine/CMakeLists.txt), so the simulation internals cannot leak in. */
+#ifndef SPFLOW_IO_H
+#define SPFLOW_IO_H
+
+#include <stdint.h>
+
+#include "sp_internal.h"
+
+/* ---- output files (io_hdf5.c, io_vtk.c) -------------------------------- */
+typedef struct sp_io_grid {
+  int n[3];  /* nx, ny, nz */
+  double dx; /* spacing */
+  double origin[3];
+} sp_io_grid;
+
+/* One field ready for writing: float32 in VTK order [nz][ny][nx][ncomp]
+ * (x fastest). */
+typedef struct sp_io_field {
+  const char *name; /* "u", "phi", "pressure", ... */
+  int ncomp;        /* 1 or 3 */
+  const float *data;
+} sp_io_field;
+
+typedef struct sp_io_particles {
+  int64_t n;
+  const double *pos;      /* [n][3] wrapped into the box */
+  const int32_t *image;   /* [n][3] periodic image counters (unwrapped = pos + image L) */
+  const double *vel;      /* [n][3] */
+  const double *omega;    /* [n][3] */
+  const double *quat;     /* [n][4] orientation quaternion (w, x, y, z) */
+  const double *force;    /* [n][3] hydrodynamic force */
+  const double *torque;   /* [n][3] hydrodynamic torque */
+  const int32_t *species; /* [n] */
+  const double *radius;   /* [n] */
+} sp_io_particles;
+
+/* result.h5: fields under /fields/step_<step>/<name> (float32, [nz][ny][nx](,3),
+ * attributes step, time), /fields/index/{step,time}; particles in H5MD 1.1
+ * layout /particles/colloids/{position,image,velocity,orientation,force,
+ * torque,omega}/{step,time,value} with box, species, radius, id; /h5md
+ * metadata; /parameters@job_spec.  After each write, result.xmf (XDMF2
+ * sidecar) is rewritten (temp + rename). */
+typedef struct sp_h5_result sp_h5_result;
+/* Open dir/result.h5.  resume_step < 0: create anew (truncating).
+ * resume_step >= 0: open the existing file and drop every frame with
+ * step > resume_step (so a resumed run rewrites them identically); creates
+ * the file if it does not exist. */
+sp_h5_result *sp__h5_result_open(const char *dir, const sp_io_grid *g, int64_t nparticles,
+                                 const char *spec_json, int64_t resume_step, sp_error *err);
+int sp__h5_result_write(sp_h5_result *r, int64_t step, double time, const sp_io_field *fields,
+                        int nfields, const sp_io_particles *parts, sp_error *err);
+int sp__h5_result_close(sp_h5_result *r, sp_error *err); /* NULL ok */
+
+/* VTK: dir/vtk/fields_<step>.vti (ImageData, appended raw, TimeValue) and
+ * dir/vtk/particles_<step>.vtp (PolyData vertices with radius, velocity,
+ * ...), and dir/vtk/fields.pvd + particles.pvd listing every snapshot so far
+ * (rewritten each call; on resume, entries with step > resume_step are
+ * dropped by sp__vtk_series_open). */
+typedef struct sp_vtk_series sp_vtk_series;
+sp_vtk_series *sp__vtk_series_open(const char *dir, int64_t resume_step, sp_error *err);
+int sp__vtk_write(sp_vtk_series *s, const sp_io_grid *g, int64_t step, double time,
+                  const sp_io_field *fields, int nfields, const sp_io_particles *parts,
+                  sp_error *err);
+void sp__vtk_series_close(sp_vtk_series *s);
+
+/* Checkpoint files: a flat list of named float64/int64 arrays plus string
+ * attributes, written to a temp file, fsync'ed and renamed over path. */
+typedef enum { SP_CK_F64 = 0, SP_CK_I64 = 1, SP_CK_U64 = 2 } sp_ck_type;
+typedef struct sp_ck_item {
+  const char *name; /* dataset path, e.g. "fluid/u_k" */
+  int type;         /* sp_ck_type */
+  int rank;         /* 1..4 */
+  uint64_t dims[4];
+  void *data; /* read: filled (must be dims-sized); write: source */
+} sp_ck_item;
+int sp__ckpt_write(const char *path, const sp_ck_item *items, int nitems, const char *spec_json,
+                   sp_error *err);
+/* Reads each item, checking rank and dims match exactly (error otherwise).
+ * *spec_json (may be NULL) receives a malloc'ed copy (sp__free) of the
+ * stored spec. */
+int sp__ckpt_read(const char *path, sp_ck_item *items, int nitems, char **spec_json, sp_error *err);
+
+#endif

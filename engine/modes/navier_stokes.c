@@ -1,0 +1,74 @@
+/* spflow engine: the Smoothed-Profile time step (mode navier_stokes).
+ *
+ * Model (Nakayama & Yamamoto, PRE 71, 036707 (2005); KAPSEL seed paper §2;
+ * sp-method.md §1.4, §2, §3.1): one velocity field u is defined in the
+ * whole box, inside the particles too, with
+ *   du/dt + (u.grad)u = -grad p/rho + nu lap u + phi f_p,   div u = 0,
+ *   M_i dV_i/dt = F_i^H + F_i^r,  I_i dW_i/dt = N_i^H + N_i^r,  dR_i/dt = V_i,
+ * where phi = min(sum_i phi_i, 1) and phi f_p is the force that makes the
+ * fluid move rigidly with the particles.  It is never formed: it is the
+ * velocity correction (the rigidity constraint) below.
+ *
+ * One step, in this order (sp-method.md §3.1 / §12):
+ *  1. u(x) = IFFT u_k (3 inverse); N_k = -P[i k.(uu)] (5 forward);
+ *     u*_k = E u_k + (1 - E) N_k / (nu K^2)  (exact viscous factor).
+ *     FIX_CELL: zero the mean of u*_k along the flagged axes.
+ *  2. u*(x) = IFFT u*_k (3 inverse).
+ *  3. R^{n+1} = R^n + dt (3 V^n - V^{n-1})/2, quaternion likewise (Euler at
+ *     the first step); profiles phi_i at the new positions.
+ *  4. F^H_i = (rho dV/dt) sum_x phit_i (u* - V_i^n - W_i^n x r),
+ *     N^H_i = (rho dV/dt) sum_x phit_i r x (u* - V_i^n - W_i^n x r),
+ *     with the overlap weight phit_i = phi_i / max(sum phi, 1).
+ *  5. V^{n+1} = V^n + dt (2 F^H + F^r(R^{n+1}) + F^r(R^n)) / (2M) (Euler
+ *     at the first step), W likewise with the torques, I = 2/5 M a^2.
+ *  6. Constraint: u <- u* + phi (u_p - u*) with
+ *     phi u_p = sum_i phit_i (V_i + W_i x r); then u_k = P[FFT u]
+ *     (3 forward), truncated to the 2/3 mask.
+ * The state is kept truncated, as in KAPSEL (its u* comes from a truncated
+ * zeta), so u* and the products are alias-free.  Keeping the modes beyond
+ * the mask in the state instead was tried: it changes the drag of a sphere
+ * by -1 to -3 % (a = 4, xi = 2, default dt) and was not kept.
+ * 14 FFTs per step (KAPSEL v3 uses 20; the projection of the correction is
+ * redundant, sp-method.md §10.4); 6 in the Stokes approximation
+ * (fluid.advection = false drops the nonlinear term).
+ *
+ * Determinism: grid reductions are summed per plane and then in plane
+ * order; particle-to-grid scatters run serially in particle order; all
+ * other loops write disjoint data.  Hence the result depends on the thread
+ * count only through FFTW's own work split.
+ */
+#include "modes.h"
+
+static int sp__step_ns(sp_sim *s) {
+  const int first = s->step == 0;
+  const int adv = s->p.fluid.advection;
+  if (adv)
+    for (int d = 0; d < 3; d++)
+      sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);
+  sp_cplx *w[5] = {s->nk[0], s->nk[1], s->nk[2], s->wc, s->wc2};
+  /* With particles u*_k is only needed as u*(x): it is made pre-scaled by
+   * 1/N and transformed in place, without the scratch copy (u_k is rebuilt
+   * from u* + f at the end of the step). */
+  const double scale = s->np > 0 ? 1.0 / (double)s->g.ntot : 1.0;
+  sp__fluid_advance(&s->g, s->fft, s->uk, adv ? s->ur : NULL, w, s->nu, s->dt, s->visc, scale);
+  sp__fix_cell(s);
+  if (s->np > 0) {
+    for (int d = 0; d < 3; d++)
+      sp__fft_c2r_destroy(s->fft, s->uk[d], s->ur[d]);
+    sp__advance_positions(s, first);
+    sp__build_profiles(s);
+    sp__hydro_force(s);
+    int rc = sp__other_forces(s);
+    if (rc) return rc;
+    sp__advance_velocities(s, first);
+    sp__constraint(s);
+    sp__to_spectral(s);
+  } else {
+    sp__fluid_project(&s->g, s->uk, 1, &s->ke_sum, &s->div_sum);
+  }
+  s->step++;
+  s->time += s->dt;
+  return sp__check_finite(s);
+}
+
+const sp_mode_ops sp__ns_ops = {.step = sp__step_ns};
