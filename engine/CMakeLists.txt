@@ -29,8 +29,7 @@ sp_engine_layer(spflow_spec
 
 sp_engine_layer(spflow_io
   SOURCES io/io_ckpt.c io/io_hdf5.c io/io_vtk.c
-  SEES . io
-  LIBS PkgConfig::CJSON)
+  SEES . io)
 target_include_directories(spflow_io PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(spflow_io PRIVATE ${HDF5_C_DEFINITIONS} ${HDF5_DEFINITIONS})
 
@@ -41,7 +40,7 @@ sp_engine_layer(spflow_core
   LIBS PkgConfig::FFTW3)
 
 sp_engine_layer(spflow_modes
-  SOURCES modes/electrolyte.c modes/navier_stokes.c modes/shear.c
+  SOURCES modes/electrolyte.c modes/modes.c modes/navier_stokes.c modes/shear.c
   SEES . io core modes
   LIBS PkgConfig::FFTW3)
 

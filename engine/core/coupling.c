@@ -14,11 +14,28 @@
 #include "sim.h"
 #include "vec.h"
 
-/* ---- particle-grid coupling ---------------------------------------------- */
+/* Walls (mode shear, modes/shear.c): drop profile entries on or behind a
+ * wall (node y <= 0 or y >= L_y, the part of phi_i the periodic stencil
+ * would wrap onto the opposite wall), so the two wall planes are always
+ * fluid. */
+static void sp__coupling_cut_walls(sp_sim *s) {
+  const double L = s->g.L[1], h = 0.5 * s->g.dx;
+#pragma omp parallel for schedule(static)
+  for (int64_t i = 0; i < s->np; i++) {
+    sp_stencil_entry *e = s->ent + s->ent_off[i];
+    const double y = s->pos[3 * i + 1];
+    int n = 0;
+    for (int q = 0; q < s->ent_n[i]; q++) {
+      const double yu = y + e[q].r[1]; /* unwrapped node y */
+      if (yu > h && yu < L - h) e[n++] = e[q];
+    }
+    s->ent_n[i] = n;
+  }
+}
 
 /* Profiles at the current positions: stencil entries (parallel, disjoint
  * per particle) and phi_sum (serial scatter, fixed order). */
-void sp__build_profiles(sp_sim *s) {
+void sp__coupling_profiles(sp_sim *s) {
   const sp_params *p = &s->p;
   /* phi_sum is nonzero only on the previous stencils: clear those nodes
    * rather than the whole grid */
@@ -33,6 +50,7 @@ void sp__build_profiles(sp_sim *s) {
     s->ent_n[i] = sp__stencil_build(&s->g, &s->shape[sp], &s->pos[3 * i], s->rad[i],
                                     p->particles.xi, s->ent + s->ent_off[i]);
   }
+  if (s->walls) sp__coupling_cut_walls(s);
   for (int64_t i = 0; i < s->np; i++) {
     const sp_stencil_entry *e = s->ent + s->ent_off[i];
     for (int m = 0; m < s->ent_n[i]; m++)
@@ -41,7 +59,7 @@ void sp__build_profiles(sp_sim *s) {
 }
 
 /* Hydrodynamic force and torque from the fluid velocity ur (u*). */
-void sp__hydro_force(sp_sim *s) {
+void sp__coupling_hydro_force(sp_sim *s) {
   const double c = s->p.fluid.rho * s->g.dV / s->dt;
   const int rot = s->p.particles.rotation;
 #pragma omp parallel for schedule(dynamic, 4)
@@ -72,7 +90,7 @@ void sp__hydro_force(sp_sim *s) {
 }
 
 /* Rigidity constraint: ur <- ur (1 - phi) + sum_i phit_i (V_i + W_i x r). */
-void sp__constraint(sp_sim *s) {
+void sp__coupling_constraint(sp_sim *s) {
   const sp_grid *g = &s->g;
   const int ny = g->n[1], nz = g->n[2];
 #pragma omp parallel for schedule(static)

@@ -1,10 +1,20 @@
-/* spflow engine: the particles' equations of motion (sp-method.md §3.1):
+/* spflow engine: the particle step and the particles' equations of motion
+ * (sp-method.md §3.1):
  *   R^{n+1} = R^n + dt (3 V^n - V^{n-1})/2  (Euler at the first step),
  *   q likewise with dq/dt = 1/2 (0, W) o q, renormalised,
  *   V^{n+1} = V^n + dt (2 F^H + F^r(R^{n+1}) + F^r(R^n)) / (2M),
  *   W likewise with the torques, I = 2/5 M a^2,
  * and the non-hydrodynamic forces F^r: LJ-family pairs, gravity with
- * buoyancy, each species' constant force and torque. */
+ * buoyancy, each species' constant force and torque, walls in y (mode
+ * shear), and the mode's additional forces.
+ *
+ * The particle step (sp__particles_step) is the one sequence every mode
+ * runs once it has u* in s->ur:
+ *   R^{n+1}; profiles at R^{n+1}; F^H, N^H from u*; F^r at R^{n+1} (+ the
+ *   mode's additional forces); V^{n+1}, W^{n+1}; rigidity constraint on ur.
+ * With several processes the F^H/N^H reduction over the ranks that hold
+ * parts of a particle's stencil goes between the hydrodynamic force and
+ * the velocity update, here and nowhere else. */
 #include <math.h>
 #include <string.h>
 
@@ -13,18 +23,19 @@
 #include "vec.h"
 
 /* Other forces at the current positions: pair forces (LJ family), gravity
- * with buoyancy, and each species' constant force and torque. */
-int sp__other_forces(sp_sim *s) {
+ * with buoyancy, each species' constant force and torque, and with walls
+ * the wall force (no periodic pair image across the walls). */
+int sp__particles_forces(sp_sim *s) {
   const sp_params *p = &s->p;
   s->epot = 0;
   if (s->np == 0) return SP_OK;
   if (p->particles.lj.truncate != SP_LJ_NONE && s->np > 1) {
-    /* mode shear: walls in y, so no periodic image across them */
+    /* walls in y: no periodic image across them */
     int rc =
-        p->mode == SP_MODE_SHEAR
+        s->walls
             ? sp__lj_forces_channel(s->cl, &s->lj, s->np, s->pos, s->rad, s->g.L, s->fr, &s->epot)
             : sp__lj_forces(s->cl, &s->lj, s->np, s->pos, s->rad, s->g.L, s->fr, &s->epot);
-    if (rc) return sp__fail(s, rc, "pair forces failed at step %lld", (long long)s->step);
+    if (rc) return sp__state_fail(s, rc, "pair forces failed at step %lld", (long long)s->step);
   } else {
     memset(s->fr, 0, (size_t)s->np * 3 * sizeof(double));
   }
@@ -43,10 +54,10 @@ int sp__other_forces(sp_sim *s) {
       s->fr[3 * i + gd] += gsign * p->gravity.g * p->fluid.rho * (sp->mass_ratio - 1.0) * vol;
     }
   }
-  if (p->mode == SP_MODE_SHEAR) { /* repulsive walls at y = 0 and y = L_y (forces.c) */
+  if (s->walls) { /* repulsive walls at y = 0 and y = L_y (forces.c) */
     double ew = 0;
     int rc = sp__wall_forces(&s->lj, s->np, s->pos, s->rad, s->g.L[1], s->fr, &ew);
-    if (rc) return sp__fail(s, rc, "wall forces failed at step %lld", (long long)s->step);
+    if (rc) return sp__state_fail(s, rc, "wall forces failed at step %lld", (long long)s->step);
     s->epot += ew;
   }
   return SP_OK;
@@ -54,7 +65,7 @@ int sp__other_forces(sp_sim *s) {
 
 /* R^{n+1} (AB2; Euler at the first step), wrapped with image counters;
  * quaternions likewise, renormalised. */
-void sp__advance_positions(sp_sim *s, int first) {
+void sp__particles_advance_positions(sp_sim *s, int first) {
   const double dt = s->dt;
   const int rot = s->p.particles.rotation;
   for (int64_t i = 0; i < s->np; i++) {
@@ -92,7 +103,7 @@ void sp__advance_positions(sp_sim *s, int first) {
 
 /* V^{n+1}, W^{n+1} from F^H (this step) and F^r at the new (fr) and old
  * (fr_old) positions. */
-void sp__advance_velocities(sp_sim *s, int first) {
+void sp__particles_advance_velocities(sp_sim *s, int first) {
   const double dt = s->dt;
   const int rot = s->p.particles.rotation;
   for (int64_t i = 0; i < s->np; i++) {
@@ -117,4 +128,30 @@ void sp__advance_velocities(sp_sim *s, int first) {
   }
   memcpy(s->fr_old, s->fr, (size_t)s->np * 3 * sizeof(double));
   memcpy(s->tr_old, s->tr, (size_t)s->np * 3 * sizeof(double));
+}
+
+int sp__particles_step(sp_sim *s, int first) {
+  sp__particles_advance_positions(s, first);
+  if (s->walls)
+    for (int64_t i = 0; i < s->np; i++)
+      if (s->img[3 * i + 1] != 0)
+        return sp__state_fail(s, SP_ENUMERIC,
+                              "step %lld: particle %lld crossed a wall (y = %g, L_y = %g)",
+                              (long long)s->step, (long long)i, s->pos[3 * i + 1], s->g.L[1]);
+  sp__coupling_profiles(s);
+  sp__coupling_hydro_force(s);
+  int rc = sp__particles_forces(s);
+  if (!rc && s->mode_ops->additional_forces) rc = s->mode_ops->additional_forces(s);
+  if (rc) return rc;
+  sp__particles_advance_velocities(s, first);
+  sp__coupling_constraint(s);
+  return SP_OK;
+}
+
+void sp__particles_start(sp_sim *s) {
+  const size_t np = (size_t)s->np;
+  memcpy(s->vel_old, s->vel, 3 * np * sizeof(double));
+  memcpy(s->omg_old, s->omg, 3 * np * sizeof(double));
+  for (size_t i = 0; i < np; i++)
+    sp__qdot(&s->q[4 * i], &s->omg[3 * i], &s->qdot_old[4 * i]);
 }

@@ -11,7 +11,7 @@
 
 /* Every mode (modes/navier_stokes.c, shear.c, electrolyte.c) plugs in
  * through this table; only `step` is required.  Each hook returns SP_OK or
- * an error (with sp__fail for a message). */
+ * an error (with sp__state_fail for a message). */
 typedef struct sp_mode_ops {
   /* after the common creation (grid, FFT, particles, initial constraint) */
   int (*init)(sp_sim *s, sp_error *err);
@@ -19,7 +19,7 @@ typedef struct sp_mode_ops {
   int (*step)(sp_sim *s);
   /* release s->mode_data */
   void (*destroy)(sp_sim *s);
-  /* observables: append names with sp__add_obs at setup; write values
+  /* observables: append names with sp__state_add_obs at setup; write values
    * after the common ones */
   int (*obs_setup)(sp_sim *s);
   int (*observe)(sp_sim *s, double *v);
@@ -27,6 +27,13 @@ typedef struct sp_mode_ops {
   int (*ck_items)(sp_sim *s, sp_ck_item *it);
   /* after a checkpoint was loaded (rebuild derived state) */
   int (*after_load)(sp_sim *s);
+  /* in the particle step, after the common forces at R^{n+1}: add the
+   * mode's own to s->fr, s->tr (REBOUND's additional_forces) */
+  int (*additional_forces)(sp_sim *s);
+  /* walls at y = 0 and y = L_y: pair forces without the y image, the wall
+   * force, profiles cut at the walls, crossing a wall is an error; the
+   * initial positions and the output files' boundary follow */
+  int walls;
 } sp_mode_ops;
 
 struct sp_sim {
@@ -73,28 +80,42 @@ struct sp_sim {
   int nobs;
   char *obs_names[SP_MAX_OBS];
 
-  /* mode plug-in (NULL for navier_stokes) and its private state */
+  /* the mode and its private state */
   const sp_mode_ops *mode_ops;
+  int walls; /* mode_ops->walls */
   void *mode_data;
 };
 
-/* ---- building blocks of a step, for the mode plug-ins ------------------ */
-/* state.c */
-int sp__fail(sp_sim *s, int code, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
-/* coupling.c: profiles phi_i at the current positions, phisum */
-void sp__build_profiles(sp_sim *s);
-/* F^H, N^H from the velocity field in s->ur (u*) */
-void sp__hydro_force(sp_sim *s);
-/* particles.c: F^r, N^r at the current positions into s->fr, s->tr */
-int sp__other_forces(sp_sim *s);
-/* ur <- ur (1 - phi) + sum_i phit_i (V_i + W_i x r) */
-void sp__constraint(sp_sim *s);
-void sp__advance_positions(sp_sim *s, int first);
-void sp__advance_velocities(sp_sim *s, int first);
+/* ---- building blocks of a step, for the modes ----------------------------- */
+
+/* state.c: a failure with its message in s->errmsg; returns code */
+int sp__state_fail(sp_sim *s, int code, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+/* an error if the kinetic energy or a particle is not finite, or a particle
+ * moves more than a box length per step */
+int sp__state_check_finite(sp_sim *s);
+/* append the observable name+suffix (at setup) */
+int sp__state_add_obs(sp_sim *s, const char *name, const char *suffix);
 /* u_k = P[FFT ur] (dealiased) and the spectral sums */
 void sp__to_spectral(sp_sim *s);
 void sp__fix_cell(sp_sim *s);
-int sp__check_finite(sp_sim *s);
-int sp__add_obs(sp_sim *s, const char *name, const char *suffix);
+
+/* coupling.c: the SP coupling.  Profiles phi_i at the current positions
+ * and phisum (with walls: entries on or behind a wall dropped) */
+void sp__coupling_profiles(sp_sim *s);
+/* F^H, N^H into s->fh, s->th from the velocity in s->ur (u*) */
+void sp__coupling_hydro_force(sp_sim *s);
+/* ur <- ur (1 - phi) + sum_i phit_i (V_i + W_i x r) */
+void sp__coupling_constraint(sp_sim *s);
+
+/* particles.c: the particle step on u* in s->ur (positions, profiles, F^H,
+ * forces, velocities, constraint); first = Euler instead of AB2 */
+int sp__particles_step(sp_sim *s, int first);
+/* F^r, N^r at the current positions into s->fr, s->tr (without the mode's
+ * additional forces) */
+int sp__particles_forces(sp_sim *s);
+void sp__particles_advance_positions(sp_sim *s, int first);
+void sp__particles_advance_velocities(sp_sim *s, int first);
+/* the previous-step values of the first step: V, W and dq/dt of now */
+void sp__particles_start(sp_sim *s);
 
 #endif

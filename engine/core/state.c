@@ -8,7 +8,7 @@
 
 #include "sim.h"
 
-int sp__fail(sp_sim *s, int code, const char *fmt, ...) {
+int sp__state_fail(sp_sim *s, int code, const char *fmt, ...) {
   va_list ap;
   va_start(ap, fmt);
   vsnprintf(s->errmsg, sizeof s->errmsg, fmt, ap);
@@ -30,27 +30,27 @@ void sp__fix_cell(sp_sim *s) {
     if (s->p.fluid.fix_cell[d]) s->uk[d][0] = 0;
 }
 
-int sp__check_finite(sp_sim *s) {
+int sp__state_check_finite(sp_sim *s) {
   if (!isfinite(s->ke_sum))
-    return sp__fail(s, SP_ENUMERIC, "step %lld: kinetic_energy is %g (the fluid blew up)",
-                    (long long)s->step, s->ke_sum);
+    return sp__state_fail(s, SP_ENUMERIC, "step %lld: kinetic_energy is %g (the fluid blew up)",
+                          (long long)s->step, s->ke_sum);
   for (int64_t i = 0; i < s->np; i++)
     for (int d = 0; d < 3; d++) {
       if (!isfinite(s->vel[3 * i + d]) || !isfinite(s->pos[3 * i + d]) ||
           !isfinite(s->omg[3 * i + d]))
-        return sp__fail(s, SP_ENUMERIC,
-                        "step %lld: particle %lld velocity/position is not finite (v = %g %g %g)",
-                        (long long)s->step, (long long)i, s->vel[3 * i], s->vel[3 * i + 1],
-                        s->vel[3 * i + 2]);
+        return sp__state_fail(
+            s, SP_ENUMERIC,
+            "step %lld: particle %lld velocity/position is not finite (v = %g %g %g)",
+            (long long)s->step, (long long)i, s->vel[3 * i], s->vel[3 * i + 1], s->vel[3 * i + 2]);
       /* a particle crossing more than a box length per step is a blow-up */
       if (fabs(s->vel[3 * i + d]) * s->dt > s->g.L[d])
-        return sp__fail(s, SP_ENUMERIC, "step %lld: particle %lld speed %g exceeds L/dt",
-                        (long long)s->step, (long long)i, fabs(s->vel[3 * i + d]));
+        return sp__state_fail(s, SP_ENUMERIC, "step %lld: particle %lld speed %g exceeds L/dt",
+                              (long long)s->step, (long long)i, fabs(s->vel[3 * i + d]));
     }
   return SP_OK;
 }
 
-int sp__add_obs(sp_sim *s, const char *name, const char *suffix) {
+int sp__state_add_obs(sp_sim *s, const char *name, const char *suffix) {
   if (s->nobs >= SP_MAX_OBS) return SP_ENOMEM;
   char buf[64];
   snprintf(buf, sizeof buf, "%s%s", name, suffix);

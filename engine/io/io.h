@@ -16,6 +16,7 @@ typedef struct sp_io_grid {
   int n[3];  /* nx, ny, nz */
   double dx; /* spacing */
   double origin[3];
+  int walls; /* walls at y = 0 and y = L_y (mode shear): boundary "none" along y */
 } sp_io_grid;
 
 /* One field ready for writing: float32 in VTK order [nz][ny][nx][ncomp]

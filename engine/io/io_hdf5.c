@@ -24,7 +24,7 @@
  *     creator              @name "spflow"  @version SP_VERSION_STRING
  *   /particles/colloids    (only when the run has particles)
  *     box                  @dimension int32 = 3  @boundary string[3]
- *                          ("periodic" x3; y is "none" in mode shear: walls)
+ *                          ("periodic" x3; y is "none" with walls, sp_io_grid.walls)
  *       edges              float64[3] = {Lx,Ly,Lz} = n dx
  *     position             step int64[NT], time float64[NT],
  *                          value float64[NT][N][3] (wrapped into the box)
@@ -78,8 +78,6 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
-
-#include <cjson/cJSON.h>
 
 #include "io_h5.h"
 
@@ -601,16 +599,6 @@ static int sp__h5_put_1d(hid_t loc, const char *name, hid_t ftype, hid_t mtype, 
   return rc;
 }
 
-/* Mode shear has walls at y = 0 and y = Ly: H5MD calls that boundary
- * "none".  Only the top-level "mode" of the spec matters. */
-static int sp__spec_is_shear(const char *spec) {
-  cJSON *j = spec ? cJSON_Parse(spec) : NULL;
-  const cJSON *m = cJSON_GetObjectItemCaseSensitive(j, "mode");
-  int shear = cJSON_IsString(m) && strcmp(m->valuestring, "shear") == 0;
-  cJSON_Delete(j);
-  return shear;
-}
-
 /* Create whatever part of the layout is missing (new file or resumed
  * file) and refresh the time-independent metadata. */
 static int sp__h5_structure(sp_h5_result *r, const char *spec_json, sp_error *err) {
@@ -669,8 +657,8 @@ static int sp__h5_structure(sp_h5_result *r, const char *spec_json, sp_error *er
 
   if (r->np > 0) {
     /* the H5MD particles group */
-    const char *bnd[3] = {"periodic", sp__spec_is_shear(spec_json) ? "none" : "periodic",
-                          "periodic"};
+    /* walls (mode shear): H5MD calls that boundary "none" */
+    const char *bnd[3] = {"periodic", g->walls ? "none" : "periodic", "periodic"};
     char bbuf[3][8]; /* contiguous string[3] of length 8, NUL-padded */
     hid_t st = -1, ss = -1, ba = -1;
     hsize_t three = 3;

@@ -694,6 +694,18 @@ static void sp__elec_coulomb(sp_sim *s, const double E[3]) {
   }
 }
 
+/* The Coulomb force on the particles' own charge, computed at R^n at the
+ * start of the step (a half-step lag in the trapezoidal rule; irrelevant
+ * for steady states), added to the other forces at R^{n+1}. */
+static int sp__elec_additional_forces(sp_sim *s) {
+  const sp_elec *e = E_(s);
+  for (int64_t i = 0; i < 3 * s->np; i++) {
+    s->fr[i] += e->fc[i];
+    if (s->p.particles.rotation) s->tr[i] += e->tc[i];
+  }
+  return SP_OK;
+}
+
 static int sp__elec_step(sp_sim *s) {
   sp_elec *e = E_(s);
   const int first = s->step == 0;
@@ -726,19 +738,8 @@ static int sp__elec_step(sp_sim *s) {
   if (s->np > 0) {
     for (int d = 0; d < 3; d++)
       sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);
-    sp__advance_positions(s, first);
-    sp__build_profiles(s);
-    sp__hydro_force(s);
-    int rc = sp__other_forces(s);
+    int rc = sp__particles_step(s, first);
     if (rc) return rc;
-    /* the Coulomb force on the particles' own charge, at R^n (a half-step
-     * lag in the trapezoidal rule; irrelevant for steady states) */
-    for (int64_t i = 0; i < 3 * s->np; i++) {
-      s->fr[i] += e->fc[i];
-      if (s->p.particles.rotation) s->tr[i] += e->tc[i];
-    }
-    sp__advance_velocities(s, first);
-    sp__constraint(s);
     sp__to_spectral(s);
   } else {
     sp__fluid_project(&s->g, s->uk, 1, &s->ke_sum, &s->div_sum);
@@ -750,9 +751,9 @@ static int sp__elec_step(sp_sim *s) {
   sp__elec_derive(s);
   for (int a = 0; a < e->ns; a++)
     if (!isfinite(e->scale[a]))
-      return sp__fail(s, SP_ENUMERIC, "step %lld: ion species %d blew up (total rescale %g)",
-                      (long long)s->step, a, e->scale[a]);
-  return sp__check_finite(s);
+      return sp__state_fail(s, SP_ENUMERIC, "step %lld: ion species %d blew up (total rescale %g)",
+                            (long long)s->step, a, e->scale[a]);
+  return sp__state_check_finite(s);
 }
 
 static int sp__elec_after_load(sp_sim *s) {
@@ -781,22 +782,22 @@ static int sp__elec_ck_items(sp_sim *s, sp_ck_item *it) {
 static int sp__elec_obs_setup(sp_sim *s) {
   sp_elec *e = E_(s);
   int rc = 0;
-  rc |= sp__add_obs(s, "total_charge", "");
-  rc |= sp__add_obs(s, "total_ion_charge", "");
-  rc |= sp__add_obs(s, "free_energy_ideal", "");
-  rc |= sp__add_obs(s, "free_energy_electrostatic", "");
+  rc |= sp__state_add_obs(s, "total_charge", "");
+  rc |= sp__state_add_obs(s, "total_ion_charge", "");
+  rc |= sp__state_add_obs(s, "free_energy_ideal", "");
+  rc |= sp__state_add_obs(s, "free_energy_electrostatic", "");
   if (e->ns == 2) {
-    rc |= sp__add_obs(s, "ion_total_positive", "");
-    rc |= sp__add_obs(s, "ion_total_negative", "");
+    rc |= sp__state_add_obs(s, "ion_total_positive", "");
+    rc |= sp__state_add_obs(s, "ion_total_negative", "");
   } else {
-    rc |= sp__add_obs(s, "ion_total_counterion", "");
+    rc |= sp__state_add_obs(s, "ion_total_counterion", "");
   }
-  rc |= sp__add_obs(s, "mobility_x", "");
+  rc |= sp__state_add_obs(s, "mobility_x", "");
   if (s->p.particles.nspecies > 1)
     for (int sp = 0; sp < s->p.particles.nspecies; sp++) {
       char suf[16];
       snprintf(suf, sizeof suf, "_%d", sp);
-      rc |= sp__add_obs(s, "mobility_x", suf);
+      rc |= sp__state_add_obs(s, "mobility_x", suf);
     }
   return rc ? SP_ENOMEM : SP_OK;
 }
@@ -904,12 +905,13 @@ const sp_mode_ops sp__electrolyte_ops = {
     .observe = sp__elec_observe,
     .ck_items = sp__elec_ck_items,
     .after_load = sp__elec_after_load,
+    .additional_forces = sp__elec_additional_forces,
 };
 
 /* ---- introspection (electrolyte.h) --------------------------------------------- */
 
 static sp_elec *sp__elec_of(const sp_sim *s) {
-  return (s && s->p.mode == SP_MODE_ELECTROLYTE) ? (sp_elec *)s->mode_data : NULL;
+  return (s && s->mode_ops == &sp__electrolyte_ops) ? (sp_elec *)s->mode_data : NULL;
 }
 int sp__elec_nspecies(const sp_sim *s) {
   sp_elec *e = sp__elec_of(s);

@@ -4,6 +4,10 @@
 
 #include "sim.h"
 
+/* The mode's plug-in, NULL for a value that is not an sp_mode. */
+const sp_mode_ops *sp__modes_ops(int mode);
+
+/* the entries of the table (modes.c) */
 extern const sp_mode_ops sp__ns_ops;
 extern const sp_mode_ops sp__shear_ops;
 extern const sp_mode_ops sp__electrolyte_ops;

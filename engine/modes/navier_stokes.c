@@ -39,7 +39,7 @@
  */
 #include "modes.h"
 
-static int sp__step_ns(sp_sim *s) {
+static int ns_step(sp_sim *s) {
   const int first = s->step == 0;
   const int adv = s->p.fluid.advection;
   if (adv)
@@ -55,20 +55,15 @@ static int sp__step_ns(sp_sim *s) {
   if (s->np > 0) {
     for (int d = 0; d < 3; d++)
       sp__fft_c2r_destroy(s->fft, s->uk[d], s->ur[d]);
-    sp__advance_positions(s, first);
-    sp__build_profiles(s);
-    sp__hydro_force(s);
-    int rc = sp__other_forces(s);
+    int rc = sp__particles_step(s, first);
     if (rc) return rc;
-    sp__advance_velocities(s, first);
-    sp__constraint(s);
     sp__to_spectral(s);
   } else {
     sp__fluid_project(&s->g, s->uk, 1, &s->ke_sum, &s->div_sum);
   }
   s->step++;
   s->time += s->dt;
-  return sp__check_finite(s);
+  return sp__state_check_finite(s);
 }
 
-const sp_mode_ops sp__ns_ops = {.step = sp__step_ns};
+const sp_mode_ops sp__ns_ops = {.step = ns_step};

@@ -26,8 +26,9 @@
  * where u_y = 0).  Profile entries on or behind a wall (node y <= 0 or
  * y >= L_y, i.e. the part of phi_i that the periodic physical stencil would
  * otherwise wrap onto the opposite wall) are dropped, so the two wall
- * planes are always fluid and the walls are treated alike.  The wall force
- * of forces.c (sp__wall_forces, added in sp__other_forces) keeps centres at
+ * planes are always fluid and the walls are treated alike (core/coupling.c,
+ * for a mode with walls).  The wall force
+ * of forces.c (sp__wall_forces, added in sp__particles_forces) keeps centres at
  * about y >= a, so normally at most the outer half of the interface
  * (phi <= 1/2) is lost, and only while a particle touches a wall (the
  * dense fcc tutorial presses spheres up to 0.54 dx into the wall's LJ
@@ -182,28 +183,6 @@ static void sh_from_phys(const sp_sim *s, sp_shear *m) {
         memset(dst + sp__ridx(g2, il, ny, 0), 0, (size_t)nz * sizeof(double));
       }
     }
-}
-
-/* Drop profile entries on or behind a wall and rebuild phi_sum. */
-static void sh_filter_walls(sp_sim *s) {
-  const double L = s->g.L[1], h = 0.5 * s->g.dx;
-#pragma omp parallel for schedule(static)
-  for (int64_t i = 0; i < s->np; i++) {
-    sp_stencil_entry *e = s->ent + s->ent_off[i];
-    const double y = s->pos[3 * i + 1];
-    int n = 0;
-    for (int q = 0; q < s->ent_n[i]; q++) {
-      const double yu = y + e[q].r[1]; /* unwrapped node y */
-      if (yu > h && yu < L - h) e[n++] = e[q];
-    }
-    s->ent_n[i] = n;
-  }
-  memset(s->phisum, 0, s->g.nreal * sizeof(double));
-  for (int64_t i = 0; i < s->np; i++) {
-    const sp_stencil_entry *e = s->ent + s->ent_off[i];
-    for (int q = 0; q < s->ent_n[i]; q++)
-      s->phisum[e[q].idx] += e[q].phi;
-  }
 }
 
 /* ---- forcing, rate, stress ------------------------------------------------ */
@@ -403,19 +382,8 @@ static int sh_step(sp_sim *s) {
     sp__fft_c2r(m->fft2, m->uk2[d], m->ur2[d]);
   sh_to_phys(s, m);
   if (s->np > 0) {
-    sp__advance_positions(s, first);
-    for (int64_t i = 0; i < s->np; i++)
-      if (s->img[3 * i + 1] != 0)
-        return sp__fail(s, SP_ENUMERIC,
-                        "step %lld: particle %lld crossed a wall (y = %g, L_y = %g)",
-                        (long long)s->step, (long long)i, s->pos[3 * i + 1], s->g.L[1]);
-    sp__build_profiles(s);
-    sh_filter_walls(s);
-    sp__hydro_force(s);
-    int rc = sp__other_forces(s);
+    int rc = sp__particles_step(s, first);
     if (rc) return rc;
-    sp__advance_velocities(s, first);
-    sp__constraint(s);
   }
   sh_from_phys(s, m);
   for (int d = 0; d < 3; d++)
@@ -434,7 +402,7 @@ static int sh_step(sp_sim *s) {
   }
   s->step++;
   s->time += s->dt;
-  return sp__check_finite(s);
+  return sp__state_check_finite(s);
 }
 
 /* ---- plug-in hooks ------------------------------------------------------------ */
@@ -507,14 +475,12 @@ static int sh_init(sp_sim *s, sp_error *err) {
   }
   m->phi_nominal = sp_params_derived(p).volume_fraction;
   /* Initial state: fluid at rest with the particles' rigid motion imposed
-   * (run/sim.c did this with unfiltered profiles; redo it in the channel).
-   * The wall force is already in fr_old (sp__other_forces). */
+   * on the physical grid (run/sim.c did the same into s->uk; redo it into
+   * ur and map it to the doubled grid).  The wall force is already in
+   * fr_old (sp__particles_forces). */
   for (int d = 0; d < 3; d++)
     memset(s->ur[d], 0, s->g.nreal * sizeof(double));
-  if (s->np > 0) {
-    sh_filter_walls(s);
-    sp__constraint(s);
-  }
+  if (s->np > 0) sp__coupling_constraint(s);
   sh_from_phys(s, m);
   for (int d = 0; d < 3; d++)
     sp__fft_r2c(m->fft2, m->ur2[d], m->uk2[d]);
@@ -535,7 +501,7 @@ static const char *const sh_obs[] = {"shear_rate_obs",    "stress_xy", "stress_x
 static int sh_obs_setup(sp_sim *s) {
   int rc = 0;
   for (size_t i = 0; i < sizeof sh_obs / sizeof *sh_obs; i++)
-    rc |= sp__add_obs(s, sh_obs[i], "");
+    rc |= sp__state_add_obs(s, sh_obs[i], "");
   return rc ? SP_ENOMEM : SP_OK;
 }
 
@@ -574,13 +540,6 @@ static int sh_ck_items(sp_sim *s, sp_ck_item *it) {
   return n;
 }
 
-/* run/sim.c rebuilt the profiles at the restored positions: drop the wall
- * entries again, as every step does. */
-static int sh_after_load(sp_sim *s) {
-  if (s->np > 0) sh_filter_walls(s);
-  return SP_OK;
-}
-
 const sp_mode_ops sp__shear_ops = {
     .init = sh_init,
     .step = sh_step,
@@ -588,5 +547,5 @@ const sp_mode_ops sp__shear_ops = {
     .obs_setup = sh_obs_setup,
     .observe = sh_observe,
     .ck_items = sh_ck_items,
-    .after_load = sh_after_load,
+    .walls = 1,
 };

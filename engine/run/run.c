@@ -237,7 +237,7 @@ static int sp__snapshot(sp_runner *r, sp_error *err) {
       }
     }
   }
-  sp_io_grid iog = {{g->n[0], g->n[1], g->n[2]}, g->dx, {0, 0, 0}};
+  sp_io_grid iog = {{g->n[0], g->n[1], g->n[2]}, g->dx, {0, 0, 0}, s->walls};
   sp_io_particles parts = {s->np, s->pos, s->img, s->vel,  s->omg,
                            s->q,  s->fh,  s->th,  s->spec, s->rad};
   int rc = SP_OK;
@@ -504,7 +504,7 @@ int sp_run(const sp_params *p, const sp_run_opts *o, sp_error *err) {
   rc = sp__csv_open(&r, resume_step, err);
   if (rc) goto fail_log;
   if (s->p.output.formats & SP_FMT_HDF5) {
-    sp_io_grid iog = {{s->g.n[0], s->g.n[1], s->g.n[2]}, s->g.dx, {0, 0, 0}};
+    sp_io_grid iog = {{s->g.n[0], s->g.n[1], s->g.n[2]}, s->g.dx, {0, 0, 0}, s->walls};
     r.h5 = sp__h5_result_open(r.dir, &iog, s->np, r.spec_json, resume_step, err);
     if (!r.h5) {
       rc = err->code ? err->code : SP_EHDF5;

@@ -19,7 +19,6 @@
 #include "init.h"
 #include "io.h"
 #include "modes.h"
-#include "vec.h"
 
 /* ---- accessors -------------------------------------------------------------- */
 const char *sp_sim_errmsg(const sp_sim *s) { return s ? s->errmsg : "no simulation"; }
@@ -67,15 +66,15 @@ static int sp__setup_observables(sp_sim *s) {
                                      "mean_velocity_z"};
   int rc = 0;
   for (size_t i = 0; i < sizeof base / sizeof *base; i++)
-    rc |= sp__add_obs(s, base[i], "");
+    rc |= sp__state_add_obs(s, base[i], "");
   for (int c = 0; c < 12; c++)
-    rc |= sp__add_obs(s, sp__pobs[c], "");
+    rc |= sp__state_add_obs(s, sp__pobs[c], "");
   if (s->p.particles.nspecies > 1)
     for (int sp = 0; sp < s->p.particles.nspecies; sp++) {
       char suf[16];
       snprintf(suf, sizeof suf, "_%d", sp);
       for (int c = 0; c < 12; c++)
-        rc |= sp__add_obs(s, sp__pobs[c], suf);
+        rc |= sp__state_add_obs(s, sp__pobs[c], suf);
     }
   return rc ? SP_ENOMEM : SP_OK;
 }
@@ -126,7 +125,7 @@ int sp_sim_observe(sp_sim *s, double *v) {
       for (int c = 0; c < 12; c++)
         v[n++] = m[c];
     }
-  if (s->mode_ops && s->mode_ops->observe) return s->mode_ops->observe(s, v + n);
+  if (s->mode_ops->observe) return s->mode_ops->observe(s, v + n);
   return SP_OK;
 }
 
@@ -164,13 +163,9 @@ void sp_sim_destroy(sp_sim *s) {
 }
 
 sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err) {
-  const sp_mode_ops *ops = p->mode == SP_MODE_NAVIER_STOKES ? &sp__ns_ops : NULL;
-  if (p->mode == SP_MODE_SHEAR && sp__shear_ops.step) ops = &sp__shear_ops;
-  if (p->mode == SP_MODE_ELECTROLYTE && sp__electrolyte_ops.step) ops = &sp__electrolyte_ops;
-  if (p->mode != SP_MODE_NAVIER_STOKES && !ops) {
-    static const char *const names[] = {"navier_stokes", "shear", "electrolyte"};
-    sp__seterr(err, SP_ENOTSUP, "mode", "mode: \"%s\" is not implemented yet in this version",
-               (p->mode >= 0 && p->mode < 3) ? names[p->mode] : "?");
+  const sp_mode_ops *ops = sp__modes_ops(p->mode);
+  if (!ops) {
+    sp__seterr(err, SP_EINVAL, "mode", "mode: %d is not a mode (sp_mode)", p->mode);
     return NULL;
   }
   sp_sim *s = sp__calloc(1, sizeof *s);
@@ -185,6 +180,7 @@ sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err
   }
   p = &s->p;
   s->mode_ops = ops;
+  s->walls = ops->walls;
   s->threads = (opts && opts->threads > 0) ? opts->threads : omp_get_num_procs();
   omp_set_num_threads(s->threads);
   int rc = sp__grid_init(&s->g, p->mesh.n, p->mesh.dx, err);
@@ -292,30 +288,27 @@ sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err
 
   /* Initial state (KAPSEL): fluid at rest, the particles' rigid motion
    * imposed once through the constraint. */
-  memcpy(s->vel_old, s->vel, 3 * np * sizeof(double));
-  memcpy(s->omg_old, s->omg, 3 * np * sizeof(double));
-  for (size_t i = 0; i < np; i++)
-    sp__qdot(&s->q[4 * i], &s->omg[3 * i], &s->qdot_old[4 * i]);
+  sp__particles_start(s);
   if (s->np > 0) {
-    sp__build_profiles(s);
-    rc = sp__other_forces(s);
+    sp__coupling_profiles(s);
+    rc = sp__particles_forces(s);
     if (rc) {
       sp__seterr(err, rc, "", "%s", s->errmsg);
       goto fail;
     }
     memcpy(s->fr_old, s->fr, 3 * np * sizeof(double));
     memcpy(s->tr_old, s->tr, 3 * np * sizeof(double));
-    sp__constraint(s);
+    sp__coupling_constraint(s);
     sp__to_spectral(s);
     sp__fix_cell(s);
     sp__fluid_project(&s->g, s->uk, 1, &s->ke_sum, &s->div_sum);
   }
-  if (s->mode_ops && s->mode_ops->init) {
+  if (s->mode_ops->init) {
     rc = s->mode_ops->init(s, err);
     if (rc) goto fail;
   }
   rc = sp__setup_observables(s);
-  if (!rc && s->mode_ops && s->mode_ops->obs_setup) rc = s->mode_ops->obs_setup(s);
+  if (!rc && s->mode_ops->obs_setup) rc = s->mode_ops->obs_setup(s);
   if (rc) goto oom;
   return s;
 oom:
@@ -365,7 +358,7 @@ static int sp__ck_items(sp_sim *s, sp_ck_item *it, int64_t *meta_i, double *meta
       it[n++] = (sp_ck_item){pa[i].name, SP_CK_F64, 2, {np, (uint64_t)pa[i].w}, pa[i].p};
     it[n++] = (sp_ck_item){"particles/image", SP_CK_I64, 2, {np, 3}, img64};
   }
-  if (s->mode_ops && s->mode_ops->ck_items) n += s->mode_ops->ck_items(s, it + n);
+  if (s->mode_ops->ck_items) n += s->mode_ops->ck_items(s, it + n);
   return n;
 }
 
@@ -376,7 +369,7 @@ int sp_sim_save_checkpoint(sp_sim *s, const char *path) {
   uint64_t rngw[4];
   memcpy(rngw, s->rng.s, sizeof rngw);
   int64_t *img64 = sp__malloc(((size_t)s->np * 3 + 1) * sizeof(int64_t));
-  if (!img64) return sp__fail(s, SP_ENOMEM, "out of memory writing a checkpoint");
+  if (!img64) return sp__state_fail(s, SP_ENOMEM, "out of memory writing a checkpoint");
   for (int64_t i = 0; i < 3 * s->np; i++)
     img64[i] = s->img[i];
   int n = sp__ck_items(s, it, meta_i, meta_d, img64, rngw);
@@ -385,7 +378,7 @@ int sp_sim_save_checkpoint(sp_sim *s, const char *path) {
   int rc = spec ? sp__ckpt_write(path, it, n, spec, &err) : SP_ENOMEM;
   free(spec);
   sp__free(img64);
-  if (rc) return sp__fail(s, rc, "checkpoint %s: %s", path, err.msg);
+  if (rc) return sp__state_fail(s, rc, "checkpoint %s: %s", path, err.msg);
   return SP_OK;
 }
 
@@ -428,7 +421,7 @@ int sp_sim_load_checkpoint(sp_sim *s, const char *path) {
   double meta_d[4];
   uint64_t rngw[4];
   int64_t *img64 = sp__malloc(((size_t)s->np * 3 + 1) * sizeof(int64_t));
-  if (!img64) return sp__fail(s, SP_ENOMEM, "out of memory reading a checkpoint");
+  if (!img64) return sp__state_fail(s, SP_ENOMEM, "out of memory reading a checkpoint");
   /* The spec is checked before any state is read; a failure after that
    * leaves the simulation half-restored, and the caller must destroy it. */
   int n = sp__ck_items(s, it, meta_i, meta_d, img64, rngw);
@@ -437,7 +430,7 @@ int sp_sim_load_checkpoint(sp_sim *s, const char *path) {
   int rc = sp__ckpt_read(path, it, 0, &spec, &err);
   if (rc) {
     sp__free(img64);
-    return sp__fail(s, rc, "checkpoint %s: %s", path, err.msg);
+    return sp__state_fail(s, rc, "checkpoint %s: %s", path, err.msg);
   }
   sp_params old;
   sp_spec_errors errs = {0};
@@ -446,16 +439,16 @@ int sp_sim_load_checkpoint(sp_sim *s, const char *path) {
   sp_spec_errors_free(&errs);
   if (rc) {
     sp__free(img64);
-    return sp__fail(s, SP_EINVAL, "checkpoint %s: its stored spec does not parse", path);
+    return sp__state_fail(s, SP_EINVAL, "checkpoint %s: its stored spec does not parse", path);
   }
   const char *mm = sp__resume_mismatch(&old, &s->p);
   sp_params_free(&old);
   if (mm) {
     sp__free(img64);
-    return sp__fail(s, SP_EINVAL,
-                    "checkpoint %s was written for a different %s; a resumed spec may differ "
-                    "only in steps and output",
-                    path, mm);
+    return sp__state_fail(s, SP_EINVAL,
+                          "checkpoint %s was written for a different %s; a resumed spec may differ "
+                          "only in steps and output",
+                          path, mm);
   }
   rc = sp__ckpt_read(path, it, n, NULL, &err);
   if (rc == SP_OK) {
@@ -470,12 +463,12 @@ int sp_sim_load_checkpoint(sp_sim *s, const char *path) {
   }
   sp__free(img64);
   if (rc == SP_EINVAL && err.msg[0] == 0)
-    return sp__fail(s, rc, "checkpoint %s: time step differs (%.17g vs %.17g)", path, meta_d[1],
-                    s->dt);
-  if (rc) return sp__fail(s, rc, "checkpoint %s: %s", path, err.msg);
+    return sp__state_fail(s, rc, "checkpoint %s: time step differs (%.17g vs %.17g)", path,
+                          meta_d[1], s->dt);
+  if (rc) return sp__state_fail(s, rc, "checkpoint %s: %s", path, err.msg);
   /* derived state: the profiles at the restored positions (u_k is used as
    * stored: re-projecting it would change its last bits) */
-  if (s->np > 0) sp__build_profiles(s);
-  if (s->mode_ops && s->mode_ops->after_load) return s->mode_ops->after_load(s);
+  if (s->np > 0) sp__coupling_profiles(s);
+  if (s->mode_ops->after_load) return s->mode_ops->after_load(s);
   return SP_OK;
 }

@@ -48,7 +48,7 @@ SP_API void sp_sim_destroy(sp_sim *sim);
 
 /* Advance n steps.  Returns SP_OK, SP_ENUMERIC on a NaN/blow-up (message
  * names the step and the quantity; the state is that of the last good
- * step), SP_ENOTSUP for a mode not implemented. */
+ * step). */
 SP_API int sp_sim_step(sp_sim *sim, int64_t n);
 
 /* Message of the last failed call on sim; owned by sim, valid until the

@@ -73,7 +73,7 @@ static inline int io_count_suffix(const char *dir, const char *suffix) {
 
 /* The test grid: non-cubic, shifted origin, dx != 1. */
 static inline sp_io_grid io_grid(void) {
-  sp_io_grid g = {{12, 8, 6}, 0.5, {1.0, 2.0, 3.0}};
+  sp_io_grid g = {{12, 8, 6}, 0.5, {1.0, 2.0, 3.0}, 0};
   return g;
 }
 

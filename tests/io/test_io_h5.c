@@ -401,6 +401,7 @@ SP_TEST(shear_box_and_null_members) {
   char *dir = io_tmpdir("shear");
   ASSERT(dir);
   sp_io_grid g = io_grid();
+  g.walls = 1;
   sp_error err = {0};
   sp_h5_result *r = sp__h5_result_open(dir, &g, 2, "{\"mode\":\"shear\",\"steps\":1}", -1, &err);
   ASSERT_MSG(r, "%s", err.msg);

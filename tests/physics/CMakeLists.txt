@@ -7,4 +7,4 @@ sp_add_tests(EXE test_stokes_slow SOURCES test_stokes.c LABELS "physics;slow" TI
   TESTS drag_a4_phi_0049)
 sp_add_tests(EXE test_sim SOURCES test_sim.c LABELS "physics;unit" TIMEOUT 300
   TESTS momentum_conservation resume_bitwise two_sims_deterministic threads_deterministic blowup_reported
-        refuses_unimplemented_mode)
+        refuses_unknown_mode)

@@ -231,20 +231,18 @@ SP_TEST(blowup_reported) {
 
 /* Modes not implemented are refused by create with a message naming the
  * mode, and a create failure leaves nothing behind (ASan checks leaks). */
-SP_TEST(refuses_unimplemented_mode) {
+/* A mode value outside sp_mode is refused with an error naming the field. */
+SP_TEST(refuses_unknown_mode) {
   sp_params p = small_suspension(10);
-  p.mode = SP_MODE_ELECTROLYTE;
+  p.mode = 7;
   sp_error err = {0};
   sp_sim *s = sp_sim_create(&p, NULL, &err);
-  if (s) { /* implemented by now: nothing to check */
-    sp_sim_destroy(s);
-  } else {
-    ASSERT_EQ_INT(err.code, SP_ENOTSUP);
-    ASSERT(strstr(err.msg, "electrolyte") != NULL);
-  }
+  ASSERT(s == NULL);
+  ASSERT_EQ_INT(err.code, SP_EINVAL);
+  ASSERT(strcmp(err.field, "mode") == 0);
   sp_params_free(&p);
   return 0;
 }
 
 SP_TEST_MAIN(T(momentum_conservation), T(resume_bitwise), T(two_sims_deterministic),
-             T(threads_deterministic), T(blowup_reported), T(refuses_unimplemented_mode))
+             T(threads_deterministic), T(blowup_reported), T(refuses_unknown_mode))
