@@ -35,6 +35,7 @@ const CHROME = process.env.CHROMIUM || '/usr/bin/chromium';
 const MOCK = process.env.SPFLOW_E2E_SERVER === 'mock';
 const STEPS = Number(process.env.SPFLOW_E2E_STEPS || 300);
 const EXAMPLE = process.env.SPFLOW_E2E_EXAMPLE || 'e2e-tiny';
+const STEPS_FOR_FROM = () => Math.floor(STEPS * 0.6);
 
 /** A small, quick run: two heavy particles settling in a 16^3 box. */
 const TINY = {
@@ -189,13 +190,54 @@ function pickExample(examples) {
   return best;
 }
 
-/** Put a spec into the editor as the user would see it (pretty JSON) and fire input. */
+/** Put a spec into the editor as the user would see it (pretty JSON). */
 async function setSpec(page, spec) {
-  await page.evaluate((text) => {
-    const ta = document.getElementById('spec');
-    ta.value = text;
-    ta.dispatchEvent(new Event('input', { bubbles: true }));
-  }, JSON.stringify(spec, null, 2) + '\n');
+  await page.evaluate((text) => { window.spflow.editor.value = text; }, JSON.stringify(spec, null, 2) + '\n');
+}
+
+/** The editor's text. */
+const specText = (page) => page.evaluate(() => window.spflow.editor.value);
+
+/** Drag across a uPlot panel's plotting area, from fraction a to b of its width. */
+async function dragPlot(page, selector, a, b) {
+  await page.locator(`${selector} .u-over`).scrollIntoViewIfNeeded();
+  const box = await page.locator(`${selector} .u-over`).boundingBox();
+  const y = box.y + box.height / 2;
+  await page.mouse.move(box.x + a * box.width, y);
+  await page.mouse.down();
+  await page.mouse.move(box.x + ((a + b) / 2) * box.width, y, { steps: 4 });
+  await page.mouse.move(box.x + b * box.width, y, { steps: 4 });
+  await page.mouse.up();
+}
+
+/** Pixels of a canvas differing from its corner colour (a drawn WebGL scene is not blank). */
+async function nonBackgroundPixels(page, selector) {
+  return page.evaluate((sel) => {
+    const src = document.querySelector(sel);
+    if (!src) return -1;
+    const c = document.createElement('canvas');
+    c.width = src.width; c.height = src.height;
+    const ctx = c.getContext('2d');
+    ctx.drawImage(src, 0, 0);
+    const d = ctx.getImageData(0, 0, c.width, c.height).data;
+    let n = 0;
+    for (let i = 0; i < d.length; i += 4) if (Math.abs(d[i] - d[0]) + Math.abs(d[i + 1] - d[1]) + Math.abs(d[i + 2] - d[2]) > 30) n++;
+    return n;
+  }, selector);
+}
+
+/** POST a spec through the page's session and wait until the job is terminal. */
+async function runJob(page, spec, timeout = 180000) {
+  const job = await page.evaluate(async (sp) => {
+    const r = await fetch('/api/v1/jobs', { method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify(sp) });
+    return { status: r.status, body: await r.json() };
+  }, spec);
+  assert.equal(job.status, 201, JSON.stringify(job.body));
+  return waitFor(`job ${spec.name} to finish`, async () => {
+    const j = await page.evaluate(async (id) => (await fetch(`/api/v1/jobs/${id}`)).json(), job.body.id);
+    if (j.state === 'failed') throw new Error(`${spec.name} failed: ${j.error}`);
+    return j.state === 'completed' ? j : null;
+  }, { timeout, every: 300 });
 }
 
 // ---- the test --------------------------------------------------------------------------
@@ -245,6 +287,7 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
     });
 
     let jobA, watchedRows = STEPS;
+    const shearJobs = [];
     await t.test('submit an example and watch its progress bar advance', async () => {
       await page.click('a[data-nav=submit]');
       await page.locator('#view-submit').waitFor({ state: 'visible' });
@@ -260,14 +303,14 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
           if (existsSync(join(repo, name, 'spec.json'))) assert.ok(offered.includes(name), `example ${name} is offered`);
         }
       }
-      const text = await page.inputValue('#spec');
+      const text = await specText(page);
       exampleSpec = JSON.parse(text);
       assert.equal(exampleSpec.mode, examples[exIndex].spec.mode, 'the example is in the editor');
       // Keep the run short, with a few snapshots and several progress reports.
       const spec = structuredClone(exampleSpec);
       spec.name = 'e2e watched';
       spec.steps = STEPS;
-      spec.output = { ...(spec.output || {}), every: Math.max(1, Math.floor(STEPS / 4)) };
+      spec.output = { ...(spec.output || {}), every: Math.max(1, Math.floor(STEPS / 4)), formats: ['hdf5', 'vtk'] };
       delete spec.output.checkpoint_every;
       watchedRows = Math.floor(STEPS / (spec.output.observables_every || 1));
       await setSpec(page, spec);
@@ -356,7 +399,11 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
       // The value under the cursor is read out.
       const box = await page.locator('#slice-canvas').boundingBox();
       await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
-      await waitFor('the hover readout', async () => /row \d+, col \d+: /.test(await page.textContent('#slice-hover')), { timeout: 5000 });
+      await waitFor('the hover readout in physical coordinates', async () => /^x = [\d.]+, y = [\d.]+ dx: /.test(await page.textContent('#slice-hover')), { timeout: 5000 });
+      // Coordinates on both axes; a sequential map for phi.
+      assert.equal(await page.textContent('#slice-xlabel'), 'x [dx]');
+      assert.equal(await page.textContent('#slice-ylabel'), 'y [dx]');
+      assert.equal(await page.getAttribute('#slice-canvas', 'data-cmap'), 'viridis');
       // An earlier snapshot can be chosen.
       const steps = await page.locator('#slice-step option').evaluateAll((os) => os.map((o) => o.value).filter((v) => v !== ''));
       assert.ok(steps.length >= 2, `several snapshots are offered (${steps.join(', ')})`);
@@ -369,6 +416,156 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
       await waitFor('the velocity slice', async () => /u \(velocity\)/.test(await page.textContent('#slice-meta')), { timeout: 30000 });
       const s2 = await canvasStats(page, '#slice-canvas');
       assert.ok(s2.opaque > 0, 'velocity slice drawn');
+    });
+
+    await t.test('slice viewer: diverging map for a signed component, velocity arrows, bilinear display, step 0', async () => {
+      await page.selectOption('#slice-axis', 'z');
+      await page.selectOption('#slice-field', 'u');
+      await page.selectOption('#slice-component', '0');
+      await waitFor('the u_x slice', async () => (await page.getAttribute('#slice-canvas', 'data-cmap')) === 'coolwarm' &&
+        /\[x\]/.test(await page.textContent('#slice-meta')), { timeout: 30000 });
+      const lo = Number((await page.textContent('#cbar-min')).replace('−', '-'));
+      const hi = Number((await page.textContent('#cbar-max')).replace('−', '-'));
+      assert.ok(Math.abs(lo + hi) <= 1e-9 * Math.max(1, Math.abs(hi)) || lo === -hi, `the diverging range is centred on 0 (${lo} … ${hi})`);
+      await page.check('#slice-arrows');
+      await waitFor('velocity arrows', async () => Number(await page.getAttribute('#slice-canvas', 'data-arrows')) > 0, { timeout: 30000 });
+      await page.selectOption('#slice-interp', 'bilinear');
+      await waitFor('bilinear display', async () => (await page.getAttribute('#slice-canvas', 'data-interp')) === 'bilinear', { timeout: 30000 });
+      await shot(page, '05b-slice-ux-arrows-bilinear.png', page.locator('.slice'));
+      // Step 0 (the initial state) is offered and draws.
+      assert.ok(await page.locator('#slice-step option[value="0"]').count() === 1, 'step 0 is offered');
+      await page.uncheck('#slice-arrows');
+      await page.selectOption('#slice-field', 'phi');
+      await page.selectOption('#slice-step', '0');
+      await waitFor('the slice at step 0', async () => {
+        const m = await page.textContent('#slice-meta');
+        if (/No snapshot|failed/.test(m)) throw new Error(m);
+        return /step 0,/.test(m);
+      }, { timeout: 30000 });
+      assert.equal(await page.getAttribute('#slice-canvas', 'data-cmap'), 'viridis', 'phi is a sequential map');
+      await shot(page, '05c-slice-step0.png', page.locator('.slice'));
+      await page.selectOption('#slice-step', '');
+      await page.selectOption('#slice-interp', 'nearest');
+    });
+
+    await t.test('job page: parameters with units, grouped files, download all', async () => {
+      const dd = (key) => page.textContent(`#params-body [data-key="${key}"] dd`);
+      assert.match(await dd('radius'), new RegExp(`^${exampleSpec.particles.radius} dx$`));
+      assert.match(await dd('dt'), /^[\d.e-]+ τ$/);
+      assert.match(await dd('phi'), /^0\.\d+/);
+      assert.match(await dd('n'), new RegExp(exampleSpec.mesh.n.join(' × ')));
+      await shot(page, '03b-parameters.png', page.locator('#params'));
+      // Per-snapshot VTK files are one collapsed row per series.
+      const series = page.locator('#files-body tr.group[data-group^="series:"]');
+      assert.ok(await series.count() >= 1, 'a collapsed snapshot series');
+      const gid = await series.first().getAttribute('data-group');
+      const members = page.locator(`#files-body tr.file[data-group="${gid}"]`);
+      assert.ok(await members.count() >= 2, 'the series holds several files');
+      assert.equal(await members.first().isHidden(), true, 'collapsed by default');
+      await series.first().locator('button.link-btn').click();
+      assert.equal(await members.first().isVisible(), true, 'expanded on click');
+      await shot(page, '13-files.png', page.locator('.files'));
+      await series.first().locator('button.link-btn').click();
+      // Download all: the archive when the daemon has it, else each file.
+      const href = await page.getAttribute('#job-download-all', 'href');
+      if (/\/archive/.test(href)) {
+        const st = await page.evaluate(async (u) => (await fetch(u, { method: 'HEAD' })).status, href);
+        assert.equal(st, 200, 'the archive downloads');
+      } else {
+        const dl = page.waitForEvent('download', { timeout: 15000 });
+        await page.click('#job-download-all');
+        assert.ok((await dl).suggestedFilename(), 'a file download starts');
+      }
+    });
+
+    await t.test('plots: units, drag-to-zoom and reset, log scale, picker, from step, summary band', async () => {
+      const sel = '#plot-kinetic_energy';
+      // uPlot draws the axis labels on its canvas: read them from the plot's options.
+      const labels = await page.evaluate(() => window.spflow.app.page.plots[0].view.u.axes.map((a) => a.label));
+      assert.deepEqual(labels, ['time t [τ]', 'kinetic energy [ρ dx⁵/τ²]'], 'axis labels with units');
+      const xr = () => page.evaluate(() => { const u = window.spflow.app.page.plots[0].view.u; return [u.scales.x.min, u.scales.x.max]; });
+      const full = await xr();
+      await dragPlot(page, sel, 0.3, 0.6);
+      const zoomed = await xr();
+      assert.ok(zoomed[0] > full[0] && zoomed[1] < full[1], `drag zooms in (${full} -> ${zoomed})`);
+      await shot(page, '04b-plot-zoomed.png', page.locator(sel));
+      await page.click('#plot-reset');
+      assert.deepEqual(await xr(), full, 'reset restores the full range');
+      // Log scale: log10 for a positive series, asinh when a series has values <= 0.
+      await page.check('#plot-log');
+      const distr = await page.getAttribute(sel, 'data-distr');
+      assert.ok(distr === '3' || distr === '4', `log y (${distr})`);
+      assert.equal(await page.evaluate(() => window.spflow.app.page.plots[0].view.u.scales.y.distr), Number(distr));
+      await shot(page, '04c-plot-log.png', page.locator(sel));
+      await page.uncheck('#plot-log');
+      // Any observable from the picker.
+      await page.selectOption('#plot-pick', 'max_divergence');
+      await page.locator('#plot-obs-max_divergence canvas').waitFor({ timeout: 10000 });
+      // From: the rows before it leave the plot; by default the summary's window.
+      const summaryFrom = await page.evaluate(() => window.spflow.app.page.summary && window.spflow.app.page.summary.average_from_step);
+      assert.ok(Number.isFinite(summaryFrom), 'summary.json loaded');
+      assert.equal(await page.inputValue('#plot-from'), String(summaryFrom), 'from defaults to the averaging window');
+      assert.match(await page.textContent('#plot-note'), /summary mean ± standard error/);
+      const bands = await page.evaluate(() => window.spflow.app.page.plots[0].view.bands.length);
+      assert.ok(bands >= 1, 'the summary band is drawn');
+      const n0 = await page.evaluate(() => window.spflow.app.page.plots[0].view.u.data[0].length);
+      await page.fill('#plot-from', String(Math.floor(STEPS_FOR_FROM())));
+      await page.dispatchEvent('#plot-from', 'change');
+      await waitFor('fewer rows after from', async () => (await page.evaluate(() => window.spflow.app.page.plots[0].view.u.data[0].length)) < n0, { timeout: 10000 });
+      await page.fill('#plot-from', '');
+      await page.dispatchEvent('#plot-from', 'change');
+      await shot(page, '04-plots.png', page.locator('#plots'));
+    });
+
+    await t.test('3-D particle view: one sphere per particle, time slider, play/pause, frame rate with 3204 particles', async () => {
+      await page.locator('#p3d canvas').waitFor({ timeout: 30000 });
+      await page.locator('#p3d-title').scrollIntoViewIfNeeded();
+      const count = exampleSpec.particles.species.reduce((a, sp) => a + sp.count, 0);
+      await waitFor('the instances', async () => Number(await page.getAttribute('#p3d', 'data-instances')) === count, { timeout: 20000 });
+      assert.ok(await nonBackgroundPixels(page, '#p3d canvas') > 500, 'the spheres and the box are drawn');
+      const frames = Number(await page.getAttribute('#p3d-frame', 'max')) + 1;
+      assert.ok(frames >= 2, `several particle frames (${frames})`);
+      await page.fill('#p3d-frame', '0');
+      await page.dispatchEvent('#p3d-frame', 'input');
+      await waitFor('frame 0', async () => /^step 0,/.test(await page.textContent('#p3d-step')), { timeout: 10000 });
+      await page.click('#p3d-play');
+      assert.equal(await page.textContent('#p3d-play'), 'Pause');
+      await waitFor('playback to advance', async () => !/^step 0,/.test(await page.textContent('#p3d-step')), { timeout: 10000 });
+      await page.click('#p3d-play');
+      assert.equal(await page.textContent('#p3d-play'), 'Play');
+      await page.selectOption('#p3d-color', 'speed');
+      await waitFor('speed colouring', async () => /speed/.test(await page.textContent('#p3d-legend')), { timeout: 10000 });
+      await shot(page, '14-particles-3d.png', page.locator('.p3d'));
+      await page.selectOption('#p3d-color', 'species');
+      // 3204 particles (the issue's size): one sphere each; the frame rate is measured and reported, not asserted.
+      const n = await page.evaluate(() => window.spflow.app.page.syntheticParticles(3204));
+      assert.equal(n, 3204, 'one instance per particle');
+      const fps = await page.evaluate(() => window.spflow.app.page.view3d.measureFps(4000));
+      const gl = await page.evaluate(() => { const g = document.querySelector('#p3d canvas').getContext('webgl2'); const e = g && g.getExtension('WEBGL_debug_renderer_info'); return e ? g.getParameter(e.UNMASKED_RENDERER_WEBGL) : 'unknown'; });
+      console.log(`# 3-D view, 3204 particles: ${fps.fps.toFixed(1)} frames/s (${fps.frames} frames in ${fps.ms.toFixed(0)} ms; ${gl})`);
+      writeFileSync(join(ART, 'fps-3d.json'), JSON.stringify({ particles: 3204, ...fps, renderer: gl }, null, 2) + '\n');
+      assert.ok(fps.frames > 0);
+      await shot(page, '15-particles-3d-3204.png', page.locator('.p3d'));
+    });
+
+    await t.test('clone and edit: the submit form holds the job\'s spec; submitting it runs the same physics', async () => {
+      const orig = await page.evaluate(() => window.spflow.app.page.job.spec);
+      await page.click('#job-clone');
+      await page.locator('#view-submit').waitFor({ state: 'visible' });
+      const cloned = JSON.parse(await specText(page));
+      assert.equal(cloned.derived, undefined, 'no derived block in the editable copy');
+      assert.match(cloned.name, /\(copy\)$/);
+      for (const k of ['mode', 'mesh', 'particles', 'steps', 'fluid', 'gravity']) assert.deepEqual(cloned[k], orig[k], `${k} cloned`);
+      await shot(page, '16-clone-and-edit.png', page.locator('.submit-grid'));
+      cloned.steps = 20;
+      await setSpec(page, cloned);
+      await page.click('#submit');
+      await page.waitForURL(/#\/job\//, { timeout: 20000 });
+      const id = decodeURIComponent(page.url().split('#/job/')[1]);
+      const got = await page.evaluate(async (i) => (await fetch(`/api/v1/jobs/${i}`)).json(), id);
+      for (const k of ['mode', 'mesh', 'particles', 'fluid', 'gravity']) assert.deepEqual(got.spec[k], orig[k], `${k} of the clone's job`);
+      assert.equal(got.spec.steps, 20);
+      await waitFor('the clone to finish', async () => (await page.textContent('#job-state')) === 'completed', { timeout: 120000, every: 250 });
     });
 
     await t.test('cancel a second job', async () => {
@@ -450,16 +647,16 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
       await page.click('#submit');
       const item = page.locator('#errors-list li[data-pointer^="/mesh/n"]').first();
       await item.waitFor({ timeout: 20000 });
-      const text = await page.inputValue('#spec');
+      const text = await specText(page);
       const lines = text.split('\n');
       const valueLine = lines.findIndex((l) => /^\s*7,?\s*$/.test(l)) + 1;
       const keyLine = lines.findIndex((l) => /"n":\s*\[/.test(l)) + 1;
       const errLine = Number(await item.getAttribute('data-line'));
       assert.ok(errLine === valueLine || errLine === keyLine, `error placed on the field's line (${errLine}; value ${valueLine}, key ${keyLine})`);
       // Highlight and message on that line, and the gutter marks it.
-      await page.locator(`#backdrop .note[data-line="${errLine}"]`).waitFor();
-      assert.ok((await page.locator('#backdrop mark').count()) > 0, 'the field is highlighted');
-      assert.equal(await page.locator(`#gutter .ln.bad`).nth(0).textContent(), String(Math.min(...(await page.locator('#errors-list li').evaluateAll((els) => els.map((e) => Number(e.dataset.line)))))));
+      await page.locator(`#editor .cm-note[data-line="${errLine}"]`).waitFor();
+      assert.ok((await page.locator('#editor .cm-err').count()) > 0, 'the field is highlighted');
+      assert.equal(await page.locator('#editor .cm-errgutter .bad').nth(0).getAttribute('data-line'), String(Math.min(...(await page.locator('#errors-list li').evaluateAll((els) => els.map((e) => Number(e.dataset.line)))))));
       assert.match(await page.textContent('#submit-status'), /Nothing was submitted/);
       await sleep(1000);
       assert.equal(await jobCount(page), before, 'no job was created');
@@ -467,14 +664,42 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
       await shot(page, '08-submit-invalid.png');
       // Clicking the message selects the field in the editor.
       await item.locator('button').click();
-      const sel = await page.evaluate(() => { const ta = document.getElementById('spec'); return ta.value.slice(ta.selectionStart, ta.selectionEnd); });
+      const sel = await page.evaluate(() => window.spflow.editor.selectedText);
       assert.ok(sel.length > 0 && (sel.includes('7') || sel.includes('"n"')), `selection covers the field (${JSON.stringify(sel)})`);
       // Broken JSON never reaches the daemon.
-      await page.evaluate(() => { const ta = document.getElementById('spec'); ta.value = ta.value.replace('{', '{,'); ta.dispatchEvent(new Event('input')); });
+      await page.evaluate(() => { const ed = window.spflow.editor; ed.value = ed.value.replace('{', '{,'); });
       await page.click('#submit');
       await page.locator('#submit-status.bad').waitFor();
       assert.match(await page.textContent('#errors-list'), /JSON syntax/);
       assert.equal(await jobCount(page), before, 'still no job');
+    });
+
+    await t.test('the editor completes and documents keys from the daemon\'s schema', async () => {
+      await page.click('a[data-nav=submit]');
+      await page.locator('#view-submit').waitFor({ state: 'visible' });
+      await setSpec(page, { schema: 'spflow/job/1', mode: 'navier_stokes', mesh: { n: [16, 16, 16] }, steps: 10 });
+      // Completion at a new key of the top-level object: the schema's keys are offered.
+      const line = page.locator('#editor .cm-line', { hasText: '"steps"' });
+      await line.click();
+      await page.keyboard.press('End');
+      await page.keyboard.type(',\n"');
+      await page.keyboard.press('Control+Space');
+      const menu = page.locator('.cm-tooltip-autocomplete');
+      await menu.waitFor({ timeout: 10000 });
+      const options = await menu.locator('li').allTextContents();
+      for (const k of ['particles', 'output', 'fluid']) assert.ok(options.some((o) => o.includes(k)), `completion offers ${k} (${options.join(', ')})`);
+      await shot(page, '11-submit-completion.png', page.locator('.submit-grid'));
+      await page.keyboard.press('Escape');
+      // Hover documentation of a key.
+      const key = page.locator('#editor .cm-line', { hasText: '"mesh"' });
+      const kb = await key.boundingBox();
+      await page.mouse.move(kb.x + 30, kb.y + kb.height / 2);
+      const tip = page.locator('.cm-tooltip-hover');
+      await tip.waitFor({ timeout: 10000 });
+      assert.match(await tip.textContent(), /grid, periodic/, 'the hover shows the schema\'s description of mesh');
+      assert.match(await tip.textContent(), /\/mesh: object; requires n/, 'and its type and rules');
+      await shot(page, '12-submit-hover.png', page.locator('.submit-grid'));
+      await page.mouse.move(0, 0);
     });
 
     await t.test('mode-specific plots: shear (eta_eff, stress_xy) and electrolyte (mobility, ion totals)', async (t2) => {
@@ -510,9 +735,44 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
             }, { timeout: 20000 });
             assert.ok(n > 10, `${id} drawn`);
           }
+          if (mode === 'shear') {
+            assert.equal(await page.inputValue('#plot-x'), 'strain', 'shear plots against strain');
+            const labels = await page.evaluate(() => window.spflow.app.page.plots.find((p) => p.panel.id === 'eta_eff').view.u.axes.map((a) => a.label));
+            assert.equal(labels[0], 'strain γ = S t');
+            assert.match(labels[1], /\[η\]$/, `η_eff axis in units of η (${labels[1]})`);
+            shearJobs.push(job.body.id);
+          }
           await shot(page, `09-plots-${mode}.png`, page.locator('#plots'));
         });
       }
+    });
+
+    await t.test('compare runs: tick jobs in the queue, overlay one observable of each', async (t2) => {
+      if (!shearJobs.length) { t2.skip('no shear run'); return; }
+      const more = await runJob(page, { ...TINY, name: 'e2e shear fast', mode: 'shear', shear: { rate: 0.02 }, gravity: undefined, fluid: undefined, steps: 40 });
+      shearJobs.push(more.id);
+      await page.click('a[data-nav=queue]');
+      await page.locator('#view-queue').waitFor({ state: 'visible' });
+      assert.equal(await page.isDisabled('#compare-btn'), true, 'nothing ticked: no compare');
+      for (const id of shearJobs) {
+        await page.locator(`tr[data-job="${id}"] input.pick`).waitFor({ timeout: 15000 });
+        await page.check(`tr[data-job="${id}"] input.pick`);
+      }
+      await page.click('#compare-btn');
+      await page.locator('#view-compare').waitFor({ state: 'visible' });
+      await waitFor('the overlay', async () => (await page.getAttribute('#cmp-plot', 'data-series')) !== null, { timeout: 20000 });
+      assert.equal(await page.inputValue('#cmp-obs'), 'eta_eff', 'shear runs compare η_eff');
+      assert.equal(await page.inputValue('#cmp-x'), 'strain');
+      const legend = await page.locator('#cmp-plot .u-legend .u-series .u-label').allTextContents();
+      assert.ok(legend.includes('e2e shear') && legend.includes('e2e shear fast'), `legend by job name (${legend.join(', ')})`);
+      for (const c of [[0, 114, 178], [213, 94, 0]]) {
+        const n = await waitFor(`line pixels ${c}`, async () => { const k = await colourPixels(page, '#cmp-plot canvas', c, 40); return k > 20 ? k : 0; }, { timeout: 10000 });
+        assert.ok(n > 20, `each run is drawn (${c}: ${n})`);
+      }
+      await shot(page, '17-compare.png');
+      // Another observable of the same runs.
+      await page.selectOption('#cmp-obs', 'stress_xy');
+      await waitFor('stress overlay', async () => /σxy/.test(await page.textContent('#cmp-plot .u-title')), { timeout: 10000 });
     });
 
     await t.test('the page used exactly one EventSource', async () => {
@@ -527,7 +787,7 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
       await page.fill('#token', d.token);
       await page.click('#login-form button[type=submit]');
       await page.locator('#view-login').waitFor({ state: 'hidden' });
-      assert.match(await page.locator('.view:not([hidden])').getAttribute('id'), /view-(job|queue)/, 'back where we were');
+      assert.match(await page.locator('.view:not([hidden])').getAttribute('id'), /view-(job|queue|compare)/, 'back where we were');
       // The daemon forgets us (cookie gone): the next request gets 401 and the form comes back.
       await ctx.clearCookies();
       await page.click('a[data-nav=queue]');

@@ -148,6 +148,18 @@ export class Client {
   async files(id) { return normaliseFiles(await this.request('GET', `/jobs/${enc(id)}/files`)); }
   fileUrl(id, name) { return `${this.base}/jobs/${enc(id)}/files/${String(name).split('/').map(enc).join('/')}`; }
 
+  /**
+   * GET /jobs/{id}/archive: a tar of every file, or of the `names` given
+   * (comma-separated `names=`).  Daemons without it answer 404/405.
+   */
+  archiveUrl(id, names) { return `${this.base}/jobs/${enc(id)}/archive` + query({ names }); }
+  async hasArchive(id) {
+    try {
+      const r = await this.fetch(this.archiveUrl(id), { method: 'HEAD', credentials: 'same-origin', cache: 'no-store' });
+      return r.ok;
+    } catch { return false; }
+  }
+
   /** The raw slice response (decode with slice.js decodeSlice). */
   slice(id, params) {
     return this.request('GET', `/jobs/${enc(id)}/slice` + query(params), { accept: 'application/octet-stream', raw: true });

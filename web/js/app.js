@@ -5,17 +5,23 @@
 // Routing is by hash: #/ (queue), #/submit, #/job/<id>.  One EventSource for
 // the whole page (LiveConnection), opened after sign-in.
 
-import uPlot from '../vendor/uPlot.esm.js';
 import { Client, AuthError, HttpError } from './api.js';
 import { LiveConnection, EventHub, applyEvent, diffJobs } from './sse.js';
 import * as fmt from './format.js';
 import { placeErrors, parseWithPositions, JsonSyntaxError, offsetToLineCol } from './pointer.js';
-import { highlightLines, badLines } from './highlight.js';
-import { plotPanels, xName, SeriesStore, SERIES_COLORS } from './plots.js';
-import { sliceToRGBA, colorbarRGBA } from './colormap.js';
+import { SpecEditor } from './editor.js';
 import {
-  decodeSlice, sliceCircles, sliceFields, COMPONENTS, gridSize, boxSize, snapshotSteps, valueAtPixel, AXES,
+  plotPanels, SeriesStore, xChoices, defaultX, observableGroups, defaultFrom, bandFor, overlay,
+} from './plots.js';
+import { PlotPanel } from './plotview.js';
+import { sliceToRGBA, colorbarRGBA, mapFor, resampleBilinear } from './colormap.js';
+import {
+  decodeSlice, sliceCircles, sliceFields, COMPONENTS, gridSize, boxSize, snapshotSteps, AXES,
+  axisTicks, planeAxes, planeAxisNames, cellToCoord, arrowField,
 } from './slice.js';
+import { labelOf, axisLabel, FIELD_UNITS, isSigned } from './units.js';
+import { paramGroups, groupFiles, archiveNames } from './params.js';
+import { packFrame, frameSpeeds, frameColours, syntheticFrame } from './particles3d.js';
 
 // ---- small DOM helpers -----------------------------------------------------
 
@@ -82,7 +88,17 @@ const app = {
   page: null,               // the open JobPage, if any
   examples: null,
   submitErrors: [],         // last problems from the daemon, re-placed as the text changes
+  selected: new Set(),      // job ids ticked in the queue for the compare view
+  pendingSpec: null,        // text for the submit form (clone and edit)
+  compare: null,            // the open ComparePage, if any
 };
+
+function updateCompareButton() {
+  const n = app.selected.size;
+  const b = $('compare-btn');
+  b.disabled = n < 2;
+  b.textContent = n ? `Compare selected (${n})` : 'Compare selected';
+}
 
 const hub = new EventHub((e) => console.error('event handler failed', e));
 const client = new Client({ onAuthRequired: () => showLogin() });
@@ -174,6 +190,7 @@ function refreshAfterGap() {
 /** A job is gone (deleted here or elsewhere): drop its record and row. */
 function forgetJob(id) {
   app.jobs.delete(id);
+  app.selected.delete(id);
   const row = app.rows.get(id);
   if (row) { row.tr.remove(); app.rows.delete(id); updateQueueCount(); }
 }
@@ -254,6 +271,7 @@ async function loadQueue(append = false) {
 }
 
 function updateQueueCount() {
+  updateCompareButton();
   const n = app.rows.size;
   $('jobs-empty').hidden = n > 0;
   $('jobs-table').hidden = n === 0;
@@ -276,8 +294,10 @@ function upsertRow(job, appendAtEnd = false) {
     const text = h('div', { class: 'progress-text' });
     const mode = h('td');
     const created = h('td', { class: 'small' });
+    const pick = h('input', { type: 'checkbox', class: 'pick', 'aria-label': `Compare ${jobName(job)}`, checked: app.selected.has(id),
+      onchange: (e) => { if (e.target.checked) app.selected.add(id); else app.selected.delete(id); updateCompareButton(); } });
     const tr = h('tr', { dataset: { job: id } },
-      h('td', { class: 'name' }, link, idEl), mode, h('td', {}, stateEl), h('td', {}, bar, text), created);
+      h('td', { class: 'pick-cell' }, pick), h('td', { class: 'name' }, link, idEl), mode, h('td', {}, stateEl), h('td', {}, bar, text), created);
     row = { tr, link, stateEl, bar, text, mode, created };
     app.rows.set(id, row);
     const body = $('jobs-body');
@@ -316,10 +336,16 @@ async function showSubmit() {
     const sel = $('example');
     sel.replaceChildren(h('option', { value: '' }, shown.length ? '(choose an example)' : '(no examples)'));
     shown.forEach((ex, k) => sel.append(h('option', { value: String(k) }, ex.name)));
-    if (shown.length && !$('spec').value.trim()) {
+    if (shown.length && !editor().value.trim() && app.pendingSpec === null) {
       sel.value = '0';
       loadExample(0);
     }
+  }
+  if (app.pendingSpec !== null) {
+    setSpecText(app.pendingSpec);
+    app.pendingSpec = null;
+    $('example').value = '';
+    setSubmitStatus('A copy of the job\'s spec: edit it, then Validate or Submit.', 'ok');
   }
   renderEditor();
 }
@@ -327,9 +353,14 @@ async function showSubmit() {
 function loadExample(k) {
   const ex = app.examples && app.examples[k];
   if (!ex) return;
-  $('spec').value = JSON.stringify(ex.spec, null, 2) + '\n';
+  setSpecText(JSON.stringify(ex.spec, null, 2) + '\n');
+}
+
+/** Replace the editor's text (an example, a clone): old problems go. */
+function setSpecText(text) {
   app.submitErrors = [];
   app.showSyntax = false;
+  editor().value = text;
   setSubmitStatus('');
   renderEditor();
 }
@@ -340,9 +371,18 @@ function setSubmitStatus(text, kind = '') {
   el.className = 'status' + (kind ? ' ' + kind : '');
 }
 
+/** The CodeMirror editor, made on first use; the schema is fetched once for completion and hover. */
+let specEditor = null;
+function editor() {
+  if (specEditor) return specEditor;
+  specEditor = new SpecEditor($('editor'), { onChange: () => { setSubmitStatus(''); scheduleEditor(); } });
+  client.schema().then((schema) => { if (schema) specEditor.setSchema(schema); }).catch(() => {});
+  return specEditor;
+}
+
 /** The problems to show for the current text: local syntax error, else the daemon's errors placed by pointer. */
 function currentProblems() {
-  const text = $('spec').value;
+  const text = editor().value;
   try {
     parseWithPositions(text);
   } catch (e) {
@@ -362,61 +402,18 @@ function scheduleEditor() {
 }
 
 function renderEditor() {
-  const text = $('spec').value;
   // Before the first Validate, say nothing; afterwards keep the problems on
   // their fields as the text changes (pointers are re-placed on every edit).
   const problems = app.submitErrors.length || app.showSyntax ? currentProblems() : { syntax: false, placed: [] };
   const placed = problems.placed;
-
-  // Backdrop: the same text, transparent, with marks and the messages at line ends.
-  const lines = highlightLines(text, placed);
-  const frag = document.createDocumentFragment();
-  lines.forEach((l, k) => {
-    for (const p of l.pieces) {
-      if (p.mark) frag.append(h('mark', { class: p.mark === 'exact' ? '' : 'inexact' }, p.text));
-      else frag.append(p.text);
-    }
-    if (l.notes.length) frag.append(h('span', { class: 'note', dataset: { line: l.line } }, '◀ ' + l.notes.join(' · ')));
-    if (k < lines.length - 1) frag.append('\n');
-  });
-  frag.append('\n');
-  $('backdrop').replaceChildren(frag);
-
-  // Gutter: line numbers, error lines marked.
-  const bad = badLines(placed);
-  const g = document.createDocumentFragment();
-  for (let k = 1; k <= lines.length; k++) {
-    g.append(h('div', { class: bad.has(k) ? 'ln bad' : 'ln', title: bad.has(k) ? 'this line has a problem' : null }, String(k)));
-  }
-  $('gutter').replaceChildren(g);
-  syncScroll();
-
-  // The list beside the editor.
+  editor().setProblems(placed);
   const list = $('errors-list');
   list.replaceChildren(...placed.map((e, i) => h('li', { dataset: { pointer: e.pointer, line: e.line } },
-    h('button', { type: 'button', onclick: () => selectRange(e) }, e.pointer || '(document)'),
+    h('button', { type: 'button', onclick: () => editor().select(e.start, Math.max(e.start, e.end)) }, e.pointer || '(document)'),
     h('span', { class: 'where' }, `line ${e.line}, col ${e.col}${e.exact ? '' : ' (nearest present field)'}`),
     h('span', { class: 'detail', id: `err-${i}` }, e.detail))));
   $('errors-none').hidden = placed.length > 0;
   $('errors-none').textContent = 'Validate to check the spec against the daemon\'s schema.';
-}
-
-function syncScroll() {
-  const ta = $('spec');
-  $('backdrop').style.transform = `translate(${-ta.scrollLeft}px, ${-ta.scrollTop}px)`;
-  const g = $('gutter');
-  if (g.firstElementChild) g.firstElementChild.style.marginTop = `${-ta.scrollTop}px`;
-}
-
-function selectRange(e) {
-  const ta = $('spec');
-  ta.focus();
-  ta.setSelectionRange(e.start, Math.max(e.start, e.end));
-  // Scroll the line into view: line height is fixed by the CSS.
-  const lh = parseFloat(getComputedStyle(ta).lineHeight) || 20;
-  const top = (e.line - 1) * lh;
-  if (top < ta.scrollTop || top > ta.scrollTop + ta.clientHeight - 2 * lh) ta.scrollTop = Math.max(0, top - ta.clientHeight / 3);
-  syncScroll();
 }
 
 /**
@@ -425,7 +422,7 @@ function selectRange(e) {
  */
 async function validate() {
   app.showSyntax = true;
-  const text = $('spec').value;
+  const text = editor().value;
   const local = currentProblems();
   if (local.syntax) {
     app.submitErrors = [];
@@ -464,7 +461,7 @@ async function submit() {
     setSubmitStatus('Submitting…');
     // One key per press: a retried request cannot create the job twice.
     const key = globalThis.crypto && crypto.randomUUID ? crypto.randomUUID() : `${Date.now()}-${Math.random()}`;
-    const job = await client.submit($('spec').value, { idempotencyKey: key });
+    const job = await client.submit(editor().value, { idempotencyKey: key });
     app.jobs.set(String(job.id), job);
     setSubmitStatus(`Submitted ${jobName(job)}.`, 'ok');
     flash(`Submitted “${jobName(job)}” (${job.id}).`, 'info');
@@ -481,6 +478,16 @@ async function submit() {
   }
 }
 
+/**
+ * The job's snapshot steps, with step 0: the engine writes the initial state
+ * as a snapshot, and daemons before the one that lists it left it out.
+ */
+function withStepZero(job) {
+  const steps = snapshotSteps(job, null);
+  if (steps.length && steps[0] !== 0 && job.state !== 'queued') steps.unshift(0);
+  return steps;
+}
+
 // ---- job view ----------------------------------------------------------------
 
 class JobPage {
@@ -488,7 +495,11 @@ class JobPage {
     this.id = id;
     this.job = app.jobs.get(id) || { id };
     this.store = new SeriesStore();
-    this.plots = [];          // [{panel, u, el}]
+    this.plots = [];          // [{panel, view: PlotPanel, u, el}]
+    this.plotState = { x: null, log: false, fromUser: false, extra: [], removed: new Set() };
+    this.summary = null;
+    this.view3d = null;       // ParticleView once the 3-D section is drawn
+    this.p3d = { steps: [], cache: new Map(), index: 0, playing: false, timer: null, by: 'species' };
     this.names = [];
     this.files = [];
     this.logLines = [];
@@ -510,9 +521,11 @@ class JobPage {
     this.dead = true;
     this.unsub();
     window.removeEventListener('resize', this.onResize);
-    for (const p of this.plots) p.u.destroy();
+    for (const p of this.plots) p.view.destroy();
     this.plots = [];
     clearTimeout(this.filesTimer);
+    clearTimeout(this.p3d.timer);
+    if (this.view3d) { this.view3d.destroy(); this.view3d = null; }
     if (this.frame) cancelAnimationFrame(this.frame);
     for (const [el, type, fn] of this.listeners || []) el.removeEventListener(type, fn);
   }
@@ -539,6 +552,21 @@ class JobPage {
     $('cbar-min').textContent = '';
     $('slice-meta').textContent = 'Choose a field and press Draw.';
     $('slice-hover').textContent = '';
+    $('slice-xlabel').textContent = '';
+    $('slice-ylabel').textContent = '';
+    $('params-body').replaceChildren();
+    $('plot-from').value = '';
+    $('plot-log').checked = false;
+    $('plot-note').textContent = '';
+    $('files-note').textContent = '';
+    $('p3d').replaceChildren(h('p', { class: 'muted' }, 'No particle frames yet.'));
+    $('p3d-legend').replaceChildren();
+    $('p3d-step').value = '';
+    $('p3d-fps').textContent = '';
+    $('p3d-play').textContent = 'Play';
+    const dl = $('job-download-all');
+    dl.removeAttribute('download');
+    dl.setAttribute('href', '#');
   }
 
   async load() {
@@ -554,10 +582,31 @@ class JobPage {
       return;
     }
     this.renderHeader();
+    this.renderParams();
     this.setupSliceControls();
     await Promise.all([this.loadObservables(), this.loadLog(), this.loadFiles()]);
     if (this.dead) return;
-    if (this.job.state !== 'queued' && (this.job.progress || this.job.state === 'completed')) this.drawSlice(true);
+    if (this.job.state !== 'queued' && (this.job.progress || this.job.state === 'completed')) {
+      this.drawSlice(true);
+      this.setup3d();
+    }
+  }
+
+  renderParams() {
+    const groups = paramGroups(this.job.spec);
+    $('params-body').replaceChildren(...groups.map((g) => h('section', { class: 'param-group', dataset: { group: g.group } },
+      h('h3', {}, g.group),
+      h('dl', {}, ...g.rows.map((r) => h('div', { dataset: { key: r.key }, title: r.title || null },
+        h('dt', {}, r.label), h('dd', {}, String(r.value), r.unit ? h('span', { class: 'unit' }, ' ' + r.unit) : null)))))));
+  }
+
+  /** Clone and edit: the submit form with this job's spec (without the engine's derived block). */
+  cloneToSubmit() {
+    const spec = structuredClone(this.job.spec || {});
+    delete spec.derived;
+    if (spec.name !== undefined) spec.name = `${spec.name || jobName(this.job)} (copy)`;
+    app.pendingSpec = JSON.stringify(spec, null, 2) + '\n';
+    location.hash = '#/submit';
   }
 
   /** Called by the polling fallback and after a reconnect. */
@@ -616,6 +665,10 @@ class JobPage {
       app.jobs.set(this.id, job);
       this.renderHeader();
       this.updateSnapshots();
+      if (this.view3d) {
+        const steps = withStepZero(job);
+        if (steps.length > this.p3d.steps.length) { this.p3d.steps = steps; $('p3d-frame').max = String(steps.length - 1); }
+      } else if (job.state !== 'queued') this.setup3d();
     }).catch(() => {});
   }
 
@@ -631,6 +684,24 @@ class JobPage {
     this.listen($('slice-index'), 'input', () => { $('slice-index-out').value = $('slice-index').value; this.scheduleSlice(); });
     this.listen($('slice-canvas'), 'mousemove', (e) => this.hover(e));
     this.listen($('slice-canvas'), 'mouseleave', () => { $('slice-hover').textContent = ''; });
+    for (const id of ['slice-arrows', 'slice-interp']) this.listen($(id), 'change', () => this.drawSlice());
+    this.listen($('job-clone'), 'click', () => this.cloneToSubmit());
+    this.listen($('plot-x'), 'change', () => { this.plotState.x = $('plot-x').value; this.plotState.xUser = true; this.ensurePanels(); });
+    this.listen($('plot-log'), 'change', () => { this.plotState.log = $('plot-log').checked; this.ensurePanels(); });
+    this.listen($('plot-from'), 'change', () => { this.plotState.fromUser = $('plot-from').value !== ''; this.ensurePanels(true); });
+    this.listen($('plot-tools'), 'submit', (e) => e.preventDefault());
+    this.listen($('plot-reset'), 'click', () => this.resetZoom());
+    this.listen($('plot-pick'), 'change', () => {
+      const n = $('plot-pick').value;
+      if (n && !this.plotState.extra.includes(n)) this.plotState.extra.push(n);
+      $('plot-pick').value = '';
+      this.ensurePanels();
+      const el = document.getElementById(`plot-obs-${n}`);
+      if (el) el.scrollIntoView({ block: 'nearest' });
+    });
+    this.listen($('p3d-color'), 'change', () => { this.p3d.by = $('p3d-color').value; this.show3dFrame(this.p3d.index); });
+    this.listen($('p3d-frame'), 'input', () => this.show3dFrame(Number($('p3d-frame').value)));
+    this.listen($('p3d-play'), 'click', () => this.togglePlay());
   }
 
   async act(what) {
@@ -721,42 +792,98 @@ class JobPage {
     }
   }
 
-  ensurePanels() {
+  /** The panels to draw: the mode's presets plus the observables picked by hand. */
+  panelList() {
     const names = [...this.store.names];
-    const panels = plotPanels(jobMode(this.job), names);
-    const key = panels.map((p) => p.id + ':' + p.series.join(',')).join('|');
-    if (key === this.panelKey) return;
+    const panels = plotPanels(jobMode(this.job), names).filter((p) => !this.plotState.removed.has(p.id));
+    for (const n of this.plotState.extra) {
+      if (this.store.names.has(n)) panels.push({ id: `obs-${n}`, title: labelOf(n), series: [n], custom: true });
+    }
+    return panels;
+  }
+
+  /** The step the plots start from: the user's, else the summary's averaging window. */
+  fromStep() {
+    const v = $('plot-from').value;
+    if (this.plotState.fromUser && v !== '') return Number(v);
+    const spec = this.job.spec || {};
+    return defaultFrom(this.summary, spec.steps, this.store.lastStep);
+  }
+
+  /** x value of the first row at or after `step` (where a band starts). */
+  xAtStep(step) {
+    for (const s of this.store.steps()) {
+      if (s >= step) { const v = this.store.rows.get(s)[this.plotState.x]; return v === undefined ? null : Number(v); }
+    }
+    return null;
+  }
+
+  bandsFor(panel) {
+    if (!this.summary) return [];
+    const out = [];
+    panel.series.forEach((n, i) => {
+      const b = bandFor(this.summary, n);
+      if (b) out.push({ i, mean: b.mean, stderr: b.stderr, xFrom: this.xAtStep(b.from) });
+    });
+    return out;
+  }
+
+  updatePlotTools() {
+    const names = [...this.store.names];
+    const xsel = $('plot-x');
+    const choices = xChoices(names);
+    // The default follows the columns as they arrive (time, strain) until the user picks one.
+    if (!this.plotState.xUser || !choices.includes(this.plotState.x)) this.plotState.x = defaultX(jobMode(this.job), names);
+    const key = choices.join(',');
+    if (xsel.dataset.key !== key) {
+      xsel.replaceChildren(...choices.map((c) => h('option', { value: c }, axisLabel(c))));
+      xsel.dataset.key = key;
+    }
+    xsel.value = this.plotState.x;
+    const pick = $('plot-pick');
+    const groups = observableGroups(names);
+    const pkey = groups.map((g) => g.names.join(',')).join('|');
+    if (pick.dataset.key !== pkey) {
+      pick.replaceChildren(h('option', { value: '' }, '(observable…)'),
+        ...groups.map((g) => h('optgroup', { label: g.group }, ...g.names.map((n) => h('option', { value: n }, `${n} — ${labelOf(n)}`)))));
+      pick.dataset.key = pkey;
+    }
+    const from = this.fromStep();
+    if (!this.plotState.fromUser) $('plot-from').value = from ? String(from) : '';
+    $('plot-from').placeholder = '0';
+    $('plot-note').textContent = from > 0
+      ? `rows from step ${fmt.formatCount(from)}${this.summary && !this.plotState.fromUser ? ' (the summary\'s averaging window)' : ''}` +
+        (this.summary ? '; dashed line and band: summary mean ± standard error' : '')
+      : (this.summary ? 'dashed line and band: summary mean ± standard error' : '');
+  }
+
+  ensurePanels(force = false) {
+    this.updatePlotTools();
+    const panels = this.panelList();
+    const st = this.plotState;
+    const key = `${st.x}|${st.log}|${this.summary ? 1 : 0}|` + panels.map((p) => p.id + ':' + p.series.join(',')).join('|');
+    if (key === this.panelKey && !force) return;
     this.panelKey = key;
-    for (const p of this.plots) p.u.destroy();
+    for (const p of this.plots) p.view.destroy();
     this.plots = [];
     const box = $('plots');
     box.replaceChildren();
     if (!panels.length) { box.append(h('p', { class: 'muted', id: 'plots-empty' }, 'No observables yet.')); return; }
-    const x = xName(names);
-    this.xname = x;
+    const from = this.fromStep();
     for (const panel of panels) {
       const el = h('div', { class: 'plot', id: `plot-${panel.id}`, dataset: { series: panel.series.join(',') } });
-      box.append(el);
-      const width = Math.max(300, el.clientWidth - 10);
-      const opts = {
-        title: panel.title,
-        width, height: 220,
-        scales: { x: { time: false } },
-        series: [
-          { label: x, value: (u, v) => fmt.formatValue(v) },
-          ...panel.series.map((n, i) => ({ label: n, stroke: SERIES_COLORS[i % SERIES_COLORS.length], width: 1.5, spanGaps: true, value: (u, v) => fmt.formatValue(v) })),
-        ],
-        axes: [
-          { label: x, values: (u, vals) => vals.map((v) => fmt.formatTick(v, vals)) },
-          {
-            values: (u, vals) => vals.map((v) => fmt.formatTick(v, vals)),
-            // Wide enough for the longest tick label (about 7 px per character at 12 px).
-            size: (u, vals) => 18 + 7 * Math.max(3, ...(vals || []).map((t) => String(t).length)),
-          },
-        ],
-      };
-      const u = new uPlot(opts, this.store.data(x, panel.series), el);
-      this.plots.push({ panel, u, el });
+      const wrap = h('div', { class: 'plot-wrap' }, el);
+      {
+        wrap.append(h('button', { type: 'button', class: 'plot-close', title: 'Remove this plot', 'aria-label': `Remove the plot ${panel.title}`,
+          onclick: () => {
+            if (panel.custom) st.extra = st.extra.filter((n) => `obs-${n}` !== panel.id); else st.removed.add(panel.id);
+            this.ensurePanels();
+          } }, '×'));
+      }
+      box.append(wrap);
+      const data = this.store.data(st.x, panel.series, from);
+      const view = new PlotPanel(el, data, { id: panel.id, title: panel.title, series: panel.series, x: st.x, log: st.log, bands: this.bandsFor(panel) });
+      this.plots.push({ panel, view, el, u: view.u });
     }
   }
 
@@ -764,17 +891,32 @@ class JobPage {
     if (this.frame) return;
     this.frame = requestAnimationFrame(() => {
       this.frame = 0;
-      for (const p of this.plots) {
-        const data = this.store.data(this.xname, p.panel.series);
-        p.u.setData(data);
-        // The legend shows the latest values unless the cursor is over the plot.
-        if (!(p.u.cursor.left >= 0) && data[0].length) p.u.setLegend({ idx: data[0].length - 1 });
-      }
+      const from = this.fromStep();
+      for (const p of this.plots) p.view.setData(this.store.data(this.plotState.x, p.panel.series, from));
     });
   }
 
+  resetZoom() {
+    const from = this.fromStep();
+    for (const p of this.plots) p.view.resetZoom(this.store.data(this.plotState.x, p.panel.series, from));
+  }
+
   resizePlots() {
-    for (const p of this.plots) p.u.setSize({ width: Math.max(300, p.el.clientWidth - 10), height: 220 });
+    for (const p of this.plots) p.view.resize();
+    if (this.view3d) this.view3d.resize();
+  }
+
+  /** summary.json, once the manifest lists it (the run's averages, for the bands and "from"). */
+  async loadSummary() {
+    if (this.summary || !this.files.some((f) => f.name === 'summary.json')) return;
+    try {
+      const r = await fetch(client.fileUrl(this.id, 'summary.json'), { credentials: 'same-origin', cache: 'no-store' });
+      if (!r.ok) return;
+      const s = await r.json();
+      if (this.dead) return;
+      this.summary = s;
+      this.ensurePanels(true);
+    } catch { /* no bands then */ }
   }
 
   // -- log and files
@@ -810,18 +952,83 @@ class JobPage {
       const files = await client.files(this.id);
       if (this.dead) return;
       this.files = files;
-      const body = $('files-body');
-      body.replaceChildren(...files.map((f) => h('tr', {},
-        h('td', {}, h('a', { href: f.href || client.fileUrl(this.id, f.name), download: f.name.split('/').pop() }, f.name)),
-        h('td', {}, fmt.formatBytes(f.size)),
-        h('td', {}, f.step === null || f.step === undefined ? '—' : String(f.step)),
-        h('td', { class: 'sha', title: f.sha256 || '' }, f.sha256 ? f.sha256.slice(0, 12) + '…' : '—'))));
-      $('files-empty').hidden = files.length > 0;
-      body.closest('table').hidden = files.length === 0;
+      if (this.hasArchive === undefined && files.length) this.hasArchive = await client.hasArchive(this.id);
+      if (this.dead) return;
+      this.renderFiles();
       this.updateSnapshots();
+      this.loadSummary();
     } catch (e) {
       if (!(e instanceof AuthError)) $('files-empty').hidden = false;
     }
+  }
+
+  /** The manifest in groups; numbered series (one file per snapshot) collapsed to one row. */
+  renderFiles() {
+    const files = this.files;
+    const groups = groupFiles(files);
+    this.fileGroups = groups;
+    const body = $('files-body');
+    const rows = [];
+    const fileRow = (f, g) => h('tr', { class: 'file', dataset: { group: g.id }, hidden: g.series && !this.openGroups?.has(g.id) },
+      h('td', {}, h('a', { href: f.href || client.fileUrl(this.id, f.name), download: f.name.split('/').pop() }, f.name)),
+      h('td', {}, fmt.formatBytes(f.size)),
+      h('td', {}, f.step === null || f.step === undefined ? '—' : String(f.step)),
+      h('td', { class: 'sha', title: f.sha256 || '' }, f.sha256 ? f.sha256.slice(0, 12) + '…' : '—'));
+    this.openGroups ||= new Set();
+    for (const g of groups) {
+      const n = g.files.length;
+      const steps = g.files.map((f) => f.step).filter((v) => v !== null && v !== undefined);
+      const toggle = g.series
+        ? h('button', { type: 'button', class: 'link-btn', 'aria-expanded': String(this.openGroups.has(g.id)), onclick: (e) => {
+          const open = !this.openGroups.has(g.id);
+          if (open) this.openGroups.add(g.id); else this.openGroups.delete(g.id);
+          e.currentTarget.setAttribute('aria-expanded', String(open));
+          e.currentTarget.textContent = `${open ? '▾' : '▸'} ${g.title}`;
+          for (const tr of body.querySelectorAll(`tr.file[data-group="${CSS.escape(g.id)}"]`)) tr.hidden = !open;
+        } }, `${this.openGroups.has(g.id) ? '▾' : '▸'} ${g.title}`)
+        : h('span', { class: 'group-title' }, g.title);
+      rows.push(h('tr', { class: 'group', dataset: { group: g.id } },
+        h('td', {}, toggle, h('span', { class: 'muted small' }, ` ${n} file${n === 1 ? '' : 's'}`)),
+        h('td', {}, fmt.formatBytes(g.size)),
+        h('td', {}, steps.length > 1 ? `${steps[0]}–${steps[steps.length - 1]}` : steps.length ? String(steps[0]) : '—'),
+        h('td', {}, this.downloadControl(g.files.map((f) => f.name), `Download ${g.title}`, 'download'))));
+      for (const f of g.files) rows.push(fileRow(f, g));
+    }
+    body.replaceChildren(...rows);
+    $('files-empty').hidden = files.length > 0;
+    body.closest('table').hidden = files.length === 0;
+    const all = $('job-download-all');
+    all.onclick = null;
+    if (!files.length) { all.setAttribute('href', '#'); all.setAttribute('aria-disabled', 'true'); return; }
+    all.removeAttribute('aria-disabled');
+    if (this.hasArchive) {
+      all.setAttribute('href', client.archiveUrl(this.id));
+      all.setAttribute('download', `${jobName(this.job).replace(/[^\w.-]+/g, '_') || this.id}.tar`);
+      $('files-note').textContent = 'Download all: one tar archive of every file.';
+    } else {
+      all.setAttribute('href', '#');
+      all.onclick = (e) => { e.preventDefault(); this.downloadEach(archiveNames(groups)); };
+      $('files-note').textContent = 'This daemon has no archive endpoint: "Download all" and the group buttons download the files one by one.';
+    }
+  }
+
+  /** A group's download: one archive link when the daemon has the endpoint, else a button that fetches each file. */
+  downloadControl(names, title, text) {
+    if (this.hasArchive) {
+      return h('a', { class: 'button small', href: client.archiveUrl(this.id, names), download: '', title }, text);
+    }
+    return h('button', { type: 'button', class: 'small', title, onclick: () => this.downloadEach(names) }, text);
+  }
+
+  /** Download several files without an archive: one hidden link click per file, spaced out. */
+  downloadEach(names) {
+    names.forEach((name, k) => setTimeout(() => {
+      const a = h('a', { href: client.fileUrl(this.id, name), download: name.split('/').pop(), hidden: true });
+      document.body.append(a);
+      a.click();
+      a.remove();
+    }, k * 250));
+    flash(`Downloading ${names.length} file${names.length === 1 ? '' : 's'}…`, 'info');
   }
 
   // -- slice viewer
@@ -858,7 +1065,7 @@ class JobPage {
     // spec implies (0, every, 2 every, ... and the last step) up to the
     // current step, plus any per-snapshot (vtk/) files.
     let steps = [];
-    if (Array.isArray(this.job.snapshots)) steps = snapshotSteps(this.job, null);
+    if (Array.isArray(this.job.snapshots)) steps = withStepZero(this.job);
     else {
       const spec = this.job.spec;
       const every = spec && spec.output ? Number(spec.output.every) || 0 : 0;
@@ -899,22 +1106,39 @@ class JobPage {
       const r = await client.slice(this.id, params);
       const slice = decodeSlice(await r.arrayBuffer(), (n) => r.headers.get(n));
       if (this.dead || seq !== this.sliceSeq) return;
+      const spec = this.job.spec || {};
       let circles = [];
-      if ($('slice-particles').checked && this.job.spec && this.job.spec.particles) {
+      if ($('slice-particles').checked && spec.particles) {
         try {
           const parts = await client.particles(this.id, slice.step ?? params.step);
-          const spec = this.job.spec;
           circles = sliceCircles(parts.particles, { box: parts.box || boxSize(spec), n: gridSize(spec), axis: params.axis, index: Number(params.index) });
+        } catch (e) { if (e instanceof AuthError) return; }
+      }
+      // In-plane velocity: the two components along the slice's column and row axes.
+      let arrows = null;
+      if ($('slice-arrows').checked && (spec.output?.fields || ['velocity']).includes('velocity')) {
+        try {
+          const pa = planeAxes(params.axis);
+          const comp = async (c) => {
+            const rr = await client.slice(this.id, { ...params, field: 'u', component: String(c), step: slice.step ?? params.step });
+            return decodeSlice(await rr.arrayBuffer(), (n) => rr.headers.get(n));
+          };
+          const [uc, ur] = await Promise.all([comp(pa.col), comp(pa.row)]);
+          arrows = arrowField(uc.data, ur.data, slice.rows, slice.cols, Math.max(1, Math.round(Math.max(slice.rows, slice.cols) / 20)));
         } catch (e) { if (e instanceof AuthError) return; }
       }
       if (this.dead || seq !== this.sliceSeq) return;
       this.slice = slice;
-      this.paintSlice(slice, circles);
+      this.sliceAxis = params.axis;
+      this.paintSlice(slice, circles, arrows, field, params.component);
       const label = fsel.selectedOptions[0] ? fsel.selectedOptions[0].textContent : field;
-      meta.textContent = `${label}${vector ? ' [' + $('slice-component').selectedOptions[0].textContent + ']' : ''}, ` +
-        `${params.axis} = ${params.index}, step ${slice.step ?? '?'}, t = ${fmt.formatValue(slice.time)}; ` +
+      const unit = FIELD_UNITS[field] && FIELD_UNITS[field] !== '1' ? ` [${FIELD_UNITS[field]}]` : '';
+      const dx = boxSize(spec)[AXES.indexOf(params.axis)] / gridSize(spec)[AXES.indexOf(params.axis)];
+      meta.textContent = `${label}${vector ? ' [' + $('slice-component').selectedOptions[0].textContent + ']' : ''}${unit}, ` +
+        `${params.axis} = ${fmt.formatValue(Number(params.index) * dx)} dx (index ${params.index}), step ${slice.step ?? '?'}, t = ${fmt.formatValue(slice.time)} τ; ` +
         `${slice.rows}×${slice.cols}, min ${fmt.formatValue(slice.min)}, max ${fmt.formatValue(slice.max)}` +
-        (circles.length ? `; ${circles.length} particle section${circles.length === 1 ? '' : 's'}` : '');
+        (circles.length ? `; ${circles.length} particle section${circles.length === 1 ? '' : 's'}` : '') +
+        (arrows ? `; arrows: in-plane velocity, longest ${fmt.formatValue(arrows.vmax)} dx/τ` : '');
     } catch (e) {
       if (e instanceof AuthError || this.dead) return;
       if (e instanceof HttpError && e.status === 503 && retry < 3) {
@@ -927,44 +1151,328 @@ class JobPage {
     }
   }
 
-  paintSlice(slice, circles) {
+  /**
+   * Draw the slice with its coordinate axes (node i at x = i dx, row 0 at the
+   * bottom), the particle sections and the optional velocity arrows.
+   */
+  paintSlice(slice, circles, arrows, field, component) {
     const { rows, cols } = slice;
+    const spec = this.job.spec || {};
+    const pa = planeAxes(this.sliceAxis);
+    const names = planeAxisNames(this.sliceAxis);
+    const n = gridSize(spec), L = boxSize(spec);
+    const dxc = L[pa.col] / n[pa.col], dxr = L[pa.row] / n[pa.row];
+    const scale = Math.max(1, Math.floor(Math.min(480 / cols, 480 / rows)));
+    const M = { l: 48, r: 10, t: 8, b: 30 };
+    const W = cols * scale, H = rows * scale;
     const canvas = $('slice-canvas');
-    const scale = Math.max(1, Math.floor(Math.min(512 / cols, 512 / rows)));
-    canvas.width = cols * scale;
-    canvas.height = rows * scale;
-    const off = document.createElement('canvas');
-    off.width = cols; off.height = rows;
-    const img = new ImageData(sliceToRGBA(slice.data, rows, cols, slice.min, slice.max), cols, rows);
-    off.getContext('2d').putImageData(img, 0, 0);
+    canvas.width = W + M.l + M.r;
+    canvas.height = H + M.t + M.b;
+    this.sliceGeom = { M, scale, rows, cols, dxc, dxr, names };
     const ctx = canvas.getContext('2d');
-    ctx.imageSmoothingEnabled = false;
-    ctx.drawImage(off, 0, 0, canvas.width, canvas.height);
+    ctx.fillStyle = '#ffffff';
+    ctx.fillRect(0, 0, canvas.width, canvas.height);
+    const map = mapFor(isSigned(field, component), slice.min, slice.max);
+    const bilinear = $('slice-interp').value === 'bilinear';
+    if (bilinear && scale > 1) {
+      const big = resampleBilinear(slice.data, rows, cols, scale);
+      ctx.putImageData(new ImageData(sliceToRGBA(big, H, W, map.lo, map.hi, { lut: map.lut }), W, H), M.l, M.t);
+    } else {
+      const off = document.createElement('canvas');
+      off.width = cols; off.height = rows;
+      off.getContext('2d').putImageData(new ImageData(sliceToRGBA(slice.data, rows, cols, map.lo, map.hi, { lut: map.lut }), cols, rows), 0, 0);
+      ctx.imageSmoothingEnabled = false;
+      ctx.drawImage(off, M.l, M.t, W, H);
+    }
+    canvas.dataset.cmap = map.name;
+    canvas.dataset.interp = bilinear ? 'bilinear' : 'nearest';
+    // Axes: ticks at node coordinates.
+    ctx.strokeStyle = '#5a6272';
+    ctx.fillStyle = '#1d2330';
+    ctx.lineWidth = 1;
+    ctx.strokeRect(M.l - 0.5, M.t - 0.5, W + 1, H + 1);
+    ctx.font = '11px system-ui, "DejaVu Sans", sans-serif';
+    ctx.textAlign = 'center';
+    ctx.textBaseline = 'top';
+    for (const t of axisTicks(cols, dxc)) {
+      const x = M.l + t.cell * scale;
+      ctx.beginPath(); ctx.moveTo(x, M.t + H); ctx.lineTo(x, M.t + H + 5); ctx.stroke();
+      ctx.fillText(fmt.formatTick(t.value), x, M.t + H + 7);
+    }
+    ctx.textAlign = 'right';
+    ctx.textBaseline = 'middle';
+    for (const t of axisTicks(rows, dxr)) {
+      const y = M.t + (rows - t.cell) * scale;
+      ctx.beginPath(); ctx.moveTo(M.l - 5, y); ctx.lineTo(M.l, y); ctx.stroke();
+      ctx.fillText(fmt.formatTick(t.value), M.l - 7, y);
+    }
+    $('slice-xlabel').textContent = `${names.col} [dx]`;
+    $('slice-ylabel').textContent = `${names.row} [dx]`;
+    ctx.save();
+    ctx.beginPath();
+    ctx.rect(M.l, M.t, W, H);
+    ctx.clip();
     // Particle sections: row 0 is at the bottom of the canvas.
-    ctx.lineWidth = 2;
     for (const c of circles) {
       ctx.beginPath();
-      ctx.ellipse(c.cx * scale, (rows - c.cy) * scale, c.r * scale, (c.ry ?? c.r) * scale, 0, 0, 2 * Math.PI);
+      ctx.ellipse(M.l + c.cx * scale, M.t + (rows - c.cy) * scale, c.r * scale, (c.ry ?? c.r) * scale, 0, 0, 2 * Math.PI);
       ctx.strokeStyle = 'rgba(0,0,0,0.75)'; ctx.lineWidth = 3.5; ctx.stroke();
       ctx.strokeStyle = '#ffffff'; ctx.lineWidth = 1.5; ctx.stroke();
     }
+    if (arrows && arrows.vmax > 0) {
+      const stride = Math.max(1, Math.round(Math.max(rows, cols) / 20));
+      const k = (0.9 * stride * scale) / arrows.vmax;
+      for (const a of arrows.arrows) {
+        const x0 = M.l + a.cx * scale, y0 = M.t + (rows - a.cy) * scale;
+        const x1 = x0 + a.vx * k, y1 = y0 - a.vy * k;
+        const len = Math.hypot(x1 - x0, y1 - y0);
+        if (len < 1) continue;
+        const ux = (x1 - x0) / len, uy = (y1 - y0) / len, head = Math.min(6, 0.4 * len);
+        const path = () => {
+          ctx.beginPath();
+          ctx.moveTo(x0, y0); ctx.lineTo(x1, y1);
+          ctx.moveTo(x1, y1); ctx.lineTo(x1 - head * (ux - 0.5 * uy), y1 - head * (uy + 0.5 * ux));
+          ctx.moveTo(x1, y1); ctx.lineTo(x1 - head * (ux + 0.5 * uy), y1 - head * (uy - 0.5 * ux));
+        };
+        path(); ctx.strokeStyle = 'rgba(255,255,255,0.85)'; ctx.lineWidth = 3; ctx.stroke();
+        path(); ctx.strokeStyle = '#111111'; ctx.lineWidth = 1.2; ctx.stroke();
+      }
+      canvas.dataset.arrows = String(arrows.arrows.length);
+    } else delete canvas.dataset.arrows;
+    ctx.restore();
     // Colour bar.
     const cb = $('cbar');
     cb.width = 16; cb.height = 256;
-    cb.getContext('2d').putImageData(new ImageData(colorbarRGBA(16, 256), 16, 256), 0, 0);
-    $('cbar-max').textContent = fmt.formatValue(slice.max);
-    $('cbar-min').textContent = fmt.formatValue(slice.min);
+    cb.getContext('2d').putImageData(new ImageData(colorbarRGBA(16, 256, map.lut), 16, 256), 0, 0);
+    $('cbar-max').textContent = fmt.formatValue(map.hi);
+    $('cbar-min').textContent = fmt.formatValue(map.lo);
     canvas.dataset.drawn = String(Date.now());
   }
 
   hover(e) {
-    const s = this.slice;
-    if (!s) return;
+    const s = this.slice, g = this.sliceGeom;
+    if (!s || !g) return;
     const canvas = $('slice-canvas');
-    const x = (e.offsetX / canvas.clientWidth) * s.cols;
-    const y = (e.offsetY / canvas.clientHeight) * s.rows;
-    const v = valueAtPixel(s, x, y);
-    $('slice-hover').textContent = v ? `row ${v.row}, col ${v.col}: ${fmt.formatValue(v.value)}` : '';
+    const px = (e.offsetX * canvas.width) / canvas.clientWidth - g.M.l;
+    const py = (e.offsetY * canvas.height) / canvas.clientHeight - g.M.t;
+    const c = Math.floor(px / g.scale), rTop = Math.floor(py / g.scale);
+    if (c < 0 || c >= s.cols || rTop < 0 || rTop >= s.rows) { $('slice-hover').textContent = ''; return; }
+    const r = s.rows - 1 - rTop;
+    const v = s.data[r * s.cols + c];
+    $('slice-hover').textContent = `${g.names.col} = ${fmt.formatValue(cellToCoord(c + 0.5, g.dxc))}, ` +
+      `${g.names.row} = ${fmt.formatValue(cellToCoord(r + 0.5, g.dxr))} dx: ${fmt.formatValue(v)}`;
+  }
+
+  // -- 3-D particles
+
+  /** Particle frames: the snapshot steps (the engine writes a particle frame with each). */
+  async setup3d() {
+    const spec = this.job.spec || {};
+    if (!spec.particles || this.view3d || this.setting3d) return;
+    this.setting3d = true;
+    try {
+      const steps = withStepZero(this.job);
+      const first = await client.particles(this.id, steps.length ? steps[steps.length - 1] : undefined).catch((e) => {
+        if (!(e instanceof AuthError)) $('p3d').replaceChildren(h('p', { class: 'muted' }, `No particle frames: ${errText(e)}`));
+        return null;
+      });
+      if (!first || this.dead) return;
+      const { ParticleView } = await import('./view3d.js');
+      if (this.dead) return;
+      try {
+        this.view3d = new ParticleView($('p3d'));
+      } catch (e) {
+        $('p3d').replaceChildren(h('p', { class: 'error' }, `The 3-D view needs WebGL: ${e.message}`));
+        return;
+      }
+      this.p3d.steps = steps.length ? steps : [first.step];
+      this.p3d.cache.set(first.step, packFrame(first));
+      this.p3d.box = first.box || boxSize(spec);
+      this.view3d.setBox(this.p3d.box);
+      const slider = $('p3d-frame');
+      slider.max = String(this.p3d.steps.length - 1);
+      const k = Math.max(0, this.p3d.steps.indexOf(first.step));
+      slider.value = String(k);
+      await this.show3dFrame(k);
+    } finally {
+      this.setting3d = false;
+    }
+  }
+
+  async frame3d(k) {
+    const step = this.p3d.steps[k];
+    if (step === undefined) return null;
+    if (!this.p3d.cache.has(step)) {
+      const f = await client.particles(this.id, step);
+      this.p3d.cache.set(step, packFrame(f));
+    }
+    return this.p3d.cache.get(step);
+  }
+
+  async show3dFrame(k) {
+    if (!this.view3d) return;
+    const seq = (this.p3dSeq = (this.p3dSeq || 0) + 1);
+    let f, prev = null;
+    try {
+      f = await this.frame3d(k);
+      if (this.p3d.by === 'speed' && k > 0) prev = await this.frame3d(k - 1);
+    } catch (e) {
+      if (!(e instanceof AuthError)) $('p3d-meta').textContent = `Frame failed: ${errText(e)}`;
+      return;
+    }
+    if (this.dead || !f || seq !== this.p3dSeq || !this.view3d) return;
+    this.p3d.index = k;
+    const speeds = this.p3d.by === 'speed' ? frameSpeeds(f, prev, this.p3d.box) : null;
+    const col = frameColours(f, this.p3d.by, speeds);
+    this.view3d.setFrame(f, col.colors);
+    $('p3d-frame').value = String(k);
+    $('p3d-step').value = `step ${f.step}, t = ${fmt.formatValue(f.time)} τ (${k + 1}/${this.p3d.steps.length})`;
+    const legend = col.range
+      ? [h('span', {}, `speed (displacement since the previous frame / Δt): 0 … ${fmt.formatValue(col.range[1])} dx/τ, viridis`)]
+      : col.legend.map((l) => h('span', { class: 'swatch-item' }, h('span', { class: 'swatch', dataset: { c: l.css } }), l.label));
+    $('p3d-legend').replaceChildren(...legend);
+    for (const sw of $('p3d-legend').querySelectorAll('.swatch')) sw.style.background = sw.dataset.c;
+    $('p3d-meta').textContent = `${f.n} particle${f.n === 1 ? '' : 's'}, box ${this.p3d.box.map((v) => fmt.formatValue(v)).join(' × ')} dx. ` +
+      'Drag to rotate, scroll to zoom, right-drag to pan.';
+    $('p3d').dataset.instances = String(this.view3d.instances);
+  }
+
+  togglePlay() {
+    this.p3d.playing = !this.p3d.playing;
+    $('p3d-play').textContent = this.p3d.playing ? 'Pause' : 'Play';
+    clearTimeout(this.p3d.timer);
+    if (!this.p3d.playing) return;
+    const tick = async () => {
+      if (!this.p3d.playing || this.dead) return;
+      const next = (this.p3d.index + 1) % Math.max(1, this.p3d.steps.length);
+      await this.show3dFrame(next);
+      this.p3d.timer = setTimeout(tick, 250);
+    };
+    tick();
+  }
+
+  /** For the frame-rate measurement: show n synthetic particles (two species) in this job's box. */
+  async syntheticParticles(n) {
+    if (!this.view3d) {
+      const { ParticleView } = await import('./view3d.js');
+      this.view3d = new ParticleView($('p3d'));
+    }
+    // A lattice with spacing 2.4 a: dense as a concentrated suspension, no overlaps.
+    const a = 4, m = Math.ceil(Math.cbrt(n));
+    const box = [m * 2.4 * a, m * 2.4 * a, m * 2.4 * a];
+    const f = packFrame(syntheticFrame(n, box, a));
+    this.p3d.box = box;
+    this.view3d.setBox(box);
+    this.view3d.setFrame(f, frameColours(f, 'species', null).colors);
+    $('p3d').dataset.instances = String(this.view3d.instances);
+    return this.view3d.instances;
+  }
+}
+
+// ---- compare runs -----------------------------------------------------------------
+
+/** Prefer the observable that a mode is about; else the first one all runs share. */
+const COMPARE_FIRST = ['eta_eff', 'mobility_x', 'mobility', 'vp_y', 'vp_x', 'kinetic_energy'];
+
+class ComparePage {
+  constructor(ids) {
+    this.ids = ids;
+    this.runs = [];           // [{id, job, store, summary, label}]
+    this.view = null;
+    this.dead = false;
+    this.zoomData = null;
+    this.listeners = [];
+    const on = (el, t, f) => { el.addEventListener(t, f); this.listeners.push([el, t, f]); };
+    for (const id of ['cmp-obs', 'cmp-x', 'cmp-log', 'cmp-from']) on($(id), 'change', () => this.draw());
+    on($('cmp-tools'), 'submit', (e) => e.preventDefault());
+    on($('cmp-reset'), 'click', () => { if (this.view) this.view.resetZoom(this.zoomData); });
+    this.onResize = () => this.view && this.view.resize();
+    window.addEventListener('resize', this.onResize);
+    $('cmp-plot').replaceChildren(h('p', { class: 'muted' }, 'Loading…'));
+    $('cmp-jobs').replaceChildren();
+    $('cmp-note').textContent = '';
+    this.load();
+  }
+
+  destroy() {
+    this.dead = true;
+    for (const [el, t, f] of this.listeners) el.removeEventListener(t, f);
+    window.removeEventListener('resize', this.onResize);
+    if (this.view) this.view.destroy();
+  }
+
+  async load() {
+    const runs = await Promise.all(this.ids.map(async (id) => {
+      try {
+        const [job, obs, files] = await Promise.all([client.job(id), client.observables(id), client.files(id).catch(() => [])]);
+        const store = new SeriesStore();
+        store.load(obs);
+        let summary = null;
+        if (files.some((f) => f.name === 'summary.json')) {
+          const r = await fetch(client.fileUrl(id, 'summary.json'), { credentials: 'same-origin', cache: 'no-store' }).catch(() => null);
+          if (r && r.ok) summary = await r.json().catch(() => null);
+        }
+        return { id, job, store, summary };
+      } catch (e) {
+        if (!(e instanceof AuthError)) flash(`Could not load job ${id}: ${errText(e)}`);
+        return null;
+      }
+    }));
+    if (this.dead) return;
+    this.runs = runs.filter(Boolean);
+    const names = this.runs.map((r) => jobName(r.job));
+    this.runs.forEach((r, k) => { r.label = names.indexOf(names[k]) !== names.lastIndexOf(names[k]) ? `${names[k]} (${fmt.shortId(r.id)})` : names[k]; });
+    $('cmp-jobs').replaceChildren(...this.runs.map((r) => h('li', {},
+      h('a', { href: `#/job/${encodeURIComponent(r.id)}` }, r.label), ' ',
+      h('span', { class: 'muted small' }, `${jobMode(r.job)}, ${r.job.state}, ${fmt.formatCount(r.store.rows.size)} rows`))));
+    if (!this.runs.length) { $('cmp-plot').replaceChildren(h('p', { class: 'muted' }, 'No runs to compare: tick jobs in the queue.')); return; }
+    // Observables and x columns every run has.
+    const common = (f) => this.runs.map((r) => new Set(f(r))).reduce((a, b) => new Set([...a].filter((x) => b.has(x))));
+    const obs = common((r) => [...r.store.names]);
+    const groups = observableGroups([...obs]);
+    const osel = $('cmp-obs');
+    osel.replaceChildren(...groups.map((g) => h('optgroup', { label: g.group }, ...g.names.map((n) => h('option', { value: n }, `${n} — ${labelOf(n)}`)))));
+    const first = COMPARE_FIRST.find((n) => obs.has(n)) || (groups[0] && groups[0].names[0]);
+    if (first) osel.value = first;
+    const xs = xChoices([...obs]);
+    $('cmp-x').replaceChildren(...xs.map((c) => h('option', { value: c }, axisLabel(c))));
+    const modes = new Set(this.runs.map((r) => jobMode(r.job)));
+    $('cmp-x').value = defaultX(modes.size === 1 ? [...modes][0] : '', [...obs]);
+    // From: the latest of the runs' summary windows (every run past its transient).
+    const froms = this.runs.map((r) => defaultFrom(r.summary, r.job.spec && r.job.spec.steps, r.store.lastStep));
+    $('cmp-from').value = String(Math.max(0, ...froms) || '');
+    this.draw();
+  }
+
+  draw() {
+    if (this.dead || !this.runs.length) return;
+    const obs = $('cmp-obs').value, x = $('cmp-x').value;
+    if (!obs) return;
+    const from = $('cmp-from').value === '' ? null : Number($('cmp-from').value);
+    const runs = this.runs.map((r) => {
+      const d = r.store.data(x, [obs], from);
+      return { label: r.label, x: d[0], y: d[1] };
+    });
+    const { data, labels } = overlay(runs);
+    this.zoomData = data;
+    const bands = [];
+    this.runs.forEach((r, i) => {
+      const b = bandFor(r.summary, obs);
+      if (!b) return;
+      let xFrom = null;
+      for (const s of r.store.steps()) if (s >= b.from) { xFrom = Number(r.store.rows.get(s)[x]); break; }
+      const xs = runs[i].x;
+      bands.push({ i, mean: b.mean, stderr: b.stderr, xFrom, xTo: xs.length ? xs[xs.length - 1] : null });
+    });
+    if (this.view) this.view.destroy();
+    const el = $('cmp-plot');
+    this.view = new PlotPanel(el, data, {
+      id: 'compare', title: `${labelOf(obs)}: ${labels.length} runs`, series: labels.map(() => obs), labels, x,
+      log: $('cmp-log').checked, bands, ylabel: axisLabel(obs), height: 360,
+    });
+    el.dataset.series = labels.join('|');
+    $('cmp-note').textContent = `Drag across the plot to zoom, double-click or Reset to undo.` +
+      (bands.length ? ' Dashed lines and bands: each run\'s summary mean ± standard error.' : '');
   }
 }
 
@@ -982,7 +1490,14 @@ async function route() {
   const hash = location.hash || '#/';
   const m = /^#\/job\/(.+)$/.exec(hash);
   if (app.page && !(m && decodeURIComponent(m[1]) === app.page.id)) { app.page.destroy(); app.page = null; }
-  if (m) {
+  if (app.compare && !hash.startsWith('#/compare')) { app.compare.destroy(); app.compare = null; }
+  if (hash.startsWith('#/compare')) {
+    const ids = decodeURIComponent((/[?&]ids=([^&]*)/.exec(hash) || [])[1] || '').split(',').filter(Boolean);
+    showView('compare');
+    document.title = 'spflow — compare runs';
+    if (app.compare) app.compare.destroy();
+    app.compare = new ComparePage(ids);
+  } else if (m) {
     const id = decodeURIComponent(m[1]);
     showView('job');
     document.title = `spflow — job ${id}`;
@@ -1005,24 +1520,14 @@ function wire() {
   for (const s of fmt.STATES) sel.append(h('option', { value: s }, s));
   sel.addEventListener('change', () => { app.filter = sel.value; loadQueue(); });
   $('jobs-more').addEventListener('click', () => loadQueue(true));
+  $('compare-btn').addEventListener('click', () => {
+    location.hash = `#/compare?ids=${encodeURIComponent([...app.selected].join(','))}`;
+  });
   $('login-form').addEventListener('submit', onLoginSubmit);
   $('logout').addEventListener('click', logout);
   $('example').addEventListener('change', (e) => { if (e.target.value !== '') loadExample(Number(e.target.value)); });
   $('validate').addEventListener('click', () => validate());
   $('submit').addEventListener('click', () => submit());
-  const ta = $('spec');
-  ta.addEventListener('input', () => { setSubmitStatus(''); scheduleEditor(); });
-  ta.addEventListener('scroll', syncScroll);
-  ta.addEventListener('keydown', (e) => {
-    // Tab indents inside the editor; Escape then Tab leaves it (keyboard users are not trapped).
-    if (e.key === 'Escape') { ta.dataset.tabOut = '1'; return; }
-    if (e.key === 'Tab' && !e.shiftKey && ta.dataset.tabOut !== '1') {
-      e.preventDefault();
-      ta.setRangeText('  ', ta.selectionStart, ta.selectionEnd, 'end');
-      scheduleEditor();
-    }
-    if (e.key !== 'Escape' && e.key !== 'Tab') delete ta.dataset.tabOut;
-  });
   window.addEventListener('hashchange', () => route());
 }
 
@@ -1038,5 +1543,5 @@ async function boot() {
 }
 
 // Exposed for the end-to-end test and for debugging from the console.
-window.spflow = { app, hub, get live() { return live; } };
+window.spflow = { app, hub, get live() { return live; }, get editor() { return editor(); } };
 boot();

@@ -145,3 +145,66 @@ export function colorbarTicks(lo, hi, count = 3) {
   for (let k = 0; k < count; k++) ticks.push(a + (b - a) * k / (count - 1));
   return ticks;
 }
+
+// ---- diverging map for signed fields -----------------------------------------
+//
+// Moreland's "cool to warm" diverging map (K. Moreland, "Diverging Color Maps
+// for Scientific Visualization", ISVC 2009), from its published control colours
+// #3b4cc0 (0), #8db0fe (1/4), #dddddd (1/2), #f49a7b (3/4), #b40426 (1),
+// interpolated linearly in RGB between them.  Zero maps to the light grey
+// middle, so the sign of a value reads at a glance.
+
+const COOLWARM_STOPS = [[0, 0x3b, 0x4c, 0xc0], [0.25, 0x8d, 0xb0, 0xfe], [0.5, 0xdd, 0xdd, 0xdd], [0.75, 0xf4, 0x9a, 0x7b], [1, 0xb4, 0x04, 0x26]];
+
+function tableFromStops(stops) {
+  const out = new Uint8Array(768);
+  for (let i = 0; i < 256; i++) {
+    const t = i / 255;
+    let k = 0;
+    while (k < stops.length - 2 && t > stops[k + 1][0]) k++;
+    const [t0, r0, g0, b0] = stops[k], [t1, r1, g1, b1] = stops[k + 1];
+    const f = (t - t0) / (t1 - t0);
+    out[3 * i] = Math.round(r0 + f * (r1 - r0));
+    out[3 * i + 1] = Math.round(g0 + f * (g1 - g0));
+    out[3 * i + 2] = Math.round(b0 + f * (b1 - b0));
+  }
+  return out;
+}
+
+/** 256 x RGB, the diverging table (blue < 0 < red). */
+export const COOLWARM = tableFromStops(COOLWARM_STOPS);
+
+/**
+ * The colour map and range for a slice: signed fields get the diverging map on
+ * [-m, m] with m = max(|lo|, |hi|), so that 0 sits in the middle; magnitudes
+ * and densities get viridis on [lo, hi].
+ */
+export function mapFor(signed, lo, hi) {
+  if (!signed) return { lut: VIRIDIS, lo, hi, name: 'viridis' };
+  const m = Math.max(Math.abs(Number(lo)) || 0, Math.abs(Number(hi)) || 0) || 1;
+  return { lut: COOLWARM, lo: -m, hi: m, name: 'coolwarm' };
+}
+
+/**
+ * Resample a rows x cols slice by an integer factor with bilinear
+ * interpolation between the grid nodes (node centres at pixel (c + 1/2) s);
+ * beyond the outermost nodes the edge value is held.  Returns a Float32Array
+ * of (rows s) x (cols s), row-major, row 0 first as the input.
+ */
+export function resampleBilinear(values, rows, cols, s) {
+  const R = rows * s, C = cols * s;
+  const out = new Float32Array(R * C);
+  const clamp = (v, n) => (v < 0 ? 0 : v > n - 1 ? n - 1 : v);
+  for (let y = 0; y < R; y++) {
+    const fy = clamp((y + 0.5) / s - 0.5, rows);
+    const r0 = Math.floor(fy), r1 = Math.min(rows - 1, r0 + 1), wy = fy - r0;
+    for (let x = 0; x < C; x++) {
+      const fx = clamp((x + 0.5) / s - 0.5, cols);
+      const c0 = Math.floor(fx), c1 = Math.min(cols - 1, c0 + 1), wx = fx - c0;
+      const a = values[r0 * cols + c0], b = values[r0 * cols + c1];
+      const c = values[r1 * cols + c0], d = values[r1 * cols + c1];
+      out[y * C + x] = (1 - wy) * ((1 - wx) * a + wx * b) + wy * ((1 - wx) * c + wx * d);
+    }
+  }
+  return out;
+}

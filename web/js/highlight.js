@@ -1,7 +1,7 @@
 // Layout of the validation errors over the edited JSON text: which characters
 // of which line to mark, and which messages to print at the end of the line.
-// The submit view renders these pieces into a backdrop behind the textarea
-// (same font, no wrapping), so each message sits on its field's line.
+// The submit view's editor (editor.js) turns these pieces into CodeMirror
+// decorations, so each message sits on its field's line.
 //
 // Pure, no DOM (web/test/pointer.test.mjs covers it with the pointer mapping).
 

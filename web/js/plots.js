@@ -38,6 +38,95 @@ export function xName(names) {
   return (names || []).includes('time') ? 'time' : 'step';
 }
 
+/** The x columns offered: step, time, and strain when the run has it (mode shear). */
+export function xChoices(names) {
+  const have = new Set(names || []);
+  return ['step', 'time', 'strain'].filter((n) => n === 'step' || have.has(n));
+}
+
+/** The default x: strain for shear runs, else time (else step). */
+export function defaultX(mode, names) {
+  const c = xChoices(names);
+  if (mode === 'shear' && c.includes('strain')) return 'strain';
+  return c.includes('time') ? 'time' : 'step';
+}
+
+/**
+ * Every observable but the x columns, grouped for the picker:
+ * [{group, names: [...]}] (groups: energy and divergence, fluid, particles,
+ * forces, shear, electrolyte, other), names sorted within a group.
+ */
+export function observableGroups(names) {
+  const rules = [
+    ['energy and divergence', /^(kinetic_energy|max_divergence)/],
+    ['fluid', /^mean_velocity_/],
+    ['particle motion', /^(vp|wp)_/],
+    ['hydrodynamic force and torque', /^(fh|th)_/],
+    ['shear', /^(shear_rate|stress_|eta_|wall_gap)/],
+    ['electrolyte', /^(total_|ion_|free_energy|mobility)/],
+  ];
+  const out = rules.map(([group]) => ({ group, names: [] }));
+  const other = { group: 'other', names: [] };
+  for (const n of names || []) {
+    if (n === 'step' || n === 'time' || n === 'strain') continue;
+    const k = rules.findIndex(([, re]) => re.test(n));
+    (k >= 0 ? out[k] : other).names.push(n);
+  }
+  for (const g of [...out, other]) g.names.sort();
+  return [...out, other].filter((g) => g.names.length);
+}
+
+/**
+ * The default "from" step of the plots: the summary's averaging window when
+ * there is a summary, else a quarter of the run once the run has got past it
+ * (the window summary.json will use), else 0.
+ */
+export function defaultFrom(summary, steps, lastStep) {
+  if (summary && Number.isFinite(Number(summary.average_from_step))) return Number(summary.average_from_step);
+  const q = Math.floor(Number(steps) / 4);
+  return Number.isFinite(q) && q > 0 && Number(lastStep) > 2 * q ? q : 0;
+}
+
+/** {mean, stderr, from} of one observable from summary.json, or null. */
+export function bandFor(summary, name) {
+  const a = summary && summary.averages && summary.averages[name];
+  if (!a || a.mean === null || a.mean === undefined || !Number.isFinite(Number(a.mean))) return null;
+  const se = Number(a.stderr);
+  return { mean: Number(a.mean), stderr: Number.isFinite(se) ? se : 0, from: Number(summary.average_from_step) || 0 };
+}
+
+/**
+ * The y scale distribution for a log view: 3 (log10) when every value is
+ * positive, else 4 (asinh, linear near 0) so signed series still draw.
+ */
+export function logDistr(columns) {
+  for (const col of columns || []) for (const v of col || []) if (v !== null && v !== undefined && !(v > 0)) return 4;
+  return 3;
+}
+
+/** Linear threshold for asinh scales: a small fraction of the largest |value|. */
+export function asinhLinear(columns) {
+  let m = 0;
+  for (const col of columns || []) for (const v of col || []) if (v !== null && Number.isFinite(v)) m = Math.max(m, Math.abs(v));
+  return m > 0 ? m * 1e-3 : 1;
+}
+
+/**
+ * Overlay one observable of several runs on one x axis (the compare view):
+ * runs = [{label, x: [...], y: [...]}] -> {data: [[x...], [y_run1...], ...], labels}
+ * on the union of the x values, nulls where a run has no sample.
+ */
+export function overlay(runs) {
+  const xs = [...new Set(runs.flatMap((r) => r.x.filter((v) => v !== null && Number.isFinite(v))))].sort((a, b) => a - b);
+  const at = new Map(xs.map((v, k) => [v, k]));
+  const cols = runs.map((r) => {
+    const col = new Array(xs.length).fill(null);
+    r.x.forEach((v, k) => { if (at.has(v)) col[at.get(v)] = r.y[k] ?? null; });
+    return col;
+  });
+  return { data: [xs, ...cols], labels: runs.map((r) => r.label) };
+}
+
 /**
  * Columns of observables keyed by step, fed from both sources:
  *   load({names, columns})   the GET /jobs/{id}/observables answer
@@ -102,9 +191,18 @@ export class SeriesStore {
     this.sorted = null;
   }
 
-  /** uPlot data [[x...], [y1...], ...] for the named series; missing values are null. */
-  data(xname, series) {
-    const s = this.steps();
+  /**
+   * uPlot data [[x...], [y1...], ...] for the named series; missing values are
+   * null.  Rows before `fromStep` are left out (the start-up transient).
+   */
+  data(xname, series, fromStep = null) {
+    let s = this.steps();
+    if (fromStep !== null && fromStep !== undefined && Number.isFinite(Number(fromStep))) {
+      const f = Number(fromStep);
+      let k = 0;
+      while (k < s.length && s[k] < f) k++;
+      if (k) s = s.slice(k);
+    }
     const xs = new Array(s.length);
     const ys = series.map(() => new Array(s.length));
     for (let k = 0; k < s.length; k++) {

@@ -184,3 +184,49 @@ export function valueAtPixel(slice, x, y) {
   const r = slice.rows - 1 - rTop;
   return { row: r, col: c, value: slice.data[r * slice.cols + c] };
 }
+
+/** Physical coordinate of a position given in cells of the slice (node i at cell i + 1/2, x_i = i dx). */
+export function cellToCoord(cells, dx) { return (cells - 0.5) * dx; }
+
+/**
+ * "Nice" tick values for a coordinate axis of n nodes spaced dx (0 ... (n-1) dx):
+ * [{value, cell}] with cell = value/dx + 1/2, the position on the drawn slice.
+ */
+export function axisTicks(n, dx, maxTicks = 6) {
+  const span = (n - 1) * dx;
+  if (!(span > 0)) return [{ value: 0, cell: 0.5 }];
+  const raw = span / Math.max(1, maxTicks - 1);
+  const p = 10 ** Math.floor(Math.log10(raw));
+  const step = [1, 2, 5, 10].map((m) => m * p).find((s) => s >= raw * 0.999) || 10 * p;
+  const out = [];
+  for (let v = 0; v <= span + 1e-9 * span; v += step) out.push({ value: Number(v.toPrecision(12)), cell: v / dx + 0.5 });
+  return out;
+}
+
+/** The names of the two in-plane axes of a slice normal to `axis`: {col: 'x', row: 'y'}. */
+export function planeAxisNames(axis) {
+  const { col, row } = planeAxes(axis);
+  return { col: AXES[col], row: AXES[row] };
+}
+
+/**
+ * In-plane velocity arrows: one per `stride` x `stride` cells, at the cell
+ * centres of the block's middle node.
+ *   ucol, urow: Float32Array rows x cols, the velocity components along the
+ *   slice's column and row axes.
+ * Returns {arrows: [{cx, cy, vx, vy}] (cells, cy upward from row 0), vmax}.
+ */
+export function arrowField(ucol, urow, rows, cols, stride) {
+  const s = Math.max(1, Math.round(stride));
+  const arrows = [];
+  let vmax = 0;
+  for (let r = Math.floor(s / 2); r < rows; r += s) {
+    for (let c = Math.floor(s / 2); c < cols; c += s) {
+      const vx = ucol[r * cols + c], vy = urow[r * cols + c];
+      if (!Number.isFinite(vx) || !Number.isFinite(vy)) continue;
+      arrows.push({ cx: c + 0.5, cy: r + 0.5, vx, vy });
+      vmax = Math.max(vmax, Math.hypot(vx, vy));
+    }
+  }
+  return { arrows, vmax };
+}

@@ -9,8 +9,11 @@ import { spawnSync } from 'node:child_process';
 
 const web = join(dirname(fileURLToPath(import.meta.url)), '..');
 const lock = JSON.parse(readFileSync(join(web, 'package-lock.json'), 'utf8'));
+// Optional packages built for another platform (esbuild's binaries) are never installed.
+const otherPlatform = (meta) => meta.optional &&
+  ((meta.os && !meta.os.includes(process.platform)) || (meta.cpu && !meta.cpu.includes(process.arch)));
 const stale = Object.entries(lock.packages)
-  .filter(([path]) => path.startsWith('node_modules/'))
+  .filter(([path, meta]) => path.startsWith('node_modules/') && !otherPlatform(meta))
   .filter(([path, meta]) => {
     const pj = join(web, path, 'package.json');
     return !existsSync(pj) || JSON.parse(readFileSync(pj, 'utf8')).version !== meta.version;
