@@ -62,6 +62,9 @@ function examplesDir(data) {
 }
 mkdirSync(ART, { recursive: true });
 
+/** The second-round views need the real engine's files (summary.json, VTK series, frames). */
+const needsEngine = (t) => { if (MOCK) { t.skip('needs the real daemon and engine'); return true; } return false; };
+
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 
 async function waitFor(what, fn, { timeout = 30000, every = 100 } = {}) {
@@ -418,7 +421,8 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
       assert.ok(s2.opaque > 0, 'velocity slice drawn');
     });
 
-    await t.test('slice viewer: diverging map for a signed component, velocity arrows, bilinear display, step 0', async () => {
+    await t.test('slice viewer: diverging map for a signed component, velocity arrows, bilinear display, step 0', async (t2) => {
+      if (needsEngine(t2)) return;
       await page.selectOption('#slice-axis', 'z');
       await page.selectOption('#slice-field', 'u');
       await page.selectOption('#slice-component', '0');
@@ -448,7 +452,8 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
       await page.selectOption('#slice-interp', 'nearest');
     });
 
-    await t.test('job page: parameters with units, grouped files, download all', async () => {
+    await t.test('job page: parameters with units, grouped files, download all', async (t2) => {
+      if (needsEngine(t2)) return;
       const dd = (key) => page.textContent(`#params-body [data-key="${key}"] dd`);
       assert.match(await dd('radius'), new RegExp(`^${exampleSpec.particles.radius} dx$`));
       assert.match(await dd('dt'), /^[\d.e-]+ τ$/);
@@ -478,7 +483,8 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
       }
     });
 
-    await t.test('plots: units, drag-to-zoom and reset, log scale, picker, from step, summary band', async () => {
+    await t.test('plots: units, drag-to-zoom and reset, log scale, picker, from step, summary band', async (t2) => {
+      if (needsEngine(t2)) return;
       const sel = '#plot-kinetic_energy';
       // uPlot draws the axis labels on its canvas: read them from the plot's options.
       const labels = await page.evaluate(() => window.spflow.app.page.plots[0].view.u.axes.map((a) => a.label));
@@ -517,7 +523,8 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
       await shot(page, '04-plots.png', page.locator('#plots'));
     });
 
-    await t.test('3-D particle view: one sphere per particle, time slider, play/pause, frame rate with 3204 particles', async () => {
+    await t.test('3-D particle view: one sphere per particle, time slider, play/pause, frame rate with 3204 particles', async (t2) => {
+      if (needsEngine(t2)) return;
       await page.locator('#p3d canvas').waitFor({ timeout: 30000 });
       await page.locator('#p3d-title').scrollIntoViewIfNeeded();
       const count = exampleSpec.particles.species.reduce((a, sp) => a + sp.count, 0);
@@ -548,7 +555,8 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
       await shot(page, '15-particles-3d-3204.png', page.locator('.p3d'));
     });
 
-    await t.test('clone and edit: the submit form holds the job\'s spec; submitting it runs the same physics', async () => {
+    await t.test('clone and edit: the submit form holds the job\'s spec; submitting it runs the same physics', async (t2) => {
+      if (needsEngine(t2)) return;
       const orig = await page.evaluate(() => window.spflow.app.page.job.spec);
       await page.click('#job-clone');
       await page.locator('#view-submit').waitFor({ state: 'visible' });
@@ -674,7 +682,8 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
       assert.equal(await jobCount(page), before, 'still no job');
     });
 
-    await t.test('the editor completes and documents keys from the daemon\'s schema', async () => {
+    await t.test('the editor completes and documents keys from the daemon\'s schema', async (t2) => {
+      if (needsEngine(t2)) return;
       await page.click('a[data-nav=submit]');
       await page.locator('#view-submit').waitFor({ state: 'visible' });
       await setSpec(page, { schema: 'spflow/job/1', mode: 'navier_stokes', mesh: { n: [16, 16, 16] }, steps: 10 });
@@ -748,6 +757,7 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
     });
 
     await t.test('compare runs: tick jobs in the queue, overlay one observable of each', async (t2) => {
+      if (needsEngine(t2)) return;
       if (!shearJobs.length) { t2.skip('no shear run'); return; }
       const more = await runJob(page, { ...TINY, name: 'e2e shear fast', mode: 'shear', shear: { rate: 0.02 }, gravity: undefined, fluid: undefined, steps: 40 });
       shearJobs.push(more.id);

@@ -150,13 +150,14 @@ export class Client {
 
   /**
    * GET /jobs/{id}/archive: a tar of every file, or of the `names` given
-   * (comma-separated `names=`).  Daemons without it answer 404/405.
+   * (comma-separated `names=`).  Daemons without it answer 404 to HEAD; 405
+   * means the route is there (GET only).
    */
   archiveUrl(id, names) { return `${this.base}/jobs/${enc(id)}/archive` + query({ names }); }
   async hasArchive(id) {
     try {
       const r = await this.fetch(this.archiveUrl(id), { method: 'HEAD', credentials: 'same-origin', cache: 'no-store' });
-      return r.ok;
+      return r.ok || r.status === 405;
     } catch { return false; }
   }
 

@@ -593,6 +593,10 @@ class JobPage {
   }
 
   renderParams() {
+    // No particles, no 3-D view.
+    const none = !(this.job.spec && this.job.spec.particles);
+    $('p3d-title').hidden = none;
+    document.querySelector('.p3d').hidden = none;
     const groups = paramGroups(this.job.spec);
     $('params-body').replaceChildren(...groups.map((g) => h('section', { class: 'param-group', dataset: { group: g.group } },
       h('h3', {}, g.group),
@@ -1363,8 +1367,14 @@ class JobPage {
     const f = packFrame(syntheticFrame(n, box, a));
     this.p3d.box = box;
     this.view3d.setBox(box);
-    this.view3d.setFrame(f, frameColours(f, 'species', null).colors);
+    const col = frameColours(f, 'species', null);
+    this.view3d.setFrame(f, col.colors);
+    this.p3dSeq = (this.p3dSeq || 0) + 1;      // a frame still loading must not replace these
     $('p3d').dataset.instances = String(this.view3d.instances);
+    $('p3d-step').value = 'synthetic frame';
+    $('p3d-meta').textContent = `${n} synthetic particles (a = ${a}, lattice spacing 2.4 a) in a box ${box.map((v) => fmt.formatValue(v)).join(' × ')} dx: the frame-rate test.`;
+    $('p3d-legend').replaceChildren(...col.legend.map((l) => h('span', { class: 'swatch-item' }, h('span', { class: 'swatch', dataset: { c: l.css } }), l.label)));
+    for (const sw of $('p3d-legend').querySelectorAll('.swatch')) sw.style.background = sw.dataset.c;
     return this.view3d.instances;
   }
 }

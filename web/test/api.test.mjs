@@ -88,3 +88,16 @@ test('normalising the particles and files answers', () => {
   assert.deepEqual(normaliseFiles(null), []);
   assert.equal(new Client({ fetch: () => {} }).fileUrl('J', 'vtk/snap 1.vti'), '/api/v1/jobs/J/files/vtk/snap%201.vti');
 });
+
+test('archive: URL with the chosen names; detected by HEAD (404 = absent, 405 = GET-only route)', async () => {
+  const c = new Client({ fetch: async () => ({ status: 404, ok: false }) });
+  assert.equal(c.archiveUrl('J1'), '/api/v1/jobs/J1/archive');
+  assert.equal(c.archiveUrl('J1', ['result.h5', 'vtk/a.vti']), '/api/v1/jobs/J1/archive?names=result.h5%2Cvtk%2Fa.vti');
+  assert.equal(await c.hasArchive('J1'), false);
+  for (const [status, want] of [[200, true], [405, true], [404, false]]) {
+    const k = new Client({ fetch: async (url, init) => { assert.equal(init.method, 'HEAD'); return { status, ok: status < 300 }; } });
+    assert.equal(await k.hasArchive('J1'), want, `HEAD ${status}`);
+  }
+  const broken = new Client({ fetch: async () => { throw new Error('network'); } });
+  assert.equal(await broken.hasArchive('J1'), false);
+});
