@@ -10,7 +10,7 @@ function(sp_add_tests)
   target_include_directories(${A_EXE} PRIVATE ${PROJECT_SOURCE_DIR}/tests ${SP_ENGINE_INTERNAL_INCLUDES})
   target_link_libraries(${A_EXE} PRIVATE spflow_engine ${A_LIBS})
   target_compile_definitions(${A_EXE} PRIVATE
-    SP_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
+    SP_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data"
     SP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     SP_BINARY_DIR="${PROJECT_BINARY_DIR}")
   if(NOT A_TIMEOUT)

@@ -1,4 +1,4 @@
-# Mode electrolyte against shared/validation (validation.md §5).  The fast
+# Mode electrolyte against tests/data ("Electrophoresis" in its README).  The fast
 # set runs under `ctest -L electrolyte -LE slow`; the long mobility runs
 # carry the "slow" label.
 sp_add_tests(EXE test_electrolyte SOURCES test_electrolyte.c LABELS "physics;electrolyte"

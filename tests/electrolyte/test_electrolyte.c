@@ -1,5 +1,5 @@
-/* Mode electrolyte (engine/electrolyte.c) against shared/validation
- * (validation.md §5) and its own invariants:
+/* Mode electrolyte (engine/electrolyte.c) against published numbers
+ * (tests/data/README.md, "Electrophoresis") and its own invariants:
  *   dh_equilibrium      one fixed, weakly charged sphere, no field, salt:
  *                       Psi(r) outside a + xi follows Debye-Hueckel
  *                       Psi0 (a/r) e^{-kappa (r - a)} (Psi0 fitted) to 3 %,
@@ -32,7 +32,7 @@
  *     mobility_henry_ka3  48^3, a = 6, lambda_D = 2, zeta~ = -0.033: -0.9 %
  *     mobility_ow_ka1     64^3, a = 5, lambda_D = 5, zeta~ = -1.5 against
  *                         O'Brien-White with the run's m = 1/(6 pi eta
- *                         lambda_B Gamma) = 2/3 (obrien_white.py rerun with
+ *                         lambda_B Gamma) = 2/3 (tests/data/obrien_white.py with
  *                         m = 2/3: Qt = 3.10275, E_m = 1.424617)
  *   The mobility runs start from the PB equilibrium, switch E on at t = 0
  *   and extrapolate the exponential approach (see mobility()).

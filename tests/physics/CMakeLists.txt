@@ -1,4 +1,4 @@
-# Physics tests against shared/validation; the "slow" ones are left out of
+# Physics tests against the tables in tests/data; the "slow" ones are left out of
 # CI's fast set (ctest -LE slow) and run with `ctest -L slow`.
 sp_add_tests(EXE test_stokes SOURCES test_stokes.c LABELS "physics" TIMEOUT 900
   TESTS drag_phi_0085 drag_phi_0019 drag_phi_0005 torque_phi_0085 torque_phi_0019

@@ -1,4 +1,4 @@
-/* Helpers for the physics tests: reference tables from shared/validation
+/* Helpers for the physics tests: reference tables from tests/data
  * and hand-built parameter sets (independent of the JSON parser). */
 #ifndef SPFLOW_PHYS_UTIL_H
 #define SPFLOW_PHYS_UTIL_H
@@ -14,11 +14,11 @@
 #include "spflow/sp.h"
 #include "spflow/sp_spec.h"
 
-/* Read columns x_col and y_col of a validation CSV (comment lines start
+/* Read columns x_col and y_col of a reference CSV (tests/data/README.md) (comment lines start
  * with '#', one header line).  Returns the row count (<= max). */
 static inline int ref_read(const char *name, int x_col, int y_col, double *x, double *y, int max) {
   char path[1024];
-  snprintf(path, sizeof path, "%s/validation/%s", SP_SHARED_DIR, name);
+  snprintf(path, sizeof path, "%s/%s", SP_DATA_DIR, name);
   FILE *f = fopen(path, "r");
   if (!f) {
     fprintf(stderr, "cannot open reference %s\n", path);

@@ -1,5 +1,5 @@
 /* Physics of the SP coupling in the Stokes limit, against published
- * numbers (shared/validation/validation.md §1, §4):
+ * numbers (tests/data/README.md, "Drag and torque"):
  *   - a sphere under a constant force in a periodic box (simple-cubic
  *     array): K = F / (6 pi eta a U) against hasimoto_drag.csv
  *     (K_recommended), error <= 2 % with the nominal radius;
