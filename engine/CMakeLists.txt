@@ -2,13 +2,14 @@
 # the include directories of the layers below it (PRIVATE), so including a
 # header of a higher layer is a compile error:
 #
-#   base+spec (engine/: util.c, params*.c)    allocation, errors, rng, the job spec
+#   base      (engine/base/)                  allocation, errors, rng, atomic file writes
+#   spec      (engine/spec/)                  the job document (layers listed in spec/table.h)
 #   io        (engine/io/)                    result.h5, VTK, checkpoints: arrays, never the simulation
 #   core      (engine/core/)                  grid, FFT, fluid, profiles, coupling, particles, forces
 #   modes     (engine/modes/)                 navier_stokes, shear, electrolyte (sp_mode_ops)
 #   run       (engine/run/)                   the public sp_sim_* API and the run driver
 #
-#   base+spec <- io <- core <- modes <- run
+#   base <- spec <- io <- core <- modes <- run
 #
 # Every source is listed: a new file has to be placed in a layer on purpose.
 function(sp_engine_layer name)
@@ -22,36 +23,36 @@ function(sp_engine_layer name)
   target_link_libraries(${name} PRIVATE OpenMP::OpenMP_C ${A_LIBS})
 endfunction()
 
-sp_engine_layer(spflow_spec
-  SOURCES util.c params.c params_check.c params_json.c
-  SEES .
-  LIBS PkgConfig::CJSON)
+# base and spec have their own CMakeLists.txt (include path: include/,
+# base, spec only -- they cannot see the simulation).
+add_subdirectory(base)
+add_subdirectory(spec)
 
 sp_engine_layer(spflow_io
   SOURCES io/io_ckpt.c io/io_hdf5.c io/io_vtk.c
-  SEES . io)
+  SEES . base io)
 target_include_directories(spflow_io PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(spflow_io PRIVATE ${HDF5_C_DEFINITIONS} ${HDF5_DEFINITIONS})
 
 sp_engine_layer(spflow_core
   SOURCES core/coupling.c core/fft.c core/fluid.c core/forces.c core/grid.c core/init.c
           core/particles.c core/profile.c core/state.c
-  SEES . io core
+  SEES . base io core
   LIBS PkgConfig::FFTW3)
 
 sp_engine_layer(spflow_modes
   SOURCES modes/electrolyte.c modes/modes.c modes/navier_stokes.c modes/shear.c
-  SEES . io core modes
+  SEES . base io core modes
   LIBS PkgConfig::FFTW3)
 
 sp_engine_layer(spflow_run
   SOURCES run/run.c run/sim.c
-  SEES . io core modes run
+  SEES . base spec io core modes run
   LIBS PkgConfig::FFTW3 PkgConfig::CJSON)
 
 add_library(spflow_engine STATIC
-  $<TARGET_OBJECTS:spflow_spec> $<TARGET_OBJECTS:spflow_io> $<TARGET_OBJECTS:spflow_core>
-  $<TARGET_OBJECTS:spflow_modes> $<TARGET_OBJECTS:spflow_run>)
+  $<TARGET_OBJECTS:spflow_base> $<TARGET_OBJECTS:spflow_spec> $<TARGET_OBJECTS:spflow_io>
+  $<TARGET_OBJECTS:spflow_core> $<TARGET_OBJECTS:spflow_modes> $<TARGET_OBJECTS:spflow_run>)
 add_library(spflow::engine ALIAS spflow_engine)
 target_include_directories(spflow_engine PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
@@ -65,6 +66,7 @@ target_link_libraries(spflow_engine PUBLIC OpenMP::OpenMP_C)
 
 # Internal headers for the tests and benchmarks, which may look inside.
 set(SP_ENGINE_INTERNAL_INCLUDES
-  ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/io ${CMAKE_CURRENT_SOURCE_DIR}/core
+  ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/base ${CMAKE_CURRENT_SOURCE_DIR}/spec
+  ${CMAKE_CURRENT_SOURCE_DIR}/io ${CMAKE_CURRENT_SOURCE_DIR}/core
   ${CMAKE_CURRENT_SOURCE_DIR}/modes ${CMAKE_CURRENT_SOURCE_DIR}/run
   CACHE INTERNAL "engine include directories for tests and benchmarks")

@@ -134,6 +134,12 @@ static int validate_spec(srv_req *r, const char *text, size_t len, char **resolv
   sp_params p;
   sp_spec_errors errs = {0, 0, NULL};
   int rc = sp_spec_parse(text, len, &p, &errs);
+  if (rc == SP_EJSON) { /* malformed JSON is a 400 whichever parser notices */
+    *ret = srv_reply_problem(r, MHD_HTTP_BAD_REQUEST, "bad-request", "Malformed JSON",
+                             errs.count ? errs.items[0].msg : "malformed JSON");
+    sp_spec_errors_free(&errs);
+    return -1;
+  }
   if (rc == SP_EINVAL) {
     char d[64];
     snprintf(d, sizeof d, "%d field%s failed validation", errs.count, errs.count == 1 ? "" : "s");

@@ -60,7 +60,7 @@
  * (prescribed for fixed species, initial for free ones).  KAPSEL zeroes the
  * initial V_x and Omega_z in shear modes; spflow leaves them as given.
  *
- * Random numbers: one xoshiro256** stream (util.c) seeded with
+ * Random numbers: one xoshiro256** stream (engine/base) seeded with
  * params->seed XOR a tag for this module, so that the same seed gives the
  * same configuration bit for bit, independent of other modules' streams.
  *

@@ -19,6 +19,7 @@
 #include "init.h"
 #include "io.h"
 #include "modes.h"
+#include "spec.h"
 
 /* ---- accessors -------------------------------------------------------------- */
 const char *sp_sim_errmsg(const sp_sim *s) { return s ? s->errmsg : "no simulation"; }
@@ -382,39 +383,6 @@ int sp_sim_save_checkpoint(sp_sim *s, const char *path) {
   return SP_OK;
 }
 
-/* The physics of two specs must agree for a resume: everything but steps,
- * output and name. */
-static const char *sp__resume_mismatch(const sp_params *a, const sp_params *b) {
-  if (a->mode != b->mode) return "mode";
-  if (memcmp(a->mesh.n, b->mesh.n, sizeof a->mesh.n) || a->mesh.dx != b->mesh.dx) return "mesh";
-  if (a->fluid.rho != b->fluid.rho || a->fluid.eta != b->fluid.eta ||
-      a->fluid.advection != b->fluid.advection ||
-      memcmp(a->fluid.fix_cell, b->fluid.fix_cell, sizeof a->fluid.fix_cell))
-    return "fluid";
-  if (a->particles.nspecies != b->particles.nspecies ||
-      a->particles.radius != b->particles.radius || a->particles.xi != b->particles.xi ||
-      a->particles.rotation != b->particles.rotation)
-    return "particles";
-  for (int i = 0; i < a->particles.nspecies; i++) {
-    const sp_species *x = &a->particles.species[i], *y = &b->particles.species[i];
-    if (x->count != y->count || x->mass_ratio != y->mass_ratio || x->charge != y->charge ||
-        sp_params_species_radius(a, i) != sp_params_species_radius(b, i) ||
-        x->motion != y->motion || memcmp(x->force, y->force, 24) ||
-        memcmp(x->torque, y->torque, 24) || memcmp(x->velocity, y->velocity, 24) ||
-        memcmp(x->omega, y->omega, 24))
-      return "particles.species";
-  }
-  if (a->particles.lj.epsilon != b->particles.lj.epsilon ||
-      a->particles.lj.powers != b->particles.lj.powers ||
-      a->particles.lj.truncate != b->particles.lj.truncate)
-    return "particles.lj";
-  if (a->gravity.g != b->gravity.g || a->gravity.direction != b->gravity.direction)
-    return "gravity";
-  if (a->shear.rate != b->shear.rate) return "shear";
-  if (memcmp(&a->electrolyte, &b->electrolyte, sizeof a->electrolyte)) return "electrolyte";
-  return NULL;
-}
-
 int sp_sim_load_checkpoint(sp_sim *s, const char *path) {
   sp_ck_item it[SP__CK_MAX];
   int64_t meta_i[1];
@@ -441,13 +409,14 @@ int sp_sim_load_checkpoint(sp_sim *s, const char *path) {
     sp__free(img64);
     return sp__state_fail(s, SP_EINVAL, "checkpoint %s: its stored spec does not parse", path);
   }
-  const char *mm = sp__resume_mismatch(&old, &s->p);
+  char mm[320];
+  const int same = sp__spec_resume_compatible(&old, &s->p, mm, sizeof mm);
   sp_params_free(&old);
-  if (mm) {
+  if (!same) {
     sp__free(img64);
     return sp__state_fail(s, SP_EINVAL,
                           "checkpoint %s was written for a different %s; a resumed spec may differ "
-                          "only in steps and output",
+                          "only in name, steps and output",
                           path, mm);
   }
   rc = sp__ckpt_read(path, it, n, NULL, &err);

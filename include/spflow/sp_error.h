@@ -27,7 +27,8 @@ extern "C" {
   XX(ENUMERIC, -6, "numerical blow-up (NaN or overflow)")                                          \
   XX(ECANCELED, -7, "cancelled")                                                                   \
   XX(ESTATE, -8, "internal state error")                                                           \
-  XX(ENOTSUP, -9, "not supported")
+  XX(ENOTSUP, -9, "not supported")                                                                 \
+  XX(EJSON, -10, "malformed JSON")
 
 enum sp_errno {
   SP_OK = 0,

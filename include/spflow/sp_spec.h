@@ -35,9 +35,13 @@ typedef struct sp_spec_errors {
 SP_API void sp_spec_errors_free(sp_spec_errors *e);
 
 /* Parse and validate a JSON document of len bytes.  On success returns
- * SP_OK and fills *out (release with sp_params_free).  On failure returns
- * SP_EINVAL, *out holds no owned memory and errs lists every problem
- * (document order).  SP_ENOMEM if memory runs out. */
+ * SP_OK and fills *out (release with sp_params_free).  On failure *out
+ * holds no owned memory and errs lists every problem (document order):
+ * SP_EJSON when the text is not a JSON document (RFC 8259) with an object
+ * at the top -- one error, pointer "", rule "parse" (or "type" for another
+ * top-level value); a daemon answers it like any malformed body (HTTP 400);
+ * SP_EINVAL when it is one but breaks the job schema (HTTP 422).  SP_ENOMEM
+ * if memory runs out. */
 SP_API int sp_spec_parse(const char *json, size_t len, sp_params *out, sp_spec_errors *errs);
 
 /* Cross-field validation of an already-typed sp_params (the checks that do

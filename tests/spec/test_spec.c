@@ -1,6 +1,6 @@
 /* Tests of the job-specification layer: sp_spec_parse, sp_params_validate,
  * sp_params_derived, sp_spec_to_json, sp_spec_schema and the `spflow
- * validate` / `spflow schema` commands (shared design job-spec.md).
+ * validate` / `spflow schema` commands (docs/job-spec.md).
  *
  * Every rule has a failing case that checks the JSON Pointer and the rule
  * id of the error; documents are built from small valid bases by editing
@@ -17,7 +17,7 @@
 
 #include <cjson/cJSON.h>
 
-#include "params.h"
+#include "ops.h"
 #include "sp_test.h"
 #include "spflow/sp_spec.h"
 
@@ -115,7 +115,11 @@ static int expect_err(const char *doc, const char *ptr, const char *rule, const 
   sp_spec_errors e = {0, 0, NULL};
   int rc = sp_spec_parse(doc, strlen(doc), &p, &e);
   const sp_spec_error *it = find_err(&e, ptr, rule);
-  int ok = rc == SP_EINVAL && it && (!part || strstr(it->msg, part));
+  /* a text that is not a JSON object is SP_EJSON (the daemon's 400), every
+   * other failure SP_EINVAL (422) */
+  const int want =
+      !strcmp(rule, "parse") || (!ptr[0] && !strcmp(rule, "type")) ? SP_EJSON : SP_EINVAL;
+  int ok = rc == want && it && (!part || strstr(it->msg, part));
   if (!ok) {
     fprintf(stderr, "line %d: expected error %s [%s] \"%s\", rc %d\n", line, ptr, rule,
             part ? part : "", rc);
@@ -638,7 +642,7 @@ SP_TEST(user_particles) {
   sp_params q;
   ASSERT_EQ_INT(sp_params_copy(&q, &p), SP_OK);
   ASSERT(q.particles.init.user != p.particles.init.user);
-  ASSERT(sp__params_equal(&p, &q, NULL, 0));
+  ASSERT(sp__spec_equal(&p, &q, NULL, 0));
   sp_params_free(&q);
   sp_params_free(&p);
   /* one entry per particle */
@@ -864,7 +868,7 @@ SP_TEST(malformed_json) {
   const char *doc = "{\"a\": tru}";
   sp_params p;
   sp_spec_errors e = {0, 0, NULL};
-  ASSERT_EQ_INT(sp_spec_parse(doc, strlen(doc), &p, &e), SP_EINVAL);
+  ASSERT_EQ_INT(sp_spec_parse(doc, strlen(doc), &p, &e), SP_EJSON);
   ASSERT_EQ_INT(e.count, 1);
   ASSERT_STR_EQ(e.items[0].pointer, "");
   sp_spec_errors_free(&e);
@@ -872,14 +876,218 @@ SP_TEST(malformed_json) {
   const char *buf = "{\"mode\":\"navier_stokes\",\"mesh\":{\"n\":[32,32,32]},\"steps\":1}GARBAGE";
   ASSERT_EQ_INT(sp_spec_parse(buf, strlen(buf) - 7, &p, NULL), SP_OK);
   sp_params_free(&p);
-  ASSERT_EQ_INT(sp_spec_parse(buf, strlen(buf), &p, NULL), SP_EINVAL);
-  ASSERT_EQ_INT(sp_spec_parse(NULL, 0, &p, NULL), SP_EINVAL);
+  ASSERT_EQ_INT(sp_spec_parse(buf, strlen(buf), &p, NULL), SP_EJSON);
+  ASSERT_EQ_INT(sp_spec_parse(NULL, 0, &p, NULL), SP_EJSON);
+  return 0;
+}
+
+/* cJSON reads every number as a double and ends a string at \u0000: the
+ * parser judges integers by their digits and refuses NUL, naming the field. */
+/* A navier_stokes document with the texts given verbatim (edit() would go
+ * through cJSON's doubles). */
+static char *raw_doc(const char *n0, const char *mesh_extra, const char *steps,
+                     const char *top_extra) {
+  char *d = malloc(1024);
+  if (d)
+    snprintf(d, 1024, "{\"mode\":\"navier_stokes\",\"mesh\":{\"n\":[%s,32,32]%s},\"steps\":%s%s}",
+             n0, mesh_extra, steps, top_extra);
+  return d;
+}
+
+SP_TEST(exact_values) {
+  char *d;
+#define EXPECT_RAW(n0, mesh, steps, top, ptr, rule, part)                                          \
+  do {                                                                                             \
+    d = raw_doc(n0, mesh, steps, top);                                                             \
+    ASSERT(d);                                                                                     \
+    int bad_ = expect_err(d, ptr, rule, part, __LINE__);                                           \
+    free(d);                                                                                       \
+    if (bad_) return 1;                                                                            \
+  } while (0)
+  /* 2^53 + 1 rounds to 2^53 as a double */
+  EXPECT_RAW("32", "", "100", ",\"seed\":9007199254740993", "/seed", "integer",
+             "got 9007199254740993");
+  EXPECT_RAW("32", "", "100", ",\"seed\":9007199254740993", "/seed", "integer", "at most 2^53");
+  EXPECT_RAW("32", "", "9007199254740993", "", "/steps", "integer", "at most 2^53");
+  EXPECT_RAW("32", "", "100", ",\"seed\":90071992547409921", "/seed", "integer", "at most 2^53");
+  EXPECT_RAW("32", "", "100", ",\"seed\":9.007199254740993e15", "/seed", "integer", "at most 2^53");
+  EXPECT_RAW("32", "", "100", ",\"seed\":1e16", "/seed", "integer", "at most 2^53");
+  /* 2^52 + 0.5 rounds to the integer 2^52 */
+  EXPECT_RAW("32", "", "100", ",\"seed\":4503599627370496.5", "/seed", "integer",
+             "got 4503599627370496.5");
+  EXPECT_RAW("32", "", "1.00000000000000001", "", "/steps", "integer", NULL);
+  EXPECT_RAW("32.000000000000001", "", "100", "", "/mesh/n/0", "integer", NULL);
+  /* whole numbers within 2^53 pass, whatever their spelling */
+  const char *ok[] = {"9007199254740992",
+                      "9.007199254740992e15",
+                      "90071992547409920e-1",
+                      "1e3",
+                      "1000.000",
+                      "0.5e1",
+                      "0",
+                      "-0"};
+  sp_params p;
+  for (size_t i = 0; i < sizeof ok / sizeof ok[0]; i++) {
+    char top[96];
+    snprintf(top, sizeof top, ",\"seed\":%s", ok[i]);
+    d = raw_doc("32", "", "100", top);
+    ASSERT(d);
+    if (expect_ok(d, &p, __LINE__)) return 1;
+    ASSERT((double)p.seed == fabs(strtod(ok[i], NULL)));
+    sp_params_free(&p);
+    free(d);
+  }
+  d = raw_doc("3.2e1", "", "1e2", "");
+  if (expect_ok(d, &p, __LINE__)) return 1;
+  ASSERT(p.mesh.n[0] == 32 && p.steps == 100);
+  free(d);
+  /* numbers (not integers) keep cJSON's correctly rounded double */
+  d = raw_doc("32", ",\"dx\":0.1000000000000000055511151231257827", "100", "");
+  if (expect_ok(d, &p, __LINE__)) return 1;
+  ASSERT(p.mesh.dx == 0.1);
+  free(d);
+  /* an escaped NUL in a value or a key: an error at that field, never a cut */
+  EXPECT_RAW("32", "", "100", ",\"name\":\"a\\u0000b\"", "/name", "nul", "NUL");
+  EXPECT_ERR("{\"mode\":\"shear\\u0000\",\"mesh\":{\"n\":[32,32,32]},\"steps\":100}", "/mode",
+             "nul", NULL);
+  EXPECT_RAW("32", "", "100", ",\"output\":{\"fields\":[\"velocity\\u0000x\"]}", "/output/fields/0",
+             "nul", NULL);
+  EXPECT_RAW("32", "", "100", ",\"steps\\u0000x\":5", "/steps", "nul", "key must not contain");
+  /* other escapes are fine */
+  d = raw_doc("32", "", "100", ",\"name\":\"a\\u0001b\\u00e9\\\\u0000\"");
+  if (expect_ok(d, &p, __LINE__)) return 1;
+  ASSERT_STR_EQ(p.name, "a\001b\xc3\xa9\\u0000");
+  free(d);
+#undef EXPECT_RAW
+  return 0;
+}
+
+/* The resume rule, from the table: changing any one entry flagged
+ * SP__F_RESUME (name, steps, output and everything under it) keeps two
+ * specs resume-compatible; changing any other entry that is active in the
+ * spec makes them incompatible, at that entry's pointer. */
+typedef struct resume_count {
+  int accepted, rejected, inactive;
+} resume_count;
+
+static int resume_walk(const sp__field *tab, sp_params *p, char *base, const char *ptr,
+                       int resumable, resume_count *n);
+
+/* Change the entry f at base (one scalar of it), check, restore. */
+static int resume_one(const sp__field *tab, const sp__field *f, sp_params *p, char *base,
+                      const char *ptr, int resumable, resume_count *n) {
+  sp_params q;
+  ASSERT_EQ_INT(sp_params_copy(&q, p), SP_OK);
+  char *qb = (char *)&q + (base - (char *)p);
+  if (base != (char *)p && (base < (char *)p || base >= (char *)p + sizeof *p)) {
+    /* heap array element (init.particles): the same offset in q's copy */
+    qb = (char *)q.particles.init.user + (base - (char *)p->particles.init.user);
+  }
+  char *a = qb + f->off;
+  int changed = 1;
+  switch (f->type) {
+  case SP__T_INT:
+  case SP__T_NUMBER:
+  case SP__T_BOOL:
+    sp__spec_set(a, f->store,
+                 f->type == SP__T_BOOL ? !sp__spec_get(a, f->store)
+                                       : sp__spec_get(a, f->store) + 1);
+    break;
+  case SP__T_ENUM: {
+    const int v = sp__spec_int_at(qb, f->off);
+    const sp__enumval *e = f->enums;
+    while (e->name && e->value == v)
+      e++;
+    if (!e->name)
+      changed = 0; /* one-value enum */
+    else
+      *(int *)a = e->value;
+    break;
+  }
+  case SP__T_FLAGS: *(int *)a ^= f->enums[0].value; break;
+  case SP__T_VEC:
+    sp__spec_set(a, f->store,
+                 f->elem == SP__T_BOOL ? !sp__spec_get(a, f->store)
+                                       : sp__spec_get(a, f->store) + 1);
+    break;
+  case SP__T_STRING: snprintf(a, (size_t)f->n, "%s", a[0] ? "" : "x"); break;
+  case SP__T_DT: *(int *)(qb + f->aux) = !*(int *)(qb + f->aux); break;
+  default: changed = 0; break;
+  }
+  if (changed) {
+    char where[320];
+    const int ok = sp__spec_resume_compatible(p, &q, where, sizeof where);
+    const int active = sp__spec_cond(tab, f, base);
+    if (!active) {
+      n->inactive++;
+      if (!ok) fprintf(stderr, "%s: inactive entry rejected\n", ptr);
+      ASSERT(ok);
+    } else if (resumable) {
+      n->accepted++;
+      if (!ok) fprintf(stderr, "%s: resumable entry rejected at %s\n", ptr, where);
+      ASSERT(ok);
+    } else {
+      n->rejected++;
+      if (ok || strcmp(where, ptr))
+        fprintf(stderr, "%s: change accepted / reported at %s\n", ptr, where);
+      ASSERT(!ok);
+      ASSERT_STR_EQ(where, ptr);
+    }
+    /* equality proper sees every change of an active entry */
+    ASSERT(sp__spec_equal(p, &q, NULL, 0) == !active);
+  }
+  sp_params_free(&q);
+  return 0;
+}
+
+static int resume_walk(const sp__field *tab, sp_params *p, char *base, const char *ptr,
+                       int resumable, resume_count *n) {
+  for (const sp__field *f = tab; f->type != SP__T_END; f++) {
+    char sub[320];
+    snprintf(sub, sizeof sub, "%s/%s", ptr, f->key);
+    const int r = resumable || (f->flags & SP__F_RESUME);
+    if (f->type == SP__T_OBJECT) {
+      if (!sp__spec_cond(tab, f, base)) continue;
+      if ((f->flags & SP__F_PRESENCE) && !sp__spec_int_at(base, f->aux)) continue;
+      if (resume_walk(f->sub, p, base, sub, r, n)) return 1;
+    } else if (f->type == SP__T_ARRAY) {
+      if (!sp__spec_cond(tab, f, base)) continue;
+      for (int64_t i = 0; i < sp__spec_count(f, base); i++) {
+        char el[340];
+        snprintf(el, sizeof el, "%s/%lld", sub, (long long)i);
+        if (resume_walk(f->sub, p, sp__spec_elem(f, base, i), el, r, n)) return 1;
+      }
+    } else if (resume_one(tab, f, p, base, sub, r, n)) {
+      return 1;
+    }
+  }
+  return 0;
+}
+
+SP_TEST(resume_rule) {
+  const char *docs[] = {BASE_SHEAR, BASE_EL, BASE_USER, EXAMPLE,
+                        "{\"mode\":\"electrolyte\",\"mesh\":{\"n\":[32,32,32]},\"steps\":100,"
+                        "\"electrolyte\":{\"salt\":null,\"field\":{\"type\":\"ac\","
+                        "\"E\":[0.01,0,0],\"frequency\":0.01}},\"particles\":{\"radius\":4,"
+                        "\"xi\":2,\"species\":[{\"count\":1,\"charge\":-10},{\"count\":1,"
+                        "\"charge\":-5}]}}"};
+  resume_count n = {0, 0, 0};
+  for (size_t i = 0; i < sizeof docs / sizeof docs[0]; i++) {
+    sp_params p;
+    if (expect_ok(docs[i], &p, __LINE__)) return 1;
+    if (resume_walk(sp__spec_root, &p, (char *)&p, "", 0, &n)) return 1;
+    sp_params_free(&p);
+  }
+  fprintf(stderr, "resume rule: %d changes accepted, %d rejected, %d inactive\n", n.accepted,
+          n.rejected, n.inactive);
+  ASSERT(n.accepted >= 5 * 7); /* name, steps and the 5 entries of output, per document */
+  ASSERT(n.rejected >= 5 * 30);
   return 0;
 }
 
 SP_TEST(derived_values) {
   sp_params p;
-  /* sp-method 5.1: N = 64, dx = 1, nu = 1 => TRN 22, K2max 14.0, dt 0.0714 */
+  /* docs/method.md §5: N = 64, dx = 1, nu = 1 => TRN 22, K2max 14.0, dt 0.0714 */
   char *d = edit(BASE_NS, "mesh/n", "[64,64,64]");
   EXPECT_OK(d, &p);
   free(d);
@@ -975,7 +1183,7 @@ static int round_trip_one(const char *doc) {
   sp_spec_errors_free(&e);
   ASSERT_EQ_INT(rc, SP_OK);
   char where[320];
-  int eq = sp__params_equal(&p, &q, where, sizeof where);
+  int eq = sp__spec_equal(&p, &q, where, sizeof where);
   if (!eq) fprintf(stderr, "differs at %s\n%s\n", where, j1);
   ASSERT(eq);
   char *j2 = sp_spec_to_json(&q);
@@ -998,8 +1206,8 @@ SP_TEST(round_trip) {
   sp_params q;
   ASSERT_EQ_INT(sp_spec_parse(j, strlen(j), &q, NULL), SP_OK);
   sp_params r = p;
-  sp__params_resolve(&r);
-  ASSERT(sp__params_equal(&r, &q, NULL, 0));
+  sp__spec_resolve(&r);
+  ASSERT(sp__spec_equal(&r, &q, NULL, 0));
   ASSERT_EQ_INT(q.output.every, 10);
   ASSERT_EQ_INT(q.output.checkpoint_every, 100);
   free(j);
@@ -1415,6 +1623,6 @@ SP_TEST_MAIN(T(example_parses), T(defaults_filled), T(params_default), T(wrong_t
              T(integer_rules), T(duplicate_key), T(unknown_key), T(out_of_range),
              T(missing_required), T(bad_enum), T(schema_and_name), T(mode_sections),
              T(output_fields_mode), T(user_particles), T(electrolyte_rules), T(impossible_configs),
-             T(many_errors), T(malformed_json), T(derived_values), T(round_trip),
-             T(derived_key_ignored), T(schema_valid), T(schema_jsonschema), T(validate_struct),
-             T(oom_sweep), T(cli_validate), T(cli_schema))
+             T(many_errors), T(malformed_json), T(exact_values), T(resume_rule), T(derived_values),
+             T(round_trip), T(derived_key_ignored), T(schema_valid), T(schema_jsonschema),
+             T(validate_struct), T(oom_sweep), T(cli_validate), T(cli_schema))

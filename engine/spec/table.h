@@ -1,22 +1,35 @@
-/* spflow engine: the descriptor table of the job document (private to
- * params*.c).
+/* spflow engine, spec layer 1 (of engine/spec): the descriptor table of the
+ * job document and the accessors that walk it.
  *
- * Source: shared design job-spec.md (schema spflow/job/1) and style.md
- * rules 16-19.  One table of sp__field entries describes every key of the
- * document: its JSON type, where it lives in sp_params (offsetof), its
- * bounds, default, requiredness, the condition under which it is allowed
- * and its documentation.  params.c walks the table to fill defaults, parse
- * and check; params_json.c walks it to write the resolved spec and the
- * JSON Schema; params_check.c holds the cross-field rules and the derived
- * quantities.
+ * Source: docs/job-spec.md (schema spflow/job/1).  One table of sp__field
+ * entries describes every key of the document: its JSON type, where it
+ * lives in sp_params (offsetof), its bounds, default, requiredness, the
+ * condition under which it is allowed, whether a resume may change it, and
+ * its documentation.  Every other spec file walks this table: the defaults
+ * and struct operations (params.c), the per-field checks (check.c), the
+ * parser (parse.c), the resolved echo and the JSON Schema (json.c).
+ *
+ * Layers of engine/spec, each including only the headers below it (checked
+ * by tests/spec/layers.sh; engine/spec cannot include the simulation at
+ * all, its include path holds only include/, engine/base and engine/spec):
+ *   table.h   field.c table.c   the table and its accessors
+ *   ctx.h     ctx.c             JSON Pointer + error list of a walk
+ *   ops.h     params.c          defaults, copy, resolve, equality, resume rule
+ *   derived.h derived.c         derived quantities (dt, volume fraction, ...)
+ *   rules.h   rules.c           cross-field rules
+ *   check.h   check.c           per-field checks, sp_params_validate
+ *   scan.h    scan.c            strict RFC 8259 scan, number and string texts
+ *             parse.c           sp_spec_parse (cJSON tree -> sp_params)
+ *             json.c            sp_spec_to_json, sp_spec_schema
+ * and spec.h, the one header the rest of the engine includes.
  */
-#ifndef SPFLOW_PARAMS_H
-#define SPFLOW_PARAMS_H
+#ifndef SPFLOW_SPEC_TABLE_H
+#define SPFLOW_SPEC_TABLE_H
 
 #include <stddef.h>
 #include <stdint.h>
 
-#include "sp_internal.h"
+#include "base.h"
 
 /* JSON-level kind of an entry. */
 typedef enum sp__ftype {
@@ -69,7 +82,9 @@ enum {
   SP__F_COND_REQ = 1u << 4,  /* required when the condition holds */
   SP__F_COND_ONLY = 1u << 5, /* allowed only when the condition holds */
   SP__F_PER_ELEM = 1u << 6,  /* VEC: .b[i] bounds element i (else .b[0] for all) */
-  SP__F_RESOLVED = 1u << 7 /* default depends on other fields (.dflt_doc); resolved after parsing */
+  SP__F_RESOLVED =
+      1u << 7,           /* default depends on other fields (.dflt_doc); resolved after parsing */
+  SP__F_RESUME = 1u << 8 /* a resume may change it (steps, output, name): not compared */
 };
 
 typedef struct sp__field {
@@ -102,71 +117,34 @@ extern const sp__field sp__spec_derived[];
 /* Largest integer magnitude accepted (exactly representable as a double). */
 #define SP__INT_MAX_EXACT 9007199254740992.0
 
-/* ---- params.c: table walkers -------------------------------------------- */
+/* The int at byte offset off of base (enum values, flags, presence, counts). */
+static inline int sp__spec_int_at(const char *base, size_t off) {
+  return *(const int *)(base + off);
+}
 /* Look up key in a table; -1 if absent. */
-int sp__field_find(const sp__field *tab, const char *key);
+int sp__spec_find(const sp__field *tab, const char *key);
 /* Whether f's condition holds for the object at base (1), fails (0); 1 when
  * f has no condition. */
-int sp__field_cond(const sp__field *tab, const sp__field *f, const char *base);
-/* Scalar access by storage kind. */
-double sp__field_get(const void *addr, int store);
-void sp__field_set(void *addr, int store, double v);
+int sp__spec_cond(const sp__field *tab, const sp__field *f, const char *base);
+/* Scalar access by storage kind, and the size of one scalar. */
+double sp__spec_get(const void *addr, int store);
+void sp__spec_set(void *addr, int store, double v);
+size_t sp__spec_store_size(int store);
 /* Element count and element base of an ARRAY entry at base. */
-int64_t sp__array_count(const sp__field *f, const char *base);
-char *sp__array_elem(const sp__field *f, char *base, int64_t i);
-/* Name of the enum value v, NULL if none. */
-const char *sp__enum_name(const sp__enumval *e, int v);
+int64_t sp__spec_count(const sp__field *f, const char *base);
+char *sp__spec_elem(const sp__field *f, char *base, int64_t i);
+/* Name of the enum value v, NULL if none; the entry named name, NULL if none. */
+const char *sp__spec_enum_name(const sp__enumval *e, int v);
+const sp__enumval *sp__spec_enum_find(const sp__enumval *e, const char *name);
+/* "\"a\", \"b\"": the names of an enum list, for messages. */
+void sp__spec_enum_list(const sp__enumval *e, char *buf, size_t n);
 /* "a number > 0", "an even integer in [8, 1024]": the rule of kind
  * (SP__T_INT or SP__T_NUMBER) with bound b. */
-void sp__field_rule(int kind, const sp__bound *b, char *buf, size_t n);
+void sp__spec_rule_text(int kind, const sp__bound *b, char *buf, size_t n);
+/* Whether v satisfies b; the bound of element i of a VEC entry. */
+int sp__spec_in_bounds(const sp__bound *b, double v);
+const sp__bound *sp__spec_elem_bound(const sp__field *f, int i);
 /* The shortest "%.*g" text (15..17 digits) that reads back to v exactly. */
-void sp__fmt_double(double v, char *buf, size_t n);
-
-/* Write the table defaults of tab into the struct at base. */
-void sp__fill_defaults(const sp__field *tab, char *base);
-/* Fill optional-field defaults that depend on other fields (output.every,
- * checkpoint_every, species radius, fix_cell y in mode shear). */
-void sp__params_resolve(sp_params *p);
-
-/* Field-by-field equality over the table; on a difference returns 0 and
- * writes the JSON Pointer of the first differing field into where. */
-int sp__params_equal(const sp_params *a, const sp_params *b, char *where, size_t n);
-
-/* ---- params_check.c ------------------------------------------------------- */
-/* Section bits for skipping cross checks whose inputs already had errors. */
-enum {
-  SP__SEC_MODE = 1u << 0,
-  SP__SEC_MESH = 1u << 1,
-  SP__SEC_FLUID = 1u << 2,
-  SP__SEC_SHEAR = 1u << 3,
-  SP__SEC_ELECTROLYTE = 1u << 4,
-  SP__SEC_PARTICLES = 1u << 5,
-  SP__SEC_GRAVITY = 1u << 6,
-  SP__SEC_TIME = 1u << 7,
-  SP__SEC_STEPS = 1u << 8,
-  SP__SEC_OUTPUT = 1u << 9,
-  SP__SEC_OTHER = 1u << 10,
-  SP__SEC_ALL = (1u << 11) - 1
-};
-/* Sections named by the errors items[from..count) of e. */
-unsigned sp__sections_of(const sp_spec_errors *e, int from);
-/* Cross-field rules on a resolved p, skipping those that read a section in
- * `skip`.  Adds to errs; *nerr counts the errors added (errs may be NULL).
- * Returns SP_OK or SP_ENOMEM. */
-int sp__params_cross_check(const sp_params *p, unsigned skip, sp_spec_errors *errs, int *nerr);
-
-/* ---- params_json.c -------------------------------------------------------- */
-/* Growable text buffer with a small pretty-printing JSON writer. */
-typedef struct sp__jw {
-  char *buf;
-  size_t len, cap;
-  int oom;
-  int depth;
-  int after_key; /* a key was just written: the next value needs no separator */
-  int count[48]; /* items written in the container at each depth */
-  int inl[48];   /* container at each depth is written on one line */
-} sp__jw;
-void sp__jw_raw(sp__jw *w, const char *s, size_t n);
-void sp__jw_str(sp__jw *w, const char *s); /* quoted, escaped */
+void sp__spec_fmt_double(double v, char *buf, size_t n);
 
 #endif

@@ -1,9 +1,8 @@
-/* spflow engine: cross-field rules of a job and its derived quantities.
+/* spflow engine (spec): cross-field rules of a job.
  *
- * Source: shared design job-spec.md ("A configuration that cannot be built
- * ... is an error at validation time"), sp-method.md section 5 (time step,
- * units, salt concentration) and section 6 (initial configurations),
- * style.md rule 18.
+ * Source: docs/job-spec.md ("A configuration that cannot be built ... is an
+ * error at validation time"), docs/method.md §5 (time step, salt) and §6
+ * (initial configurations).
  *
  * Rules (rule id in brackets; each skipped when a section it reads already
  * had a per-field error, so one mistake is not reported twice):
@@ -29,7 +28,7 @@
  *                conditions; init.c still detects the rest at run time.
  *   [mode]       output.fields charge/potential/ions and a non-zero species
  *                charge only in mode electrolyte.
- *   [neutrality] salt-free: colloid charges all of one sign (sp-method 5.3).
+ *   [neutrality] salt-free: colloid charges all of one sign (docs/method.md §5).
  *   [stability]  mode electrolyte, numeric dt: dt <= 2 T, T the smaller of
  *                the viscous and ion-diffusion limits (explicit terms).
  */
@@ -39,8 +38,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "params.h"
-
+#include "rules.h"
 /* ---- error helper ------------------------------------------------------- */
 
 typedef struct sp__xctx {
@@ -61,11 +59,11 @@ __attribute__((format(printf, 4, 5))) static void xerr(sp__xctx *x, const char *
 }
 
 static const char *g(double v, char *buf) {
-  sp__fmt_double(v, buf, 32);
+  sp__spec_fmt_double(v, buf, 32);
   return buf;
 }
 
-unsigned sp__sections_of(const sp_spec_errors *e, int from) {
+unsigned sp__spec_sections_of(const sp_spec_errors *e, int from) {
   static const struct {
     const char *name;
     unsigned bit;
@@ -100,10 +98,7 @@ unsigned sp__sections_of(const sp_spec_errors *e, int from) {
 
 static double species_radius(const sp_params *p, int s) { return sp_params_species_radius(p, s); }
 
-static int nspecies(const sp_params *p) {
-  int ns = p->particles.nspecies;
-  return ns < 0 ? 0 : ns > SP_MAX_SPECIES ? SP_MAX_SPECIES : ns;
-}
+static int nspecies(const sp_params *p) { return sp__spec_nspecies(p); }
 
 /* Largest radius among species with particles; 0 without particles. */
 static double max_radius(const sp_params *p) {
@@ -124,25 +119,6 @@ static void radius_ptr(const sp_params *p, int s, char *buf, size_t n) {
 
 static const char *mode_name(int m) {
   return m == SP_MODE_SHEAR ? "shear" : m == SP_MODE_ELECTROLYTE ? "electrolyte" : "navier_stokes";
-}
-
-/* K^2_max = sum_d (2 pi TRN_d / L_d)^2, TRN_d = floor((N_d + 2) / 3). */
-static double k2max(const sp_params *p) {
-  double k2 = 0;
-  for (int d = 0; d < 3; d++) {
-    double L = p->mesh.n[d] * p->mesh.dx;
-    double k = 2.0 * M_PI * (double)((p->mesh.n[d] + 2) / 3) / L;
-    k2 += k * k;
-  }
-  return k2;
-}
-
-/* Ion-diffusion limit 1/(kT Gamma_max K^2_max) of mode electrolyte. */
-static double dt_diffusion(const sp_params *p) {
-  double gmax = p->electrolyte.has_salt
-                    ? fmax(p->electrolyte.salt_onsager[0], p->electrolyte.salt_onsager[1])
-                    : p->electrolyte.counterion_onsager;
-  return 1.0 / (p->electrolyte.kT * gmax * k2max(p));
 }
 
 /* ---- rules --------------------------------------------------------------- */
@@ -226,7 +202,8 @@ static void check_electrolyte(const sp_params *p, sp__xctx *x) {
          g(p->electrolyte.salt_debye_length, b2));
   }
   if (!p->time.dt_auto) {
-    const double T = fmin(1.0 / (p->fluid.eta / p->fluid.rho * k2max(p)), dt_diffusion(p));
+    const double T =
+        fmin(1.0 / (p->fluid.eta / p->fluid.rho * sp__spec_k2max(p)), sp__spec_dt_diffusion(p));
     if (p->time.dt > 2 * T)
       xerr(x, "/time/dt", "stability",
            "must be <= 2 T = %s in mode electrolyte, T = min(1/(nu K2max), 1/(kT Gamma_max "
@@ -410,7 +387,7 @@ static int check_user(const sp_params *p, sp__xctx *x) {
   return SP_OK;
 }
 
-int sp__params_cross_check(const sp_params *p, unsigned skip, sp_spec_errors *errs, int *nerr) {
+int sp__spec_cross_check(const sp_params *p, unsigned skip, sp_spec_errors *errs, int *nerr) {
   int dummy = 0;
   sp__xctx x = {errs, nerr ? nerr : &dummy, 0};
   const int start = *x.nerr;
@@ -433,78 +410,4 @@ int sp__params_cross_check(const sp_params *p, unsigned skip, sp_spec_errors *er
          (long long)sp_params_nparticles(p), (long long)p->particles.init.nuser);
   }
   return x.oom ? SP_ENOMEM : SP_OK;
-}
-
-/* ---- derived quantities ------------------------------------------------ */
-
-sp_derived sp_params_derived(const sp_params *p0) {
-  sp_derived d;
-  memset(&d, 0, sizeof d);
-  sp_params p = *p0; /* shallow; resolved species radii */
-  sp__params_resolve(&p);
-  const double dx = p.mesh.dx, rho = p.fluid.rho, eta = p.fluid.eta, nu = eta / rho;
-  for (int k = 0; k < 3; k++)
-    d.box[k] = p.mesh.n[k] * dx;
-  const double V = d.box[0] * d.box[1] * d.box[2];
-  const double K2 = k2max(&p);
-  d.dt_viscous = 1.0 / (nu * K2);
-
-  double T = d.dt_viscous;
-  if (p.mode == SP_MODE_SHEAR && p.shear.rate != 0) {
-    const double S = fabs(p.shear.rate), Ly = d.box[1];
-    T = fmin(T, dx / (S * Ly));
-    if (nspecies(&p) > 0 && p.particles.xi > 0) T = fmin(T, p.particles.xi / (S * Ly / 2));
-  }
-  if (p.mode == SP_MODE_ELECTROLYTE) {
-    T = fmin(T, dt_diffusion(&p));
-    if (p.electrolyte.field_type == SP_FIELD_AC && p.electrolyte.field_frequency > 0)
-      T = fmin(T, 0.01 / p.electrolyte.field_frequency);
-  }
-  d.dt = p.time.dt_auto ? p.time.factor * T : p.time.dt;
-
-  /* Volume fraction, particle volume and charge; Reynolds number from the
-   * largest velocity scale of any species. */
-  double vp = 0, q = 0;
-  const int gd = p.gravity.direction % 3;
-  const double gs = p.gravity.direction >= 3 ? 1.0 : -1.0;
-  for (int s = 0; s < nspecies(&p); s++) {
-    const sp_species *sp = &p.particles.species[s];
-    if (sp->count <= 0) continue;
-    const double a = species_radius(&p, s), vol = 4.0 / 3.0 * M_PI * a * a * a;
-    vp += (double)sp->count * vol;
-    q += (double)sp->count * sp->charge;
-    double U = 0;
-    if (sp->motion == SP_MOTION_FIXED) {
-      U = sqrt(sp->velocity[0] * sp->velocity[0] + sp->velocity[1] * sp->velocity[1] +
-               sp->velocity[2] * sp->velocity[2]);
-    } else {
-      double F[3] = {sp->force[0], sp->force[1], sp->force[2]};
-      F[gd] += gs * p.gravity.g * rho * (sp->mass_ratio - 1.0) * vol;
-      U = sqrt(F[0] * F[0] + F[1] * F[1] + F[2] * F[2]) / (6 * M_PI * eta * a);
-    }
-    if (p.mode == SP_MODE_SHEAR) U = fmax(U, fabs(p.shear.rate) * a);
-    d.reynolds = fmax(d.reynolds, 2 * a * U * rho / eta);
-  }
-  d.volume_fraction = V > 0 ? vp / V : 0;
-
-  if (p.mode == SP_MODE_ELECTROLYTE) {
-    const double kT = p.electrolyte.kT, eps = p.electrolyte.dielectric;
-    d.bjerrum_length = 1.0 / (4 * M_PI * eps * kT);
-    if (p.electrolyte.has_salt) {
-      d.debye_length = p.electrolyte.salt_debye_length;
-    } else {
-      const double z = p.electrolyte.counterion_valence;
-      const double c = fabs(q) / z / (V - vp);
-      d.debye_length = c > 0 ? 1.0 / sqrt(4 * M_PI * d.bjerrum_length * z * z * c) : INFINITY;
-    }
-    d.kappa_a = (nspecies(&p) > 0 && isfinite(d.debye_length) && d.debye_length > 0)
-                    ? p.particles.radius / d.debye_length
-                    : 0;
-    const double kappa = (isfinite(d.debye_length) && d.debye_length > 0) ? 1 / d.debye_length : 0;
-    for (int s = 0; s < nspecies(&p) && s < SP_MAX_SPECIES; s++) {
-      const double a = sp_params_species_radius(&p, s);
-      d.zeta_dh[s] = kT * p.particles.species[s].charge * d.bjerrum_length / (a * (1 + kappa * a));
-    }
-  }
-  return d;
 }

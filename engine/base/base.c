@@ -1,4 +1,4 @@
-/* spflow engine: allocation, errors, random numbers, atomic file writes.
+/* spflow engine (base): allocation, errors, random numbers, atomic file writes.
  *
  * Random numbers: xoshiro256** (Blackman & Vigna, "Scrambled linear
  * pseudorandom number generators", ACM TOMS 47, 2021) seeded by splitmix64
@@ -15,7 +15,7 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "sp_internal.h"
+#include "base.h"
 
 /* ---- allocation ----------------------------------------------------------
  * The fail-after counter is the one piece of process-wide mutable state
