@@ -1,6 +1,6 @@
 /* spflow command line: `spflow validate JOB.json` and `spflow schema`.
  *
- * Source: shared design job-spec.md.  validate parses the document with
+ * Source: docs/job-spec.md.  validate parses the document with
  * sp_spec_parse (every error of the document, each as "<pointer>: <message>"
  * on stderr, exit 2) and on success prints "JOB.json: valid" with a few
  * derived numbers (exit 0).  schema prints the JSON Schema (draft 2020-12).

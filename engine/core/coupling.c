@@ -1,5 +1,5 @@
 /* spflow engine: the Smoothed-Profile coupling between the particles and
- * the fluid (sp-method.md §1.4, §2; the step of navier_stokes.c's file comment, items
+ * the fluid (docs/method.md §2, §3.2-3.3; the step of navier_stokes.c's file comment, items
  * 3, 4 and 6):
  *   phi_i(x) = g(|x - R_i|) on each particle's stencil, phi = sum_i phi_i;
  *   F^H_i = (rho dV/dt) sum_x phit_i (u* - V_i - W_i x r),

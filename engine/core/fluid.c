@@ -3,11 +3,11 @@
  *   du/dt + (u.grad)u = -grad p / rho + nu lap u  [+ body forces],  div u = 0
  *
  * State: the solenoidal Fourier coefficients u_k (3 components), which is
- * equivalent to KAPSEL's reduced vorticity (sp-method.md §0.3) but simpler.
+ * equivalent to KAPSEL's reduced vorticity (docs/method.md §1.3) but simpler.
  * The pressure is never formed: the Leray projector P_k = I - k k / K^2
  * removes gradients.
  *
- * Nonlinear term in divergence form, pseudo-spectrally (sp-method.md §2.1):
+ * Nonlinear term in divergence form, pseudo-spectrally (docs/method.md §3.1):
  * the dyad U = u u is formed in real space; its isotropic part is a gradient
  * and drops under P, so only the five combinations U_xx - U_zz, U_yy - U_zz,
  * U_xy, U_xz, U_yz are transformed (5 forward FFTs), and

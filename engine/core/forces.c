@@ -1,7 +1,7 @@
 /* spflow engine: particle pair forces (Lennard-Jones family), the O(N)
  * cell list, and the flat-wall force of the shear channel.
  *
- * Pair potential (shared design sp-method.md §4.1, KAPSEL LJ_powers), for
+ * Pair potential (docs/method.md §8.1, KAPSEL LJ_powers), for
  * spheres i, j at distance r with sigma = a_i + a_j (polydisperse; KAPSEL
  * has one radius and sigma = 2a):
  *
@@ -25,7 +25,7 @@
  * Neighbour search (why not KAPSEL's): KAPSEL v3 uses fixed cells of 16 dx,
  * which misses pairs when r_c > 16 dx and visits the same neighbour cell
  * two or three times (double/triple counted forces) when an axis has fewer
- * than 3 cells (sp-method.md §10.5, bug 2).  Here the cells are at least
+ * than 3 cells (docs/method.md §10, item 1).  Here the cells are at least
  * the largest cutoff along each axis (n_c = floor(L / r_c), at least 1),
  * and the neighbours of a cell are the DISTINCT cells among {c-1, c, c+1}
  * of every axis (1 cell when n_c = 1, 2 when n_c = 2).  Each unordered
@@ -37,7 +37,7 @@
  * on threads or timing; it differs from the all-pairs sum only by the
  * order of the additions (~1e-16 relative).
  *
- * Walls (mode shear; sp-method.md §4.6, job-spec.md `shear`): the walls
+ * Walls (mode shear; docs/method.md §8.3, docs/job-spec.md `shear`): the walls
  * are the planes y = 0 and y = L_y (no thickness).  As in KAPSEL's flat
  * walls, particle i feels the LJ of the same powers and epsilon with a
  * mirror particle of the same radius at distance
@@ -45,7 +45,7 @@
  *     h_lo = y + a_i,   h_hi = (L_y - y) + a_i,   sigma_w = 2 a_i,
  *
  * ALWAYS truncated at the potential minimum (purely repulsive, whatever
- * the pair truncation: job-spec.md asks for a repulsive wall).  So V = 0
+ * the pair truncation: docs/job-spec.md asks for a repulsive wall).  So V = 0
  * when the sphere just touches the wall (y = a_i, h = sigma_w) and the
  * force is zero for y >= (2^(1+1/p) - 1) a_i (sp__wall_range; 1.245 a_i
  * for 12:6).  The force on the lower wall points to +y, on the upper to -y.

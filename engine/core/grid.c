@@ -4,12 +4,12 @@
  * Wavenumbers k_d = 2 pi n_d / L_d with n_d in (-N_d/2, N_d/2] for x and y
  * (index i > N/2 maps to i - N) and n_z in [0, N_z/2] (real-to-complex
  * half spectrum) -- FFTW's convention, so d/dx <-> multiplication by +i k_x
- * (sp-method.md §0.2).
+ * (docs/method.md §1.2).
  *
  * De-aliasing by Orszag's 2/3 rule as in KAPSEL: keep |n_d| < TRN_d with
  * TRN_d = floor((N_d + 2) / 3) (N = 64: |n| <= 21).  K^2_max =
  * sum_d (2 pi TRN_d / L_d)^2 sets the viscous time T = 1/(nu K^2_max) of
- * the automatic time step (sp-method.md §5.1).
+ * the automatic time step (docs/method.md §5.1).
  */
 #include <math.h>
 #include <stdlib.h>

@@ -1,7 +1,7 @@
 /* spflow engine: initial particle configurations (particles.init).
  *
- * Source: shared design sp-method.md §6 (KAPSEL switch.INIT_distribution)
- * and §4.6 (walls), job-spec.md `particles.init` and `shear`.  Spheres of
+ * Source: docs/method.md §6 (KAPSEL switch.INIT_distribution) and §8.3
+ * (walls), docs/job-spec.md `particles.init` and `shear`.  Spheres of
  * radius a_i (per species, polydisperse), sigma_ij = a_i + a_j; the box is
  * L_d = mesh.n[d] mesh.dx, periodic on every axis except y in mode shear,
  * where walls sit at y = 0 and y = L_y.

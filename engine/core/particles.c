@@ -1,5 +1,5 @@
 /* spflow engine: the particle step and the particles' equations of motion
- * (sp-method.md §3.1):
+ * (docs/method.md §3.4):
  *   R^{n+1} = R^n + dt (3 V^n - V^{n-1})/2  (Euler at the first step),
  *   q likewise with dq/dt = 1/2 (0, W) o q, renormalised,
  *   V^{n+1} = V^n + dt (2 F^H + F^r(R^{n+1}) + F^r(R^n)) / (2M),

@@ -1,4 +1,4 @@
-/* spflow engine: the smoothed profile of a particle (sp-method.md §1.1-1.2).
+/* spflow engine: the smoothed profile of a particle (docs/method.md §2.1-2.2).
  *
  *   h(x) = exp(-dx^2 / x^2) for x > 0, 0 otherwise
  *   g(r) = h(a + xi/2 - r) / [ h(a + xi/2 - r) + h(r - a + xi/2) ]

@@ -1,8 +1,9 @@
 /* spflow engine: checkpoint files (the restart state of a run).
  *
- * Sources: shared design service-notes.md §3.2 (checkpoints are float64,
- * recorded as such), §3.9 (what a checkpoint holds; temp -> fsync ->
- * rename), §5.4 (durability: fsync the file, rename, fsync the directory).
+ * What a checkpoint holds: the complete state (docs/method.md §9), in
+ * float64 and recorded as such.  Durability: write a temporary file, fsync
+ * it, rename it over the old one, fsync the directory (rename(2) is atomic;
+ * the directory fsync makes the rename itself durable).
  *
  * Format "spflow-checkpoint-1", one HDF5 file:
  *

@@ -1,10 +1,10 @@
 /* spflow engine: the run's result file, result.h5, and its XDMF sidecar
  * result.xmf.
  *
- * Sources: shared design service-notes.md §3.2 (index order, endianness,
- * the XDMF origin gotcha), §3.6 (XDMF2 sidecar), §3.8 (H5MD 1.1 for the
- * colloids, https://nongnu.org/h5md/h5md.html), §3.9 (what a run writes);
- * service.md "Results of a run".
+ * Sources: HDF5 (index order and little-endian types written explicitly),
+ * the XDMF2 model (https://www.xdmf.org/index.php/XDMF_Model_and_Format)
+ * for the sidecar, H5MD 1.1 for the colloids
+ * (https://nongnu.org/h5md/h5md.html); README.md "Results of a run".
  *
  * Layout of result.h5 (all numbers little-endian, written as such
  * explicitly; HDF5 records it per dataset):
@@ -469,7 +469,7 @@ static void sp__ff_trim(sp_h5_result *r, size_t n) {
 /* result.xmf: two temporal collections, one of 3DCoRectMesh field grids,
  * one of Polyvertex particle grids that pick frame IT out of the H5MD
  * value datasets with a HyperSlab.  Origin and spacing are written z, y, x
- * because ParaView's Xdmf2 reader reverses them (service-notes §3.2). */
+ * because ParaView's Xdmf2 reader reverses them. */
 static int sp__xmf_write(const sp_h5_result *r, sp_error *err) {
   sp__sbuf b = {0};
   const sp_io_grid *g = &r->g;

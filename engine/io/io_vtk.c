@@ -1,9 +1,10 @@
 /* spflow engine: VTK XML snapshots for ParaView and VisIt.
  *
- * Sources: shared design service-notes.md §3.3 (ImageData, appended raw,
- * UInt64 headers, TimeValue; checked there against VTK 9.1), §3.7 (.pvd
- * collections); the VTK XML file format
- * (https://docs.vtk.org/en/latest/design_documents/VTKFileFormats.html).
+ * Source: the VTK XML file format
+ * (https://docs.vtk.org/en/latest/design_documents/VTKFileFormats.html):
+ * ImageData with appended raw data and UInt64 block headers, a TimeValue
+ * field, .pvd collections for the time series; read back with VTK 9.1
+ * (python3-vtk9) in tests/io.
  *
  * Files, all in dir/vtk/:
  *   fields_<%08lld step>.vti     ImageData: WholeExtent 0..n-1 per axis,

@@ -1,14 +1,14 @@
 /* spflow engine: mode electrolyte — charged colloids in an electrolyte
  * solution, with or without an external field (KAPSEL "Electrolyte").
  *
- * Model (KAPSEL seed paper §4; Nakayama & Yamamoto, PRE 71, 036707 (2005);
- * Kim, Nakayama & Yamamoto, PRL 96, 208302 (2006); sp-method.md §1.3, §1.4,
- * §3.4, §5.3, §5.4, §7.1):
+ * Model (the seed paper §4; Nakayama & Yamamoto, PRE 71, 036707 (2005);
+ * Kim, Nakayama & Yamamoto, PRL 96, 208302 (2006); docs/method.md §2.3,
+ * §5.3, §5.4, §7):
  *
  *   ion species a (valence z_a, Onsager coefficient G_a, D_a = kT G_a) are
  *   auxiliary densities C*_a defined everywhere; the physical density is
  *   C_a = (1 - phi) C*_a, phi = min(sum_i phi_i, 1) (the CLIPPED phi, so
- *   1 - phi >= 0 in overlaps; KAPSEL uses the unclipped sum, §10.5 item 8).
+ *   1 - phi >= 0 in overlaps; KAPSEL uses the unclipped sum, docs/method.md §10 item 3).
  *
  *   dC*_a/dt = div[ D_a grad C*_a + G_a z_a e C*_a (grad Psi - E(t)) ]_t
  *              - div(C*_a u)                                        (1)
@@ -21,7 +21,7 @@
  *   compact-sine profile, cos(pi (a - r)/xi) on |r - a| < xi/2 (KAPSEL's
  *   shell shape), normalised PER PARTICLE so that dV sum_x s_i = 1 exactly:
  *   each particle carries exactly Z_i e (KAPSEL normalises the whole field
- *   globally, §10.5 item 8).
+ *   globally, docs/method.md §10 item 3).
  *
  *   rho_e = q_s + sum_a z_a e (1 - phi) C*_a,
  *   eps lap Psi = -rho_e  =>  Psi_k = rho_e,k / (eps K^2), Psi_0 = 0 (2)
@@ -48,7 +48,7 @@
  *      electric force (3 forward, projected, 2/3 mask); advection term N_k
  *      (5 forward) as in navier_stokes; u*_k = E_nu u_k + (1 - E_nu) N_k /
  *      (nu K^2) (the fluid's exact viscous factor, fluid.c), then the
- *      electric force as an impulse u*_k += dt f_k (as KAPSEL §3.4 F; through
+ *      electric force as an impulse u*_k += dt f_k (as KAPSEL, docs/method.md §7.2; through
  *      the viscous factor its high-k part would be damped within the step:
  *      E_m -1.6 % at a = 3, L = 16); FIX_CELL.
  *   2. each species: grad C* (3 inverse), the flux of (1) in real space,
@@ -66,13 +66,13 @@
  *   4. Rescale: the physical totals N_a = dV sum (1 - phi) C*_a are NOT
  *      conserved by (1) when phi moves (nor exactly by the discrete shell
  *      projection), so each species is multiplied by one factor that
- *      restores its initial total (KAPSEL §3.4 E).  Then C*(x) (N_s
+ *      restores its initial total (as KAPSEL, docs/method.md §7.2).  Then C*(x) (N_s
  *      inverse, needed for the rescale anyway), q_s, n, rho_e (1 forward),
  *      Psi_k and grad Psi (3 inverse) at the new positions, cached for the
  *      next step and for the observables.
  *   FFTs per step: 9 + 4 N_s inverse, 12 + 3 N_s forward (no advection: 5
- *   fewer): 28 salt-free, 35 with salt (KAPSEL: 44 / 54; §3.4 computes
- *   rho_e and Psi twice per step).
+ *   fewer): 28 salt-free, 35 with salt (KAPSEL: 44 / 54; it computes
+ *   rho_e and Psi twice per step, docs/method.md §7.2).
  *   C*_k, u_k, grad Psi and the forces are kept in the 2/3 mask, so the
  *   products C* grad Psi and C* u are alias-free.  Psi_k itself is stored
  *   on all modes (the potential output and F_el): truncated, it rings
@@ -81,7 +81,7 @@
  *   the untruncated gradient in the dynamics instead changes the a = 4,
  *   L = 32 mobility by 0.03 %.
  *
- * Initial ions (§5.3, §5.4): salt: c+ = rho_inf/(z+(z+ - z-)),
+ * Initial ions (docs/method.md §5.3, §5.4): salt: c+ = rho_inf/(z+(z+ - z-)),
  *   c- = -rho_inf/(z-(z+ - z-)), rho_inf = kT eps/(e lambda_D)^2, plus the
  *   counter-ions of the colloids (|Z N / z+| positive ions for Z < 0,
  *   |Z N / z-| negative ions for Z > 0) spread over V_f = dV sum (1 - phi);
@@ -98,7 +98,7 @@
  *
  * Conservation: after the rescale dV sum (1 - phi) C*_a equals N_a to
  *   rounding; the total charge sum Z + sum z_a N_a is 0 to rounding.
- * Free energies (§7.1): F_ideal = kT dV sum_a sum_x (1 - phi) C*(ln C* - 1)
+ * Free energies (docs/method.md §7.4): F_ideal = kT dV sum_a sum_x (1 - phi) C*(ln C* - 1)
  *   (nodes with C* <= 0, which truncation can produce, contribute 0);
  *   F_el = dV sum rho_e (Psi/2 - E.x), x the node position in [0, L) (as
  *   KAPSEL; the E.x part jumps when charge crosses the periodic boundary).
@@ -552,7 +552,7 @@ static int sp__elec_init(sp_sim *s, sp_error *err) {
     }
   }
 
-  /* totals: salt from the Debye length plus the counter-ions (§5.3) */
+  /* totals: salt from the Debye length plus the counter-ions (docs/method.md §5.3) */
   for (size_t r = 0; r < g->nreal; r++)
     e->wr[r] = 1.0;
   /* the padding of a real row is not a node: integrate over nodes only */
@@ -720,7 +720,7 @@ static int sp__elec_step(sp_sim *s) {
   if (adv) sp__fluid_nonlinear(&s->g, s->fft, s->ur, s->nk, s->wr, s->wc);
   sp__fluid_viscous(&s->g, s->uk, adv ? s->nk : NULL, s->nu, s->dt);
   /* the electric force as an impulse, not through the viscous factor: the
-   * part acting inside a particle must reach it in full (KAPSEL §3.4 F);
+   * part acting inside a particle must reach it in full (docs/method.md §7.2);
    * through the factor its high-k part is damped within the step
    * (E_m -1.6 % at a = 3, L = 16) */
   for (int d = 0; d < 3; d++) {

@@ -1,7 +1,7 @@
 /* spflow engine: the Smoothed-Profile time step (mode navier_stokes).
  *
- * Model (Nakayama & Yamamoto, PRE 71, 036707 (2005); KAPSEL seed paper §2;
- * sp-method.md §1.4, §2, §3.1): one velocity field u is defined in the
+ * Model (Nakayama & Yamamoto, PRE 71, 036707 (2005); the seed paper §2;
+ * docs/method.md §2.4, §3): one velocity field u is defined in the
  * whole box, inside the particles too, with
  *   du/dt + (u.grad)u = -grad p/rho + nu lap u + phi f_p,   div u = 0,
  *   M_i dV_i/dt = F_i^H + F_i^r,  I_i dW_i/dt = N_i^H + N_i^r,  dR_i/dt = V_i,
@@ -9,7 +9,7 @@
  * fluid move rigidly with the particles.  It is never formed: it is the
  * velocity correction (the rigidity constraint) below.
  *
- * One step, in this order (sp-method.md §3.1 / §12):
+ * One step, in this order (docs/method.md §3.5):
  *  1. u(x) = IFFT u_k (3 inverse); N_k = -P[i k.(uu)] (5 forward);
  *     u*_k = E u_k + (1 - E) N_k / (nu K^2)  (exact viscous factor).
  *     FIX_CELL: zero the mean of u*_k along the flagged axes.
@@ -29,7 +29,7 @@
  * the mask in the state instead was tried: it changes the drag of a sphere
  * by -1 to -3 % (a = 4, xi = 2, default dt) and was not kept.
  * 14 FFTs per step (KAPSEL v3 uses 20; the projection of the correction is
- * redundant, sp-method.md §10.4); 6 in the Stokes approximation
+ * redundant, docs/method.md §3.3); 6 in the Stokes approximation
  * (fluid.advection = false drops the nonlinear term).
  *
  * Determinism: grid reductions are summed per plane and then in plane

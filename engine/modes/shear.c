@@ -1,6 +1,6 @@
 /* spflow engine: mode shear, method "walls" (issue 3) -- the seed paper's
  * Shear_Navier_Stokes (KAPSEL v1; seed paper §3.1.2, §3.2, eqs. 5-7 and
- * 16-22; sp-method.md §3.2(a), §5.1).
+ * 16-22; docs/method.md §4, §5.1).
  *
  * Equations.  The SP equations of navier_stokes.c with the sustaining force f_shear:
  *   du/dt + (u.grad)u = -grad p/rho + nu lap u + phi f_p + f_shear,  div u = 0   (5)
@@ -102,8 +102,8 @@
  * The stress is that of the kick of the step, with the profiles at the
  * positions of the start of the step (when the kick is applied).
  *
- * Time step: params_check.c (sp_params_derived) already takes
- * min(1/(nu K^2_max), dx/(S L_y), xi/(S L_y/2)) (sp-method.md §5.1); the
+ * Time step: engine/spec/derived.c (sp_params_derived) already takes
+ * min(1/(nu K^2_max), dx/(S L_y), xi/(S L_y/2)) (docs/method.md §5.1); the
  * doubled grid has the same k_max along y.
  *
  * FFTs per step: 14 on the doubled grid (as navier_stokes.c's step: 3 + 5 for

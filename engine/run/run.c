@@ -1,5 +1,5 @@
-/* spflow engine: the run driver behind `spflow run` (job-spec.md "output",
- * "Observables", "Resuming"; service.md "Results of a run").
+/* spflow engine: the run driver behind `spflow run` (docs/job-spec.md
+ * "output", "Observables", "Resuming"; README.md "Results of a run").
  *
  * Writes into the output directory:
  *   spec.json        the resolved spec with its "derived" block

@@ -1,6 +1,6 @@
 /* spflow: the parameters of one simulation, as a plain value struct.
  *
- * The struct mirrors the job document (shared design job-spec.md, schema
+ * The struct mirrors the job document (docs/job-spec.md, schema
  * spflow/job/1) field by field; the names in comments are the JSON keys.
  * It is filled either by sp_spec_parse() (sp_spec.h) or by hand starting
  * from sp_params_default().  The only pointer member is

@@ -13,7 +13,7 @@
  * total momentum -- fluid field (which includes the particle interiors) plus
  * the particles' excess mass (M_i - rho dV sum phi_i) V_i -- stays zero.
  * The scheme conserves it up to the change of the discrete particle volume
- * sum phi_i as a sphere moves across the grid (sp-method.md §2.2-2.3), a
+ * sum phi_i as a sphere moves across the grid (docs/method.md §3.2-3.3), a
  * few 1e-4 of its mass; the bound asserted is 1e-3 of the applied impulse
  * F t. */
 SP_TEST(momentum_conservation) {

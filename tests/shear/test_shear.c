@@ -1,6 +1,6 @@
 /* Mode shear (engine/shear.c): free-slip walls by mirror symmetry, feedback
  * forcing of the mean profile v_x = S (L_y/2 - y), stress from the forcing
- * moment (seed paper eqs. 16-22; sp-method.md §3.2(a); validation.md §3).
+ * moment (seed paper eqs. 16-22; docs/method.md §4; tests/data/README.md).
  *   no_particles      the mean profile is the forced band-limited series of
  *                     S (L_y/2 - y) (to 1e-6 S L_y at every node, unforced
  *                     modes < 1e-6 S L_y), eta_eff/eta = 1 to 1e-6, and the
@@ -100,7 +100,7 @@ SP_TEST(no_particles) {
   return 0;
 }
 
-/* dt = min(1/(nu K^2_max), dx/(S L_y), xi/(S L_y/2)) (sp-method.md §5.1) */
+/* dt = min(1/(nu K^2_max), dx/(S L_y), xi/(S L_y/2)) (docs/method.md §5.1) */
 SP_TEST(time_step) {
   const double rates[3] = {0.01, 0.5, 2.0};
   for (int c = 0; c < 3; c++) {

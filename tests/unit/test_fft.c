@@ -1,5 +1,5 @@
 /* FFT, spectral operators and the smoothed profile, tested by their
- * properties (style.md rule 25). */
+ * properties. */
 #include "sp_core.h"
 #include "sp_test.h"
 
