@@ -4,9 +4,11 @@
  * or [nz][ny][nx][3]; /fields/index/step (int64) and /fields/index/time;
  * particles in H5MD /particles/colloids/position/{value [NT][N][3], step,
  * time} and /particles/colloids/radius [N].  Only one hyperslab is read.
- * Every HDF5 call runs under one mutex (the library is not built
- * thread-safe).  HDF5's file locking makes an open fail while the engine
- * writes the file; that is answered 503 + Retry-After.
+ * Every HDF5 call runs under one mutex, which also guards the one-time
+ * error-stack setup (Debian's libhdf5 1.10.8 is built thread-safe, but it
+ * serialises all calls internally anyway).  The engine takes no HDF5 file
+ * lock (engine/io_hdf5.c) and holds result.h5 open only while it writes a
+ * snapshot; an open that fails meanwhile is answered 503 + Retry-After.
  */
 #include <math.h>
 #include <stdio.h>

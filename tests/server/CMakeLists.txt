@@ -1,7 +1,7 @@
 # spflowd tests: a python3 driver (stdlib only) starts the daemon on
 # 127.0.0.1 port 0 with a temporary data dir for each test.  Most tests use
 # the fake engine (fake_engine.py, the NDJSON contract of `spflow run`);
-# real_engine runs the real `spflow` and is skipped (77) while that is a stub.
+# real_engine runs the real `spflow`.
 find_package(Python3 COMPONENTS Interpreter)
 if(NOT Python3_FOUND OR NOT TARGET spflowd)
   return()

@@ -1214,22 +1214,14 @@ def t_client(d):
 
 
 def t_real_engine(d):
-    """REAL ENGINE: a small job through the real `spflow run` (not the fake).
-    Skipped (77) while `spflow run` is still a stub returning 2 "not yet"."""
+    """REAL ENGINE: a small job through the real `spflow run` (not the fake)."""
     s = {"name": "real-engine-smoke", "mode": "navier_stokes", "mesh": {"n": [8, 8, 8]},
          "particles": {"radius": 2, "xi": 1, "species": [{"count": 1}], "init": {"type": "fcc"}},
          "steps": 10, "output": {"every": 5, "formats": ["hdf5", "vtk"]}}
     r = d.req("POST", "/api/v1/jobs", s)
-    if r.status == 422:
-        s.pop("particles")
-        r = d.req("POST", "/api/v1/jobs", s)
     check(r.status == 201, "submit %d %s" % (r.status, r.body))
     a = r.json()["id"]
     j = d.wait(a, ["completed", "failed"], timeout=120)
-    if j["state"] == "failed" and j["exit_code"] == 2:
-        log = d.req("GET", "/api/v1/jobs/%s/log" % a).body
-        if b"not yet" in log:
-            return SKIP
     check(j["state"] == "completed", "real engine: %s %s\n%s" % (
         j["state"], j["error"], d.req("GET", "/api/v1/jobs/%s/log?tail=20" % a).body.decode()))
     names = {f["name"] for f in d.req("GET", "/api/v1/jobs/%s/files" % a).json()["items"]}
