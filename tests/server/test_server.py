@@ -324,7 +324,11 @@ def t_basic(d):
 def t_errors(d):
     """400 malformed JSON, 415, 413, 422 with all errors, limits, 404, 405,
     401, 421, dry run, idempotency."""
-    for bad in ['{"mode":', '{"a":1} trailing', '[1,2', '', '{"a":NaN}', '{"a":1,}']:
+    # the last four are accepted by cJSON and refused by the engine's strict
+    # scan (leading zero, "1.", raw control character, invalid UTF-8): 400
+    # as well, whichever parser notices (issue 13 item 9)
+    for bad in ['{"mode":', '{"a":1} trailing', '[1,2', '', '{"a":NaN}', '{"a":1,}',
+                '{"steps":01}', '{"steps":1.}', '{"name":"a\tb"}', b'{"name":"\xc3\x28"}']:
         r = d.req("POST", "/api/v1/jobs", bad)
         check(r.status == 400, "malformed %r -> %d" % (bad, r.status))
         check(r.header("Content-Type") == "application/problem+json", "problem+json")
