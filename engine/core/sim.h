@@ -9,6 +9,13 @@
 
 #define SP_MAX_OBS 256
 
+/* Where the snapshot fields go (run.c): one field of ncomp (1 or 3)
+ * components comp[c] in the padded real layout of s->g, valid only during
+ * the call; clip01: values above 1 are written as 1.  Returns SP_OK or an
+ * error, which stops the export. */
+typedef int (*sp_field_sink)(void *ud, const char *name, int ncomp, const double *const comp[3],
+                             int clip01);
+
 /* Every mode (modes/navier_stokes.c, shear.c, electrolyte.c) plugs in
  * through this table; only `step` is required.  Each hook returns SP_OK or
  * an error (with sp__state_fail for a message). */
@@ -30,6 +37,9 @@ typedef struct sp_mode_ops {
   /* in the particle step, after the common forces at R^{n+1}: add the
    * mode's own to s->fr, s->tr (REBOUND's additional_forces) */
   int (*additional_forces)(sp_sim *s);
+  /* snapshot: the mode's own fields among `want` (SP_OUT_* bits), each
+   * handed to sink, after the common ones (velocity, pressure, phi) */
+  int (*fields)(sp_sim *s, int want, sp_field_sink sink, void *ud);
   /* walls at y = 0 and y = L_y: pair forces without the y image, the wall
    * force, profiles cut at the walls, crossing a wall is an error; the
    * initial positions and the output files' boundary follow */
@@ -98,6 +108,10 @@ int sp__state_add_obs(sp_sim *s, const char *name, const char *suffix);
 /* u_k = P[FFT ur] (dealiased) and the spectral sums */
 void sp__to_spectral(sp_sim *s);
 void sp__fix_cell(sp_sim *s);
+/* the snapshot fields among want (SP_OUT_* bits) of the current state, in
+ * this order: velocity "u", "pressure", "phi", then the mode's; uses
+ * s->ur and the work fields as scratch */
+int sp__state_fields(sp_sim *s, int want, sp_field_sink sink, void *ud);
 
 /* coupling.c: the SP coupling.  Profiles phi_i at the current positions
  * and phisum (with walls: entries on or behind a wall dropped) */

@@ -1,6 +1,11 @@
 /* spflow engine: the parts of the simulation state every mode shares --
- * failure messages, the observables list, the finiteness check, and the
- * transform of the constrained velocity back to spectral space. */
+ * failure messages, the observables list, the finiteness check, the
+ * transform of the constrained velocity back to spectral space, and the
+ * snapshot fields.
+ *
+ * Pressure (fluid.c, "pressure"): p = rho pi / dt, pi the constraint
+ * impulse of the last step, plus with advection the advective pressure
+ * p_a = -rho lap^{-1} div div (u u) of the current velocity. */
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -58,4 +63,45 @@ int sp__state_add_obs(sp_sim *s, const char *name, const char *suffix) {
   if (!s->obs_names[s->nobs]) return SP_ENOMEM;
   s->nobs++;
   return SP_OK;
+}
+
+/* The fluid's fields: velocity, pressure; phi; then the mode's. */
+int sp__state_fields(sp_sim *s, int want, sp_field_sink sink, void *ud) {
+  const sp_params *p = &s->p;
+  const sp_grid *g = &s->g;
+  int rc = SP_OK;
+  if (want & SP_OUT_VELOCITY) {
+    for (int d = 0; d < 3; d++)
+      sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);
+    rc = sink(ud, "u", 3, (const double *const *)s->ur, 0);
+    if (rc) return rc;
+  }
+  if ((want & SP_OUT_PRESSURE) && s->pik) {
+    const double c = p->fluid.rho / s->dt;
+    for (size_t q = 0; q < g->ncplx; q++)
+      s->pik[q] *= c;
+    const double *out[3] = {s->ur[0], NULL, NULL};
+    if (p->fluid.advection) {
+      if (!(want & SP_OUT_VELOCITY))
+        for (int d = 0; d < 3; d++)
+          sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);
+      sp_cplx *w[5] = {s->nk[0], s->nk[1], s->nk[2], s->wc, s->wc2};
+      sp__fluid_pressure_advective(g, s->fft, s->ur, w, p->fluid.rho, s->pik);
+      sp__fft_c2r(s->fft, s->pik, s->wr);
+      /* the -rho U_zz part, in real space */
+      for (size_t q = 0; q < g->nreal; q++)
+        s->wr[q] -= p->fluid.rho * s->ur[2][q] * s->ur[2][q];
+      out[0] = s->wr;
+    } else {
+      sp__fft_c2r(s->fft, s->pik, s->ur[0]);
+    }
+    rc = sink(ud, "pressure", 1, out, 0);
+    if (rc) return rc;
+  }
+  if (want & SP_OUT_PHI) {
+    const double *phi[3] = {s->phisum, NULL, NULL};
+    rc = sink(ud, "phi", 1, phi, 1);
+    if (rc) return rc;
+  }
+  return s->mode_ops->fields ? s->mode_ops->fields(s, want, sink, ud) : SP_OK;
 }

@@ -896,6 +896,37 @@ static int sp__elec_observe(sp_sim *s, double *v) {
   return SP_OK;
 }
 
+/* Snapshot fields: the charge density rho_e, the potential Psi, and the
+ * physical ion concentrations (1 - phi) C*_a as ion_0, ion_1. */
+static int sp__elec_fields(sp_sim *s, int want, sp_field_sink sink, void *ud) {
+  sp_elec *e = E_(s);
+  const sp_grid *g = &s->g;
+  int rc = SP_OK;
+  if (want & SP_OUT_CHARGE) {
+    const double *f[3] = {e->rho, NULL, NULL};
+    rc = sink(ud, "charge", 1, f, 0);
+    if (rc) return rc;
+  }
+  if (want & SP_OUT_POTENTIAL) {
+    sp__fft_c2r(s->fft, e->psik, s->ur[0]);
+    const double *f[3] = {s->ur[0], NULL, NULL};
+    rc = sink(ud, "potential", 1, f, 0);
+    if (rc) return rc;
+  }
+  if (want & SP_OUT_IONS) {
+    static const char *const names[2] = {"ion_0", "ion_1"};
+    for (int a = 0; a < e->ns; a++) {
+      const double *c = e->cr[a];
+      for (size_t q = 0; q < g->nreal; q++)
+        s->ur[1][q] = (1 - sp__phic(s, q)) * c[q];
+      const double *f[3] = {s->ur[1], NULL, NULL};
+      rc = sink(ud, names[a], 1, f, 0);
+      if (rc) return rc;
+    }
+  }
+  return SP_OK;
+}
+
 /* The step owns s->mode_data from init on; destroy frees it. */
 const sp_mode_ops sp__electrolyte_ops = {
     .init = sp__elec_init,
@@ -906,6 +937,7 @@ const sp_mode_ops sp__electrolyte_ops = {
     .ck_items = sp__elec_ck_items,
     .after_load = sp__elec_after_load,
     .additional_forces = sp__elec_additional_forces,
+    .fields = sp__elec_fields,
 };
 
 /* ---- introspection (electrolyte.h) --------------------------------------------- */

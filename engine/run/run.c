@@ -25,7 +25,6 @@
 #include <sys/stat.h>
 #include <time.h>
 
-#include "electrolyte.h"
 #include "io.h"
 #include "sim.h"
 
@@ -163,84 +162,38 @@ static void sp__transpose(const sp_grid *g, const double *src, int comp, int nco
       }
 }
 
+/* The sink of sp__state_fields: each field transposed into the next part
+ * of the float buffer. */
+typedef struct sp_snap {
+  const sp_grid *g;
+  float *buf;
+  sp_io_field f[8];
+  int n;
+} sp_snap;
+
+static int sp__snap_field(void *ud, const char *name, int ncomp, const double *const comp[3],
+                          int clip01) {
+  sp_snap *sn = ud;
+  if (sn->n >= (int)(sizeof sn->f / sizeof *sn->f)) return SP_EINVAL;
+  for (int c = 0; c < ncomp; c++)
+    sp__transpose(sn->g, comp[c], c, ncomp, sn->buf, clip01);
+  sn->f[sn->n++] = (sp_io_field){name, ncomp, sn->buf};
+  sn->buf += (size_t)ncomp * (size_t)sn->g->ntot;
+  return SP_OK;
+}
+
 static int sp__snapshot(sp_runner *r, sp_error *err) {
   sp_sim *s = r->sim;
-  const sp_params *p = &s->p;
   const sp_grid *g = &s->g;
-  const size_t npts = (size_t)g->ntot;
-  sp_io_field fields[8];
-  int nf = 0;
-  float *buf = r->fbuf;
-  if (p->output.fields & SP_OUT_VELOCITY) {
-    for (int d = 0; d < 3; d++) {
-      sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);
-      sp__transpose(g, s->ur[d], d, 3, buf, 0);
-    }
-    fields[nf++] = (sp_io_field){"u", 3, buf};
-    buf += 3 * npts;
-  }
-  if ((p->output.fields & SP_OUT_PRESSURE) && s->pik) {
-    /* p = rho pi / dt (the constraint impulse of the last step) plus, with
-     * advection, the advective pressure of the current velocity */
-    const double c = p->fluid.rho / s->dt;
-    for (size_t q = 0; q < g->ncplx; q++)
-      s->pik[q] *= c;
-    if (p->fluid.advection) {
-      if (!(p->output.fields & SP_OUT_VELOCITY))
-        for (int d = 0; d < 3; d++)
-          sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);
-      sp_cplx *w[5] = {s->nk[0], s->nk[1], s->nk[2], s->wc, s->wc2};
-      sp__fluid_pressure_advective(g, s->fft, s->ur, w, p->fluid.rho, s->pik);
-      sp__fft_c2r(s->fft, s->pik, s->wr);
-      for (size_t q = 0; q < g->nreal; q++)
-        s->wr[q] -= p->fluid.rho * s->ur[2][q] * s->ur[2][q];
-      sp__transpose(g, s->wr, 0, 1, buf, 0);
-    } else {
-      sp__fft_c2r(s->fft, s->pik, s->ur[0]);
-      sp__transpose(g, s->ur[0], 0, 1, buf, 0);
-    }
-    fields[nf++] = (sp_io_field){"pressure", 1, buf};
-    buf += npts;
-  }
-  if (p->output.fields & SP_OUT_PHI) {
-    sp__transpose(g, s->phisum, 0, 1, buf, 1);
-    fields[nf++] = (sp_io_field){"phi", 1, buf};
-    buf += npts;
-  }
-  if (p->mode == SP_MODE_ELECTROLYTE) {
-    /* charge density rho_e, potential Psi, and the physical ion
-     * concentrations (1 - phi) C*_a as ion_0, ion_1 */
-    if (p->output.fields & SP_OUT_CHARGE) {
-      sp__transpose(g, sp__elec_charge_density(s), 0, 1, buf, 0);
-      fields[nf++] = (sp_io_field){"charge", 1, buf};
-      buf += npts;
-    }
-    if (p->output.fields & SP_OUT_POTENTIAL) {
-      int prc = sp__elec_potential(s, s->ur[0]);
-      if (prc) return sp__seterr(err, prc, "", "%s", sp_sim_errmsg(s));
-      sp__transpose(g, s->ur[0], 0, 1, buf, 0);
-      fields[nf++] = (sp_io_field){"potential", 1, buf};
-      buf += npts;
-    }
-    if (p->output.fields & SP_OUT_IONS) {
-      static const char *const names[2] = {"ion_0", "ion_1"};
-      const int ns = sp__elec_nspecies(s);
-      for (int a = 0; a < ns && a < 2; a++) {
-        const double *c = sp__elec_ions(s, a);
-        for (size_t q = 0; q < g->nreal; q++) {
-          const double ph = s->phisum[q] > 1 ? 1 : s->phisum[q];
-          s->ur[1][q] = (1 - ph) * c[q];
-        }
-        sp__transpose(g, s->ur[1], 0, 1, buf, 0);
-        fields[nf++] = (sp_io_field){names[a], 1, buf};
-        buf += npts;
-      }
-    }
-  }
+  sp_snap sn = {g, r->fbuf, {{0}}, 0};
+  int rc = sp__state_fields(s, s->p.output.fields, sp__snap_field, &sn);
+  if (rc)
+    return sp__seterr(err, rc, "", "snapshot at step %lld: the fields failed", (long long)s->step);
+  sp_io_field *fields = sn.f;
+  const int nf = sn.n;
   sp_io_grid iog = {{g->n[0], g->n[1], g->n[2]}, g->dx, {0, 0, 0}, s->walls};
   sp_io_particles parts = {s->np, s->pos, s->img, s->vel,  s->omg,
                            s->q,  s->fh,  s->th,  s->spec, s->rad};
-  int rc = SP_OK;
   if (r->h5) rc = sp__h5_result_write(r->h5, s->step, s->time, fields, nf, &parts, err);
   if (!rc && r->vtk) rc = sp__vtk_write(r->vtk, &iog, s->step, s->time, fields, nf, &parts, err);
   return rc;
