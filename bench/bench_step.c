@@ -99,12 +99,12 @@ int main(int argc, char **argv) {
   /* One r2c of the same grid, same plan, same process.  Rounds of FFTs
    * and of steps alternate, and the fastest round of each is kept: the
    * least disturbed by whatever else the machine runs. */
-  double *a = sp__field_alloc(&s->g);
-  sp_cplx *c = sp__cfield_alloc(&s->g);
-  for (size_t i = 0; i < s->g.nreal; i++)
+  double *a = sp__field_alloc(&s->fl.g);
+  sp_cplx *c = sp__cfield_alloc(&s->fl.g);
+  for (size_t i = 0; i < s->fl.g.nreal; i++)
     a[i] = (double)(i % 17) * 0.1;
   for (int i = 0; i < 5; i++)
-    sp__fft_r2c(s->fft, a, c);
+    sp__fft_r2c(s->fl.fft, a, c);
   sp_sim_step(s, 2); /* warm up */
   const int rounds = 5, nfft = 40;
   const int per = steps / rounds > 0 ? steps / rounds : 1;
@@ -113,23 +113,23 @@ int main(int argc, char **argv) {
   for (int r = 0; r < rounds; r++) {
     double t0 = now();
     for (int i = 0; i < nfft; i++)
-      sp__fft_r2c(s->fft, a, c);
+      sp__fft_r2c(s->fl.fft, a, c);
     t_fft = fmin(t_fft, (now() - t0) / nfft);
-    const int64_t f0 = sp__fft_count(s->fft);
+    const int64_t f0 = sp__fft_count(s->fl.fft);
     t0 = now();
     if (sp_sim_step(s, per)) {
       fprintf(stderr, "step: %s\n", sp_sim_errmsg(s));
       return 1;
     }
     t_step = fmin(t_step, (now() - t0) / per);
-    nff += sp__fft_count(s->fft) - f0;
+    nff += sp__fft_count(s->fl.fft) - f0;
     nst += per;
   }
   sp__field_free(a);
   sp__field_free(c);
   const double ffts = (double)nff / (double)nst;
   const long hwm = rss_kb("VmHWM:");
-  const double npts = (double)s->g.ntot;
+  const double npts = (double)s->fl.g.ntot;
   char fbuf[64];
   /* mode shear transforms on its own doubled grid, not counted here */
   if (p.mode == SP_MODE_SHEAR)

@@ -19,7 +19,7 @@
  * would wrap onto the opposite wall), so the two wall planes are always
  * fluid. */
 static void sp__coupling_cut_walls(sp_sim *s) {
-  const double L = s->g.L[1], h = 0.5 * s->g.dx;
+  const double L = s->fl.g.L[1], h = 0.5 * s->fl.g.dx;
 #pragma omp parallel for schedule(static)
   for (int64_t i = 0; i < s->np; i++) {
     sp_stencil_entry *e = s->ent + s->ent_off[i];
@@ -47,7 +47,7 @@ void sp__coupling_profiles(sp_sim *s) {
 #pragma omp parallel for schedule(dynamic, 4)
   for (int64_t i = 0; i < s->np; i++) {
     const int sp = s->spec[i];
-    s->ent_n[i] = sp__stencil_build(&s->g, &s->shape[sp], &s->pos[3 * i], s->rad[i],
+    s->ent_n[i] = sp__stencil_build(&s->fl.g, &s->shape[sp], &s->pos[3 * i], s->rad[i],
                                     p->particles.xi, s->ent + s->ent_off[i]);
   }
   if (s->walls) sp__coupling_cut_walls(s);
@@ -60,7 +60,7 @@ void sp__coupling_profiles(sp_sim *s) {
 
 /* Hydrodynamic force and torque from the fluid velocity ur (u*). */
 void sp__coupling_hydro_force(sp_sim *s) {
-  const double c = s->p.fluid.rho * s->g.dV / s->dt;
+  const double c = s->p.fluid.rho * s->fl.g.dV / s->dt;
   const int rot = s->p.particles.rotation;
 #pragma omp parallel for schedule(dynamic, 4)
   for (int64_t i = 0; i < s->np; i++) {
@@ -74,7 +74,7 @@ void sp__coupling_hydro_force(sp_sim *s) {
       if (rot) sp__cross(W, e[m].r, wr);
       double du[3];
       for (int d = 0; d < 3; d++)
-        du[d] = w * (s->ur[d][e[m].idx] - V[d] - wr[d]);
+        du[d] = w * (s->fl.ur[d][e[m].idx] - V[d] - wr[d]);
       double rxdu[3];
       sp__cross(e[m].r, du, rxdu);
       for (int d = 0; d < 3; d++) {
@@ -91,7 +91,7 @@ void sp__coupling_hydro_force(sp_sim *s) {
 
 /* Rigidity constraint: ur <- ur (1 - phi) + sum_i phit_i (V_i + W_i x r). */
 void sp__coupling_constraint(sp_sim *s) {
-  const sp_grid *g = &s->g;
+  const sp_grid *g = &s->fl.g;
   const int ny = g->n[1], nz = g->n[2];
 #pragma omp parallel for schedule(static)
   for (int il = 0; il < g->nxl; il++)
@@ -101,9 +101,9 @@ void sp__coupling_constraint(sp_sim *s) {
         const double ps = s->phisum[r];
         if (ps == 0) continue;
         const double keep = ps >= 1.0 ? 0.0 : 1.0 - ps;
-        s->ur[0][r] *= keep;
-        s->ur[1][r] *= keep;
-        s->ur[2][r] *= keep;
+        s->fl.ur[0][r] *= keep;
+        s->fl.ur[1][r] *= keep;
+        s->fl.ur[2][r] *= keep;
       }
     }
   const int rot = s->p.particles.rotation;
@@ -116,7 +116,7 @@ void sp__coupling_constraint(sp_sim *s) {
       double wr[3] = {0, 0, 0};
       if (rot) sp__cross(W, e[m].r, wr);
       for (int d = 0; d < 3; d++)
-        s->ur[d][e[m].idx] += w * (V[d] + wr[d]);
+        s->fl.ur[d][e[m].idx] += w * (V[d] + wr[d]);
     }
   }
 }

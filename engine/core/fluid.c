@@ -22,30 +22,24 @@
  * mode (mean velocity) only changes by body forces and FIX_CELL.
  */
 #include <math.h>
+#include <string.h>
 
 #include "fluid.h"
 
 void sp__fluid_project(const sp_grid *g, sp_cplx *u[3], int dealias, double *ke_sum,
                        double *div_sum) {
-  const int ny = g->n[1], nzc = g->nzc;
-  double *ke_plane = NULL, *div_plane = NULL;
-  /* Per-plane partial sums, added in plane order afterwards: the result
-   * does not depend on the number of threads or their scheduling. */
-  double ke_stack[1024], div_stack[1024];
-  ke_plane = ke_stack;
-  div_plane = div_stack;
+  const int np = sp__grid_kplanes(g), nr = sp__grid_krows(g), nzc = g->nzc;
+  /* per-plane partial sums, added in plane order afterwards: the result
+   * does not depend on the number of threads or their scheduling */
 #pragma omp parallel for schedule(static)
-  for (int il = 0; il < g->nxl; il++) {
-    const int i = il + g->x0;
-    const double kx = g->k[0][i];
-    const int kxk = g->keep[0][i];
+  for (int pl = 0; pl < np; pl++) {
     double ke = 0, dv = 0;
-    for (int j = 0; j < ny; j++) {
-      const double ky = g->k[1][j];
-      const int kyk = g->keep[1][j];
-      size_t c = sp__cidx(g, il, j, 0);
+    for (int r = 0; r < nr; r++) {
+      const sp_krow w = sp__grid_krow(g, pl, r);
+      const double kx = w.kx, ky = w.ky;
+      size_t c = w.c;
       for (int k = 0; k < nzc; k++, c++) {
-        if (dealias && !(kxk && kyk && g->keep[2][k])) {
+        if (dealias && !(w.keep && g->keep[2][k])) {
           u[0][c] = u[1][c] = u[2][c] = 0;
           continue;
         }
@@ -61,23 +55,18 @@ void sp__fluid_project(const sp_grid *g, sp_cplx *u[3], int dealias, double *ke_
           u[1][c] = uy;
           u[2][c] = uz;
         }
-        const double w = sp__hermitian_weight(g, k);
-        ke += w * (creal(ux) * creal(ux) + cimag(ux) * cimag(ux) + creal(uy) * creal(uy) +
-                   cimag(uy) * cimag(uy) + creal(uz) * creal(uz) + cimag(uz) * cimag(uz));
+        const double wt = sp__hermitian_weight(g, k);
+        ke += wt * (creal(ux) * creal(ux) + cimag(ux) * cimag(ux) + creal(uy) * creal(uy) +
+                    cimag(uy) * cimag(uy) + creal(uz) * creal(uz) + cimag(uz) * cimag(uz));
         const sp_cplx kd = kx * ux + ky * uy + kz * uz;
-        dv += w * sqrt(creal(kd) * creal(kd) + cimag(kd) * cimag(kd));
+        dv += wt * sqrt(creal(kd) * creal(kd) + cimag(kd) * cimag(kd));
       }
     }
-    ke_plane[il] = ke;
-    div_plane[il] = dv;
+    *sp__grid_part(g, pl, 0) = ke;
+    *sp__grid_part(g, pl, 1) = dv;
   }
-  double ke = 0, dv = 0;
-  for (int il = 0; il < g->nxl; il++) {
-    ke += ke_plane[il];
-    dv += div_plane[il];
-  }
-  if (ke_sum) *ke_sum = ke;
-  if (div_sum) *div_sum = dv;
+  if (ke_sum) *ke_sum = sp__grid_total(g, np, 0);
+  if (div_sum) *div_sum = sp__grid_total(g, np, 1);
 }
 
 /* The five independent components of the traceless dyad, U_xx - U_zz,
@@ -126,19 +115,17 @@ void sp__fluid_nonlinear(const sp_grid *g, sp_fft *f, double *const ur[3], sp_cp
    * mode, after all five coefficients of that mode were read */
   sp_cplx *w[5] = {nk[0], nk[1], nk[2], work_c, (sp_cplx *)work_r};
   sp__products5(g, f, ur, w);
-  const int ny = g->n[1], nzc = g->nzc;
+  const int np = sp__grid_kplanes(g), nr = sp__grid_krows(g), nzc = g->nzc;
 #pragma omp parallel for schedule(static)
-  for (int il = 0; il < g->nxl; il++) {
-    const int i = il + g->x0;
-    const double kx = g->k[0][i];
-    for (int j = 0; j < ny; j++) {
-      const double ky = g->k[1][j];
-      const int kept = g->keep[0][i] && g->keep[1][j];
-      size_t c = sp__cidx(g, il, j, 0);
+  for (int pl = 0; pl < np; pl++) {
+    for (int r = 0; r < nr; r++) {
+      const sp_krow row = sp__grid_krow(g, pl, r);
+      const double kx = row.kx, ky = row.ky;
+      size_t c = row.c;
       for (int k = 0; k < nzc; k++, c++) {
         const double kz = g->k[2][k], k2 = kx * kx + ky * ky + kz * kz;
         sp_cplx n[3] = {0, 0, 0};
-        if (k2 > 0 && kept && g->keep[2][k]) sp__nonlinear_at(kx, ky, kz, k2, w, c, n);
+        if (k2 > 0 && row.keep && g->keep[2][k]) sp__nonlinear_at(kx, ky, kz, k2, w, c, n);
         nk[0][c] = n[0];
         nk[1][c] = n[1];
         nk[2][c] = n[2];
@@ -149,14 +136,13 @@ void sp__fluid_nonlinear(const sp_grid *g, sp_fft *f, double *const ur[3], sp_cp
 
 void sp__fluid_viscous(const sp_grid *g, sp_cplx *u[3], sp_cplx *const nk[3], double nu,
                        double dt) {
-  const int ny = g->n[1], nzc = g->nzc;
+  const int np = sp__grid_kplanes(g), nr = sp__grid_krows(g), nzc = g->nzc;
 #pragma omp parallel for schedule(static)
-  for (int il = 0; il < g->nxl; il++) {
-    const int i = il + g->x0;
-    const double kx = g->k[0][i];
-    for (int j = 0; j < ny; j++) {
-      const double ky = g->k[1][j];
-      size_t c = sp__cidx(g, il, j, 0);
+  for (int pl = 0; pl < np; pl++) {
+    for (int r = 0; r < nr; r++) {
+      const sp_krow row = sp__grid_krow(g, pl, r);
+      const double kx = row.kx, ky = row.ky;
+      size_t c = row.c;
       for (int k = 0; k < nzc; k++, c++) {
         const double kz = g->k[2][k];
         const double k2 = kx * kx + ky * ky + kz * kz;
@@ -196,17 +182,15 @@ void sp__fluid_visc_tables(const sp_grid *g, double nu, double dt, double *tab[3
 
 void sp__fluid_advance(const sp_grid *g, sp_fft *f, sp_cplx *u[3], double *const ur[3],
                        sp_cplx *w[5], double nu, double dt, double *const tab[3], double scale) {
-  const int ny = g->n[1], nzc = g->nzc;
+  const int np = sp__grid_kplanes(g), nr = sp__grid_krows(g), nzc = g->nzc;
   if (ur) sp__products5(g, f, ur, w);
 #pragma omp parallel for schedule(static)
-  for (int il = 0; il < g->nxl; il++) {
-    const int i = il + g->x0;
-    const double kx = g->k[0][i], ex = tab[0][i];
-    const int kxk = g->keep[0][i];
-    for (int j = 0; j < ny; j++) {
-      const double ky = g->k[1][j], exy = ex * tab[1][j];
-      const int kyk = kxk && g->keep[1][j];
-      size_t c = sp__cidx(g, il, j, 0);
+  for (int pl = 0; pl < np; pl++) {
+    for (int r = 0; r < nr; r++) {
+      const sp_krow row = sp__grid_krow(g, pl, r);
+      const double kx = row.kx, ky = row.ky, exy = tab[0][row.i] * tab[1][row.j];
+      const int kyk = row.keep;
+      size_t c = row.c;
       for (int k = 0; k < nzc; k++, c++) {
         const double kz = g->k[2][k];
         const double k2 = kx * kx + ky * ky + kz * kz;
@@ -246,13 +230,13 @@ void sp__fluid_advance(const sp_grid *g, sp_fft *f, sp_cplx *u[3], double *const
  *    p_a,k = -rho k.U'_k.k / K^2 - rho U_zz with the traceless U' of the
  *    nonlinear term (the U_zz I part is added back in real space). */
 void sp__fluid_pressure_impulse(const sp_grid *g, sp_cplx *const w[3], sp_cplx *pi) {
-  const int ny = g->n[1], nzc = g->nzc;
+  const int np = sp__grid_kplanes(g), nr = sp__grid_krows(g), nzc = g->nzc;
 #pragma omp parallel for schedule(static)
-  for (int il = 0; il < g->nxl; il++) {
-    const double kx = g->k[0][il + g->x0];
-    for (int j = 0; j < ny; j++) {
-      const double ky = g->k[1][j];
-      size_t c = sp__cidx(g, il, j, 0);
+  for (int pl = 0; pl < np; pl++) {
+    for (int r = 0; r < nr; r++) {
+      const sp_krow row = sp__grid_krow(g, pl, r);
+      const double kx = row.kx, ky = row.ky;
+      size_t c = row.c;
       for (int k = 0; k < nzc; k++, c++) {
         const double kz = g->k[2][k], k2 = kx * kx + ky * ky + kz * kz;
         pi[c] = k2 > 0 ? -I * (kx * w[0][c] + ky * w[1][c] + kz * w[2][c]) / k2 : 0;
@@ -263,14 +247,14 @@ void sp__fluid_pressure_impulse(const sp_grid *g, sp_cplx *const w[3], sp_cplx *
 
 void sp__fluid_pressure_advective(const sp_grid *g, sp_fft *f, double *const ur[3], sp_cplx *w[5],
                                   double rho, sp_cplx *pk) {
-  const int ny = g->n[1], nzc = g->nzc;
+  const int np = sp__grid_kplanes(g), nr = sp__grid_krows(g), nzc = g->nzc;
   sp__products5(g, f, ur, w);
 #pragma omp parallel for schedule(static)
-  for (int il = 0; il < g->nxl; il++) {
-    const double kx = g->k[0][il + g->x0];
-    for (int j = 0; j < ny; j++) {
-      const double ky = g->k[1][j];
-      size_t c = sp__cidx(g, il, j, 0);
+  for (int pl = 0; pl < np; pl++) {
+    for (int r = 0; r < nr; r++) {
+      const sp_krow row = sp__grid_krow(g, pl, r);
+      const double kx = row.kx, ky = row.ky;
+      size_t c = row.c;
       for (int k = 0; k < nzc; k++, c++) {
         const double kz = g->k[2][k], k2 = kx * kx + ky * ky + kz * kz;
         if (k2 == 0) continue;
@@ -279,5 +263,99 @@ void sp__fluid_pressure_advective(const sp_grid *g, sp_fft *f, double *const ur[
         pk[c] += -rho * kuk / k2;
       }
     }
+  }
+}
+
+/* ---- the fluid object ---------------------------------------------------------- */
+
+int sp__fluid_create(sp_fluid *f, const int n[3], double dx, double nu, double dt, int advection,
+                     const int fix_cell[3], int pressure, int threads, sp_error *err) {
+  memset(f, 0, sizeof *f);
+  f->nu = nu;
+  f->dt = dt;
+  f->advection = advection;
+  for (int d = 0; d < 3; d++)
+    f->fix_cell[d] = fix_cell[d];
+  int rc = sp__grid_init(&f->g, n, dx, err);
+  if (rc) return rc;
+  f->fft = sp__fft_create(&f->g, threads, err);
+  if (!f->fft) {
+    sp__fluid_destroy(f);
+    return err && err->code ? err->code : SP_ENOMEM;
+  }
+  for (int d = 0; d < 3; d++) {
+    f->uk[d] = sp__cfield_alloc(&f->g);
+    f->ur[d] = sp__field_alloc(&f->g);
+    f->visc[d] = sp__malloc((size_t)(d == 2 ? f->g.nzc : f->g.n[d]) * sizeof(double));
+    if (!f->uk[d] || !f->ur[d] || !f->visc[d]) goto oom;
+  }
+  if (advection) {
+    for (int q = 0; q < 5; q++)
+      if (!(f->w[q] = sp__cfield_alloc(&f->g))) goto oom;
+    if (!(f->wr = sp__field_alloc(&f->g))) goto oom;
+  }
+  if (pressure && !(f->pik = sp__cfield_alloc(&f->g))) goto oom;
+  sp__fluid_visc_tables(&f->g, nu, dt, f->visc);
+  return SP_OK;
+oom:
+  sp__fluid_destroy(f);
+  return sp__seterr(err, SP_ENOMEM, "", "out of memory (fluid fields)");
+}
+
+void sp__fluid_destroy(sp_fluid *f) {
+  for (int d = 0; d < 3; d++) {
+    sp__field_free(f->uk[d]);
+    sp__field_free(f->ur[d]);
+    sp__free(f->visc[d]);
+  }
+  for (int q = 0; q < 5; q++)
+    sp__field_free(f->w[q]);
+  sp__field_free(f->wr);
+  sp__field_free(f->pik);
+  sp__fft_destroy(f->fft);
+  sp__grid_free(&f->g);
+  memset(f, 0, sizeof *f);
+}
+
+void sp__fluid_advance_step(sp_fluid *f, double scale) {
+  if (f->advection)
+    for (int d = 0; d < 3; d++)
+      sp__fft_c2r(f->fft, f->uk[d], f->ur[d]);
+  sp__fluid_advance(&f->g, f->fft, f->uk, f->advection ? f->ur : NULL, f->w, f->nu, f->dt, f->visc,
+                    scale);
+  sp__fluid_fix_cell(f);
+}
+
+void sp__fluid_fix_cell(sp_fluid *f) {
+  if (!sp__grid_has_k0(&f->g)) return;
+  for (int d = 0; d < 3; d++)
+    if (f->fix_cell[d]) f->uk[d][0] = 0;
+}
+
+void sp__fluid_from_real(sp_fluid *f) {
+  for (int d = 0; d < 3; d++)
+    sp__fft_r2c(f->fft, f->ur[d], f->uk[d]);
+  if (f->pik) sp__fluid_pressure_impulse(&f->g, f->uk, f->pik);
+  sp__fluid_project(&f->g, f->uk, 1, &f->ke_sum, &f->div_sum);
+}
+
+void sp__fluid_pressure(sp_fluid *f, double rho, int have_velocity, const double **out) {
+  const sp_grid *g = &f->g;
+  const double c = rho / f->dt;
+  for (size_t q = 0; q < g->ncplx; q++)
+    f->pik[q] *= c;
+  if (f->advection) {
+    if (!have_velocity)
+      for (int d = 0; d < 3; d++)
+        sp__fft_c2r(f->fft, f->uk[d], f->ur[d]);
+    sp__fluid_pressure_advective(g, f->fft, f->ur, f->w, rho, f->pik);
+    sp__fft_c2r(f->fft, f->pik, f->wr);
+    /* the -rho U_zz part, in real space */
+    for (size_t q = 0; q < g->nreal; q++)
+      f->wr[q] -= rho * f->ur[2][q] * f->ur[2][q];
+    *out = f->wr;
+  } else {
+    sp__fft_c2r(f->fft, f->pik, f->ur[0]);
+    *out = f->ur[0];
   }
 }

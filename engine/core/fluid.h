@@ -39,4 +39,42 @@ void sp__fluid_pressure_impulse(const sp_grid *g, sp_cplx *const w[3], sp_cplx *
 void sp__fluid_pressure_advective(const sp_grid *g, sp_fft *f, double *const ur[3], sp_cplx *w[5],
                                   double rho, sp_cplx *pk);
 
+/* ---- the fluid object ---------------------------------------------------
+ * One periodic fluid: its grid and FFT, the state u_k, the real velocity
+ * u(x), the work fields of the advection term, the viscous tables and,
+ * when the pressure is an output, the constraint's pressure impulse.  The
+ * simulation owns one on the particles' grid; mode shear a second one on
+ * its doubled grid. */
+typedef struct sp_fluid {
+  sp_grid g;
+  sp_fft *fft;
+  double nu, dt;
+  int advection;
+  int fix_cell[3];
+  sp_cplx *uk[3];         /* state: solenoidal, de-aliased spectral velocity */
+  double *ur[3];          /* real velocity: u^n, then u*, then u* + f */
+  sp_cplx *w[5];          /* the five products of the advection term (advection only) */
+  double *wr;             /* real work field (advection only) */
+  double *visc[3];        /* per-axis viscous factors exp(-nu dt k_d^2) */
+  sp_cplx *pik;           /* pressure impulse of the last constraint (pressure output only) */
+  double ke_sum, div_sum; /* spectral sums of the current u_k (sp__fluid_project) */
+} sp_fluid;
+
+/* Grid n x dx, kinematic viscosity nu, step dt; advection allocates the
+ * work fields, pressure the impulse.  On failure *f is released. */
+int sp__fluid_create(sp_fluid *f, const int n[3], double dx, double nu, double dt, int advection,
+                     const int fix_cell[3], int pressure, int threads, sp_error *err);
+void sp__fluid_destroy(sp_fluid *f);
+/* u_k <- u*_k: the fused update (advection from u(x) = IFFT u_k, made
+ * here), times scale, then FIX_CELL. */
+void sp__fluid_advance_step(sp_fluid *f, double scale);
+/* FIX_CELL: zero the mean of u_k along the flagged axes. */
+void sp__fluid_fix_cell(sp_fluid *f);
+/* u_k = P[FFT ur], truncated; the pressure impulse and the spectral sums. */
+void sp__fluid_from_real(sp_fluid *f);
+/* The pressure of the current state (see "pressure" in fluid.c) into a
+ * real field returned in *out (f->wr or f->ur[0]); ur must hold u(x) when
+ * have_velocity.  Scales the stored impulse in place: once per state. */
+void sp__fluid_pressure(sp_fluid *f, double rho, int have_velocity, const double **out);
+
 #endif

@@ -35,6 +35,9 @@ int sp__grid_init(sp_grid *g, const int n[3], double dx, sp_error *err) {
   g->ncplx = (size_t)g->nxl * (size_t)n[1] * (size_t)g->nzc;
   g->ntot = (int64_t)n[0] * n[1] * n[2];
   g->dV = dx * dx * dx;
+  /* one slot pair per plane, real or spectral, whichever has more */
+  g->part = sp__calloc((size_t)(g->nxl > n[1] ? g->nxl : n[1]) * SP_GRID_NPART, sizeof(double));
+  if (!g->part) return sp__seterr(err, SP_ENOMEM, "", "out of memory (grid)");
   g->k2max = 0;
   for (int d = 0; d < 3; d++) {
     g->trn[d] = (n[d] + 2) / 3;
@@ -57,6 +60,8 @@ int sp__grid_init(sp_grid *g, const int n[3], double dx, sp_error *err) {
 }
 
 void sp__grid_free(sp_grid *g) {
+  sp__free(g->part);
+  g->part = NULL;
   for (int d = 0; d < 3; d++) {
     sp__free(g->k[d]);
     sp__free(g->keep[d]);

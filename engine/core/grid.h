@@ -36,7 +36,11 @@ typedef struct sp_grid {
   double k2max;           /* sum_d (2 pi trn_d / L_d)^2 (KAPSEL's K^2_max) */
   double *k[3];           /* k[d][index]: wavenumber of the index along d (k[2] has nzc entries) */
   unsigned char *keep[3]; /* dealias mask per index along d */
+  double *part;           /* per-plane partial sums, SP_GRID_NPART per plane (sp__grid_total) */
 } sp_grid;
+
+/* Partial sums per plane that one ordered reduction can carry. */
+#define SP_GRID_NPART 2
 
 int sp__grid_init(sp_grid *g, const int n[3], double dx, sp_error *err);
 void sp__grid_free(sp_grid *g);
@@ -51,6 +55,64 @@ static inline size_t sp__cidx(const sp_grid *g, int il, int j, int k) {
  * 1 for kz = 0 and kz = nz/2, 2 otherwise. */
 static inline double sp__hermitian_weight(const sp_grid *g, int k) {
   return (k == 0 || 2 * k == g->n[2]) ? 1.0 : 2.0;
+}
+
+/* ---- the local spectral modes ----------------------------------------------
+ * The local half spectrum is a set of planes (the distributed index: x,
+ * the slab [x0, x0 + nxl), here; y in FFTW-MPI's transposed layout
+ * [nyl][nx][nzc]), each a set of rows of the nzc modes k = 0 .. nzc - 1
+ * stored contiguously.  sp__grid_krow is the one place that maps a (plane,
+ * row) to the global indices (i, j) and to the storage index; every loop
+ * over the spectrum goes
+ *   for (int pl = 0; pl < sp__grid_kplanes(g); pl++)       (omp parallel)
+ *     for (int r = 0; r < sp__grid_krows(g); r++) {
+ *       const sp_krow w = sp__grid_krow(g, pl, r);
+ *       for (int k = 0; k < g->nzc; k++) ... w.c + k ...
+ *     }
+ * and a reduction over it sums per plane into sp__grid_part(g, pl) and then
+ * sp__grid_total (plane order: the result does not depend on the threads). */
+typedef struct sp_krow {
+  int i, j;      /* global indices along x and y */
+  double kx, ky; /* their wavenumbers */
+  int keep;      /* keep[0][i] && keep[1][j] (the 2/3 mask without kz) */
+  size_t c;      /* storage index of the row's mode k = 0 */
+} sp_krow;
+
+static inline int sp__grid_kplanes(const sp_grid *g) { return g->nxl; }
+static inline int sp__grid_krows(const sp_grid *g) { return g->n[1]; }
+static inline sp_krow sp__grid_krow(const sp_grid *g, int pl, int r) {
+  const int i = pl + g->x0, j = r;
+  sp_krow w = {i, j, g->k[0][i], g->k[1][j], g->keep[0][i] && g->keep[1][j], sp__cidx(g, pl, j, 0)};
+  return w;
+}
+/* |k|^2 of mode k of a row */
+static inline double sp__grid_k2(const sp_grid *g, const sp_krow *w, int k) {
+  const double kz = g->k[2][k];
+  return w->kx * w->kx + w->ky * w->ky + kz * kz;
+}
+
+/* Storage index of the global mode (i, j, k), which must be local
+ * (serial: always). */
+static inline size_t sp__grid_kat(const sp_grid *g, int i, int j, int k) {
+  return sp__cidx(g, i - g->x0, j, k);
+}
+
+/* Whether the mode k = 0 is local (the mean velocity, FIX_CELL). */
+static inline int sp__grid_has_k0(const sp_grid *g) { return g->x0 == 0; }
+
+/* Planes of the local real field (x-slab, also with FFTW-MPI). */
+static inline int sp__grid_rplanes(const sp_grid *g) { return g->nxl; }
+
+/* Slot q (< SP_GRID_NPART) of plane pl's partial sum, and the ordered total
+ * of slot q over n planes (n = sp__grid_kplanes or sp__grid_rplanes). */
+static inline double *sp__grid_part(const sp_grid *g, int pl, int q) {
+  return &g->part[(size_t)pl * SP_GRID_NPART + (size_t)q];
+}
+static inline double sp__grid_total(const sp_grid *g, int n, int q) {
+  double t = 0;
+  for (int pl = 0; pl < n; pl++)
+    t += g->part[(size_t)pl * SP_GRID_NPART + (size_t)q];
+  return t;
 }
 
 #endif

@@ -9,7 +9,7 @@
  * shear), and the mode's additional forces.
  *
  * The particle step (sp__particles_step) is the one sequence every mode
- * runs once it has u* in s->ur:
+ * runs once it has u* in s->fl.ur:
  *   R^{n+1}; profiles at R^{n+1}; F^H, N^H from u*; F^r at R^{n+1} (+ the
  *   mode's additional forces); V^{n+1}, W^{n+1}; rigidity constraint on ur.
  * With several processes the F^H/N^H reduction over the ranks that hold
@@ -31,10 +31,10 @@ int sp__particles_forces(sp_sim *s) {
   if (s->np == 0) return SP_OK;
   if (p->particles.lj.truncate != SP_LJ_NONE && s->np > 1) {
     /* walls in y: no periodic image across them */
-    int rc =
-        s->walls
-            ? sp__lj_forces_channel(s->cl, &s->lj, s->np, s->pos, s->rad, s->g.L, s->fr, &s->epot)
-            : sp__lj_forces(s->cl, &s->lj, s->np, s->pos, s->rad, s->g.L, s->fr, &s->epot);
+    int rc = s->walls
+                 ? sp__lj_forces_channel(s->cl, &s->lj, s->np, s->pos, s->rad, s->fl.g.L, s->fr,
+                                         &s->epot)
+                 : sp__lj_forces(s->cl, &s->lj, s->np, s->pos, s->rad, s->fl.g.L, s->fr, &s->epot);
     if (rc) return sp__state_fail(s, rc, "pair forces failed at step %lld", (long long)s->step);
   } else {
     memset(s->fr, 0, (size_t)s->np * 3 * sizeof(double));
@@ -56,7 +56,7 @@ int sp__particles_forces(sp_sim *s) {
   }
   if (s->walls) { /* repulsive walls at y = 0 and y = L_y (forces.c) */
     double ew = 0;
-    int rc = sp__wall_forces(&s->lj, s->np, s->pos, s->rad, s->g.L[1], s->fr, &ew);
+    int rc = sp__wall_forces(&s->lj, s->np, s->pos, s->rad, s->fl.g.L[1], s->fr, &ew);
     if (rc) return sp__state_fail(s, rc, "wall forces failed at step %lld", (long long)s->step);
     s->epot += ew;
   }
@@ -73,7 +73,7 @@ void sp__particles_advance_positions(sp_sim *s, int first) {
     for (int d = 0; d < 3; d++) {
       const double v = s->vel[3 * i + d], vo = s->vel_old[3 * i + d];
       R[d] += first ? dt * v : 0.5 * dt * (3.0 * v - vo);
-      const double L = s->g.L[d];
+      const double L = s->fl.g.L[d];
       while (R[d] >= L) {
         R[d] -= L;
         s->img[3 * i + d]++;
@@ -137,7 +137,7 @@ int sp__particles_step(sp_sim *s, int first) {
       if (s->img[3 * i + 1] != 0)
         return sp__state_fail(s, SP_ENUMERIC,
                               "step %lld: particle %lld crossed a wall (y = %g, L_y = %g)",
-                              (long long)s->step, (long long)i, s->pos[3 * i + 1], s->g.L[1]);
+                              (long long)s->step, (long long)i, s->pos[3 * i + 1], s->fl.g.L[1]);
   sp__coupling_profiles(s);
   sp__coupling_hydro_force(s);
   int rc = sp__particles_forces(s);

@@ -51,22 +51,12 @@ struct sp_sim {
   char errmsg[512]; /* message of the last failure */
   int threads;
 
-  sp_grid g;
-  sp_fft *fft;
+  /* the fluid on the particles' grid (fl.g): in mode shear the physical
+   * half of the doubled-grid fluid the mode owns */
+  sp_fluid fl;
   double nu, dt, time;
   int64_t step;
-
-  /* fluid: solenoidal spectral velocity (state) and work fields */
-  sp_cplx *uk[3];
-  double *ur[3];          /* real velocity: u^n, then u*, then u* + f */
-  sp_cplx *nk[3];         /* nonlinear term (advection only) */
-  double *wr;             /* real work field */
-  sp_cplx *wc;            /* complex work field */
-  sp_cplx *wc2;           /* second complex work field (the 5 products use nk, wc, wc2) */
-  double *visc[3];        /* per-axis viscous factors exp(-nu dt k_d^2) */
-  sp_cplx *pik;           /* pressure impulse of the last constraint (only with pressure output) */
-  double *phisum;         /* sum_i phi_i at the current positions */
-  double ke_sum, div_sum; /* spectral sums of the current u_k (see fluid.c) */
+  double *phisum; /* sum_i phi_i at the current positions */
 
   /* particles, arrays of np (x3 / x4) */
   int64_t np;
@@ -105,9 +95,6 @@ int sp__state_fail(sp_sim *s, int code, const char *fmt, ...) __attribute__((for
 int sp__state_check_finite(sp_sim *s);
 /* append the observable name+suffix (at setup) */
 int sp__state_add_obs(sp_sim *s, const char *name, const char *suffix);
-/* u_k = P[FFT ur] (dealiased) and the spectral sums */
-void sp__to_spectral(sp_sim *s);
-void sp__fix_cell(sp_sim *s);
 /* the snapshot fields among want (SP_OUT_* bits) of the current state, in
  * this order: velocity "u", "pressure", "phi", then the mode's; uses
  * s->ur and the work fields as scratch */

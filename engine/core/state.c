@@ -1,11 +1,6 @@
 /* spflow engine: the parts of the simulation state every mode shares --
- * failure messages, the observables list, the finiteness check, the
- * transform of the constrained velocity back to spectral space, and the
- * snapshot fields.
- *
- * Pressure (fluid.c, "pressure"): p = rho pi / dt, pi the constraint
- * impulse of the last step, plus with advection the advective pressure
- * p_a = -rho lap^{-1} div div (u u) of the current velocity. */
+ * failure messages, the observables list, the finiteness check, and the
+ * snapshot fields (the pressure is the fluid's, fluid.c "pressure"). */
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -21,24 +16,10 @@ int sp__state_fail(sp_sim *s, int code, const char *fmt, ...) {
   return code;
 }
 
-/* u_k = P[FFT ur], truncated; refreshes the spectral sums. */
-void sp__to_spectral(sp_sim *s) {
-  for (int d = 0; d < 3; d++)
-    sp__fft_r2c(s->fft, s->ur[d], s->uk[d]);
-  if (s->pik) sp__fluid_pressure_impulse(&s->g, s->uk, s->pik);
-  sp__fluid_project(&s->g, s->uk, 1, &s->ke_sum, &s->div_sum);
-}
-
-void sp__fix_cell(sp_sim *s) {
-  if (s->g.x0 != 0) return; /* k = 0 lives on the first slab */
-  for (int d = 0; d < 3; d++)
-    if (s->p.fluid.fix_cell[d]) s->uk[d][0] = 0;
-}
-
 int sp__state_check_finite(sp_sim *s) {
-  if (!isfinite(s->ke_sum))
+  if (!isfinite(s->fl.ke_sum))
     return sp__state_fail(s, SP_ENUMERIC, "step %lld: kinetic_energy is %g (the fluid blew up)",
-                          (long long)s->step, s->ke_sum);
+                          (long long)s->step, s->fl.ke_sum);
   for (int64_t i = 0; i < s->np; i++)
     for (int d = 0; d < 3; d++) {
       if (!isfinite(s->vel[3 * i + d]) || !isfinite(s->pos[3 * i + d]) ||
@@ -48,7 +29,7 @@ int sp__state_check_finite(sp_sim *s) {
             "step %lld: particle %lld velocity/position is not finite (v = %g %g %g)",
             (long long)s->step, (long long)i, s->vel[3 * i], s->vel[3 * i + 1], s->vel[3 * i + 2]);
       /* a particle crossing more than a box length per step is a blow-up */
-      if (fabs(s->vel[3 * i + d]) * s->dt > s->g.L[d])
+      if (fabs(s->vel[3 * i + d]) * s->dt > s->fl.g.L[d])
         return sp__state_fail(s, SP_ENUMERIC, "step %lld: particle %lld speed %g exceeds L/dt",
                               (long long)s->step, (long long)i, fabs(s->vel[3 * i + d]));
     }
@@ -67,34 +48,16 @@ int sp__state_add_obs(sp_sim *s, const char *name, const char *suffix) {
 
 /* The fluid's fields: velocity, pressure; phi; then the mode's. */
 int sp__state_fields(sp_sim *s, int want, sp_field_sink sink, void *ud) {
-  const sp_params *p = &s->p;
-  const sp_grid *g = &s->g;
   int rc = SP_OK;
   if (want & SP_OUT_VELOCITY) {
     for (int d = 0; d < 3; d++)
-      sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);
-    rc = sink(ud, "u", 3, (const double *const *)s->ur, 0);
+      sp__fft_c2r(s->fl.fft, s->fl.uk[d], s->fl.ur[d]);
+    rc = sink(ud, "u", 3, (const double *const *)s->fl.ur, 0);
     if (rc) return rc;
   }
-  if ((want & SP_OUT_PRESSURE) && s->pik) {
-    const double c = p->fluid.rho / s->dt;
-    for (size_t q = 0; q < g->ncplx; q++)
-      s->pik[q] *= c;
-    const double *out[3] = {s->ur[0], NULL, NULL};
-    if (p->fluid.advection) {
-      if (!(want & SP_OUT_VELOCITY))
-        for (int d = 0; d < 3; d++)
-          sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);
-      sp_cplx *w[5] = {s->nk[0], s->nk[1], s->nk[2], s->wc, s->wc2};
-      sp__fluid_pressure_advective(g, s->fft, s->ur, w, p->fluid.rho, s->pik);
-      sp__fft_c2r(s->fft, s->pik, s->wr);
-      /* the -rho U_zz part, in real space */
-      for (size_t q = 0; q < g->nreal; q++)
-        s->wr[q] -= p->fluid.rho * s->ur[2][q] * s->ur[2][q];
-      out[0] = s->wr;
-    } else {
-      sp__fft_c2r(s->fft, s->pik, s->ur[0]);
-    }
+  if ((want & SP_OUT_PRESSURE) && s->fl.pik) {
+    const double *out[3] = {NULL, NULL, NULL};
+    sp__fluid_pressure(&s->fl, s->p.fluid.rho, want & SP_OUT_VELOCITY, &out[0]);
     rc = sink(ud, "pressure", 1, out, 0);
     if (rc) return rc;
   }

@@ -113,7 +113,7 @@
  *   recomputed, because it is the rescaled transform, which an inverse FFT
  *   of the rescaled C*_k does not reproduce bit for bit) and the totals N_a;
  *   everything else is derived again from them and the positions.
- * Determinism: reductions per x-plane, added in plane order; scatters run
+ * Determinism: reductions per plane (grid.h), added in plane order; scatters run
  *   serially in particle order.
  */
 #include <math.h>
@@ -138,7 +138,6 @@ typedef struct sp_elec {
   double *jr[3];    /* real work (fluxes, forces) */
   sp_cplx *wc;      /* complex work */
   double *wr;       /* real work */
-  double *plane;    /* per-plane partial sums */
   double *fc, *tc;  /* Coulomb force/torque on the particles' own charge */
   double *ifac[2];  /* per species: E_D = exp(-D K^2 dt) and
                        (1 - E_D)/(D K^2) per mode (0 outside the mask) */
@@ -174,8 +173,7 @@ static inline double sp__phic(const sp_sim *s, size_t r) {
 /* dV sum_x w(x) f(x) with w = 1 - phi (fluid = 1) or 1 (fluid = 0); per
  * plane, then in plane order. */
 static double sp__integrate(const sp_sim *s, const double *f, int fluid) {
-  const sp_grid *g = &s->g;
-  double *pl = E_(s)->plane;
+  const sp_grid *g = &s->fl.g;
   const int ny = g->n[1], nz = g->n[2];
 #pragma omp parallel for schedule(static)
   for (int il = 0; il < g->nxl; il++) {
@@ -185,22 +183,20 @@ static double sp__integrate(const sp_sim *s, const double *f, int fluid) {
       for (int k = 0; k < nz; k++, r++)
         acc += fluid ? (1.0 - sp__phic(s, r)) * f[r] : f[r];
     }
-    pl[il] = acc;
+    *sp__grid_part(g, il, 0) = acc;
   }
-  double sum = 0;
-  for (int il = 0; il < g->nxl; il++)
-    sum += pl[il];
-  return sum * g->dV;
+  return sp__grid_total(g, sp__grid_rplanes(g), 0) * g->dV;
 }
 
 /* out_k = i k_d in_k (kept modes; others 0). */
 static void sp__ik(const sp_grid *g, const sp_cplx *in, sp_cplx *out, int d) {
-  const int ny = g->n[1], nzc = g->nzc;
+  const int nzc = g->nzc;
 #pragma omp parallel for schedule(static)
-  for (int il = 0; il < g->nxl; il++) {
-    const int i = il + g->x0;
-    for (int j = 0; j < ny; j++) {
-      size_t c = sp__cidx(g, il, j, 0);
+  for (int pl = 0; pl < sp__grid_kplanes(g); pl++) {
+    for (int r = 0; r < sp__grid_krows(g); r++) {
+      const sp_krow row = sp__grid_krow(g, pl, r);
+      const int i = row.i, j = row.j;
+      size_t c = row.c;
       for (int k = 0; k < nzc; k++, c++) {
         const int keep = sp__kept(g, i, j, k);
         const double kd = d == 0 ? g->k[0][i] : d == 1 ? g->k[1][j] : g->k[2][k];
@@ -212,12 +208,13 @@ static void sp__ik(const sp_grid *g, const sp_cplx *in, sp_cplx *out, int d) {
 
 /* Zero the modes outside the 2/3 mask. */
 static void sp__mask(const sp_grid *g, sp_cplx *f) {
-  const int ny = g->n[1], nzc = g->nzc;
+  const int nzc = g->nzc;
 #pragma omp parallel for schedule(static)
-  for (int il = 0; il < g->nxl; il++) {
-    const int i = il + g->x0;
-    for (int j = 0; j < ny; j++) {
-      size_t c = sp__cidx(g, il, j, 0);
+  for (int pl = 0; pl < sp__grid_kplanes(g); pl++) {
+    for (int r = 0; r < sp__grid_krows(g); r++) {
+      const sp_krow row = sp__grid_krow(g, pl, r);
+      const int i = row.i, j = row.j;
+      size_t c = row.c;
       for (int k = 0; k < nzc; k++, c++)
         if (!sp__kept(g, i, j, k)) f[c] = 0;
     }
@@ -238,7 +235,7 @@ static inline double sp__shell_w(const sp_stencil_entry *en, double a, double xi
 /* q_s and the shell normals from the stencils at the current positions. */
 static void sp__elec_shell(sp_sim *s) {
   sp_elec *e = E_(s);
-  const sp_grid *g = &s->g;
+  const sp_grid *g = &s->fl.g;
   const double xi = s->p.particles.xi;
   memset(e->qs, 0, g->nreal * sizeof(double));
   for (int d = 0; d < 3; d++)
@@ -266,7 +263,7 @@ static void sp__elec_shell(sp_sim *s) {
 /* rho_e(x) from q_s and cr. */
 static void sp__elec_rho(sp_sim *s) {
   sp_elec *e = E_(s);
-  const sp_grid *g = &s->g;
+  const sp_grid *g = &s->fl.g;
   const int ny = g->n[1], nz = g->n[2];
 #pragma omp parallel for schedule(static)
   for (int il = 0; il < g->nxl; il++)
@@ -284,14 +281,15 @@ static void sp__elec_rho(sp_sim *s) {
 /* Psi_k = rho_k / (eps K^2) on every mode (rho_k in e->psik on entry). */
 static void sp__elec_poisson(sp_sim *s) {
   sp_elec *e = E_(s);
-  const sp_grid *g = &s->g;
+  const sp_grid *g = &s->fl.g;
   const double eps = s->p.electrolyte.dielectric;
-  const int ny = g->n[1], nzc = g->nzc;
+  const int nzc = g->nzc;
 #pragma omp parallel for schedule(static)
-  for (int il = 0; il < g->nxl; il++) {
-    const int i = il + g->x0;
-    for (int j = 0; j < ny; j++) {
-      size_t c = sp__cidx(g, il, j, 0);
+  for (int pl = 0; pl < sp__grid_kplanes(g); pl++) {
+    for (int r = 0; r < sp__grid_krows(g); r++) {
+      const sp_krow row = sp__grid_krow(g, pl, r);
+      const int i = row.i, j = row.j;
+      size_t c = row.c;
       for (int k = 0; k < nzc; k++, c++) {
         const double k2 = sp__k2(g, i, j, k);
         e->psik[c] = k2 > 0 ? e->psik[c] / (eps * k2) : 0;
@@ -306,20 +304,20 @@ static void sp__elec_derive(sp_sim *s) {
   sp_elec *e = E_(s);
   sp__elec_shell(s);
   sp__elec_rho(s);
-  sp__fft_r2c(s->fft, e->rho, e->psik);
+  sp__fft_r2c(s->fl.fft, e->rho, e->psik);
   sp__elec_poisson(s);
   for (int d = 0; d < 3; d++) {
-    sp__ik(&s->g, e->psik, e->wc, d);
-    sp__fft_c2r(s->fft, e->wc, e->gpsi[d]);
+    sp__ik(&s->fl.g, e->psik, e->wc, d);
+    sp__fft_c2r(s->fl.fft, e->wc, e->gpsi[d]);
   }
 }
 
 /* cr = IFFT ck, then one factor per species restores its total. */
 static void sp__elec_rescale(sp_sim *s) {
   sp_elec *e = E_(s);
-  const sp_grid *g = &s->g;
+  const sp_grid *g = &s->fl.g;
   for (int a = 0; a < e->ns; a++) {
-    sp__fft_c2r(s->fft, e->ck[a], e->cr[a]);
+    sp__fft_c2r(s->fl.fft, e->ck[a], e->cr[a]);
     const double tot = sp__integrate(s, e->cr[a], 1);
     const double f = (tot != 0 && e->target[a] != 0) ? e->target[a] / tot : 1.0;
     e->scale[a] = f;
@@ -340,7 +338,7 @@ static void sp__elec_rescale(sp_sim *s) {
 /* Canonical Poisson-Boltzmann equilibrium (see the file comment). */
 static int sp__elec_pb(sp_sim *s, sp_error *err) {
   sp_elec *e = E_(s);
-  const sp_grid *g = &s->g;
+  const sp_grid *g = &s->fl.g;
   const double kT = s->p.electrolyte.kT, eps = s->p.electrolyte.dielectric;
   const int ny = g->n[1], nz = g->n[2], nzc = g->nzc;
   double *psi = e->wr, *old = e->gpsi[0];
@@ -377,18 +375,19 @@ static int sp__elec_pb(sp_sim *s, sp_error *err) {
           if (q > mx) mx = q;
         }
       }
-      e->plane[il] = mx;
+      *sp__grid_part(g, il, 0) = mx;
     }
     double k2p = 0;
-    for (int il = 0; il < g->nxl; il++)
-      k2p = fmax(k2p, e->plane[il]);
+    for (int il = 0; il < sp__grid_rplanes(g); il++)
+      k2p = fmax(k2p, *sp__grid_part(g, il, 0));
     k2p /= eps * kT;
-    sp__fft_r2c(s->fft, e->rho, e->wc);
+    sp__fft_r2c(s->fl.fft, e->rho, e->wc);
 #pragma omp parallel for schedule(static)
-    for (int il = 0; il < g->nxl; il++) {
-      const int i = il + g->x0;
-      for (int j = 0; j < ny; j++) {
-        size_t c = sp__cidx(g, il, j, 0);
+    for (int pl = 0; pl < sp__grid_kplanes(g); pl++) {
+      for (int r = 0; r < sp__grid_krows(g); r++) {
+        const sp_krow row = sp__grid_krow(g, pl, r);
+        const int i = row.i, j = row.j;
+        size_t c = row.c;
         for (int k = 0; k < nzc; k++, c++) {
           const double k2 = sp__k2(g, i, j, k);
           const int keep = sp__kept(g, i, j, k);
@@ -401,7 +400,7 @@ static int sp__elec_pb(sp_sim *s, sp_error *err) {
       }
     }
     memcpy(old, psi, g->nreal * sizeof(double));
-    sp__fft_c2r(s->fft, e->psik, psi);
+    sp__fft_c2r(s->fl.fft, e->psik, psi);
 #pragma omp parallel for schedule(static)
     for (int il = 0; il < g->nxl; il++) {
       double md = 0, mp = 0;
@@ -412,13 +411,13 @@ static int sp__elec_pb(sp_sim *s, sp_error *err) {
           mp = fmax(mp, fabs(psi[r]));
         }
       }
-      e->plane[il] = md;
-      e->jr[0][il] = mp;
+      *sp__grid_part(g, il, 0) = md;
+      *sp__grid_part(g, il, 1) = mp;
     }
     double md = 0, mp = 0;
-    for (int il = 0; il < g->nxl; il++) {
-      md = fmax(md, e->plane[il]);
-      mp = fmax(mp, e->jr[0][il]);
+    for (int il = 0; il < sp__grid_rplanes(g); il++) {
+      md = fmax(md, *sp__grid_part(g, il, 0));
+      mp = fmax(mp, *sp__grid_part(g, il, 1));
     }
     if (!isfinite(md))
       return sp__seterr(err, SP_ENUMERIC, "/electrolyte/init_profile",
@@ -465,7 +464,6 @@ static void sp__elec_destroy(sp_sim *s) {
   }
   sp__field_free(e->wc);
   sp__field_free(e->wr);
-  sp__free(e->plane);
   sp__free(e->fc);
   sp__free(e->tc);
   sp__free(e->ifac[0]);
@@ -476,7 +474,7 @@ static void sp__elec_destroy(sp_sim *s) {
 
 static int sp__elec_init(sp_sim *s, sp_error *err) {
   const sp_params *p = &s->p;
-  const sp_grid *g = &s->g;
+  const sp_grid *g = &s->fl.g;
   sp_elec *e = sp__calloc(1, sizeof *e);
   if (!e) return sp__seterr(err, SP_ENOMEM, "", "out of memory (electrolyte)");
   s->mode_data = e;
@@ -517,10 +515,9 @@ static int sp__elec_init(sp_sim *s, sp_error *err) {
   e->psik = sp__cfield_alloc(g);
   e->wc = sp__cfield_alloc(g);
   e->wr = sp__field_alloc(g);
-  e->plane = sp__calloc((size_t)g->nxl + 1, sizeof(double));
   e->fc = sp__calloc(3 * (size_t)s->np + 1, sizeof(double));
   e->tc = sp__calloc(3 * (size_t)s->np + 1, sizeof(double));
-  if (!e->qs || !e->rho || !e->psik || !e->wc || !e->wr || !e->plane || !e->fc || !e->tc) goto oom;
+  if (!e->qs || !e->rho || !e->psik || !e->wc || !e->wr || !e->fc || !e->tc) goto oom;
   for (int d = 0; d < 3; d++) {
     e->gpsi[d] = sp__field_alloc(g);
     e->nrm[d] = sp__field_alloc(g);
@@ -528,16 +525,16 @@ static int sp__elec_init(sp_sim *s, sp_error *err) {
     e->jr[d] = sp__field_alloc(g);
     if (!e->gpsi[d] || !e->nrm[d] || !e->fk[d] || !e->jr[d]) goto oom;
   }
-  if ((size_t)g->nxl > g->nreal) goto oom; /* jr[0] doubles as a plane buffer */
   for (int a = 0; a < e->ns; a++) {
     e->ifac[a] = sp__malloc(2 * g->ncplx * sizeof(double));
     if (!e->ifac[a]) goto oom;
     double *ef = e->ifac[a], *gf = e->ifac[a] + g->ncplx;
-    for (int il = 0; il < g->nxl; il++) {
-      const int i = il + g->x0;
-      for (int j = 0; j < g->n[1]; j++)
+    for (int pl = 0; pl < sp__grid_kplanes(g); pl++) {
+      for (int r = 0; r < sp__grid_krows(g); r++) {
+        const sp_krow row = sp__grid_krow(g, pl, r);
+        const int i = row.i, j = row.j;
         for (int k = 0; k < g->nzc; k++) {
-          const size_t c = sp__cidx(g, il, j, k);
+          const size_t c = row.c + (size_t)k;
           const double k2 = sp__k2(g, i, j, k), x = e->D[a] * k2 * s->dt;
           if (!sp__kept(g, i, j, k)) {
             ef[c] = gf[c] = 0;
@@ -549,6 +546,7 @@ static int sp__elec_init(sp_sim *s, sp_error *err) {
             gf[c] = -expm1(-x) / (e->D[a] * k2);
           }
         }
+      }
     }
   }
 
@@ -578,7 +576,7 @@ static int sp__elec_init(sp_sim *s, sp_error *err) {
         e->cr[a][r] = e->target[a] / Vf;
   }
   for (int a = 0; a < e->ns; a++) {
-    sp__fft_r2c(s->fft, e->cr[a], e->ck[a]);
+    sp__fft_r2c(s->fl.fft, e->cr[a], e->ck[a]);
     sp__mask(g, e->ck[a]);
   }
   sp__elec_rescale(s);
@@ -593,7 +591,7 @@ oom:
  * charge is pushed directly (sp__elec_coulomb). */
 static void sp__elec_force(sp_sim *s, const double E[3]) {
   sp_elec *e = E_(s);
-  const sp_grid *g = &s->g;
+  const sp_grid *g = &s->fl.g;
   const double irho = 1.0 / s->p.fluid.rho;
   for (int d = 0; d < 3; d++) {
     double *f = e->jr[d];
@@ -602,7 +600,7 @@ static void sp__elec_force(sp_sim *s, const double E[3]) {
 #pragma omp parallel for schedule(static)
     for (size_t r = 0; r < g->nreal; r++)
       f[r] = (e->rho[r] - e->qs[r]) * (Ed - gp[r]) * irho;
-    sp__fft_r2c(s->fft, f, e->fk[d]);
+    sp__fft_r2c(s->fl.fft, f, e->fk[d]);
   }
   sp__fluid_project(g, e->fk, 1, NULL, NULL);
 }
@@ -610,12 +608,12 @@ static void sp__elec_force(sp_sim *s, const double E[3]) {
 /* One species: C*_k <- E_D C*_k + (1 - E_D) (i k.J'_k) / (D K^2). */
 static void sp__elec_ions_step(sp_sim *s, int a, const double E[3]) {
   sp_elec *e = E_(s);
-  const sp_grid *g = &s->g;
+  const sp_grid *g = &s->fl.g;
   const double D = e->D[a], zg = e->z[a] * e->G[a];
   const int ny = g->n[1], nz = g->n[2], nzc = g->nzc;
   for (int d = 0; d < 3; d++) {
     sp__ik(g, e->ck[a], e->wc, d);
-    sp__fft_c2r(s->fft, e->wc, e->jr[d]);
+    sp__fft_c2r(s->fl.fft, e->wc, e->jr[d]);
   }
   const double *c = e->cr[a];
 #pragma omp parallel for schedule(static)
@@ -636,23 +634,23 @@ static void sp__elec_ions_step(sp_sim *s, int a, const double E[3]) {
             J[d] -= jn * e->nrm[d][r];
         }
         for (int d = 0; d < 3; d++)
-          e->jr[d][r] = J[d] - dif[d] - c[r] * s->ur[d][r];
+          e->jr[d][r] = J[d] - dif[d] - c[r] * s->fl.ur[d][r];
       }
     }
   /* J'_k (into the force arrays, free at this point), then in one pass
    * C*_k <- E_D C*_k + G_D i k.J'_k with the factors tabulated at init */
   for (int d = 0; d < 3; d++)
-    sp__fft_r2c(s->fft, e->jr[d], e->fk[d]);
+    sp__fft_r2c(s->fl.fft, e->jr[d], e->fk[d]);
   sp_cplx *ck = e->ck[a];
   const double *ef = e->ifac[a], *gf = e->ifac[a] + g->ncplx;
   const sp_cplx *jx = e->fk[0], *jy = e->fk[1], *jz = e->fk[2];
 #pragma omp parallel for schedule(static)
-  for (int il = 0; il < g->nxl; il++) {
-    const int i = il + g->x0;
-    const double kx = g->k[0][i];
-    for (int j = 0; j < ny; j++) {
-      const double ky = g->k[1][j];
-      size_t cc = sp__cidx(g, il, j, 0);
+  for (int pl = 0; pl < sp__grid_kplanes(g); pl++) {
+    for (int r = 0; r < sp__grid_krows(g); r++) {
+      const sp_krow row = sp__grid_krow(g, pl, r);
+      const double kx = row.kx;
+      const double ky = row.ky;
+      size_t cc = row.c;
       for (int k = 0; k < nzc; k++, cc++) {
         /* masked modes have ef = gf = 0; k = 0 has ef = 1, gf = 0 (i k.J'
          * vanishes there: the total of C* is conserved) */
@@ -715,34 +713,34 @@ static int sp__elec_step(sp_sim *s) {
   sp__elec_coulomb(s, E);
   /* 1. fluid */
   for (int d = 0; d < 3; d++)
-    sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);
+    sp__fft_c2r(s->fl.fft, s->fl.uk[d], s->fl.ur[d]);
   sp__elec_force(s, E);
-  if (adv) sp__fluid_nonlinear(&s->g, s->fft, s->ur, s->nk, s->wr, s->wc);
-  sp__fluid_viscous(&s->g, s->uk, adv ? s->nk : NULL, s->nu, s->dt);
+  if (adv) sp__fluid_nonlinear(&s->fl.g, s->fl.fft, s->fl.ur, s->fl.w, s->fl.wr, s->fl.w[3]);
+  sp__fluid_viscous(&s->fl.g, s->fl.uk, adv ? s->fl.w : NULL, s->nu, s->dt);
   /* the electric force as an impulse, not through the viscous factor: the
    * part acting inside a particle must reach it in full (docs/method.md §7.2);
    * through the factor its high-k part is damped within the step
    * (E_m -1.6 % at a = 3, L = 16) */
   for (int d = 0; d < 3; d++) {
-    sp_cplx *fk = e->fk[d], *uk = s->uk[d];
+    sp_cplx *fk = e->fk[d], *uk = s->fl.uk[d];
     const double dt = s->dt;
 #pragma omp parallel for schedule(static)
-    for (size_t c = 0; c < s->g.ncplx; c++)
+    for (size_t c = 0; c < s->fl.g.ncplx; c++)
       uk[c] += dt * fk[c];
   }
-  sp__fix_cell(s);
-  /* 2. ions (u^n still in s->ur) */
+  sp__fluid_fix_cell(&s->fl);
+  /* 2. ions (u^n still in s->fl.ur) */
   for (int a = 0; a < e->ns; a++)
     if (e->target[a] != 0) sp__elec_ions_step(s, a, E);
   /* 3. particles: the navier_stokes blocks */
   if (s->np > 0) {
     for (int d = 0; d < 3; d++)
-      sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);
+      sp__fft_c2r(s->fl.fft, s->fl.uk[d], s->fl.ur[d]);
     int rc = sp__particles_step(s, first);
     if (rc) return rc;
-    sp__to_spectral(s);
+    sp__fluid_from_real(&s->fl);
   } else {
-    sp__fluid_project(&s->g, s->uk, 1, &s->ke_sum, &s->div_sum);
+    sp__fluid_project(&s->fl.g, s->fl.uk, 1, &s->fl.ke_sum, &s->fl.div_sum);
   }
   s->step++;
   s->time += s->dt;
@@ -763,7 +761,7 @@ static int sp__elec_after_load(sp_sim *s) {
 
 static int sp__elec_ck_items(sp_sim *s, sp_ck_item *it) {
   sp_elec *e = E_(s);
-  const sp_grid *g = &s->g;
+  const sp_grid *g = &s->fl.g;
   static const char *const kn[2] = {"electrolyte/ions_k_0", "electrolyte/ions_k_1"};
   static const char *const xn[2] = {"electrolyte/ions_x_0", "electrolyte/ions_x_1"};
   int n = 0;
@@ -806,26 +804,24 @@ static int sp__elec_obs_setup(sp_sim *s) {
  * inverse transform: dV/(2N) sum_k w eps K^2 |Psi_k|^2. */
 static double sp__elec_fel(sp_sim *s, const double E[3]) {
   sp_elec *e = E_(s);
-  const sp_grid *g = &s->g;
+  const sp_grid *g = &s->fl.g;
   const double eps = s->p.electrolyte.dielectric;
   const int ny = g->n[1], nz = g->n[2], nzc = g->nzc;
 #pragma omp parallel for schedule(static)
-  for (int il = 0; il < g->nxl; il++) {
-    const int i = il + g->x0;
+  for (int pl = 0; pl < sp__grid_kplanes(g); pl++) {
     double acc = 0;
-    for (int j = 0; j < ny; j++) {
-      size_t c = sp__cidx(g, il, j, 0);
+    for (int r = 0; r < sp__grid_krows(g); r++) {
+      const sp_krow row = sp__grid_krow(g, pl, r);
+      size_t c = row.c;
       for (int k = 0; k < nzc; k++, c++) {
-        const double k2 = sp__k2(g, i, j, k);
+        const double k2 = sp__k2(g, row.i, row.j, k);
         const sp_cplx v = e->psik[c];
         acc += sp__hermitian_weight(g, k) * eps * k2 * (creal(v) * creal(v) + cimag(v) * cimag(v));
       }
     }
-    e->plane[il] = acc;
+    *sp__grid_part(g, pl, 0) = acc;
   }
-  double sk = 0;
-  for (int il = 0; il < g->nxl; il++)
-    sk += e->plane[il];
+  const double sk = sp__grid_total(g, sp__grid_kplanes(g), 0);
   const double fpsi = 0.5 * g->dV * sk / (double)g->ntot;
   double fex = 0;
   if (E[0] != 0 || E[1] != 0 || E[2] != 0) {
@@ -839,18 +835,16 @@ static double sp__elec_fel(sp_sim *s, const double E[3]) {
         for (int k = 0; k < nz; k++, r++)
           acc += e->rho[r] * (E[0] * x + E[1] * y + E[2] * k * g->dx);
       }
-      e->plane[il] = acc;
+      *sp__grid_part(g, il, 0) = acc;
     }
-    for (int il = 0; il < g->nxl; il++)
-      fex += e->plane[il];
-    fex *= g->dV;
+    fex = sp__grid_total(g, sp__grid_rplanes(g), 0) * g->dV;
   }
   return fpsi - fex;
 }
 
 static int sp__elec_observe(sp_sim *s, double *v) {
   sp_elec *e = E_(s);
-  const sp_grid *g = &s->g;
+  const sp_grid *g = &s->fl.g;
   const double kT = s->p.electrolyte.kT;
   int n = 0;
   double tot[2] = {0, 0}, qion = 0;
@@ -900,7 +894,7 @@ static int sp__elec_observe(sp_sim *s, double *v) {
  * physical ion concentrations (1 - phi) C*_a as ion_0, ion_1. */
 static int sp__elec_fields(sp_sim *s, int want, sp_field_sink sink, void *ud) {
   sp_elec *e = E_(s);
-  const sp_grid *g = &s->g;
+  const sp_grid *g = &s->fl.g;
   int rc = SP_OK;
   if (want & SP_OUT_CHARGE) {
     const double *f[3] = {e->rho, NULL, NULL};
@@ -908,8 +902,8 @@ static int sp__elec_fields(sp_sim *s, int want, sp_field_sink sink, void *ud) {
     if (rc) return rc;
   }
   if (want & SP_OUT_POTENTIAL) {
-    sp__fft_c2r(s->fft, e->psik, s->ur[0]);
-    const double *f[3] = {s->ur[0], NULL, NULL};
+    sp__fft_c2r(s->fl.fft, e->psik, s->fl.ur[0]);
+    const double *f[3] = {s->fl.ur[0], NULL, NULL};
     rc = sink(ud, "potential", 1, f, 0);
     if (rc) return rc;
   }
@@ -918,8 +912,8 @@ static int sp__elec_fields(sp_sim *s, int want, sp_field_sink sink, void *ud) {
     for (int a = 0; a < e->ns; a++) {
       const double *c = e->cr[a];
       for (size_t q = 0; q < g->nreal; q++)
-        s->ur[1][q] = (1 - sp__phic(s, q)) * c[q];
-      const double *f[3] = {s->ur[1], NULL, NULL};
+        s->fl.ur[1][q] = (1 - sp__phic(s, q)) * c[q];
+      const double *f[3] = {s->fl.ur[1], NULL, NULL};
       rc = sink(ud, names[a], 1, f, 0);
       if (rc) return rc;
     }
@@ -968,7 +962,7 @@ const double *sp__elec_charge_density(const sp_sim *s) {
 int sp__elec_potential(sp_sim *s, double *out) {
   sp_elec *e = sp__elec_of(s);
   if (!e) return SP_EINVAL;
-  sp__fft_c2r(s->fft, e->psik, out);
+  sp__fft_c2r(s->fl.fft, e->psik, out);
   return SP_OK;
 }
 double sp__elec_total(const sp_sim *s, int a) {

@@ -40,26 +40,20 @@
 #include "modes.h"
 
 static int ns_step(sp_sim *s) {
-  const int first = s->step == 0;
-  const int adv = s->p.fluid.advection;
-  if (adv)
-    for (int d = 0; d < 3; d++)
-      sp__fft_c2r(s->fft, s->uk[d], s->ur[d]);
-  sp_cplx *w[5] = {s->nk[0], s->nk[1], s->nk[2], s->wc, s->wc2};
+  sp_fluid *f = &s->fl;
   /* With particles u*_k is only needed as u*(x): it is made pre-scaled by
    * 1/N and transformed in place, without the scratch copy (u_k is rebuilt
    * from u* + f at the end of the step). */
-  const double scale = s->np > 0 ? 1.0 / (double)s->g.ntot : 1.0;
-  sp__fluid_advance(&s->g, s->fft, s->uk, adv ? s->ur : NULL, w, s->nu, s->dt, s->visc, scale);
-  sp__fix_cell(s);
+  const double scale = s->np > 0 ? 1.0 / (double)f->g.ntot : 1.0;
+  sp__fluid_advance_step(f, scale);
   if (s->np > 0) {
     for (int d = 0; d < 3; d++)
-      sp__fft_c2r_destroy(s->fft, s->uk[d], s->ur[d]);
-    int rc = sp__particles_step(s, first);
+      sp__fft_c2r_destroy(f->fft, f->uk[d], f->ur[d]);
+    int rc = sp__particles_step(s, s->step == 0);
     if (rc) return rc;
-    sp__to_spectral(s);
+    sp__fluid_from_real(f);
   } else {
-    sp__fluid_project(&s->g, s->uk, 1, &s->ke_sum, &s->div_sum);
+    sp__fluid_project(&f->g, f->uk, 1, &f->ke_sum, &f->div_sum);
   }
   s->step++;
   s->time += s->dt;

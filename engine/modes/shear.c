@@ -18,8 +18,8 @@
  * but the doubling.  (Why not sine/cosine transforms: the fluid operators
  * of fluid.c work unchanged on the doubled grid; a DCT/DST solver would
  * halve the FFT work, a possible later optimisation.)  The particles live
- * on the physical grid s->g (n_x x n_y x n_z, nodes y = j dx, j < n_y);
- * each step the physical half j = 0 .. n_y - 1 of u* is copied to s->ur,
+ * on the physical grid s->fl.g (n_x x n_y x n_z, nodes y = j dx, j < n_y);
+ * each step the physical half j = 0 .. n_y - 1 of u* is copied to s->fl.ur,
  * the SP coupling of core/coupling.c (hydrodynamic force, rigidity constraint) runs
  * there unchanged, and the doubled field is rebuilt from it by the mirror
  * rule (row 2n_y - j from row j; rows j = 0 and j = n_y are the walls,
@@ -108,7 +108,7 @@
  *
  * FFTs per step: 14 on the doubled grid (as navier_stokes.c's step: 3 + 5 for
  * advection, 3 for u*, 3 after the constraint) plus 3 forward transforms
- * of the physical half, which keep s->uk (used by the snapshots and the
+ * of the physical half, which keep s->fl.uk (used by the snapshots and the
  * mean-velocity observables of run/sim.c and run.c) equal to the physical field.
  *
  * Determinism: loops write disjoint data; sums are serial in a fixed
@@ -122,19 +122,11 @@
 #include <string.h>
 
 typedef struct sp_shear {
-  sp_grid g2; /* doubled grid n_x x 2 n_y x n_z */
-  sp_fft *fft2;
-  sp_cplx *uk2[3]; /* state: solenoidal, de-aliased spectral velocity on g2 */
-  double *ur2[3];
-  sp_cplx *nk2[3];
-  double *wr2;
-  sp_cplx *wc2;
-  sp_cplx *wc3;     /* fifth product array of the fused update */
-  double *visc2[3]; /* per-axis viscous factors of the doubled grid */
-  int nmodes;       /* forced odd modes */
-  int *jm;          /* their index j (k_y = pi j / L_y) */
-  double *amp;      /* target amplitudes A_j */
-  double *fy;       /* f_shear,x at the physical rows y = j dx (work) */
+  sp_fluid fl2; /* the fluid on the doubled grid n_x x 2 n_y x n_z (the state) */
+  int nmodes;   /* forced odd modes */
+  int *jm;      /* their index j (k_y = pi j / L_y) */
+  double *amp;  /* target amplitudes A_j */
+  double *fy;   /* f_shear,x at the physical rows y = j dx (work) */
   /* state read by the next step or by observe: strain, rate, stress[3],
    * momentum moment Q, inertial stress, then the force amplitudes f_j
    * (nmodes); one block, so one checkpoint item */
@@ -148,29 +140,30 @@ enum { ST_STRAIN = 0, ST_RATE = 1, ST_STRESS = 2, ST_Q = 5, ST_INERTIA = 6, ST_F
 
 /* ---- mirror mapping between the physical rows and the doubled grid ---- */
 
-/* s->ur (physical rows j < n_y) <- ur2 */
+/* s->fl.ur (physical rows j < n_y) <- ur2 */
 static void sh_to_phys(sp_sim *s, const sp_shear *m) {
-  const sp_grid *g = &s->g, *g2 = &m->g2;
+  const sp_grid *g = &s->fl.g, *g2 = &m->fl2.g;
   const size_t row = (size_t)g->n[1] * (size_t)g->nzp;
 #pragma omp parallel for schedule(static)
   for (int il = 0; il < g->nxl; il++)
     for (int d = 0; d < 3; d++)
-      memcpy(s->ur[d] + sp__ridx(g, il, 0, 0), m->ur2[d] + sp__ridx(g2, il, 0, 0),
+      memcpy(s->fl.ur[d] + sp__ridx(g, il, 0, 0), m->fl2.ur[d] + sp__ridx(g2, il, 0, 0),
              row * sizeof(double));
 }
 
-/* ur2 <- s->ur on rows j < n_y, the mirror image on rows n_y < j < 2 n_y;
+/* ur2 <- s->fl.ur on rows j < n_y, the mirror image on rows n_y < j < 2 n_y;
  * u_y = 0 on the wall rows j = 0 and j = n_y (u_x, u_z of row n_y, which
  * no particle touches, stay as they are in ur2). */
 static void sh_from_phys(const sp_sim *s, sp_shear *m) {
-  const sp_grid *g = &s->g, *g2 = &m->g2;
+  const sp_grid *g = &s->fl.g, *g2 = &m->fl2.g;
   const int ny = g->n[1], nz = g->n[2];
   const size_t row = (size_t)ny * (size_t)g->nzp;
 #pragma omp parallel for schedule(static)
   for (int il = 0; il < g->nxl; il++)
     for (int d = 0; d < 3; d++) {
-      double *dst = m->ur2[d];
-      memcpy(dst + sp__ridx(g2, il, 0, 0), s->ur[d] + sp__ridx(g, il, 0, 0), row * sizeof(double));
+      double *dst = m->fl2.ur[d];
+      memcpy(dst + sp__ridx(g2, il, 0, 0), s->fl.ur[d] + sp__ridx(g, il, 0, 0),
+             row * sizeof(double));
       const double par = d == 1 ? -1.0 : 1.0;
       for (int j = 1; j < ny; j++) {
         const double *a = dst + sp__ridx(g2, il, j, 0);
@@ -190,15 +183,15 @@ static void sh_from_phys(const sp_sim *s, sp_shear *m) {
 /* Overwrite the forced modes of u_x with their targets; store the force
  * amplitudes f_j. */
 static void sh_feedback(sp_sim *s, sp_shear *m) {
-  const sp_grid *g2 = &m->g2;
+  const sp_grid *g2 = &m->fl2.g;
   const double N = (double)g2->ntot;
   const int ny2 = g2->n[1];
   for (int q = 0; q < m->nmodes; q++) {
     const int j = m->jm[q];
-    const size_t c1 = sp__cidx(g2, 0, j, 0), c2 = sp__cidx(g2, 0, ny2 - j, 0);
-    const double old = (creal(m->uk2[0][c1]) + creal(m->uk2[0][c2])) / N;
+    const size_t c1 = sp__grid_kat(g2, 0, j, 0), c2 = sp__grid_kat(g2, 0, ny2 - j, 0);
+    const double old = (creal(m->fl2.uk[0][c1]) + creal(m->fl2.uk[0][c2])) / N;
     const double delta = m->amp[q] - old;
-    m->uk2[0][c1] = m->uk2[0][c2] = 0.5 * N * m->amp[q];
+    m->fl2.uk[0][c1] = m->fl2.uk[0][c2] = 0.5 * N * m->amp[q];
     const double k = g2->k[1][j], nuk2 = s->nu * k * k;
     m->st[ST_F + q] = delta * nuk2 / -expm1(-nuk2 * s->dt);
   }
@@ -206,25 +199,25 @@ static void sh_feedback(sp_sim *s, sp_shear *m) {
 
 /* shear_rate_obs = (ubar_x(0) - ubar_x(L_y)) / L_y = (2/(N L_y)) sum_{j odd} Re c_j */
 static double sh_rate(const sp_shear *m, double Ly) {
-  const sp_grid *g2 = &m->g2;
+  const sp_grid *g2 = &m->fl2.g;
   double sum = 0;
   for (int j = 1; j < g2->n[1]; j += 2)
-    sum += creal(m->uk2[0][sp__cidx(g2, 0, j, 0)]);
+    sum += creal(m->fl2.uk[0][sp__grid_kat(g2, 0, j, 0)]);
   return 2.0 * sum / ((double)g2->ntot * Ly);
 }
 
 /* Q = int y (rho_t v_x - <rho_t v_x>) dV at the end of a step: the rho part
  * from the x-z mean profile (all odd cosine modes; even modes and the mean
  * have no moment once the mean is subtracted), the (rho_p - rho) part on
- * the stencils with the constrained velocity in s->ur. */
+ * the stencils with the constrained velocity in s->fl.ur. */
 static double sh_momentum_moment(const sp_sim *s, const sp_shear *m) {
-  const sp_grid *g = &s->g, *g2 = &m->g2;
+  const sp_grid *g = &s->fl.g, *g2 = &m->fl2.g;
   const int ny2 = g2->n[1];
   double q = 0;
   for (int j = 1; j < ny2 / 2; j += 2) {
-    const double b =
-        (creal(m->uk2[0][sp__cidx(g2, 0, j, 0)]) + creal(m->uk2[0][sp__cidx(g2, 0, ny2 - j, 0)])) /
-        (double)g2->ntot;
+    const double b = (creal(m->fl2.uk[0][sp__grid_kat(g2, 0, j, 0)]) +
+                      creal(m->fl2.uk[0][sp__grid_kat(g2, 0, ny2 - j, 0)])) /
+                     (double)g2->ntot;
     const double k = g2->k[1][j];
     q += b * (-2.0 / (k * k));
   }
@@ -238,7 +231,7 @@ static double sh_momentum_moment(const sp_sim *s, const sp_shear *m) {
     double qi = 0;
     for (int c = 0; c < s->ent_n[i]; c++) {
       const int jn = (int)(((size_t)e[c].idx / (size_t)nzp) % (size_t)ny);
-      qi += e[c].phi * s->ur[0][e[c].idx] * (jn * g->dx - 0.5 * g->L[1]);
+      qi += e[c].phi * s->fl.ur[0][e[c].idx] * (jn * g->dx - 0.5 * g->L[1]);
     }
     q += dr * qi;
   }
@@ -247,7 +240,7 @@ static double sh_momentum_moment(const sp_sim *s, const sp_shear *m) {
 
 void sp__shear_stress(const sp_sim *s, const double x0[3], int subtract_mean, double out[3]) {
   const sp_shear *m = s->mode_data;
-  const sp_grid *g = &s->g;
+  const sp_grid *g = &s->fl.g;
   const double rho = s->p.fluid.rho, Ly = g->L[1];
   const double V = g->L[0] * g->L[1] * g->L[2];
   const double *F = m->st + ST_F;
@@ -305,12 +298,12 @@ void sp__shear_stress(const sp_sim *s, const double x0[3], int subtract_mean, do
 
 void sp__shear_mean_profile(const sp_sim *s, double *ux, int n) {
   const sp_shear *m = s->mode_data;
-  const sp_grid *g2 = &m->g2;
+  const sp_grid *g2 = &m->fl2.g;
   for (int jy = 0; jy < n; jy++) {
     const double y = jy * g2->dx;
     double u = 0;
     for (int j = 0; j < g2->n[1]; j++) {
-      const sp_cplx c = m->uk2[0][sp__cidx(g2, 0, j, 0)];
+      const sp_cplx c = m->fl2.uk[0][sp__grid_kat(g2, 0, j, 0)];
       const double ph = g2->k[1][j] * y;
       u += creal(c) * cos(ph) - cimag(c) * sin(ph);
     }
@@ -322,7 +315,7 @@ double sp__shear_target_profile(const sp_sim *s, double y) {
   const sp_shear *m = s->mode_data;
   double u = 0;
   for (int q = 0; q < m->nmodes; q++)
-    u += m->amp[q] * cos(M_PI * m->jm[q] * y / s->g.L[1]);
+    u += m->amp[q] * cos(M_PI * m->jm[q] * y / s->fl.g.L[1]);
   return u;
 }
 
@@ -330,7 +323,7 @@ int sp__shear_forced_modes(const sp_sim *s) { return ((const sp_shear *)s->mode_
 
 double sp__shear_unforced_max(const sp_sim *s) {
   const sp_shear *m = s->mode_data;
-  const sp_grid *g2 = &m->g2;
+  const sp_grid *g2 = &m->fl2.g;
   const int ny2 = g2->n[1];
   double mx = 0;
   for (int j = 1; j < ny2 / 2; j++) {
@@ -339,7 +332,8 @@ double sp__shear_unforced_max(const sp_sim *s) {
       forced |= m->jm[q] == j;
     if (forced) continue;
     /* amplitude of cos: (c_j + c_-j)/N; of sin: i (c_j - c_-j)/N */
-    const sp_cplx a = m->uk2[0][sp__cidx(g2, 0, j, 0)], b = m->uk2[0][sp__cidx(g2, 0, ny2 - j, 0)];
+    const sp_cplx a = m->fl2.uk[0][sp__grid_kat(g2, 0, j, 0)],
+                  b = m->fl2.uk[0][sp__grid_kat(g2, 0, ny2 - j, 0)];
     mx = fmax(mx, cabs(a + b) / (double)g2->ntot);
     mx = fmax(mx, cabs(a - b) / (double)g2->ntot);
   }
@@ -348,55 +342,45 @@ double sp__shear_unforced_max(const sp_sim *s) {
 
 /* ---- the step ---------------------------------------------------------------- */
 
-/* s->uk = FFT of the physical half (for snapshots and the mean velocity);
+/* s->fl.uk = FFT of the physical half (for snapshots and the mean velocity);
  * the energy and divergence sums of the doubled field, rescaled to the
  * physical half for the common observables. */
 static void sh_sync_phys(sp_sim *s, sp_shear *m) {
-  double ke, dv;
-  sp__fluid_project(&m->g2, m->uk2, 1, &ke, &dv);
-  s->ke_sum = 0.25 * ke; /* half the volume, N/2 points: (1/2)(ke/N) = (ke/4)/(N/2) */
-  s->div_sum = 0.5 * dv;
+  /* half the volume, N/2 points: (1/2)(ke/N) = (ke/4)/(N/2) */
+  s->fl.ke_sum = 0.25 * m->fl2.ke_sum;
+  s->fl.div_sum = 0.5 * m->fl2.div_sum;
   for (int d = 0; d < 3; d++)
-    sp__fft_r2c(s->fft, s->ur[d], s->uk[d]);
+    sp__fft_r2c(s->fl.fft, s->fl.ur[d], s->fl.uk[d]);
 }
 
 static int sh_step(sp_sim *s) {
   sp_shear *m = s->mode_data;
-  sp_grid *g2 = &m->g2;
   const int first = s->step == 0;
-  const int adv = s->p.fluid.advection;
-  if (adv)
-    for (int d = 0; d < 3; d++)
-      sp__fft_c2r(m->fft2, m->uk2[d], m->ur2[d]);
   /* the fused update of fluid.c: products in place, one spectral pass */
-  sp_cplx *w[5] = {m->nk2[0], m->nk2[1], m->nk2[2], m->wc2, m->wc3};
-  sp__fluid_advance(g2, m->fft2, m->uk2, adv ? m->ur2 : NULL, w, s->nu, s->dt, m->visc2, 1.0);
-  for (int d = 0; d < 3; d++)
-    if (s->p.fluid.fix_cell[d]) m->uk2[d][0] = 0;
+  sp__fluid_advance_step(&m->fl2, 1.0);
   sh_feedback(s, m);
   {
     const double o[3] = {0, 0, 0};
     sp__shear_stress(s, o, 1, m->st + ST_STRESS);
   }
   for (int d = 0; d < 3; d++)
-    sp__fft_c2r(m->fft2, m->uk2[d], m->ur2[d]);
+    sp__fft_c2r(m->fl2.fft, m->fl2.uk[d], m->fl2.ur[d]);
   sh_to_phys(s, m);
   if (s->np > 0) {
     int rc = sp__particles_step(s, first);
     if (rc) return rc;
   }
   sh_from_phys(s, m);
-  for (int d = 0; d < 3; d++)
-    sp__fft_r2c(m->fft2, m->ur2[d], m->uk2[d]);
+  sp__fluid_from_real(&m->fl2);
   sh_sync_phys(s, m);
-  m->st[ST_RATE] = sh_rate(m, s->g.L[1]);
+  m->st[ST_RATE] = sh_rate(m, s->fl.g.L[1]);
   m->st[ST_STRAIN] += m->st[ST_RATE] * s->dt;
   {
     /* seed eq. 15: the instantaneous stress is the forcing moment minus
      * d/dt of the momentum moment; in the frame y' = L_y - y the latter is
      * -dQ/dt / V */
     const double q = sh_momentum_moment(s, m);
-    const double V = s->g.L[0] * s->g.L[1] * s->g.L[2];
+    const double V = s->fl.g.L[0] * s->fl.g.L[1] * s->fl.g.L[2];
     m->st[ST_INERTIA] = -(q - m->st[ST_Q]) / (V * s->dt);
     m->st[ST_Q] = q;
   }
@@ -410,22 +394,11 @@ static int sh_step(sp_sim *s) {
 static void sh_destroy(sp_sim *s) {
   sp_shear *m = s->mode_data;
   if (!m) return;
-  for (int d = 0; d < 3; d++) {
-    sp__field_free(m->uk2[d]);
-    sp__field_free(m->ur2[d]);
-    sp__field_free(m->nk2[d]);
-  }
-  sp__field_free(m->wr2);
-  sp__field_free(m->wc2);
-  sp__field_free(m->wc3);
-  for (int d = 0; d < 3; d++)
-    sp__free(m->visc2[d]);
-  sp__fft_destroy(m->fft2);
+  sp__fluid_destroy(&m->fl2);
   sp__free(m->jm);
   sp__free(m->amp);
   sp__free(m->fy);
   sp__free(m->st);
-  sp__grid_free(&m->g2);
   sp__free(m);
   s->mode_data = NULL;
 }
@@ -436,56 +409,43 @@ static int sh_init(sp_sim *s, sp_error *err) {
   s->mode_data = m;
   const sp_params *p = &s->p;
   const int n2[3] = {p->mesh.n[0], 2 * p->mesh.n[1], p->mesh.n[2]};
-  int rc = sp__grid_init(&m->g2, n2, p->mesh.dx, err);
+  /* the pressure is the doubled fluid's: the physical one's impulse would
+   * be that of a constraint it never sees */
+  const int pressure = s->fl.pik != NULL;
+  sp__field_free(s->fl.pik);
+  s->fl.pik = NULL;
+  int rc = sp__fluid_create(&m->fl2, n2, p->mesh.dx, s->nu, s->dt, p->fluid.advection,
+                            p->fluid.fix_cell, pressure, s->threads, err);
   if (rc) return rc;
-  m->fft2 = sp__fft_create(&m->g2, s->threads, err);
-  if (!m->fft2) return err && err->code ? err->code : SP_ENOMEM;
-  for (int d = 0; d < 3; d++) {
-    m->uk2[d] = sp__cfield_alloc(&m->g2);
-    m->ur2[d] = sp__field_alloc(&m->g2);
-    if (!m->uk2[d] || !m->ur2[d]) goto oom;
-    if (p->fluid.advection && !(m->nk2[d] = sp__cfield_alloc(&m->g2))) goto oom;
-  }
-  if (p->fluid.advection) {
-    m->wr2 = sp__field_alloc(&m->g2);
-    m->wc2 = sp__cfield_alloc(&m->g2);
-    m->wc3 = sp__cfield_alloc(&m->g2);
-    if (!m->wr2 || !m->wc2 || !m->wc3) goto oom;
-  }
-  for (int d = 0; d < 3; d++) {
-    m->visc2[d] = sp__malloc((size_t)(d == 2 ? m->g2.nzc : m->g2.n[d]) * sizeof(double));
-    if (!m->visc2[d]) goto oom;
-  }
-  sp__fluid_visc_tables(&m->g2, s->nu, s->dt, m->visc2);
   /* forced modes: odd j <= SH_JMAX inside the 2/3 band of the doubled grid */
-  const int ny2 = m->g2.n[1];
+  const int ny2 = m->fl2.g.n[1];
   for (int j = 1; j <= SH_JMAX && j < ny2 / 2; j += 2)
-    m->nmodes += m->g2.keep[1][j] != 0;
+    m->nmodes += m->fl2.g.keep[1][j] != 0;
   m->jm = sp__calloc((size_t)m->nmodes + 1, sizeof *m->jm);
   m->amp = sp__calloc((size_t)m->nmodes + 1, sizeof *m->amp);
   m->fy = sp__calloc((size_t)p->mesh.n[1], sizeof *m->fy);
   m->st = sp__calloc((size_t)(ST_F + m->nmodes), sizeof *m->st);
   if (!m->jm || !m->amp || !m->fy || !m->st) goto oom;
-  const double S = p->shear.rate, Ly = s->g.L[1];
+  const double S = p->shear.rate, Ly = s->fl.g.L[1];
   for (int j = 1, q = 0; j <= SH_JMAX && j < ny2 / 2; j += 2) {
-    if (!m->g2.keep[1][j]) continue;
+    if (!m->fl2.g.keep[1][j]) continue;
     m->jm[q] = j;
     m->amp[q] = 4.0 * S * Ly / (M_PI * M_PI * (double)j * (double)j);
     q++;
   }
   m->phi_nominal = sp_params_derived(p).volume_fraction;
   /* Initial state: fluid at rest with the particles' rigid motion imposed
-   * on the physical grid (run/sim.c did the same into s->uk; redo it into
+   * on the physical grid (run/sim.c did the same into s->fl.uk; redo it into
    * ur and map it to the doubled grid).  The wall force is already in
    * fr_old (sp__particles_forces). */
   for (int d = 0; d < 3; d++)
-    memset(s->ur[d], 0, s->g.nreal * sizeof(double));
+    memset(s->fl.ur[d], 0, s->fl.g.nreal * sizeof(double));
   if (s->np > 0) sp__coupling_constraint(s);
   sh_from_phys(s, m);
   for (int d = 0; d < 3; d++)
-    sp__fft_r2c(m->fft2, m->ur2[d], m->uk2[d]);
-  for (int d = 0; d < 3; d++)
-    if (p->fluid.fix_cell[d]) m->uk2[d][0] = 0;
+    sp__fft_r2c(m->fl2.fft, m->fl2.ur[d], m->fl2.uk[d]);
+  sp__fluid_fix_cell(&m->fl2);
+  sp__fluid_project(&m->fl2.g, m->fl2.uk, 1, &m->fl2.ke_sum, &m->fl2.div_sum);
   sh_sync_phys(s, m);
   m->st[ST_RATE] = sh_rate(m, Ly);
   m->st[ST_Q] = sh_momentum_moment(s, m);
@@ -508,10 +468,10 @@ static int sh_obs_setup(sp_sim *s) {
 static int sh_observe(sp_sim *s, double *v) {
   const sp_shear *m = s->mode_data;
   const double rate = m->st[ST_RATE], sxy = m->st[ST_STRESS + 1];
-  double gap = 0.5 * s->g.L[1]; /* no particle: half the channel */
+  double gap = 0.5 * s->fl.g.L[1]; /* no particle: half the channel */
   for (int64_t i = 0; i < s->np; i++) {
     const double y = s->pos[3 * i + 1], a = s->rad[i];
-    gap = fmin(gap, fmin(y - a, s->g.L[1] - y - a));
+    gap = fmin(gap, fmin(y - a, s->fl.g.L[1] - y - a));
   }
   int n = 0;
   v[n++] = rate;
@@ -526,16 +486,31 @@ static int sh_observe(sp_sim *s, double *v) {
   return SP_OK;
 }
 
+/* Snapshot: the pressure of the doubled fluid, on the physical rows. */
+static int sh_fields(sp_sim *s, int want, sp_field_sink sink, void *ud) {
+  sp_shear *m = s->mode_data;
+  if (!(want & SP_OUT_PRESSURE) || !m->fl2.pik) return SP_OK;
+  const double *p2 = NULL;
+  sp__fluid_pressure(&m->fl2, s->p.fluid.rho, 0, &p2);
+  const sp_grid *g = &s->fl.g, *g2 = &m->fl2.g;
+  const size_t row = (size_t)g->n[1] * (size_t)g->nzp;
+  for (int il = 0; il < g->nxl; il++)
+    memcpy(s->fl.ur[0] + sp__ridx(g, il, 0, 0), p2 + sp__ridx(g2, il, 0, 0), row * sizeof(double));
+  const double *f[3] = {s->fl.ur[0], NULL, NULL};
+  return sink(ud, "pressure", 1, f, 0);
+}
+
 static int sh_ck_items(sp_sim *s, sp_ck_item *it) {
   sp_shear *m = s->mode_data;
   static const char *const un[3] = {"shear/u2_x", "shear/u2_y", "shear/u2_z"};
   int n = 0;
   for (int d = 0; d < 3; d++)
-    it[n++] = (sp_ck_item){un[d],
-                           SP_CK_F64,
-                           4,
-                           {(uint64_t)m->g2.n[0], (uint64_t)m->g2.n[1], (uint64_t)m->g2.nzc, 2},
-                           m->uk2[d]};
+    it[n++] =
+        (sp_ck_item){un[d],
+                     SP_CK_F64,
+                     4,
+                     {(uint64_t)m->fl2.g.n[0], (uint64_t)m->fl2.g.n[1], (uint64_t)m->fl2.g.nzc, 2},
+                     m->fl2.uk[d]};
   it[n++] = (sp_ck_item){"shear/state", SP_CK_F64, 1, {(uint64_t)(ST_F + m->nmodes)}, m->st};
   return n;
 }
@@ -547,5 +522,6 @@ const sp_mode_ops sp__shear_ops = {
     .obs_setup = sh_obs_setup,
     .observe = sh_observe,
     .ck_items = sh_ck_items,
+    .fields = sh_fields,
     .walls = 1,
 };

@@ -184,7 +184,7 @@ static int sp__snap_field(void *ud, const char *name, int ncomp, const double *c
 
 static int sp__snapshot(sp_runner *r, sp_error *err) {
   sp_sim *s = r->sim;
-  const sp_grid *g = &s->g;
+  const sp_grid *g = &s->fl.g;
   sp_snap sn = {g, r->fbuf, {{0}}, 0};
   int rc = sp__state_fields(s, s->p.output.fields, sp__snap_field, &sn);
   if (rc)
@@ -413,13 +413,13 @@ int sp_run(const sp_params *p, const sp_run_opts *o, sp_error *err) {
     sp__rlog(&r, 1,
              "mesh %dx%dx%d dx=%g  L=(%g, %g, %g)  nu=%g  dt=%.6g (viscous limit %.6g)  "
              "particles=%lld  volume fraction=%.5g  Re=%.3g  steps=%lld",
-             s->g.n[0], s->g.n[1], s->g.n[2], s->g.dx, s->g.L[0], s->g.L[1], s->g.L[2], s->nu,
-             s->dt, d.dt_viscous, (long long)s->np, d.volume_fraction, d.reynolds,
-             (long long)s->p.steps);
+             s->fl.g.n[0], s->fl.g.n[1], s->fl.g.n[2], s->fl.g.dx, s->fl.g.L[0], s->fl.g.L[1],
+             s->fl.g.L[2], s->nu, s->dt, d.dt_viscous, (long long)s->np, d.volume_fraction,
+             d.reynolds, (long long)s->p.steps);
     if (s->np > 0) {
-      const double kmin =
-          2 * M_PI *
-          fmin(fmin(s->g.trn[0] / s->g.L[0], s->g.trn[1] / s->g.L[1]), s->g.trn[2] / s->g.L[2]);
+      const double kmin = 2 * M_PI *
+                          fmin(fmin(s->fl.g.trn[0] / s->fl.g.L[0], s->fl.g.trn[1] / s->fl.g.L[1]),
+                               s->fl.g.trn[2] / s->fl.g.L[2]);
       sp__rlog(&r, 1, "resolution k_max min(a, xi) = %.3g (should exceed pi)",
                kmin * fmin(s->p.particles.radius, s->p.particles.xi));
     }
@@ -443,7 +443,7 @@ int sp_run(const sp_params *p, const sp_run_opts *o, sp_error *err) {
   {
     /* velocity 3, pressure, phi, charge, potential, 2 ion species: 9 float
      * components per point at most */
-    size_t nfl = (size_t)s->g.ntot * 9;
+    size_t nfl = (size_t)s->fl.g.ntot * 9;
     r.fbuf = sp__malloc(nfl * sizeof(float));
     if (!r.fbuf) {
       rc = sp__seterr(err, SP_ENOMEM, "", "out of memory (snapshot buffer)");
@@ -457,7 +457,7 @@ int sp_run(const sp_params *p, const sp_run_opts *o, sp_error *err) {
   rc = sp__csv_open(&r, resume_step, err);
   if (rc) goto fail_log;
   if (s->p.output.formats & SP_FMT_HDF5) {
-    sp_io_grid iog = {{s->g.n[0], s->g.n[1], s->g.n[2]}, s->g.dx, {0, 0, 0}, s->walls};
+    sp_io_grid iog = {{s->fl.g.n[0], s->fl.g.n[1], s->fl.g.n[2]}, s->fl.g.dx, {0, 0, 0}, s->walls};
     r.h5 = sp__h5_result_open(r.dir, &iog, s->np, r.spec_json, resume_step, err);
     if (!r.h5) {
       rc = err->code ? err->code : SP_EHDF5;

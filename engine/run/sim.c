@@ -105,17 +105,17 @@ static void sp__particle_means(const sp_sim *s, int sp, double out[12]) {
 }
 
 int sp_sim_observe(sp_sim *s, double *v) {
-  const sp_grid *g = &s->g;
+  const sp_grid *g = &s->fl.g;
   int n = 0;
   v[n++] = (double)s->step;
   v[n++] = s->time;
   /* Parseval: sum_x |u|^2 = (1/N) sum_k w |u_k|^2 */
-  v[n++] = 0.5 * s->p.fluid.rho * g->dV * s->ke_sum / (double)g->ntot;
+  v[n++] = 0.5 * s->p.fluid.rho * g->dV * s->fl.ke_sum / (double)g->ntot;
   /* |div u(x)| <= (1/N) sum_k w |k.u_k| for every x: a rigorous bound on
    * the maximum divergence, without an extra inverse FFT. */
-  v[n++] = s->div_sum / (double)g->ntot;
+  v[n++] = s->fl.div_sum / (double)g->ntot;
   for (int d = 0; d < 3; d++)
-    v[n++] = creal(s->uk[d][0]) / (double)g->ntot;
+    v[n++] = creal(s->fl.uk[d][0]) / (double)g->ntot;
   double m[12];
   sp__particle_means(s, -1, m);
   for (int c = 0; c < 12; c++)
@@ -134,19 +134,8 @@ int sp_sim_observe(sp_sim *s, double *v) {
 void sp_sim_destroy(sp_sim *s) {
   if (!s) return;
   if (s->mode_ops && s->mode_ops->destroy) s->mode_ops->destroy(s);
-  for (int d = 0; d < 3; d++) {
-    sp__field_free(s->uk[d]);
-    sp__field_free(s->ur[d]);
-    sp__field_free(s->nk[d]);
-  }
-  sp__field_free(s->wr);
-  sp__field_free(s->wc);
-  sp__field_free(s->wc2);
-  sp__field_free(s->pik);
-  for (int d = 0; d < 3; d++)
-    sp__free(s->visc[d]);
+  sp__fluid_destroy(&s->fl);
   sp__field_free(s->phisum);
-  sp__fft_destroy(s->fft);
   void *parr[] = {s->spec,     s->img, s->rad,     s->mass,   s->inertia, s->fixed,
                   s->pos,      s->vel, s->omg,     s->q,      s->vel_old, s->omg_old,
                   s->qdot_old, s->fr,  s->tr,      s->fr_old, s->tr_old,  s->fh,
@@ -158,7 +147,6 @@ void sp_sim_destroy(sp_sim *s) {
   if (s->cl) sp__celllist_destroy(s->cl);
   for (int i = 0; i < s->nobs; i++)
     sp__free(s->obs_names[i]);
-  sp__grid_free(&s->g);
   sp_params_free(&s->p);
   sp__free(s);
 }
@@ -184,38 +172,14 @@ sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err
   s->walls = ops->walls;
   s->threads = (opts && opts->threads > 0) ? opts->threads : omp_get_num_procs();
   omp_set_num_threads(s->threads);
-  int rc = sp__grid_init(&s->g, p->mesh.n, p->mesh.dx, err);
-  if (rc) goto fail;
-  s->fft = sp__fft_create(&s->g, s->threads, err);
-  if (!s->fft) goto fail;
   s->nu = p->fluid.eta / p->fluid.rho;
   s->dt = sp_params_derived(p).dt; /* auto: factor x the limits (params_check.c) */
-  for (int d = 0; d < 3; d++) {
-    s->uk[d] = sp__cfield_alloc(&s->g);
-    s->ur[d] = sp__field_alloc(&s->g);
-    if (!s->uk[d] || !s->ur[d]) goto oom;
-    if (p->fluid.advection) {
-      s->nk[d] = sp__cfield_alloc(&s->g);
-      if (!s->nk[d]) goto oom;
-    }
-  }
-  if (p->fluid.advection) {
-    s->wr = sp__field_alloc(&s->g);
-    s->wc = sp__cfield_alloc(&s->g);
-    s->wc2 = sp__cfield_alloc(&s->g);
-    if (!s->wr || !s->wc || !s->wc2) goto oom;
-  }
-  for (int d = 0; d < 3; d++) {
-    s->visc[d] = sp__malloc((size_t)(d == 2 ? s->g.nzc : s->g.n[d]) * sizeof(double));
-    if (!s->visc[d]) goto oom;
-  }
-  sp__fluid_visc_tables(&s->g, s->nu, s->dt, s->visc);
-  s->phisum = sp__field_alloc(&s->g);
+  int rc = sp__fluid_create(&s->fl, p->mesh.n, p->mesh.dx, s->nu, s->dt, p->fluid.advection,
+                            p->fluid.fix_cell, (p->output.fields & SP_OUT_PRESSURE) != 0,
+                            s->threads, err);
+  if (rc) goto fail;
+  s->phisum = sp__field_alloc(&s->fl.g);
   if (!s->phisum) goto oom;
-  if (p->output.fields & SP_OUT_PRESSURE) {
-    s->pik = sp__cfield_alloc(&s->g);
-    if (!s->pik) goto oom;
-  }
 
   /* particles */
   s->np = sp_params_nparticles(p);
@@ -281,7 +245,7 @@ sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err
     s->lj.powers = p->particles.lj.powers;
     s->lj.truncate = p->particles.lj.truncate;
     if (p->particles.lj.truncate != SP_LJ_NONE && s->np > 1) {
-      s->cl = sp__celllist_create(s->g.L, sp__lj_cutoff(&s->lj, 2.0 * rmax), s->np, err);
+      s->cl = sp__celllist_create(s->fl.g.L, sp__lj_cutoff(&s->lj, 2.0 * rmax), s->np, err);
       if (!s->cl) goto fail;
     }
   }
@@ -300,9 +264,9 @@ sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err
     memcpy(s->fr_old, s->fr, 3 * np * sizeof(double));
     memcpy(s->tr_old, s->tr, 3 * np * sizeof(double));
     sp__coupling_constraint(s);
-    sp__to_spectral(s);
-    sp__fix_cell(s);
-    sp__fluid_project(&s->g, s->uk, 1, &s->ke_sum, &s->div_sum);
+    sp__fluid_from_real(&s->fl);
+    sp__fluid_fix_cell(&s->fl);
+    sp__fluid_project(&s->fl.g, s->fl.uk, 1, &s->fl.ke_sum, &s->fl.div_sum);
   }
   if (s->mode_ops->init) {
     rc = s->mode_ops->init(s, err);
@@ -334,11 +298,12 @@ static int sp__ck_items(sp_sim *s, sp_ck_item *it, int64_t *meta_i, double *meta
   it[n++] = (sp_ck_item){"meta/rng", SP_CK_U64, 1, {4}, rngw};
   static const char *const un[3] = {"fluid/u_x", "fluid/u_y", "fluid/u_z"};
   for (int d = 0; d < 3; d++)
-    it[n++] = (sp_ck_item){un[d],
-                           SP_CK_F64,
-                           4,
-                           {(uint64_t)s->g.n[0], (uint64_t)s->g.n[1], (uint64_t)s->g.nzc, 2},
-                           s->uk[d]};
+    it[n++] =
+        (sp_ck_item){un[d],
+                     SP_CK_F64,
+                     4,
+                     {(uint64_t)s->fl.g.n[0], (uint64_t)s->fl.g.n[1], (uint64_t)s->fl.g.nzc, 2},
+                     s->fl.uk[d]};
   if (np) {
     struct {
       const char *name;
@@ -366,7 +331,7 @@ static int sp__ck_items(sp_sim *s, sp_ck_item *it, int64_t *meta_i, double *meta
 int sp_sim_save_checkpoint(sp_sim *s, const char *path) {
   sp_ck_item it[SP__CK_MAX];
   int64_t meta_i[1] = {s->step};
-  double meta_d[4] = {s->time, s->dt, s->ke_sum, s->div_sum};
+  double meta_d[4] = {s->time, s->dt, s->fl.ke_sum, s->fl.div_sum};
   uint64_t rngw[4];
   memcpy(rngw, s->rng.s, sizeof rngw);
   int64_t *img64 = sp__malloc(((size_t)s->np * 3 + 1) * sizeof(int64_t));
@@ -427,8 +392,8 @@ int sp_sim_load_checkpoint(sp_sim *s, const char *path) {
     s->time = meta_d[0];
     if (meta_d[1] != s->dt) rc = SP_EINVAL;
     memcpy(s->rng.s, rngw, sizeof rngw);
-    s->ke_sum = meta_d[2];
-    s->div_sum = meta_d[3];
+    s->fl.ke_sum = meta_d[2];
+    s->fl.div_sum = meta_d[3];
   }
   sp__free(img64);
   if (rc == SP_EINVAL && err.msg[0] == 0)

@@ -83,7 +83,7 @@ static int dh_check(int n, double a, double xi, double Z, double lD, int steps) 
   sp_sim *s = mk(&p);
   ASSERT(s);
   ASSERT(sp_sim_step(s, steps) == SP_OK);
-  const sp_grid *g = &s->g;
+  const sp_grid *g = &s->fl.g;
   double *psi = sp__field_alloc(g);
   ASSERT(psi && sp__elec_potential(s, psi) == SP_OK);
   /* the bulk kappa from the far-field concentrations (corner of the box) */
@@ -237,7 +237,7 @@ static sp_params three_particles(int which) {
 }
 
 static double field_sum(const sp_sim *s, const double *q) {
-  const sp_grid *g = &s->g;
+  const sp_grid *g = &s->fl.g;
   double t = 0;
   for (int i = 0; i < g->n[0]; i++)
     for (int j = 0; j < g->n[1]; j++)
@@ -253,7 +253,7 @@ SP_TEST(per_particle_charge) {
   sp_params p = three_particles(-1);
   sp_sim *s = mk(&p);
   ASSERT(s);
-  const sp_grid *g = &s->g;
+  const sp_grid *g = &s->fl.g;
   double *sum = calloc(g->nreal, sizeof(double));
   ASSERT(sum);
   static const double Zs[3] = {-25, -25, 13};
@@ -376,13 +376,13 @@ static sp_params resume_params(int64_t steps) {
 static int same_elec_state(sp_sim *a, sp_sim *b) {
   if (a->step != b->step || a->time != b->time) return 0;
   for (int d = 0; d < 3; d++)
-    if (memcmp(a->uk[d], b->uk[d], a->g.ncplx * sizeof(sp_cplx))) return 0;
+    if (memcmp(a->fl.uk[d], b->fl.uk[d], a->fl.g.ncplx * sizeof(sp_cplx))) return 0;
   const size_t n3 = (size_t)a->np * 3 * sizeof(double);
   if (memcmp(a->pos, b->pos, n3) || memcmp(a->vel, b->vel, n3) || memcmp(a->fh, b->fh, n3))
     return 0;
   for (int al = 0; al < sp__elec_nspecies(a); al++)
-    if (memcmp(sp__elec_ions(a, al), sp__elec_ions(b, al), a->g.nreal * sizeof(double))) return 0;
-  if (memcmp(sp__elec_charge_density(a), sp__elec_charge_density(b), a->g.nreal * sizeof(double)))
+    if (memcmp(sp__elec_ions(a, al), sp__elec_ions(b, al), a->fl.g.nreal * sizeof(double))) return 0;
+  if (memcmp(sp__elec_charge_density(a), sp__elec_charge_density(b), a->fl.g.nreal * sizeof(double)))
     return 0;
   return 1;
 }
@@ -474,7 +474,7 @@ static double mobility(int n, double a, double xi, double Z, double lD, double E
   const double U = (q2 - q1 * e) / (1 - e);
   *Em_last = 1.5 * q2 / Ex;
   if (getenv("SPX_DUMP")) {
-    const sp_grid *g = &s->g;
+    const sp_grid *g = &s->fl.g;
     double *psi = sp__field_alloc(g);
     sp__elec_potential(s, psi);
     for (int i = 0; i < n; i++) {
@@ -562,24 +562,24 @@ SP_TEST(bench) {
   sp_sim *s = mk(&p);
   ASSERT(s);
   ASSERT(sp_sim_step(s, 5) == SP_OK);
-  const int64_t f0 = sp__fft_count(s->fft);
+  const int64_t f0 = sp__fft_count(s->fl.fft);
   const int nst = 50;
   double t0 = now_s();
   ASSERT(sp_sim_step(s, nst) == SP_OK);
   const double ms_step = 1e3 * (now_s() - t0) / nst;
-  const double ffts = (double)(sp__fft_count(s->fft) - f0) / nst;
-  double *r = sp__field_alloc(&s->g);
-  sp_cplx *c = sp__cfield_alloc(&s->g);
-  for (size_t i = 0; i < s->g.nreal; i++)
+  const double ffts = (double)(sp__fft_count(s->fl.fft) - f0) / nst;
+  double *r = sp__field_alloc(&s->fl.g);
+  sp_cplx *c = sp__cfield_alloc(&s->fl.g);
+  for (size_t i = 0; i < s->fl.g.nreal; i++)
     r[i] = sin(0.001 * (double)i);
   const int nf = 200;
   t0 = now_s();
   for (int i = 0; i < nf; i++)
-    sp__fft_r2c(s->fft, r, c);
+    sp__fft_r2c(s->fl.fft, r, c);
   const double ms_fft = 1e3 * (now_s() - t0) / nf;
   t0 = now_s();
   for (int i = 0; i < nf; i++)
-    sp__fft_c2r(s->fft, c, r);
+    sp__fft_c2r(s->fl.fft, c, r);
   const double ms_ifft = 1e3 * (now_s() - t0) / nf;
   fprintf(stderr,
           "bench %d^3 electrolyte salt, 1 particle, %d threads: %.2f ms/step, %.1f FFTs/step; "

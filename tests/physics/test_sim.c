@@ -48,7 +48,7 @@ SP_TEST(momentum_conservation) {
     ASSERT(sp_sim_step(s, 1) == 0);
     double P[3];
     for (int d = 0; d < 3; d++)
-      P[d] = p.fluid.rho * box * creal(s->uk[d][0]) / s->g.ntot;
+      P[d] = p.fluid.rho * box * creal(s->fl.uk[d][0]) / s->fl.g.ntot;
     for (int64_t i = 0; i < s->np; i++) {
       double mt = 0;
       for (int m = 0; m < s->ent_n[i]; m++) {
@@ -57,7 +57,7 @@ SP_TEST(momentum_conservation) {
         mt += ps > 1 ? e->phi / ps : e->phi;
       }
       for (int d = 0; d < 3; d++)
-        P[d] += (s->mass[i] - p.fluid.rho * s->g.dV * mt) * s->vel[3 * i + d];
+        P[d] += (s->mass[i] - p.fluid.rho * s->fl.g.dV * mt) * s->vel[3 * i + d];
       vmax = fmax(vmax, fabs(s->vel[3 * i]));
     }
     impulse = 0.3 * sp_sim_time(s);
@@ -98,7 +98,7 @@ static sp_params small_suspension(int64_t steps) {
 static int same_state(const sp_sim *a, const sp_sim *b) {
   if (a->step != b->step || a->time != b->time || a->np != b->np) return 0;
   for (int d = 0; d < 3; d++)
-    if (memcmp(a->uk[d], b->uk[d], a->g.ncplx * sizeof(sp_cplx))) return 0;
+    if (memcmp(a->fl.uk[d], b->fl.uk[d], a->fl.g.ncplx * sizeof(sp_cplx))) return 0;
   const size_t n3 = (size_t)a->np * 3 * sizeof(double);
   if (memcmp(a->pos, b->pos, n3) || memcmp(a->vel, b->vel, n3) || memcmp(a->omg, b->omg, n3) ||
       memcmp(a->q, b->q, n3 / 3 * 4) || memcmp(a->fh, b->fh, n3) || memcmp(a->th, b->th, n3) ||
