@@ -3,7 +3,10 @@ sp_add_tests(EXE test_fft SOURCES test_fft.c LABELS "unit;fft" TIMEOUT 60
         shear_wave_decay nonlinear_exact fused_update profile_range profile_volume)
 
 # Every exported symbol of the engine carries the sp_ prefix (public sp_*,
-# internal sp__*): nothing else leaks into programs that link it.
+# declared in include/spflow/; internal sp__*), and an internal one the name
+# of its module (symbols.txt): nothing else leaks into programs that link
+# it, and a symbol says which file defines it.
 add_test(NAME symbols.sp_prefix
-  COMMAND sh -c "nm -g --defined-only '$<TARGET_FILE:spflow_engine>' | awk 'NF==3 {print $3}' | grep -v '^sp_' | grep . && exit 1 || exit 0")
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_symbols.sh $<TARGET_FILE:spflow_engine>
+          ${CMAKE_CURRENT_SOURCE_DIR}/symbols.txt ${PROJECT_SOURCE_DIR}/include)
 set_tests_properties(symbols.sp_prefix PROPERTIES TIMEOUT 30 LABELS "unit")
