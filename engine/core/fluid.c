@@ -134,40 +134,10 @@ void sp__fluid_nonlinear(const sp_grid *g, sp_fft *f, double *const ur[3], sp_cp
   }
 }
 
-void sp__fluid_viscous(const sp_grid *g, sp_cplx *u[3], sp_cplx *const nk[3], double nu,
-                       double dt) {
-  const int np = sp__grid_kplanes(g), nr = sp__grid_krows(g), nzc = g->nzc;
-#pragma omp parallel for schedule(static)
-  for (int pl = 0; pl < np; pl++) {
-    for (int r = 0; r < nr; r++) {
-      const sp_krow row = sp__grid_krow(g, pl, r);
-      const double kx = row.kx, ky = row.ky;
-      size_t c = row.c;
-      for (int k = 0; k < nzc; k++, c++) {
-        const double kz = g->k[2][k];
-        const double k2 = kx * kx + ky * ky + kz * kz;
-        if (k2 == 0) {
-          if (nk)
-            for (int d = 0; d < 3; d++)
-              u[d][c] += dt * nk[d][c];
-          continue;
-        }
-        const double nuk2 = nu * k2;
-        const double e = exp(-nuk2 * dt);
-        /* (1 - E)/(nu K^2) without cancellation for small nu K^2 dt */
-        const double phi1 = -expm1(-nuk2 * dt) / nuk2;
-        for (int d = 0; d < 3; d++) {
-          sp_cplx v = e * u[d][c];
-          if (nk) v += phi1 * nk[d][c];
-          u[d][c] = v;
-        }
-      }
-    }
-  }
-}
-
-/* ---- the fused step used by the time loop ---------------------------------
- * Same mathematics as sp__fluid_nonlinear + sp__fluid_viscous, in one pass
+/* ---- the fluid update (the one every mode uses) -----------------------------
+ * Same mathematics as sp__fluid_nonlinear followed by the exact viscous
+ * factor u_k <- E u_k + (1 - E) N_k / (nu K^2), E = exp(-nu K^2 dt) (the
+ * straightforward form is tests/unit/test_fft.c's reference), in one pass
  * over the spectrum after the five product transforms: N_k is formed,
  * projected and used at once, never stored, and the integrating factor is
  * the product of three per-axis tables, E = ex[i] ey[j] ez[k]

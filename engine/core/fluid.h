@@ -16,11 +16,6 @@ void sp__fluid_project(const sp_grid *g, sp_cplx *u[3], int dealias, double *ke_
  * field. 5 forward FFTs. */
 void sp__fluid_nonlinear(const sp_grid *g, sp_fft *f, double *const ur[3], sp_cplx *nk[3],
                          double *work_r, sp_cplx *work_c);
-/* Exact viscous integration over dt with N_k constant:
- * u_k <- E u_k + (1 - E)/(nu K^2) N_k, E = exp(-nu K^2 dt); nk may be NULL
- * (Stokes).  k = 0 gets u_0 += dt N_0 (= 0). */
-void sp__fluid_viscous(const sp_grid *g, sp_cplx *u[3], sp_cplx *const nk[3], double nu, double dt);
-
 /* Per-axis factors tab[d][i] = exp(-nu dt k_d(i)^2) (sizes nx, ny, nzc). */
 void sp__fluid_visc_tables(const sp_grid *g, double nu, double dt, double *tab[3]);
 /* One fluid update, fused: with ur (the real, de-aliased velocity) the five

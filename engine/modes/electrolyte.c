@@ -715,8 +715,10 @@ static int sp__elec_step(sp_sim *s) {
   for (int d = 0; d < 3; d++)
     sp__fft_c2r(s->fl.fft, s->fl.uk[d], s->fl.ur[d]);
   sp__elec_force(s, E);
-  if (adv) sp__fluid_nonlinear(&s->fl.g, s->fl.fft, s->fl.ur, s->fl.w, s->fl.wr, s->fl.w[3]);
-  sp__fluid_viscous(&s->fl.g, s->fl.uk, adv ? s->fl.w : NULL, s->nu, s->dt);
+  /* the fluid's one update (fluid.c): advection and the exact viscous
+   * factor, fused */
+  sp__fluid_advance(&s->fl.g, s->fl.fft, s->fl.uk, adv ? s->fl.ur : NULL, s->fl.w, s->nu, s->dt,
+                    s->fl.visc, 1.0);
   /* the electric force as an impulse, not through the viscous factor: the
    * part acting inside a particle must reach it in full (docs/method.md §7.2);
    * through the factor its high-k part is damped within the step

@@ -8,6 +8,42 @@ typedef struct {
   sp_fft *f;
 } fix;
 
+/* The exact viscous factor mode by mode, u_k <- E u_k + (1 - E)/(nu K^2) N_k
+ * with E = exp(-nu K^2 dt) (nk may be NULL: Stokes; k = 0 gets u_0 += dt
+ * N_0): the straightforward form of what sp__fluid_advance computes with
+ * tabulated factors, kept here as its reference. */
+static void ref_viscous(const sp_grid *g, sp_cplx *u[3], sp_cplx *const nk[3], double nu,
+                        double dt) {
+  const int np = sp__grid_kplanes(g), nr = sp__grid_krows(g), nzc = g->nzc;
+#pragma omp parallel for schedule(static)
+  for (int pl = 0; pl < np; pl++) {
+    for (int r = 0; r < nr; r++) {
+      const sp_krow row = sp__grid_krow(g, pl, r);
+      const double kx = row.kx, ky = row.ky;
+      size_t c = row.c;
+      for (int k = 0; k < nzc; k++, c++) {
+        const double kz = g->k[2][k];
+        const double k2 = kx * kx + ky * ky + kz * kz;
+        if (k2 == 0) {
+          if (nk)
+            for (int d = 0; d < 3; d++)
+              u[d][c] += dt * nk[d][c];
+          continue;
+        }
+        const double nuk2 = nu * k2;
+        const double e = exp(-nuk2 * dt);
+        /* (1 - E)/(nu K^2) without cancellation for small nu K^2 dt */
+        const double phi1 = -expm1(-nuk2 * dt) / nuk2;
+        for (int d = 0; d < 3; d++) {
+          sp_cplx v = e * u[d][c];
+          if (nk) v += phi1 * nk[d][c];
+          u[d][c] = v;
+        }
+      }
+    }
+  }
+}
+
 static int fix_init(fix *x, int nx, int ny, int nz, double dx) {
   sp_error err;
   int n[3] = {nx, ny, nz};
@@ -291,7 +327,7 @@ SP_TEST(shear_wave_decay) {
     for (int d = 0; d < 3; d++)
       sp__fft_c2r(x.f, u[d], ur[d]);
     sp__fluid_nonlinear(g, x.f, ur, nk, wr, wc);
-    sp__fluid_viscous(g, u, nk, nu, dt);
+    ref_viscous(g, u, nk, nu, dt);
   }
   for (int d = 0; d < 3; d++)
     sp__fft_c2r(x.f, u[d], ur[d]);
@@ -388,7 +424,7 @@ SP_TEST(fused_update) {
     sp__fft_c2r(x.f, u[d], ur[d]);
   }
   sp__fluid_nonlinear(g, x.f, ur, nk, wr, wc);
-  sp__fluid_viscous(g, u, nk, nu, dt);
+  ref_viscous(g, u, nk, nu, dt);
   sp__fluid_visc_tables(g, nu, dt, tab);
   sp__fluid_advance(g, x.f, v, ur, w, nu, dt, tab, 1.0);
   double e = 0, m = 0;
