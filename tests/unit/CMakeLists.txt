@@ -10,3 +10,9 @@ add_test(NAME symbols.sp_prefix
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_symbols.sh $<TARGET_FILE:spflow_engine>
           ${CMAKE_CURRENT_SOURCE_DIR}/symbols.txt ${PROJECT_SOURCE_DIR}/include)
 set_tests_properties(symbols.sp_prefix PROPERTIES TIMEOUT 30 LABELS "unit")
+
+# The layers (engine/CMakeLists.txt) are enforced by include directories;
+# a relative path would walk around them.
+add_test(NAME layers.no_relative_includes
+  COMMAND sh -c "! grep -rn '#include \"\\.\\./' '${PROJECT_SOURCE_DIR}/engine'")
+set_tests_properties(layers.no_relative_includes PROPERTIES TIMEOUT 30 LABELS "unit")
