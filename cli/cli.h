@@ -3,14 +3,9 @@
 #ifndef SPFLOW_CLI_H
 #define SPFLOW_CLI_H
 
-/* Exit statuses shared by every subcommand (the daemon maps them to job
- * states). */
-enum {
-  SP_EXIT_OK = 0,       /* completed */
-  SP_EXIT_FAILED = 1,   /* the run failed (numerical blow-up, I/O, ...) */
-  SP_EXIT_USAGE = 2,    /* bad command line or invalid spec */
-  SP_EXIT_STOPPED = 143 /* stopped by SIGTERM/SIGINT after writing a checkpoint */
-};
+/* Exit statuses (SP_EXIT_*) and the NDJSON progress keys: shared with the
+ * daemon. */
+#include "spflow/sp_protocol.h"
 
 int sp_cli_validate(int argc, char **argv);
 int sp_cli_schema(int argc, char **argv);

@@ -55,17 +55,21 @@ static int on_progress(const sp_progress *pr, void *ud) {
   cli_progress *c = ud;
   c->step = (long long)pr->step;
   if (c->mode == 2) {
-    fprintf(c->out, "{\"event\":\"%s\",\"step\":%lld,\"steps\":%lld,\"time\":", pr->event,
-            (long long)pr->step, (long long)pr->steps);
+    /* the keys of sp_protocol.h, which the daemon reads */
+    fprintf(c->out,
+            "{\"" SP_PK_EVENT "\":\"%s\",\"" SP_PK_STEP "\":%lld,\"" SP_PK_STEPS
+            "\":%lld,\"" SP_PK_TIME "\":",
+            pr->event, (long long)pr->step, (long long)pr->steps);
     json_num(c->out, pr->time);
-    fprintf(c->out, ",\"fraction\":");
+    fprintf(c->out, ",\"" SP_PK_FRACTION "\":");
     json_num(c->out, pr->fraction);
-    fprintf(c->out, ",\"steps_per_s\":");
+    fprintf(c->out, ",\"" SP_PK_STEPS_PER_S "\":");
     json_num(c->out, pr->steps_per_s);
-    fprintf(c->out, ",\"eta_s\":");
+    fprintf(c->out, ",\"" SP_PK_ETA_S "\":");
     json_num(c->out, pr->eta_s >= 0 ? pr->eta_s : NAN);
-    if (!strcmp(pr->event, "checkpoint")) fprintf(c->out, ",\"path\":\"checkpoint.h5\"");
-    fprintf(c->out, ",\"observables\":{");
+    if (!strcmp(pr->event, SP_EV_CHECKPOINT))
+      fprintf(c->out, ",\"" SP_PK_PATH "\":\"checkpoint.h5\"");
+    fprintf(c->out, ",\"" SP_PK_OBSERVABLES "\":{");
     for (int i = 0; i < pr->nobs; i++) {
       fprintf(c->out, "%s\"%s\":", i ? "," : "", pr->obs_names[i]);
       json_num(c->out, pr->obs[i]);

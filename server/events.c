@@ -70,7 +70,7 @@ int64_t srv_event_publish(const char *job, const char *type, const char *data) {
   e->data = strdup(data);
   e->terminal = 0;
   if (!strcmp(type, "state")) {
-    cJSON *j = cJSON_Parse(data);
+    cJSON *j = srv_json_parse(data);
     cJSON *s = cJSON_GetObjectItemCaseSensitive(j, "state");
     e->terminal = cJSON_IsString(s) && srv_is_terminal(s->valuestring);
     cJSON_Delete(j);
@@ -224,7 +224,7 @@ struct MHD_Response *srv_sse_response(const char *job, int64_t last_id, const ch
   s->ndjson = ndjson;
   int initial_terminal = 0;
   if (job && initial) {
-    cJSON *j = cJSON_Parse(initial);
+    cJSON *j = srv_json_parse(initial);
     cJSON *st = cJSON_GetObjectItemCaseSensitive(j, "state");
     initial_terminal = cJSON_IsString(st) && srv_is_terminal(st->valuestring);
     cJSON_Delete(j);

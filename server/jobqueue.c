@@ -2,9 +2,12 @@
  *
  * One scheduler thread starts queued jobs (priority DESC, then submission
  * order) while fewer than --max-running engines run.  Each engine is
- *   ENGINE run DIR/job.json --out DIR --progress ndjson:3 [--resume DIR/checkpoint.h5]
- * in its own process group (setpgid), stdout to /dev/null, stderr appended to
- * DIR/stderr.txt, and fd 3 the write end of a pipe carrying NDJSON progress.
+ *   ENGINE run job.json --out . --progress ndjson:3 [--resume checkpoint.h5]
+ * inside its job directory DIR (so its messages name files relative to it,
+ * never the daemon's absolute paths), in its own process group (setpgid),
+ * stdout to /dev/null, stderr appended to DIR/stderr.txt, fd 3 the write end
+ * of a pipe carrying NDJSON progress, and RLIMIT_FSIZE set to what is left
+ * of the disk quota (no file can outgrow it between two quota polls).
  * A monitor thread per engine reads the pipe, publishes progress/log events,
  * enforces the disk quota and the cancel grace period, reaps the child and
  * records the final state.  A crashing engine only fails its job.
@@ -12,6 +15,11 @@
  * Exit status -> state: 0 completed; 143/SIGTERM after a cancel -> cancelled,
  * during daemon shutdown -> interrupted; anything else -> failed with a
  * reason (the engine's "done" error, else its last stderr line).
+ *
+ * A full disk must not leave a job "running" forever: finish_run retries the
+ * final store write, first after deleting DATA/reserve (a few MiB set aside
+ * at start for exactly this), then every second; meanwhile the API shows the
+ * final state from memory and cancel knows the engine has gone.
  */
 #define _DEFAULT_SOURCE
 #include <ctype.h>
@@ -25,19 +33,13 @@
 #include <string.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
+#include <sys/statvfs.h>
 #include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
 
+#include "spflow/sp_protocol.h"
 #include "srv.h"
-
-static const char *terminal_states[] = {"completed", "failed", "cancelled", "interrupted"};
-
-int srv_is_terminal(const char *state) {
-  for (size_t i = 0; i < sizeof terminal_states / sizeof terminal_states[0]; i++)
-    if (!strcmp(state, terminal_states[i])) return 1;
-  return 0;
-}
 
 void srv_job_dir(const char *id, char *out, size_t n) {
   snprintf(out, n, "%s/%s", g_srv.jobs_dir, id);
@@ -54,6 +56,50 @@ int srv_job_has_checkpoint(const char *id) {
 static void sleep_s(double s) {
   struct timespec ts = {(time_t)s, (long)((s - (double)(time_t)s) * 1e9)};
   while (nanosleep(&ts, &ts) != 0 && errno == EINTR) {
+  }
+}
+
+/* ---- the space reserve ---------------------------------------------------- */
+
+#define RESERVE_BYTES ((off_t)4 << 20)
+static int reserve_present; /* under g_srv.lock */
+
+static void reserve_path(char *p, size_t n) { snprintf(p, n, "%s/reserve", g_srv.cfg.data_dir); }
+
+/* Set the reserve aside when it is missing and the disk has room for it. */
+void srv_reserve_make(void) {
+  if (reserve_present) return;
+  char p[4200];
+  reserve_path(p, sizeof p);
+  struct statvfs vs;
+  if (statvfs(g_srv.cfg.data_dir, &vs) != 0 ||
+      (double)vs.f_bavail * (double)vs.f_frsize < 4.0 * (double)RESERVE_BYTES)
+    return;
+  int fd = open(p, O_WRONLY | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0600);
+  if (fd < 0) return;
+  if (posix_fallocate(fd, 0, RESERVE_BYTES) == 0) reserve_present = 1;
+  close(fd);
+}
+
+static int reserve_release(void) {
+  if (!reserve_present) return 0;
+  char p[4200];
+  reserve_path(p, sizeof p);
+  reserve_present = 0;
+  return unlink(p) == 0;
+}
+
+/* Absolute paths of the daemon become DATA/...: an error message names the
+ * job's files, never where the daemon keeps them. */
+static void redact_paths(char *s, size_t n) {
+  const char *dd = g_srv.cfg.data_dir;
+  size_t dl = strlen(dd);
+  if (!dl) return;
+  char *p;
+  while ((p = strstr(s, dd))) {
+    char rest[1024];
+    snprintf(rest, sizeof rest, "%s", p + dl);
+    snprintf(p, n - (size_t)(p - s), "DATA%s", rest);
   }
 }
 
@@ -138,7 +184,7 @@ static void scan_dir(const char *dir, const char *prefix, int vtk_only, const kn
     srv_file *f = &(*arr)[*n].f;
     memset(f, 0, sizeof *f);
     snprintf(f->name, sizeof f->name, "%s", name);
-    if (srv_sha256_file(path, f->sha256, &f->size) != 0) continue;
+    if (srv_sha256_file(path, f->sha256, &f->size, &f->mtime_ns) != 0) continue;
     snprintf(f->media_type, sizeof f->media_type, "%s", srv_media_type(name));
     f->step = prefix[0] ? step_from_name(nm) : -1;
     (*n)++;
@@ -186,7 +232,7 @@ static void manifest_add_one(const char *id, const char *name, int64_t step) {
   srv_file f;
   memset(&f, 0, sizeof f);
   snprintf(f.name, sizeof f.name, "%s", name);
-  if (srv_sha256_file(path, f.sha256, &f.size) != 0) return;
+  if (srv_sha256_file(path, f.sha256, &f.size, &f.mtime_ns) != 0) return;
   snprintf(f.media_type, sizeof f.media_type, "%s", srv_media_type(name));
   f.step = step;
   pthread_mutex_lock(&g_srv.lock);
@@ -202,35 +248,35 @@ static void add_num(cJSON *dst, cJSON *src, const char *key) {
 }
 
 static void handle_line(srv_run *R, const char *line, double *last_persist) {
-  cJSON *o = cJSON_Parse(line);
+  cJSON *o = srv_json_parse(line);
   if (!cJSON_IsObject(o)) {
     cJSON_Delete(o);
     return;
   }
-  cJSON *ev = cJSON_GetObjectItemCaseSensitive(o, "event");
+  cJSON *ev = cJSON_GetObjectItemCaseSensitive(o, SP_PK_EVENT);
   const char *type = cJSON_IsString(ev) ? ev->valuestring : "";
-  cJSON *stepj = cJSON_GetObjectItemCaseSensitive(o, "step");
+  cJSON *stepj = cJSON_GetObjectItemCaseSensitive(o, SP_PK_STEP);
   int64_t step = cJSON_IsNumber(stepj) ? (int64_t)stepj->valuedouble : -1;
   /* every event but done carries the progress fields (engine contract);
    * checkpoint and snapshot ones keep the recorded step exact at the end */
-  int is_progress = !strcmp(type, "progress") || !strcmp(type, "start") ||
-                    (cJSON_IsNumber(cJSON_GetObjectItemCaseSensitive(o, "steps")) &&
-                     (!strcmp(type, "checkpoint") || !strcmp(type, "snapshot")));
+  int is_progress = !strcmp(type, SP_EV_PROGRESS) || !strcmp(type, SP_EV_START) ||
+                    (cJSON_IsNumber(cJSON_GetObjectItemCaseSensitive(o, SP_PK_STEPS)) &&
+                     (!strcmp(type, SP_EV_CHECKPOINT) || !strcmp(type, SP_EV_SNAPSHOT)));
   if (is_progress) {
     cJSON *p = cJSON_CreateObject();
     cJSON_AddStringToObject(p, "job", R->id);
-    static const char *keys[] = {"step", "steps", "time", "fraction", "steps_per_s", "eta_s"};
+    static const char *keys[] = SP_PROGRESS_NUMBER_KEYS;
     for (size_t i = 0; i < sizeof keys / sizeof keys[0]; i++)
       add_num(p, o, keys[i]);
-    if (!strcmp(type, "start") && !cJSON_GetObjectItemCaseSensitive(p, "fraction")) {
-      cJSON *s = cJSON_GetObjectItemCaseSensitive(o, "steps");
+    if (!strcmp(type, SP_EV_START) && !cJSON_GetObjectItemCaseSensitive(p, SP_PK_FRACTION)) {
+      cJSON *s = cJSON_GetObjectItemCaseSensitive(o, SP_PK_STEPS);
       double f = (cJSON_IsNumber(s) && s->valuedouble > 0 && step >= 0)
                      ? (double)step / s->valuedouble
                      : 0;
-      cJSON_AddNumberToObject(p, "fraction", f);
+      cJSON_AddNumberToObject(p, SP_PK_FRACTION, f);
     }
-    cJSON *obs = cJSON_GetObjectItemCaseSensitive(o, "observables");
-    cJSON_AddItemToObject(p, "observables",
+    cJSON *obs = cJSON_GetObjectItemCaseSensitive(o, SP_PK_OBSERVABLES);
+    cJSON_AddItemToObject(p, SP_PK_OBSERVABLES,
                           cJSON_IsObject(obs) ? cJSON_Duplicate(obs, 1) : cJSON_CreateObject());
     char *data = srv_json_print(p);
     cJSON_DeleteItemFromObjectCaseSensitive(p, "job");
@@ -249,22 +295,22 @@ static void handle_line(srv_run *R, const char *line, double *last_persist) {
     srv_event_publish(R->id, "progress", data);
     free(data);
   }
-  if (!strcmp(type, "snapshot")) {
+  if (!strcmp(type, SP_EV_SNAPSHOT)) {
     if (step >= 0) {
       pthread_mutex_lock(&g_srv.lock);
       srv_store_add_snapshot(R->id, step);
       pthread_mutex_unlock(&g_srv.lock);
     }
     srv_manifest_scan(R->id, 0);
-  } else if (!strcmp(type, "checkpoint")) {
-    cJSON *pj = cJSON_GetObjectItemCaseSensitive(o, "path");
+  } else if (!strcmp(type, SP_EV_CHECKPOINT)) {
+    cJSON *pj = cJSON_GetObjectItemCaseSensitive(o, SP_PK_PATH);
     const char *name = cJSON_IsString(pj) ? pj->valuestring : "checkpoint.h5";
     const char *base = strrchr(name, '/');
     base = base ? base + 1 : name;
     if (base[0] && base[0] != '.') manifest_add_one(R->id, base, step);
-  } else if (!strcmp(type, "done")) {
-    cJSON *st = cJSON_GetObjectItemCaseSensitive(o, "state");
-    cJSON *er = cJSON_GetObjectItemCaseSensitive(o, "error");
+  } else if (!strcmp(type, SP_EV_DONE)) {
+    cJSON *st = cJSON_GetObjectItemCaseSensitive(o, SP_PK_STATE);
+    cJSON *er = cJSON_GetObjectItemCaseSensitive(o, SP_PK_ERROR);
     R->done_seen = 1;
     snprintf(R->done_state, sizeof R->done_state, "%s", cJSON_IsString(st) ? st->valuestring : "");
     snprintf(R->done_error, sizeof R->done_error, "%s", cJSON_IsString(er) ? er->valuestring : "");
@@ -329,8 +375,32 @@ static ssize_t read_events(srv_run *R, char *buf, size_t *len, size_t cap, doubl
   return k;
 }
 
+/* The final record of a run; 0 written, 1 the store failed, -1 no such job.
+ * Called with the lock held. */
+static int record_final(srv_run *R, const char *state, const char *err, int has_exit, int code,
+                        const char *now) {
+  srv_job j;
+  if (srv_store_get(R->id, &j) != 0) return -1;
+  snprintf(j.state, sizeof j.state, "%s", state);
+  free(j.error);
+  j.error = err[0] ? strdup(err) : NULL;
+  j.has_exit = has_exit;
+  j.exit_code = code;
+  j.pid = 0;
+  j.pid_start = 0;
+  snprintf(j.finished_at, sizeof j.finished_at, "%s", now);
+  if (R->progress_json) {
+    free(j.progress);
+    j.progress = strdup(R->progress_json);
+  }
+  int rc = srv_store_update(&j) == 0 ? 0 : 1;
+  srv_job_free(&j);
+  return rc;
+}
+
 static void finish_run(srv_run *R, int status, const char *last_stderr) {
-  char state[16] = "failed";
+  char state[16];
+  snprintf(state, sizeof state, "%s", ST(FAILED));
   char err[700] = "";
   int has_exit = 0, code = 0;
   int shutting = atomic_load(&g_srv.shutting_down);
@@ -342,22 +412,33 @@ static void finish_run(srv_run *R, int status, const char *last_stderr) {
     code = 128 + WTERMSIG(status);
   }
   const char *detail = R->done_error[0] ? R->done_error : last_stderr;
+  if (!R->quota_exceeded && !(WIFEXITED(status) && code == SP_EXIT_OK) &&
+      g_srv.cfg.disk_quota > 0) {
+    /* the file size limit stopped it (SIGXFSZ, or EFBIG where it is ignored) */
+    char dir[4400];
+    srv_job_dir(R->id, dir, sizeof dir);
+    if ((WIFSIGNALED(status) && WTERMSIG(status) == SIGXFSZ) ||
+        srv_dir_size(dir) >= g_srv.cfg.disk_quota ||
+        srv_dir_max_file(dir) >= (int64_t)R->fsize_limit)
+      R->quota_exceeded = 1;
+  }
   int stopped =
-      (WIFEXITED(status) && code == 143) ||
+      (WIFEXITED(status) && code == SP_EXIT_STOPPED) ||
       (WIFSIGNALED(status) && (WTERMSIG(status) == SIGTERM || WTERMSIG(status) == SIGINT));
   if (R->quota_exceeded) {
-    snprintf(err, sizeof err, "disk quota exceeded: the job directory grew beyond %lld bytes",
+    snprintf(err, sizeof err,
+             "disk quota exceeded: the job directory may hold at most %lld bytes (--disk-quota)",
              (long long)g_srv.cfg.disk_quota);
   } else if (R->cancel_requested) {
-    snprintf(state, sizeof state, "cancelled");
-  } else if (WIFEXITED(status) && code == 0) {
-    snprintf(state, sizeof state, "completed");
+    snprintf(state, sizeof state, "%s", ST(CANCELLED));
+  } else if (WIFEXITED(status) && code == SP_EXIT_OK) {
+    snprintf(state, sizeof state, "%s", ST(COMPLETED));
   } else if (shutting && (stopped || WIFSIGNALED(status))) {
-    snprintf(state, sizeof state, "interrupted");
+    snprintf(state, sizeof state, "%s", ST(INTERRUPTED));
     snprintf(err, sizeof err, "daemon shutdown");
-  } else if (WIFEXITED(status) && code == 1) {
+  } else if (WIFEXITED(status) && code == SP_EXIT_FAILED) {
     snprintf(err, sizeof err, "engine failed: %s", detail[0] ? detail : "exit status 1");
-  } else if (WIFEXITED(status) && code == 2) {
+  } else if (WIFEXITED(status) && code == SP_EXIT_USAGE) {
     snprintf(err, sizeof err, "engine rejected the job (exit 2): %s",
              detail[0] ? detail : "invalid spec or usage");
   } else if (stopped) {
@@ -369,27 +450,31 @@ static void finish_run(srv_run *R, int status, const char *last_stderr) {
     snprintf(err, sizeof err, "engine exited with status %d%s%s", code, detail[0] ? ": " : "",
              detail);
   }
+  redact_paths(err, sizeof err);
   /* a shutdown leaves the (re)scan to the recovery of the next start */
-  if (strcmp(state, "interrupted") != 0) srv_manifest_scan(R->id, 1);
+  if (strcmp(state, ST(INTERRUPTED)) != 0) srv_manifest_scan(R->id, 1);
   char now[32];
   srv_now_iso(now);
   pthread_mutex_lock(&g_srv.lock);
-  srv_job j;
-  if (srv_store_get(R->id, &j) == 0) {
-    snprintf(j.state, sizeof j.state, "%s", state);
-    free(j.error);
-    j.error = err[0] ? strdup(err) : NULL;
-    j.has_exit = has_exit;
-    j.exit_code = code;
-    j.pid = 0;
-    j.pid_start = 0;
-    snprintf(j.finished_at, sizeof j.finished_at, "%s", now);
-    if (R->progress_json) {
-      free(j.progress);
-      j.progress = strdup(R->progress_json);
+  R->reaped = 1;
+  snprintf(R->final_state, sizeof R->final_state, "%s", state);
+  snprintf(R->final_error, sizeof R->final_error, "%s", err);
+  for (int tries = 0;; tries++) {
+    int rc = record_final(R, state, err, has_exit, code, now);
+    if (rc <= 0) break; /* written, or the job is gone */
+    if (tries == 0)
+      srv_log("job %s: cannot record that it %s: the job database cannot be written (disk "
+              "full?); retrying",
+              R->id, state);
+    if (reserve_release()) {
+      srv_log("deleted DATA/reserve (%lld bytes) to record the job's end",
+              (long long)RESERVE_BYTES);
+      continue;
     }
-    srv_store_update(&j);
-    srv_job_free(&j);
+    if (atomic_load(&g_srv.shutting_down) && tries > 3) break; /* recovery re-queues it */
+    pthread_mutex_unlock(&g_srv.lock);
+    sleep_s(1.0);
+    pthread_mutex_lock(&g_srv.lock);
   }
   /* unlink from the runs list */
   for (srv_run **pp = &g_srv.runs; *pp; pp = &(*pp)->next)
@@ -476,14 +561,13 @@ static void *monitor(void *arg) {
 
 /* Called with the lock held. */
 static int start_job(srv_job *j) {
-  char dir[4400], spec[4500], ckpt[4500], errpath[4500];
+  char dir[4400], spec[4500], errpath[4500];
   srv_job_dir(j->id, dir, sizeof dir);
   snprintf(spec, sizeof spec, "%s/job.json", dir);
-  snprintf(ckpt, sizeof ckpt, "%s/checkpoint.h5", dir);
   snprintf(errpath, sizeof errpath, "%s/stderr.txt", dir);
-  srv_mkdirs(dir, 0755);
+  srv_mkdirs(dir, 0700);
   struct stat st;
-  if (stat(spec, &st) != 0) srv_write_file_atomic(spec, j->spec_raw, strlen(j->spec_raw), 0644);
+  if (stat(spec, &st) != 0) srv_write_file_atomic(spec, j->spec_raw, strlen(j->spec_raw), 0600);
   int resume = j->resume && srv_job_has_checkpoint(j->id);
 
   char threads[32];
@@ -492,14 +576,14 @@ static int start_job(srv_job *j) {
   int a = 0;
   argv[a++] = g_srv.cfg.engine;
   argv[a++] = "run";
-  argv[a++] = spec;
+  argv[a++] = "job.json"; /* relative to the job directory, the engine's cwd */
   argv[a++] = "--out";
-  argv[a++] = dir;
+  argv[a++] = ".";
   argv[a++] = "--progress";
   argv[a++] = "ndjson:3";
   if (resume) {
     argv[a++] = "--resume";
-    argv[a++] = ckpt;
+    argv[a++] = "checkpoint.h5";
   }
   if (g_srv.cfg.threads > 0) {
     argv[a++] = "--threads";
@@ -507,10 +591,16 @@ static int start_job(srv_job *j) {
   }
   argv[a] = NULL;
 
+  /* the quota as a hard limit: no file may grow past what is left of it */
+  rlim_t fsize = RLIM_INFINITY;
+  if (g_srv.cfg.disk_quota > 0) {
+    int64_t left = g_srv.cfg.disk_quota - srv_dir_size(dir);
+    fsize = left > 0 ? (rlim_t)left : 1;
+  }
   int fds[2];
   if (pipe(fds) != 0) return -1;
   fcntl(fds[0], F_SETFD, FD_CLOEXEC);
-  int errfd = open(errpath, O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  int errfd = open(errpath, O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0600);
   int nullfd = open("/dev/null", O_RDWR | O_CLOEXEC);
   pid_t pid = fork();
   if (pid < 0) {
@@ -529,6 +619,10 @@ static int start_job(srv_job *j) {
     signal(SIGPIPE, SIG_DFL);
     signal(SIGTERM, SIG_DFL);
     signal(SIGINT, SIG_DFL);
+    signal(SIGXFSZ, SIG_DFL);
+    struct rlimit fl = {fsize, fsize};
+    setrlimit(RLIMIT_FSIZE, &fl);
+    if (chdir(dir) != 0) _exit(127);
     int p = fcntl(fds[1], F_DUPFD, 10);
     int e = errfd >= 0 ? fcntl(errfd, F_DUPFD, 10) : -1;
     int nu = fcntl(nullfd, F_DUPFD, 10);
@@ -541,8 +635,13 @@ static int start_job(srv_job *j) {
         getrlimit(RLIMIT_NOFILE, &rl) == 0 && rl.rlim_cur < 65536 ? (int)rl.rlim_cur : 65536;
     for (int fd = 4; fd < maxfd; fd++)
       close(fd);
-    execv(argv[0], (char *const *)argv);
-    dprintf(2, "spflowd: cannot execute %s: %s\n", argv[0], strerror(errno));
+    if (strchr(argv[0], '/'))
+      execv(argv[0], (char *const *)argv);
+    else
+      execvp(argv[0], (char *const *)argv);
+    const char *base = strrchr(argv[0], '/');
+    dprintf(2, "spflowd: cannot execute the engine %s: %s\n", base ? base + 1 : argv[0],
+            strerror(errno));
     _exit(127);
   }
   setpgid(pid, pid); /* both sides, so a kill(-pid) right away works */
@@ -555,11 +654,12 @@ static int start_job(srv_job *j) {
   R->pid = pid;
   R->pipe_fd = fds[0];
   R->last_step = -1;
+  R->fsize_limit = (int64_t)(fsize == RLIM_INFINITY ? INT64_MAX : (int64_t)fsize);
   R->next = g_srv.runs;
   g_srv.runs = R;
   g_srv.nrunning++;
 
-  snprintf(j->state, sizeof j->state, "running");
+  snprintf(j->state, sizeof j->state, "%s", ST(RUNNING));
   j->attempt++;
   j->resume = 0;
   j->pid = pid;
@@ -588,14 +688,15 @@ static void *scheduler(void *arg) {
   (void)arg;
   pthread_mutex_lock(&g_srv.lock);
   while (!atomic_load(&g_srv.shutting_down)) {
+    srv_reserve_make();
     while (g_srv.nrunning < g_srv.cfg.max_running && !atomic_load(&g_srv.shutting_down)) {
       srv_job j;
       if (srv_store_next_queued(&j) != 0) break;
       char id[SRV_ID_LEN + 1];
       snprintf(id, sizeof id, "%s", j.id);
       int rc = start_job(&j);
-      if (rc != 0) srv_store_set_state(id, "failed", "could not start the engine");
-      srv_event_state(id, rc == 0 ? "running" : "failed",
+      if (rc != 0) srv_store_set_state(id, ST(FAILED), "could not start the engine");
+      srv_event_state(id, rc == 0 ? ST(RUNNING) : ST(FAILED),
                       rc == 0 ? NULL : "could not start the engine");
       srv_job_free(&j);
     }
@@ -643,6 +744,7 @@ void srv_queue_stop(void) {
   pthread_mutex_unlock(&g_srv.lock);
 }
 
+/* 0 done, 1 no such job, -1 the store could not be written. */
 int srv_queue_cancel(const char *id, int *was_running) {
   *was_running = 0;
   pthread_mutex_lock(&g_srv.lock);
@@ -652,31 +754,49 @@ int srv_queue_cancel(const char *id, int *was_running) {
     pthread_mutex_unlock(&g_srv.lock);
     return 1;
   }
+  srv_run *live = NULL;
+  for (srv_run *R = g_srv.runs; R; R = R->next)
+    if (!strcmp(R->id, id)) live = R;
   const char *publish = NULL;
-  if (!strcmp(j.state, "queued")) {
-    snprintf(j.state, sizeof j.state, "cancelled");
+  int orphan = !live && (!strcmp(j.state, ST(RUNNING)) || !strcmp(j.state, ST(CANCELLING)));
+  if (!strcmp(j.state, ST(QUEUED)) || orphan) {
+    /* queued, or recorded running with no engine behind it: nothing to stop */
+    snprintf(j.state, sizeof j.state, "%s", ST(CANCELLED));
     srv_now_iso(j.finished_at);
-    srv_store_update(&j);
-    publish = "cancelled";
-  } else if (!strcmp(j.state, "running") || !strcmp(j.state, "cancelling")) {
+    j.pid = 0;
+    if (srv_store_update(&j) != 0) rc = -1;
+    publish = rc == 0 ? ST(CANCELLED) : NULL;
+  } else if (live && !live->reaped) {
     *was_running = 1;
-    for (srv_run *R = g_srv.runs; R; R = R->next) {
-      if (strcmp(R->id, id) != 0) continue;
-      if (!R->cancel_requested) {
-        R->cancel_requested = 1;
-        kill(-R->pid, SIGTERM);
-        if (R->kill_deadline == 0) R->kill_deadline = srv_now_mono() + g_srv.cfg.cancel_grace_s;
-      }
+    if (!live->cancel_requested) {
+      live->cancel_requested = 1;
+      kill(-live->pid, SIGTERM);
+      if (live->kill_deadline == 0) live->kill_deadline = srv_now_mono() + g_srv.cfg.cancel_grace_s;
     }
-    if (!strcmp(j.state, "running")) {
-      srv_store_set_state(id, "cancelling", NULL);
-      publish = "cancelling";
+    if (!strcmp(j.state, ST(RUNNING))) {
+      if (srv_store_set_state(id, ST(CANCELLING), NULL) != 0) rc = -1;
+      publish = ST(CANCELLING);
     }
-  }
+  } /* else finished (or its end is being recorded): cancel changes nothing */
   srv_job_free(&j);
   if (publish) srv_event_state(id, publish, NULL);
   pthread_mutex_unlock(&g_srv.lock);
-  return 0;
+  return rc;
+}
+
+/* The final state of a run whose end is not yet in the store (disk full):
+ * 1 with state/error filled, else 0. */
+int srv_queue_final(const char *id, char state[16], char *error, size_t n) {
+  int found = 0;
+  pthread_mutex_lock(&g_srv.lock);
+  for (srv_run *R = g_srv.runs; R; R = R->next)
+    if (!strcmp(R->id, id) && R->reaped) {
+      snprintf(state, 16, "%s", R->final_state);
+      snprintf(error, n, "%s", R->final_error);
+      found = 1;
+    }
+  pthread_mutex_unlock(&g_srv.lock);
+  return found;
 }
 
 char *srv_queue_progress(const char *id) {
@@ -694,7 +814,7 @@ char *srv_queue_progress(const char *id) {
  * daemon; the jobs become interrupted and are re-queued, resuming from
  * checkpoint.h5 when there is one and from step 0 otherwise. */
 void srv_queue_recover(void) {
-  static const char *states[] = {"running", "cancelling", "interrupted"};
+  const char *states[] = {ST(RUNNING), ST(CANCELLING), ST(INTERRUPTED)};
   for (int s = 0; s < 3; s++) {
     char(*ids)[SRV_ID_LEN + 1] = NULL;
     int n = 0;
@@ -727,18 +847,19 @@ void srv_queue_recover(void) {
       j.pid_start = 0;
       free(j.error);
       j.error = NULL;
-      if (!strcmp(states[s], "cancelling")) {
-        snprintf(j.state, sizeof j.state, "cancelled");
+      if (!strcmp(states[s], ST(CANCELLING))) {
+        snprintf(j.state, sizeof j.state, "%s", ST(CANCELLED));
         srv_now_iso(j.finished_at);
       } else {
         j.resume = srv_job_has_checkpoint(j.id);
-        snprintf(j.state, sizeof j.state, "queued");
+        snprintf(j.state, sizeof j.state, "%s", ST(QUEUED));
         srv_log("job %s interrupted; re-queued to %s", j.id,
                 j.resume ? "resume from its checkpoint" : "restart from step 0");
       }
       srv_store_update(&j);
       pthread_mutex_unlock(&g_srv.lock);
-      if (strcmp(j.state, "queued") == 0) srv_event_state(j.id, "interrupted", "daemon restart");
+      if (strcmp(j.state, ST(QUEUED)) == 0)
+        srv_event_state(j.id, ST(INTERRUPTED), "daemon restart");
       srv_event_state(j.id, j.state, NULL);
       srv_job_free(&j);
     }

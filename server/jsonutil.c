@@ -106,21 +106,24 @@ void srv_sha256_hex(const void *data, size_t n, char out[65]) {
   hex(md, mdlen, out);
 }
 
-int srv_sha256_file(const char *path, char out[65], int64_t *size) {
-  int fd = open(path, O_RDONLY | O_NOFOLLOW | O_CLOEXEC);
-  if (fd < 0) return -1;
+static int64_t mtime_of(const struct stat *st) {
+  return (int64_t)st->st_mtim.tv_sec * 1000000000 + st->st_mtim.tv_nsec;
+}
+
+int srv_sha256_fd(int fd, char out[65], int64_t *size, int64_t *mtime_ns) {
+  struct stat before, after;
+  if (fstat(fd, &before) != 0) return -1;
   EVP_MD_CTX *ctx = EVP_MD_CTX_new();
   if (!ctx || !EVP_DigestInit_ex(ctx, EVP_sha256(), NULL)) {
     EVP_MD_CTX_free(ctx);
-    close(fd);
     return -1;
   }
   static const size_t bufsz = 1 << 16;
   unsigned char *buf = malloc(bufsz);
   int64_t total = 0;
-  int rc = 0;
-  for (;;) {
-    ssize_t k = read(fd, buf, bufsz);
+  int rc = buf ? 0 : -1;
+  while (rc == 0) {
+    ssize_t k = pread(fd, buf, bufsz, (off_t)total);
     if (k < 0) {
       if (errno == EINTR) continue;
       rc = -1;
@@ -135,19 +138,30 @@ int srv_sha256_file(const char *path, char out[65], int64_t *size) {
   EVP_DigestFinal_ex(ctx, md, &mdlen);
   EVP_MD_CTX_free(ctx);
   free(buf);
-  close(fd);
+  /* a file written while we read it has no single digest */
+  if (rc == 0 && (fstat(fd, &after) != 0 || mtime_of(&after) != mtime_of(&before) ||
+                  (int64_t)after.st_size != total))
+    rc = -1;
   if (rc == 0) {
     hex(md, mdlen, out);
     if (size) *size = total;
+    if (mtime_ns) *mtime_ns = mtime_of(&before);
   }
   return rc;
 }
 
-char *srv_read_file(const char *path, size_t max, size_t *len) {
-  int fd = open(path, O_RDONLY | O_CLOEXEC);
-  if (fd < 0) return NULL;
+int srv_sha256_file(const char *path, char out[65], int64_t *size, int64_t *mtime_ns) {
+  int fd = open(path, O_RDONLY | O_NOFOLLOW | O_CLOEXEC);
+  if (fd < 0) return -1;
+  int rc = srv_sha256_fd(fd, out, size, mtime_ns);
+  close(fd);
+  return rc;
+}
+
+char *srv_read_fd(int fd, size_t max, size_t *len) {
   size_t cap = 4096, n = 0;
   char *buf = malloc(cap + 1);
+  if (!buf) return NULL;
   for (;;) {
     if (n == cap) {
       if (cap >= max) break;
@@ -161,9 +175,16 @@ char *srv_read_file(const char *path, size_t max, size_t *len) {
     if (k <= 0) break;
     n += (size_t)k;
   }
-  close(fd);
   buf[n] = 0;
   if (len) *len = n;
+  return buf;
+}
+
+char *srv_read_file(const char *path, size_t max, size_t *len) {
+  int fd = open(path, O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return NULL;
+  char *buf = srv_read_fd(fd, max, len);
+  close(fd);
   return buf;
 }
 
@@ -239,23 +260,38 @@ int srv_rmtree(const char *path) {
   return rc;
 }
 
-/* Bytes allocated below path (not following symlinks). */
-int64_t srv_dir_size(const char *path) {
+/* Sizes of the regular files below path (symlinks not followed). */
+static void dir_walk(const char *path, int64_t *total, int64_t *largest) {
   struct stat st;
-  if (lstat(path, &st) != 0) return 0;
-  if (!S_ISDIR(st.st_mode)) return S_ISREG(st.st_mode) ? (int64_t)st.st_size : 0;
-  int64_t total = 0;
+  if (lstat(path, &st) != 0) return;
+  if (!S_ISDIR(st.st_mode)) {
+    if (!S_ISREG(st.st_mode)) return;
+    *total += (int64_t)st.st_size;
+    if ((int64_t)st.st_size > *largest) *largest = (int64_t)st.st_size;
+    return;
+  }
   DIR *d = opendir(path);
-  if (!d) return 0;
+  if (!d) return;
   struct dirent *e;
   while ((e = readdir(d))) {
     if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, "..")) continue;
     char sub[4400];
     snprintf(sub, sizeof sub, "%s/%s", path, e->d_name);
-    total += srv_dir_size(sub);
+    dir_walk(sub, total, largest);
   }
   closedir(d);
+}
+
+int64_t srv_dir_size(const char *path) {
+  int64_t total = 0, largest = 0;
+  dir_walk(path, &total, &largest);
   return total;
+}
+
+int64_t srv_dir_max_file(const char *path) {
+  int64_t total = 0, largest = 0;
+  dir_walk(path, &total, &largest);
+  return largest;
 }
 
 /* Constant time in the length of b (the secret); unequal lengths still
@@ -271,6 +307,29 @@ int srv_ct_equal(const char *a, const char *b) {
 }
 
 char *srv_json_print(const cJSON *j) { return cJSON_PrintUnformatted(j); }
+
+/* cJSON 1.7 records the position of every parse failure in one process-wide
+ * variable (for cJSON_GetErrorPtr, which the daemon never calls), written on
+ * every parse.  HTTP threads, engine monitors and the spec parser all parse,
+ * so every parse in the daemon runs under this one mutex (documents are
+ * small; the cost is microseconds).  *end gets the failure position. */
+static pthread_mutex_t json_mu = PTHREAD_MUTEX_INITIALIZER;
+
+void srv_json_lock(void) { pthread_mutex_lock(&json_mu); }
+void srv_json_unlock(void) { pthread_mutex_unlock(&json_mu); }
+
+cJSON *srv_json_parse_n(const char *text, size_t len, const char **end) {
+  const char *e = NULL;
+  srv_json_lock();
+  cJSON *j = cJSON_ParseWithLengthOpts(text, len, &e, 0);
+  srv_json_unlock();
+  if (end) *end = e;
+  return j;
+}
+
+cJSON *srv_json_parse(const char *text) {
+  return text ? srv_json_parse_n(text, strlen(text), NULL) : NULL;
+}
 
 /* One line per message: control characters (a percent-decoded %0a in a URL,
  * an engine's stray escape sequence) are written as \xNN, so a client cannot

@@ -149,6 +149,43 @@ static int load_token(int *explicit_token) {
   return 0;
 }
 
+/* DATA holds the token and every job: a pre-existing directory that others
+ * can read or enter is tightened to 0700 (with a log line), and one that
+ * cannot be (not ours) is refused.  Files left readable by an older daemon
+ * (jobs.db was 0644) are tightened too. */
+static int private_data_dir(const char *dir) {
+  struct stat st;
+  if (lstat(dir, &st) != 0 || !S_ISDIR(st.st_mode)) {
+    srv_log("the data directory %s is not a directory", dir);
+    return -1;
+  }
+  if (st.st_uid != geteuid()) {
+    srv_log("refusing the data directory %s: it belongs to another user (uid %d)", dir,
+            (int)st.st_uid);
+    return -1;
+  }
+  if (st.st_mode & 077) {
+    if (chmod(dir, 0700) != 0) {
+      srv_log("refusing the data directory %s: mode %04o lets others read it and chmod 700 "
+              "failed: %s",
+              dir, (unsigned)(st.st_mode & 07777), strerror(errno));
+      return -1;
+    }
+    srv_log("the data directory %s was mode %04o; tightened to 0700", dir,
+            (unsigned)(st.st_mode & 07777));
+  }
+  static const char *files[] = {"jobs.db", "jobs.db-wal", "jobs.db-shm", "token", "jobs"};
+  for (size_t i = 0; i < sizeof files / sizeof files[0]; i++) {
+    char p[4400];
+    snprintf(p, sizeof p, "%s/%s", dir, files[i]);
+    if (lstat(p, &st) == 0 && !S_ISLNK(st.st_mode) && (st.st_mode & 077)) {
+      if (chmod(p, S_ISDIR(st.st_mode) ? 0700 : 0600) == 0)
+        srv_log("%s was mode %04o; tightened", files[i], (unsigned)(st.st_mode & 07777));
+    }
+  }
+  return 0;
+}
+
 static void default_engine(char *out, size_t n) {
   char exe[4096];
   ssize_t k = readlink("/proc/self/exe", exe, sizeof exe - 1);
@@ -300,14 +337,18 @@ int main(int argc, char **argv) {
   sigaddset(&sigs, SIGINT);
   pthread_sigmask(SIG_BLOCK, &sigs, NULL);
 
+  /* everything the daemon creates (database, token, job directories,
+   * results) is private to its user */
+  umask(077);
   if (srv_mkdirs(c->data_dir, 0700) != 0) {
     srv_log("cannot create %s: %s", c->data_dir, strerror(errno));
     return 1;
   }
+  if (private_data_dir(c->data_dir) != 0) return 1;
   char abs[4096];
   if (realpath(c->data_dir, abs)) snprintf(c->data_dir, sizeof c->data_dir, "%s", abs);
   snprintf(g_srv.jobs_dir, sizeof g_srv.jobs_dir, "%s/jobs", c->data_dir);
-  srv_mkdirs(g_srv.jobs_dir, 0755);
+  srv_mkdirs(g_srv.jobs_dir, 0700);
 
   char path[4400];
   snprintf(path, sizeof path, "%s/lock", c->data_dir);
@@ -343,6 +384,7 @@ int main(int argc, char **argv) {
 
   snprintf(path, sizeof path, "%s/jobs.db", c->data_dir);
   if (srv_store_open(path) != 0) return 1;
+  srv_reserve_make();
   srv_queue_recover();
   if (srv_queue_start() != 0 || srv_conn_start() != 0) return 1;
   if (srv_http_start() != 0) {
@@ -357,7 +399,7 @@ int main(int argc, char **argv) {
   char pbuf[32];
   snprintf(pbuf, sizeof pbuf, "%d\n", port);
   snprintf(path, sizeof path, "%s/port", c->data_dir);
-  srv_write_file_atomic(path, pbuf, strlen(pbuf), 0644);
+  srv_write_file_atomic(path, pbuf, strlen(pbuf), 0600);
   printf(fmt, c->listen_host, port);
   fflush(stdout);
   srv_log("spflowd %s: data %s, engine %s, max running %d", SP_VERSION_STRING, c->data_dir,

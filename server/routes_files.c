@@ -59,13 +59,33 @@ static int split_csv(char *line, char **cols, int max) {
 
 #define MAXCOLS 512
 
+/* First column named `name`, or -1. */
+static int find_col(char **names, int ncols, const char *name) {
+  for (int c = 0; c < ncols; c++)
+    if (!strcmp(names[c], name)) return c;
+  return -1;
+}
+
+/* Add column c to the selection once (a name asked twice, or a CSV header
+ * that repeats a name, selects its first column once). */
+static void select_col(int *sel, int *nsel, int c) {
+  for (int k = 0; k < *nsel; k++)
+    if (sel[k] == c) return;
+  if (*nsel < MAXCOLS) sel[(*nsel)++] = c;
+}
+
 enum MHD_Result srv_h_job_observables(srv_req *r) {
   enum MHD_Result ret;
   if (!job_exists(r, &ret)) return ret;
-  char path[4500];
-  job_path(r, "observables.csv", path, sizeof path);
+  /* opened beneath the job directory without following symlinks: a planted
+   * link cannot make us serve a file from elsewhere */
+  char dir[4400];
+  srv_job_dir(r->params[0], dir, sizeof dir);
+  struct stat st;
+  int fd = srv_open_beneath(dir, "observables.csv", &st);
   size_t len = 0;
-  char *text = srv_read_file(path, (size_t)256 << 20, &len);
+  char *text = fd >= 0 ? srv_read_fd(fd, (size_t)256 << 20, &len) : NULL;
+  if (fd >= 0) close(fd);
   if (!text) text = strdup("");
   /* only complete lines: the engine may be appending */
   char *lastnl = strrchr(text, '\n');
@@ -83,16 +103,15 @@ enum MHD_Result srv_h_job_observables(srv_req *r) {
     char wbuf[4096];
     snprintf(wbuf, sizeof wbuf, "%s", want);
     char *s2 = NULL;
-    for (char *t = strtok_r(wbuf, ",", &s2); t && nsel < MAXCOLS; t = strtok_r(NULL, ",", &s2))
-      for (int c = 0; c < ncols; c++)
-        if (!strcmp(names[c], t)) sel[nsel++] = c;
+    for (char *t = strtok_r(wbuf, ",", &s2); t; t = strtok_r(NULL, ",", &s2)) {
+      int c = find_col(names, ncols, t);
+      if (c >= 0) select_col(sel, &nsel, c);
+    }
   } else {
     for (int c = 0; c < ncols; c++)
-      sel[nsel++] = c;
+      select_col(sel, &nsel, find_col(names, ncols, names[c]));
   }
-  int step_col = -1;
-  for (int c = 0; c < ncols; c++)
-    if (!strcmp(names[c], "step")) step_col = c;
+  int step_col = find_col(names, ncols, "step");
   int64_t since = 0;
   int has_since = 0;
   const char *sa = srv_arg(r, "since_step");
@@ -173,16 +192,20 @@ enum MHD_Result srv_h_job_log(srv_req *r) {
   if (ta && (srv_parse_int64(ta, &tail) != 0 || tail < 0))
     return srv_reply_problem(r, MHD_HTTP_BAD_REQUEST, "bad-request", "Bad tail",
                              "tail must be an integer >= 0");
-  char path[4500];
-  job_path(r, "log.txt", path, sizeof path);
+  char dir[4400];
+  srv_job_dir(r->params[0], dir, sizeof dir);
   struct stat st;
-  if (stat(path, &st) != 0 || st.st_size == 0) job_path(r, "stderr.txt", path, sizeof path);
+  int fd = srv_open_beneath(dir, "log.txt", &st);
+  if (fd >= 0 && st.st_size == 0) {
+    close(fd);
+    fd = -1;
+  }
+  if (fd < 0) fd = srv_open_beneath(dir, "stderr.txt", &st);
   /* the last 16 MiB at most */
   const size_t maxlen = (size_t)16 << 20;
   size_t len = 0;
   char *text = NULL;
-  int fd = open(path, O_RDONLY | O_CLOEXEC | O_NOFOLLOW);
-  if (fd >= 0 && fstat(fd, &st) == 0) {
+  if (fd >= 0) {
     off_t start = st.st_size > (off_t)maxlen ? st.st_size - (off_t)maxlen : 0;
     text = malloc((size_t)(st.st_size - start) + 1);
     ssize_t k = pread(fd, text, (size_t)(st.st_size - start), start);
@@ -302,6 +325,23 @@ enum MHD_Result srv_h_job_file(srv_req *r) {
   int fd = srv_open_beneath(dir, f.name, &st);
   if (fd < 0) return srv_reply_problem(r, MHD_HTTP_NOT_FOUND, "not-found", "No such file", NULL);
   int64_t size = (int64_t)st.st_size;
+  if (size != f.size ||
+      (int64_t)st.st_mtim.tv_sec * 1000000000 + st.st_mtim.tv_nsec != f.mtime_ns) {
+    /* the file changed since it was hashed (a checkpoint is rewritten every
+     * checkpoint_every steps): hash the version now open, so the ETag and
+     * the manifest describe the bytes served */
+    srv_file nf = f;
+    if (srv_sha256_fd(fd, nf.sha256, &nf.size, &nf.mtime_ns) != 0) {
+      close(fd);
+      return srv_reply_problem(r, MHD_HTTP_SERVICE_UNAVAILABLE, "unavailable", "File being written",
+                               "the file is changing; retry shortly");
+    }
+    pthread_mutex_lock(&g_srv.lock);
+    srv_store_put_file(r->params[0], &nf);
+    pthread_mutex_unlock(&g_srv.lock);
+    f = nf;
+    size = f.size;
+  }
   char etag[80], clen[64];
   snprintf(etag, sizeof etag, "\"%s\"", f.sha256);
   const char *base = strrchr(f.name, '/');

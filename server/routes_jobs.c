@@ -10,10 +10,6 @@
 #include "spflow/sp_spec.h"
 #include "srv.h"
 
-static const char *all_states[] = {"queued", "running",   "cancelling", "completed",
-                                   "failed", "cancelled", "interrupted"};
-#define NSTATES ((int)(sizeof all_states / sizeof all_states[0]))
-
 static void add_str_or_null(cJSON *o, const char *k, const char *v) {
   if (v && v[0])
     cJSON_AddStringToObject(o, k, v);
@@ -26,8 +22,11 @@ cJSON *srv_job_to_json(const srv_job *j, int full) {
   cJSON_AddStringToObject(o, "id", j->id);
   cJSON_AddStringToObject(o, "name", j->name);
   cJSON_AddStringToObject(o, "mode", j->mode);
-  cJSON_AddStringToObject(o, "state", j->state);
-  add_str_or_null(o, "error", j->error);
+  /* an end not yet in the store (disk full) is shown from memory */
+  char fstate[16], ferr[700];
+  int fin = srv_queue_final(j->id, fstate, ferr, sizeof ferr);
+  cJSON_AddStringToObject(o, "state", fin ? fstate : j->state);
+  add_str_or_null(o, "error", fin ? ferr : j->error);
   cJSON_AddNumberToObject(o, "priority", j->priority);
   cJSON_AddNumberToObject(o, "attempt", j->attempt);
   if (j->has_exit)
@@ -40,13 +39,13 @@ cJSON *srv_job_to_json(const srv_job *j, int full) {
   add_str_or_null(o, "updated_at", j->updated_at);
   cJSON_AddBoolToObject(o, "has_checkpoint", srv_job_has_checkpoint(j->id));
   char *live = srv_queue_progress(j->id);
-  cJSON *prog = cJSON_Parse(live ? live : (j->progress ? j->progress : "null"));
+  cJSON *prog = srv_json_parse(live ? live : (j->progress ? j->progress : "null"));
   free(live);
   cJSON_AddItemToObject(o, "progress", prog ? prog : cJSON_CreateNull());
-  cJSON *snaps = cJSON_Parse(j->snapshots ? j->snapshots : "[]");
+  cJSON *snaps = srv_json_parse(j->snapshots ? j->snapshots : "[]");
   cJSON_AddItemToObject(o, "snapshots", snaps ? snaps : cJSON_CreateArray());
   if (full) {
-    cJSON *spec = cJSON_Parse(j->spec_resolved ? j->spec_resolved : j->spec_raw);
+    cJSON *spec = srv_json_parse(j->spec_resolved ? j->spec_resolved : j->spec_raw);
     cJSON_AddItemToObject(o, "spec", spec ? spec : cJSON_CreateNull());
   }
   cJSON *l = cJSON_AddObjectToObject(o, "links");
@@ -133,7 +132,9 @@ static int validate_spec(srv_req *r, const char *text, size_t len, char **resolv
                          size_t namen, char *mode, enum MHD_Result *ret) {
   sp_params p;
   sp_spec_errors errs = {0, 0, NULL};
+  srv_json_lock();
   int rc = sp_spec_parse(text, len, &p, &errs);
+  srv_json_unlock();
   if (rc == SP_EJSON) { /* malformed JSON is a 400 whichever parser notices */
     *ret = srv_reply_problem(r, MHD_HTTP_BAD_REQUEST, "bad-request", "Malformed JSON",
                              errs.count ? errs.items[0].msg : "malformed JSON");
@@ -199,7 +200,13 @@ static cJSON *parse_body(srv_req *r, enum MHD_Result *ret) {
                              "NUL byte in the body");
     return NULL;
   }
-  cJSON *j = cJSON_ParseWithOpts(r->body, &end, 1);
+  cJSON *j = srv_json_parse_n(r->body, r->body_len, &end);
+  while (j && end && end < r->body + r->body_len && strchr(" \t\r\n", *end))
+    end++;
+  if (j && end && end < r->body + r->body_len) {
+    cJSON_Delete(j);
+    j = NULL;
+  }
   if (!j || !cJSON_IsObject(j)) {
     char d[96];
     if (!j)
@@ -235,7 +242,7 @@ enum MHD_Result srv_h_jobs_post(srv_req *r) {
   if (dry && strcmp(dry, "0") && strcmp(dry, "false")) {
     cJSON *o = cJSON_CreateObject();
     cJSON_AddBoolToObject(o, "valid", 1);
-    cJSON *spec = cJSON_Parse(resolved ? resolved : "null");
+    cJSON *spec = srv_json_parse(resolved ? resolved : "null");
     cJSON_AddItemToObject(o, "spec", spec ? spec : cJSON_CreateNull());
     free(resolved);
     return srv_reply_json(r, MHD_HTTP_OK, o);
@@ -276,7 +283,7 @@ enum MHD_Result srv_h_jobs_post(srv_req *r) {
     return srv_reply_problem(r, MHD_HTTP_INSUFFICIENT_STORAGE, "insufficient-storage",
                              "Insufficient storage", "the daemon's data directory is nearly full");
   }
-  int queued = srv_store_count_state("queued");
+  int queued = srv_store_count_state(ST(QUEUED));
   if (queued >= g_srv.cfg.max_queued) {
     pthread_mutex_unlock(&g_srv.lock);
     free(resolved);
@@ -284,7 +291,7 @@ enum MHD_Result srv_h_jobs_post(srv_req *r) {
                              "too many queued jobs; retry later");
   }
   srv_new_id(j.id);
-  snprintf(j.state, sizeof j.state, "queued");
+  snprintf(j.state, sizeof j.state, "%s", ST(QUEUED));
   snprintf(j.name, sizeof j.name, "%s", name);
   snprintf(j.mode, sizeof j.mode, "%s", mode);
   j.priority = (int)prio;
@@ -296,9 +303,9 @@ enum MHD_Result srv_h_jobs_post(srv_req *r) {
   srv_job_dir(j.id, dir, sizeof dir);
   snprintf(spec, sizeof spec, "%s/job.json", dir);
   int rc = -1;
-  if (srv_mkdirs(dir, 0755) == 0 && srv_write_file_atomic(spec, r->body, r->body_len, 0644) == 0)
+  if (srv_mkdirs(dir, 0755) == 0 && srv_write_file_atomic(spec, r->body, r->body_len, 0600) == 0)
     rc = srv_store_insert(&j);
-  if (rc == 0) srv_event_state(j.id, "queued", NULL); /* before the scheduler can see it */
+  if (rc == 0) srv_event_state(j.id, ST(QUEUED), NULL); /* before the scheduler can see it */
   pthread_mutex_unlock(&g_srv.lock);
   if (rc != 0) {
     srv_job_free(&j);
@@ -317,7 +324,7 @@ enum MHD_Result srv_h_jobs_post(srv_req *r) {
 }
 
 enum MHD_Result srv_h_jobs_list(srv_req *r) {
-  const char *states[NSTATES];
+  const char *states[SRV_NSTATES];
   int nstates = 0;
   const char *sa = srv_arg(r, "state");
   char sbuf[256];
@@ -325,12 +332,10 @@ enum MHD_Result srv_h_jobs_list(srv_req *r) {
     snprintf(sbuf, sizeof sbuf, "%s", sa);
     char *save = NULL;
     for (char *t = strtok_r(sbuf, ",", &save); t; t = strtok_r(NULL, ",", &save)) {
-      int k = -1;
-      for (int i = 0; i < NSTATES; i++)
-        if (!strcmp(t, all_states[i])) k = i;
-      if (k < 0 || nstates >= NSTATES)
+      srv_state k = srv_state_of(t);
+      if (k == SRV_NSTATES || nstates >= SRV_NSTATES)
         return srv_reply_problem(r, MHD_HTTP_BAD_REQUEST, "bad-request", "Bad state filter", t);
-      states[nstates++] = all_states[k];
+      states[nstates++] = srv_state_names[k];
     }
   }
   int64_t limit = 50;
@@ -431,8 +436,12 @@ enum MHD_Result srv_h_job_cancel(srv_req *r) {
   enum MHD_Result ret;
   if (load_job(r, &j, &ret) != 0) return ret;
   int was_running = 0;
-  srv_queue_cancel(j.id, &was_running);
+  int crc = srv_queue_cancel(j.id, &was_running);
   srv_job_free(&j);
+  if (crc < 0)
+    return srv_reply_problem(r, MHD_HTTP_INSUFFICIENT_STORAGE, "insufficient-storage",
+                             "Cannot record the cancel",
+                             "the job database cannot be written (disk full?); retry later");
   pthread_mutex_lock(&g_srv.lock);
   int rc = srv_store_get(r->params[0], &j);
   pthread_mutex_unlock(&g_srv.lock);
@@ -497,7 +506,7 @@ enum MHD_Result srv_h_job_resume(srv_req *r) {
     return srv_reply_problem_errors(r, MHD_HTTP_UNPROCESSABLE_CONTENT, "bad resume request", errs);
   }
   if (steps > 0) {
-    cJSON *spec = cJSON_Parse(j.spec_raw);
+    cJSON *spec = srv_json_parse(j.spec_raw);
     if (!spec) {
       srv_job_free(&j);
       return srv_reply_problem(r, MHD_HTTP_INTERNAL_SERVER_ERROR, "internal", "Bad stored spec",
@@ -517,14 +526,14 @@ enum MHD_Result srv_h_job_resume(srv_req *r) {
     char path[4500];
     srv_job_dir(j.id, path, sizeof path);
     strncat(path, "/job.json", sizeof path - strlen(path) - 1);
-    srv_write_file_atomic(path, new_raw, strlen(new_raw), 0644);
+    srv_write_file_atomic(path, new_raw, strlen(new_raw), 0600);
   }
   pthread_mutex_lock(&g_srv.lock);
   srv_job cur;
   int rc = srv_store_get(j.id, &cur);
   int ok = rc == 0 && srv_is_terminal(cur.state);
   if (ok) {
-    snprintf(cur.state, sizeof cur.state, "queued");
+    snprintf(cur.state, sizeof cur.state, "%s", ST(QUEUED));
     cur.resume = 1;
     free(cur.error);
     cur.error = NULL;
@@ -538,7 +547,7 @@ enum MHD_Result srv_h_job_resume(srv_req *r) {
       new_raw = new_resolved = NULL;
     }
     srv_store_update(&cur);
-    srv_event_state(cur.id, "queued", NULL);
+    srv_event_state(cur.id, ST(QUEUED), NULL);
   }
   pthread_mutex_unlock(&g_srv.lock);
   free(new_raw);

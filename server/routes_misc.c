@@ -50,7 +50,7 @@ enum MHD_Result srv_h_info(srv_req *r) {
   cJSON_AddBoolToObject(f, "tls", 0);
   cJSON *q = cJSON_AddObjectToObject(o, "queue");
   pthread_mutex_lock(&g_srv.lock);
-  cJSON_AddNumberToObject(q, "queued", srv_store_count_state("queued"));
+  cJSON_AddNumberToObject(q, "queued", srv_store_count_state(ST(QUEUED)));
   cJSON_AddNumberToObject(q, "running", g_srv.nrunning);
   pthread_mutex_unlock(&g_srv.lock);
   int nconn = 0, nstream = 0;
@@ -94,7 +94,7 @@ enum MHD_Result srv_h_examples(srv_req *r) {
       char path[4800];
       snprintf(path, sizeof path, "%s/%s", g_srv.cfg.examples_dir, rel);
       char *text = srv_read_file(path, 1 << 20, NULL);
-      cJSON *spec = text ? cJSON_Parse(text) : NULL;
+      cJSON *spec = text ? srv_json_parse(text) : NULL;
       free(text);
       if (spec) {
         cJSON *x = cJSON_CreateObject();

@@ -27,6 +27,8 @@
 #include <cjson/cJSON.h>
 #include <microhttpd.h>
 
+#include "states.h"
+
 #define SRV_ID_LEN 26 /* ULID text */
 
 /* ---- configuration (flags) ---------------------------------------------- */
@@ -65,6 +67,10 @@ typedef struct srv_run {
   int pipe_fd;
   int cancel_requested;
   int quota_exceeded;
+  int64_t fsize_limit; /* RLIMIT_FSIZE given to the engine */
+  int reaped;          /* the engine has exited; its end is being recorded */
+  char final_state[16];
+  char final_error[700];
   double kill_deadline; /* monotonic s; 0 = none */
   int done_seen;
   char done_state[16];
@@ -100,14 +106,25 @@ void srv_new_id(char out[SRV_ID_LEN + 1]);
 int srv_valid_id(const char *s);
 int srv_random_bytes(void *buf, size_t n);
 void srv_sha256_hex(const void *data, size_t n, char out[65]);
-int srv_sha256_file(const char *path, char out[65], int64_t *size);
+/* sha256 of a file; *size and *mtime_ns (may be NULL) describe the bytes
+ * hashed; -1 also when the file changed while it was read. */
+int srv_sha256_file(const char *path, char out[65], int64_t *size, int64_t *mtime_ns);
+int srv_sha256_fd(int fd, char out[65], int64_t *size, int64_t *mtime_ns);
 char *srv_read_file(const char *path, size_t max, size_t *len); /* malloc'ed, NUL-terminated */
+char *srv_read_fd(int fd, size_t max, size_t *len);             /* likewise, from an open fd */
 int srv_write_file_atomic(const char *path, const char *data, size_t len, int mode);
 int srv_mkdirs(const char *path, int mode);
 int srv_rmtree(const char *path);
 int64_t srv_dir_size(const char *path);
+int64_t srv_dir_max_file(const char *path);     /* size of the largest regular file below */
 int srv_ct_equal(const char *a, const char *b); /* constant-time for equal lengths */
 char *srv_json_print(const cJSON *j);           /* unformatted, malloc'ed */
+/* Every JSON parse of the daemon (cJSON's error state is process-wide):
+ * srv_json_parse_n accepts exactly len bytes (*end: where it stopped). */
+cJSON *srv_json_parse(const char *text);
+cJSON *srv_json_parse_n(const char *text, size_t len, const char **end);
+void srv_json_lock(void); /* around library calls that parse (sp_spec_parse) */
+void srv_json_unlock(void);
 void srv_log(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
 const char *srv_media_type(const char *name);
 int srv_parse_int64(const char *s, int64_t *out); /* strict decimal */
@@ -165,7 +182,8 @@ typedef struct srv_file {
   int64_t size;
   char sha256[65];
   char media_type[64];
-  int64_t step; /* -1 = none */
+  int64_t step;     /* -1 = none */
+  int64_t mtime_ns; /* of the version that was hashed */
 } srv_file;
 int srv_store_put_file(const char *id, const srv_file *f);
 int srv_store_get_file(const char *id, const char *name, srv_file *out); /* 0 found, 1 not */
@@ -182,11 +200,12 @@ int srv_queue_start(void);
 void srv_queue_stop(void);                              /* SIGTERM engines, wait, join */
 void srv_queue_recover(void);                           /* at start, before the scheduler runs */
 void srv_queue_kick(void);                              /* wake the scheduler */
-int srv_queue_cancel(const char *id, int *was_running); /* 0 ok, 1 not found */
-char *srv_queue_progress(const char *id);               /* live progress JSON (malloc) or NULL */
+int srv_queue_cancel(const char *id, int *was_running); /* 0 ok, 1 not found, -1 store */
+int srv_queue_final(const char *id, char state[16], char *error, size_t n);
+void srv_reserve_make(void); /* DATA/reserve, deleted to record a job's end on a full disk */
+char *srv_queue_progress(const char *id); /* live progress JSON (malloc) or NULL */
 void srv_job_dir(const char *id, char *out, size_t n);
 int srv_job_has_checkpoint(const char *id);
-int srv_is_terminal(const char *state);
 void srv_manifest_scan(const char *id, int final);
 
 /* ---- events.c ----------------------------------------------------------------- */

@@ -42,6 +42,7 @@ static const char *schema_sql =
     "CREATE TABLE IF NOT EXISTS files("
     " job_id TEXT NOT NULL, name TEXT NOT NULL, size INTEGER NOT NULL,"
     " sha256 TEXT NOT NULL, media_type TEXT NOT NULL, step INTEGER,"
+    " mtime_ns INTEGER NOT NULL DEFAULT 0,"
     " PRIMARY KEY(job_id, name));"
     "CREATE TABLE IF NOT EXISTS sessions("
     " hash TEXT PRIMARY KEY, token_hash TEXT NOT NULL, expires INTEGER NOT NULL);";
@@ -61,6 +62,10 @@ int srv_store_open(const char *path) {
     sqlite3_free(err);
     return -1;
   }
+  /* databases of older daemons lack files.mtime_ns (the error when it is
+   * there already is expected) */
+  sqlite3_exec(db, "ALTER TABLE files ADD COLUMN mtime_ns INTEGER NOT NULL DEFAULT 0", NULL, NULL,
+               NULL);
   return 0;
 }
 
@@ -248,7 +253,7 @@ int srv_store_set_progress(const char *id, const char *progress_json) {
 int srv_store_add_snapshot(const char *id, int64_t step) {
   srv_job j;
   if (srv_store_get(id, &j) != 0) return -1;
-  cJSON *arr = cJSON_Parse(j.snapshots ? j.snapshots : "[]");
+  cJSON *arr = srv_json_parse(j.snapshots ? j.snapshots : "[]");
   if (!cJSON_IsArray(arr)) {
     cJSON_Delete(arr);
     arr = cJSON_CreateArray();
@@ -350,8 +355,8 @@ int srv_store_ids_in_state(const char *state, char (**ids)[SRV_ID_LEN + 1], int 
 int srv_store_put_file(const char *id, const srv_file *f) {
   sqlite3_stmt *st;
   if (sqlite3_prepare_v2(db,
-                         "INSERT OR REPLACE INTO files(job_id,name,size,sha256,media_type,step)"
-                         " VALUES(?,?,?,?,?,?)",
+                         "INSERT OR REPLACE INTO files(job_id,name,size,sha256,media_type,step,"
+                         "mtime_ns) VALUES(?,?,?,?,?,?,?)",
                          -1, &st, NULL) != SQLITE_OK)
     return -1;
   sqlite3_bind_text(st, 1, id, -1, SQLITE_TRANSIENT);
@@ -363,6 +368,7 @@ int srv_store_put_file(const char *id, const srv_file *f) {
     sqlite3_bind_int64(st, 6, f->step);
   else
     sqlite3_bind_null(st, 6);
+  sqlite3_bind_int64(st, 7, f->mtime_ns);
   return step_done(st);
 }
 
@@ -372,12 +378,13 @@ static void row_to_file(sqlite3_stmt *st, srv_file *f) {
   copy_col(st, 2, f->sha256, sizeof f->sha256);
   copy_col(st, 3, f->media_type, sizeof f->media_type);
   f->step = sqlite3_column_type(st, 4) == SQLITE_NULL ? -1 : sqlite3_column_int64(st, 4);
+  f->mtime_ns = sqlite3_column_int64(st, 5);
 }
 
 int srv_store_get_file(const char *id, const char *name, srv_file *out) {
   sqlite3_stmt *st;
   if (sqlite3_prepare_v2(db,
-                         "SELECT name,size,sha256,media_type,step FROM files"
+                         "SELECT name,size,sha256,media_type,step,mtime_ns FROM files"
                          " WHERE job_id=? AND name=?",
                          -1, &st, NULL) != SQLITE_OK)
     return -1;
@@ -395,7 +402,7 @@ int srv_store_get_file(const char *id, const char *name, srv_file *out) {
 int srv_store_list_files(const char *id, srv_file **items, int *count) {
   sqlite3_stmt *st;
   if (sqlite3_prepare_v2(db,
-                         "SELECT name,size,sha256,media_type,step FROM files"
+                         "SELECT name,size,sha256,media_type,step,mtime_ns FROM files"
                          " WHERE job_id=? ORDER BY name",
                          -1, &st, NULL) != SQLITE_OK)
     return -1;

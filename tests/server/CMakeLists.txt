@@ -26,3 +26,13 @@ foreach(t ${SP_SERVER_TESTS})
     SKIP_RETURN_CODE 77
     ENVIRONMENT "SPFLOWD=$<TARGET_FILE:spflowd>;SPFLOW=$<TARGET_FILE:spflow>;FAKE_ENGINE=${CMAKE_CURRENT_SOURCE_DIR}/fake_engine.py;MKH5=$<TARGET_FILE:spflowd_mkh5>")
 endforeach()
+
+# issue 13 (hostile and heavy use): one test per case that broke the daemon
+set(SP_HOSTILE_TESTS disk_full observables_dup observables_symlink quota_hard malformed_json
+    steps_limit no_paths etag data_dir)
+foreach(t ${SP_HOSTILE_TESTS})
+  add_test(NAME server.${t}
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_hostile.py ${t})
+  set_tests_properties(server.${t} PROPERTIES TIMEOUT 90 LABELS server SKIP_RETURN_CODE 77
+    ENVIRONMENT "SPFLOWD=$<TARGET_FILE:spflowd>;SPFLOW=$<TARGET_FILE:spflow>;FAKE_ENGINE=${CMAKE_CURRENT_SOURCE_DIR}/fake_engine.py;MKH5=$<TARGET_FILE:spflowd_mkh5>")
+endforeach()
