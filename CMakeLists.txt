@@ -17,6 +17,8 @@ include(GNUInstallDirs)
 option(SP_BUILD_SERVER "Build the spflowd daemon" ON)
 option(SP_WERROR "Treat warnings as errors" OFF)
 option(SP_ASAN "AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(SP_TSAN "ThreadSanitizer (scripts/fuzz tsan: the daemon's tests)" OFF)
+option(SP_FUZZ "libFuzzer harnesses in fuzz/ (clang; scripts/fuzz)" OFF)
 
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
@@ -36,6 +38,15 @@ if(SP_ASAN)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
+if(SP_TSAN)
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+endif()
+if(SP_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+    -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 add_compile_definitions(_POSIX_C_SOURCE=200809L)
 
 # ---- engine library (engine/CMakeLists.txt: one object library per layer) ---
@@ -52,6 +63,10 @@ endif()
 # ---- daemon ------------------------------------------------------------------
 if(SP_BUILD_SERVER AND EXISTS ${PROJECT_SOURCE_DIR}/server/CMakeLists.txt)
   add_subdirectory(server)
+endif()
+
+if(SP_FUZZ)
+  add_subdirectory(fuzz)
 endif()
 
 # ---- benchmarks and tests ----------------------------------------------------

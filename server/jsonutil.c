@@ -337,6 +337,7 @@ cJSON *srv_json_parse(const char *text) {
 void srv_log(const char *fmt, ...) {
   static pthread_mutex_t mu = PTHREAD_MUTEX_INITIALIZER;
   char ts[32], msg[2048], out[4 * sizeof msg];
+  if (g_srv.quiet) return;
   srv_now_iso(ts);
   va_list ap;
   va_start(ap, fmt);

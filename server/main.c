@@ -64,10 +64,11 @@ static void usage(FILE *f) {
              "  --max-grid-points N    nx*ny*nz per job (16777216)\n"
              "  --max-steps N          steps per job (100000000)\n"
              "  --max-particles N      particles per job (1000000)\n"
-             "  --disk-quota BYTES     job directory size limit, K/M/G suffix, 0 = none (10G);\n"
-             "                         no file of the engine may grow past what is left of\n"
-             "                         it (RLIMIT_FSIZE) and the total is checked every\n"
-             "  --quota-check S        seconds (0.5); the job fails \"disk quota exceeded\"\n"
+             "  --disk-quota BYTES     job directory size limit, K/M/G suffix, 0 = none (10G):\n"
+             "                         no engine file may grow past what is left of it\n"
+             "                         (RLIMIT_FSIZE), and the total is checked every\n"
+             "                         --quota-check S; the job fails \"disk quota exceeded\"\n"
+             "  --quota-check S        seconds between checks of the total (0.5)\n"
              "  --min-free BYTES       free space DATA needs to accept a job, K/M/G/T (100M)\n"
              "  --heartbeat S          SSE heartbeat interval (15)\n"
              "  --cancel-grace S       SIGTERM -> SIGKILL grace period (10)\n"
@@ -199,29 +200,11 @@ static void default_engine(char *out, size_t n) {
 
 static int parse_args(int argc, char **argv) {
   srv_config *c = &g_srv.cfg;
-  snprintf(c->listen_host, sizeof c->listen_host, "127.0.0.1");
-  c->listen_port = 8080;
+  srv_config_defaults(c);
   snprintf(c->data_dir, sizeof c->data_dir, "spflow-data");
   default_engine(c->engine, sizeof c->engine);
   snprintf(c->examples_dir, sizeof c->examples_dir, "%s/examples", SP_SOURCE_DIR);
   snprintf(c->web_dir, sizeof c->web_dir, "%s/web", SP_SOURCE_DIR);
-  c->max_running = 1;
-  c->max_queued = 100;
-  c->max_body = 64 * 1024;
-  c->header_memory = 32 * 1024;
-  c->conn_timeout_s = 30;
-  c->request_timeout_s = 10;
-  c->conn_limit = 256;
-  c->max_streams = 64;
-  c->per_ip_limit = 0;
-  c->max_grid_points = 256LL * 256 * 256;
-  c->max_particles = 1000000;
-  c->disk_quota = 10LL << 30;
-  c->min_free = 100LL << 20;
-  c->max_steps = 100000000;
-  c->quota_check_s = 0.5;
-  c->heartbeat_s = 15;
-  c->cancel_grace_s = 10;
   for (int i = 1; i < argc; i++) {
     const char *a = argv[i];
     if (!strcmp(a, "--help") || !strcmp(a, "-h")) {

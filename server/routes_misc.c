@@ -20,6 +20,30 @@ enum MHD_Result srv_h_health(srv_req *r) {
   return srv_reply_json(r, MHD_HTTP_OK, o);
 }
 
+/* The defaults of every limit (spflowd --help lists them; /info reports the
+ * values in force). */
+void srv_config_defaults(srv_config *c) {
+  snprintf(c->listen_host, sizeof c->listen_host, "127.0.0.1");
+  c->listen_port = 8080;
+  c->max_running = 1;
+  c->max_queued = 100;
+  c->max_body = 64 * 1024;
+  c->header_memory = 32 * 1024;
+  c->conn_timeout_s = 30;
+  c->request_timeout_s = 10;
+  c->conn_limit = 256;
+  c->max_streams = 64;
+  c->per_ip_limit = 0;
+  c->max_grid_points = 256LL * 256 * 256;
+  c->max_particles = 1000000;
+  c->disk_quota = 10LL << 30;
+  c->min_free = 100LL << 20;
+  c->max_steps = 100000000;
+  c->quota_check_s = 0.5;
+  c->heartbeat_s = 15;
+  c->cancel_grace_s = 10;
+}
+
 enum MHD_Result srv_h_info(srv_req *r) {
   const srv_config *c = &g_srv.cfg;
   cJSON *o = cJSON_CreateObject();

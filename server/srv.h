@@ -60,6 +60,8 @@ typedef struct srv_config {
   int threads; /* --threads passed to the engine; 0 = not passed */
 } srv_config;
 
+void srv_config_defaults(srv_config *c); /* routes_misc.c */
+
 /* ---- the in-memory view of a running engine ---------------------------- */
 typedef struct srv_run {
   char id[SRV_ID_LEN + 1];
@@ -95,6 +97,7 @@ typedef struct srv {
   pthread_t sched_thread;
   char jobs_dir[4200];
   double start_time;
+  int quiet; /* srv_log writes nothing (the fuzz harness) */
 } srv;
 
 extern srv g_srv;

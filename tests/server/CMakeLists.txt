@@ -36,3 +36,15 @@ foreach(t ${SP_HOSTILE_TESTS})
   set_tests_properties(server.${t} PROPERTIES TIMEOUT 90 LABELS server SKIP_RETURN_CODE 77
     ENVIRONMENT "SPFLOWD=$<TARGET_FILE:spflowd>;SPFLOW=$<TARGET_FILE:spflow>;FAKE_ENGINE=${CMAKE_CURRENT_SOURCE_DIR}/fake_engine.py;MKH5=$<TARGET_FILE:spflowd_mkh5>")
 endforeach()
+
+# Fuzzing (30 s per harness) and the ThreadSanitizer run of the threaded
+# daemon tests: scripts/fuzz builds its own clang trees under this build dir.
+find_program(SP_CLANG NAMES clang clang-14)
+if(SP_CLANG)
+  add_test(NAME fuzz.ci COMMAND ${PROJECT_SOURCE_DIR}/scripts/fuzz ci)
+  set_tests_properties(fuzz.ci PROPERTIES TIMEOUT 1800 LABELS fuzz
+    ENVIRONMENT "CC=${SP_CLANG};SP_FUZZ_BUILD=${CMAKE_BINARY_DIR}/fuzz")
+  add_test(NAME server.tsan COMMAND ${PROJECT_SOURCE_DIR}/scripts/fuzz tsan)
+  set_tests_properties(server.tsan PROPERTIES TIMEOUT 1800 LABELS "server;tsan"
+    ENVIRONMENT "CC=${SP_CLANG};SP_TSAN_BUILD=${CMAKE_BINARY_DIR}/tsan")
+endif()

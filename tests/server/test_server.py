@@ -1091,11 +1091,15 @@ def t_load(d):
     jobs = [d.submit(spec(steps=10)) for _ in range(2)]
     for j in jobs:
         d.wait(j, ["completed"])
-    res = spflowd_load.run_load(d.port, d.token, clients=200, requests=10000, streams=50,
+    # scripts/fuzz tsan runs a smaller load (ThreadSanitizer is ~10x slower)
+    clients = int(os.environ.get("SP_LOAD_CLIENTS", 200))
+    n = int(os.environ.get("SP_LOAD_REQUESTS", 10000))
+    streams = int(os.environ.get("SP_LOAD_STREAMS", 50))
+    res = spflowd_load.run_load(d.port, d.token, clients=clients, requests=n, streams=streams,
                                 job_ids=jobs)
-    check(res["n"] == 10000, "requests made: %d" % res["n"])
+    check(res["n"] == n, "requests made: %d" % res["n"])
     check(not res["errors"], "%d errors, e.g. %s" % (len(res["errors"]), res["errors"][:5]))
-    check(res["streams_open"] == 50 and res["streams_closed_early"] == 0,
+    check(res["streams_open"] == streams and res["streams_closed_early"] == 0,
           "streams: %d open, %d closed early" % (res["streams_open"],
                                                  res["streams_closed_early"]))
     print("load: %.0f requests/s, p99 %.0f ms (not asserted)" % (res["rps"], 1e3 * res["p99"]))
