@@ -548,9 +548,12 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
       const n = await page.evaluate(() => window.spflow.app.page.syntheticParticles(3204));
       assert.equal(n, 3204, 'one instance per particle');
       const fps = await page.evaluate(() => window.spflow.app.page.view3d.measureFps(4000));
+      // What a user dragging the view gets: half resolution while it moves.
+      const moving = await page.evaluate(() => window.spflow.app.page.view3d.measureFps(4000, { interactive: true }));
+      console.log(`# 3-D view, 3204 particles, camera moving (half resolution): ${moving.fps.toFixed(1)} frames/s`);
       const gl = await page.evaluate(() => { const g = document.querySelector('#p3d canvas').getContext('webgl2'); const e = g && g.getExtension('WEBGL_debug_renderer_info'); return e ? g.getParameter(e.UNMASKED_RENDERER_WEBGL) : 'unknown'; });
-      console.log(`# 3-D view, 3204 particles: ${fps.fps.toFixed(1)} frames/s (${fps.frames} frames in ${fps.ms.toFixed(0)} ms; ${gl})`);
-      writeFileSync(join(ART, 'fps-3d.json'), JSON.stringify({ particles: 3204, ...fps, renderer: gl }, null, 2) + '\n');
+      console.log(`# 3-D view, 3204 particles, full resolution: ${fps.fps.toFixed(1)} frames/s (${fps.frames} frames in ${fps.ms.toFixed(0)} ms; ${gl})`);
+      writeFileSync(join(ART, 'fps-3d.json'), JSON.stringify({ particles: 3204, full: fps, moving, renderer: gl, load: readFileSync('/proc/loadavg', 'utf8').trim() }, null, 2) + '\n');
       assert.ok(fps.frames > 0);
       await shot(page, '15-particles-3d-3204.png', page.locator('.p3d'));
     });

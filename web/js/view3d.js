@@ -14,6 +14,9 @@
 // software renderer pays per instance and per discarded fragment, so the view
 // uses merged polygons whose shader never discards (the polygon circumscribes
 // the circle; the corner slivers, 5 % of the area, take the rim colour).
+// While the camera moves (a drag, a scroll) the view renders at half the
+// resolution, and at full resolution again once it stops: a software
+// renderer is bound by the pixels it fills.
 
 import * as THREE from '../vendor/three.esm.js';
 
@@ -92,7 +95,9 @@ export class ParticleView {
     // No MSAA (the discs' edges are shaded, and multisampling quadruples the fragment work
     // of a software renderer); preserveDrawingBuffer so that the canvas can be read back.
     this.renderer = new THREE.WebGLRenderer({ antialias: false, preserveDrawingBuffer: true });
-    this.renderer.setPixelRatio(Math.min(2, window.devicePixelRatio || 1));
+    this.basePixelRatio = Math.min(2, window.devicePixelRatio || 1);
+    this.interactive = false;
+    this.renderer.setPixelRatio(this.basePixelRatio);
     this.renderer.setSize(w, h);
     this.renderer.setClearColor(0xf4f6f9, 1);
     container.replaceChildren(this.renderer.domElement);
@@ -102,6 +107,11 @@ export class ParticleView {
     this.controls = new THREE.OrbitControls(this.camera, this.canvas);
     this.controls.enableDamping = false;
     this.controls.addEventListener('change', () => this.requestRender());
+    this.controls.addEventListener('start', () => { clearTimeout(this.idleTimer); this.setInteractive(true); });
+    this.controls.addEventListener('end', () => {
+      clearTimeout(this.idleTimer);
+      this.idleTimer = setTimeout(() => this.setInteractive(false), 200);
+    });
     this.mesh = null;
     this.count = 0;
     this.boxLines = null;
@@ -164,6 +174,15 @@ export class ParticleView {
     this.frames++;
   }
 
+  /** Half resolution while the view moves, full when it rests. */
+  setInteractive(on) {
+    if (on === this.interactive) return;
+    this.interactive = on;
+    this.renderer.setPixelRatio(on ? this.basePixelRatio / 2 : this.basePixelRatio);
+    this.canvas.dataset.resolution = on ? 'half' : 'full';
+    this.requestRender();
+  }
+
   resize() {
     const w = Math.max(320, this.container.clientWidth || 640), h = Math.max(240, this.container.clientHeight || 420);
     this.renderer.setSize(w, h);
@@ -177,7 +196,9 @@ export class ParticleView {
    * milliseconds, one render per animation frame (what a user dragging the view
    * gets).  Resolves {fps, frames, ms}.
    */
-  measureFps(ms = 3000) {
+  measureFps(ms = 3000, { interactive = false } = {}) {
+    clearTimeout(this.idleTimer);
+    this.setInteractive(interactive);
     // Warm up first: the first render compiles the shaders (seconds on a software renderer).
     this.render();
     this.renderer.getContext().finish();
@@ -197,7 +218,8 @@ export class ParticleView {
         else {
           this.renderer.getContext().finish();
           const el = performance.now() - t0;
-          resolve({ fps: (frames * 1000) / el, frames, ms: el });
+          this.setInteractive(false);
+          resolve({ fps: (frames * 1000) / el, frames, ms: el, resolution: interactive ? 'half' : 'full' });
         }
       };
       requestAnimationFrame(tick);
