@@ -130,7 +130,7 @@ export class ParticleView {
     this.boxLines.position.set(box[0] / 2, box[1] / 2, box[2] / 2);
     this.scene.add(this.boxLines);
     const c = new THREE.Vector3(box[0] / 2, box[1] / 2, box[2] / 2);
-    const d = Math.max(...box) * 2.1;
+    const d = Math.max(...box) * 2.5;
     this.camera.position.set(c.x + d * 0.55, c.y + d * 0.45, c.z + d * 0.75);
     this.camera.near = d / 200; this.camera.far = d * 20;
     this.camera.updateProjectionMatrix();
