@@ -4,7 +4,7 @@
 // (a control change, a new frame) rather than in a loop, so an idle page costs
 // nothing; measureFps() renders continuously while turning the camera.
 //
-// Each sphere is an impostor: a camera-facing 12-gon around its centre whose
+// Each sphere is an impostor: a camera-facing polygon around its centre whose
 // fragment shader shades it as a sphere (normal from the position in the
 // disc, Lambert + a specular highlight).  All the discs are one merged
 // geometry drawn with one call.  Measured in headless Chromium (SwiftShader,
@@ -13,15 +13,16 @@
 // merged quads with discard 7.9, merged polygons without discard 13: a
 // software renderer pays per instance and per discarded fragment, so the view
 // uses merged polygons whose shader never discards (the polygon circumscribes
-// the circle; the corner slivers, 5 % of the area, take the rim colour).
+// the circle; the corner slivers, 5 % of the area of a 12-gon, take the rim
+// colour; fewer particles get more sides).
 // While the camera moves (a drag, a scroll) the view renders at half the
 // resolution, and at full resolution again once it stops: a software
 // renderer is bound by the pixels it fills.
 
 import * as THREE from '../vendor/three.esm.js';
 
-const SIDES = 12;
-const VERTS = SIDES + 1;          // centre + rim
+/** Polygon sides of a disc: smooth outlines for a few large spheres, 12 for thousands. */
+export function discSides(n) { return n > 500 ? 12 : n > 50 ? 24 : 48; }
 
 const VERT = `
 attribute vec3 centre;
@@ -49,8 +50,9 @@ void main() {
   gl_FragColor = vec4(vColor * (0.30 + 0.80 * diff) + 0.22 * spec, 1.0);
 }`;
 
-/** Discs for n particles: corner offsets (unit circle circumscribed by the 12-gon) and triangles. */
+/** Discs for n particles: corner offsets (unit circle circumscribed by the polygon) and triangles. */
 function discGeometry(n) {
+  const SIDES = discSides(n), VERTS = SIDES + 1;      // centre + rim
   const g = new THREE.BufferGeometry();
   const corner = new Float32Array(3 * VERTS * n);
   const R = 1 / Math.cos(Math.PI / SIDES);
@@ -78,6 +80,7 @@ function discGeometry(n) {
 
 /** Copy one value per particle into every vertex of its disc. */
 function spread(attr, values, size, n) {
+  const VERTS = discSides(n) + 1;
   const out = attr.array;
   for (let k = 0; k < n; k++) {
     for (let v = 0; v < VERTS; v++) {

@@ -173,3 +173,11 @@ test('schema lookup for the editor\'s hover: by pointer, through arrays, with a 
   assert.equal(schemaSummary(schemaAt(S, '/mesh')), 'object; requires n');
   assert.equal(schemaSummary(schemaAt(S, '/time/dt')), '"auto" or number; default "auto"');
 });
+
+test('3-D discs: more polygon sides for fewer particles', async () => {
+  // view3d.js imports three (no DOM at import time), so node can load it.
+  const { discSides } = await import('../js/view3d.js');
+  assert.equal(discSides(3204), 12, 'thousands: the cheap 12-gon');
+  assert.equal(discSides(288), 24);
+  assert.equal(discSides(2), 48, 'a few large spheres get smooth outlines');
+});
