@@ -4,7 +4,7 @@
 // (a control change, a new frame) rather than in a loop, so an idle page costs
 // nothing; measureFps() renders continuously while turning the camera.
 //
-// Each sphere is an impostor: a camera-facing 12-gon around its centre whose
+// Each sphere is an impostor: a camera-facing polygon around its centre whose
 // fragment shader shades it as a sphere (normal from the position in the
 // disc, Lambert + a specular highlight).  All the discs are one merged
 // geometry drawn with one call.  Measured in headless Chromium (SwiftShader,
@@ -13,12 +13,16 @@
 // merged quads with discard 7.9, merged polygons without discard 13: a
 // software renderer pays per instance and per discarded fragment, so the view
 // uses merged polygons whose shader never discards (the polygon circumscribes
-// the circle; the corner slivers, 5 % of the area, take the rim colour).
+// the circle; the corner slivers, 5 % of the area of a 12-gon, take the rim
+// colour; fewer particles get more sides).
+// While the camera moves (a drag, a scroll) the view renders at half the
+// resolution, and at full resolution again once it stops: a software
+// renderer is bound by the pixels it fills.
 
 import * as THREE from '../vendor/three.esm.js';
 
-const SIDES = 12;
-const VERTS = SIDES + 1;          // centre + rim
+/** Polygon sides of a disc: smooth outlines for a few large spheres, 12 for thousands. */
+export function discSides(n) { return n > 500 ? 12 : n > 50 ? 24 : 48; }
 
 const VERT = `
 attribute vec3 centre;
@@ -46,8 +50,9 @@ void main() {
   gl_FragColor = vec4(vColor * (0.30 + 0.80 * diff) + 0.22 * spec, 1.0);
 }`;
 
-/** Discs for n particles: corner offsets (unit circle circumscribed by the 12-gon) and triangles. */
+/** Discs for n particles: corner offsets (unit circle circumscribed by the polygon) and triangles. */
 function discGeometry(n) {
+  const SIDES = discSides(n), VERTS = SIDES + 1;      // centre + rim
   const g = new THREE.BufferGeometry();
   const corner = new Float32Array(3 * VERTS * n);
   const R = 1 / Math.cos(Math.PI / SIDES);
@@ -75,6 +80,7 @@ function discGeometry(n) {
 
 /** Copy one value per particle into every vertex of its disc. */
 function spread(attr, values, size, n) {
+  const VERTS = discSides(n) + 1;
   const out = attr.array;
   for (let k = 0; k < n; k++) {
     for (let v = 0; v < VERTS; v++) {
@@ -92,7 +98,9 @@ export class ParticleView {
     // No MSAA (the discs' edges are shaded, and multisampling quadruples the fragment work
     // of a software renderer); preserveDrawingBuffer so that the canvas can be read back.
     this.renderer = new THREE.WebGLRenderer({ antialias: false, preserveDrawingBuffer: true });
-    this.renderer.setPixelRatio(Math.min(2, window.devicePixelRatio || 1));
+    this.basePixelRatio = Math.min(2, window.devicePixelRatio || 1);
+    this.interactive = false;
+    this.renderer.setPixelRatio(this.basePixelRatio);
     this.renderer.setSize(w, h);
     this.renderer.setClearColor(0xf4f6f9, 1);
     container.replaceChildren(this.renderer.domElement);
@@ -102,6 +110,11 @@ export class ParticleView {
     this.controls = new THREE.OrbitControls(this.camera, this.canvas);
     this.controls.enableDamping = false;
     this.controls.addEventListener('change', () => this.requestRender());
+    this.controls.addEventListener('start', () => { clearTimeout(this.idleTimer); this.setInteractive(true); });
+    this.controls.addEventListener('end', () => {
+      clearTimeout(this.idleTimer);
+      this.idleTimer = setTimeout(() => this.setInteractive(false), 200);
+    });
     this.mesh = null;
     this.count = 0;
     this.boxLines = null;
@@ -120,7 +133,7 @@ export class ParticleView {
     this.boxLines.position.set(box[0] / 2, box[1] / 2, box[2] / 2);
     this.scene.add(this.boxLines);
     const c = new THREE.Vector3(box[0] / 2, box[1] / 2, box[2] / 2);
-    const d = Math.max(...box) * 2.1;
+    const d = Math.max(...box) * 2.5;
     this.camera.position.set(c.x + d * 0.55, c.y + d * 0.45, c.z + d * 0.75);
     this.camera.near = d / 200; this.camera.far = d * 20;
     this.camera.updateProjectionMatrix();
@@ -164,6 +177,15 @@ export class ParticleView {
     this.frames++;
   }
 
+  /** Half resolution while the view moves, full when it rests. */
+  setInteractive(on) {
+    if (on === this.interactive) return;
+    this.interactive = on;
+    this.renderer.setPixelRatio(on ? this.basePixelRatio / 2 : this.basePixelRatio);
+    this.canvas.dataset.resolution = on ? 'half' : 'full';
+    this.requestRender();
+  }
+
   resize() {
     const w = Math.max(320, this.container.clientWidth || 640), h = Math.max(240, this.container.clientHeight || 420);
     this.renderer.setSize(w, h);
@@ -177,7 +199,9 @@ export class ParticleView {
    * milliseconds, one render per animation frame (what a user dragging the view
    * gets).  Resolves {fps, frames, ms}.
    */
-  measureFps(ms = 3000) {
+  measureFps(ms = 3000, { interactive = false } = {}) {
+    clearTimeout(this.idleTimer);
+    this.setInteractive(interactive);
     // Warm up first: the first render compiles the shaders (seconds on a software renderer).
     this.render();
     this.renderer.getContext().finish();
@@ -197,7 +221,8 @@ export class ParticleView {
         else {
           this.renderer.getContext().finish();
           const el = performance.now() - t0;
-          resolve({ fps: (frames * 1000) / el, frames, ms: el });
+          this.setInteractive(false);
+          resolve({ fps: (frames * 1000) / el, frames, ms: el, resolution: interactive ? 'half' : 'full' });
         }
       };
       requestAnimationFrame(tick);
