@@ -23,7 +23,46 @@ option(SP_FUZZ "libFuzzer harnesses in fuzz/ (clang; scripts/fuzz)" OFF)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
 pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
+
+# MPI build (issue 10, docs/scaling.md): OpenMPI + fftw3-mpi + parallel
+# HDF5.  ON by default when MPI and fftw3-mpi are found; -DSP_MPI=OFF builds
+# the serial engine.  The HDF5 flavour follows the choice deliberately: the
+# MPI build needs the parallel library (collective writes of slabs), the
+# serial build the serial one.  Installing libhdf5-openmpi-dev switches
+# Debian's hdf5.pc to the MPI flavour, so neither pkg-config's default nor
+# FindHDF5's first guess can be trusted: HDF5_PREFER_PARALLEL picks h5pcc or
+# h5cc and HDF5_IS_PARALLEL is checked.
+find_package(MPI COMPONENTS C QUIET)
+find_library(FFTW3_MPI_LIB fftw3_mpi)
+if(MPI_C_FOUND AND FFTW3_MPI_LIB)
+  set(SP_MPI_DEFAULT ON)
+else()
+  set(SP_MPI_DEFAULT OFF)
+endif()
+option(SP_MPI "Build the MPI engine (FFTW-MPI slabs, parallel HDF5)" ${SP_MPI_DEFAULT})
+if(SP_MPI)
+  if(NOT MPI_C_FOUND OR NOT FFTW3_MPI_LIB)
+    message(FATAL_ERROR "SP_MPI=ON needs MPI (libopenmpi-dev) and fftw3-mpi (libfftw3-mpi-dev)")
+  endif()
+  set(HDF5_PREFER_PARALLEL TRUE)
+  set(SP_FFTW3_MPI ${FFTW3_MPI_LIB}) # before fftw3_omp and fftw3 on the link line
+else()
+  set(HDF5_PREFER_PARALLEL FALSE)
+endif()
 find_package(HDF5 REQUIRED COMPONENTS C)
+if(SP_MPI AND NOT HDF5_IS_PARALLEL)
+  message(FATAL_ERROR "SP_MPI=ON needs parallel HDF5 (libhdf5-openmpi-dev); found a serial HDF5")
+endif()
+if(NOT SP_MPI AND HDF5_IS_PARALLEL)
+  message(FATAL_ERROR "SP_MPI=OFF found a parallel HDF5 first; install libhdf5-dev (serial)")
+endif()
+if(HDF5_IS_PARALLEL)
+  # parallel HDF5's headers include mpi.h: every user of HDF5 (engine,
+  # daemon, tests) needs MPI's headers and library
+  list(APPEND HDF5_C_INCLUDE_DIRS ${MPI_C_INCLUDE_DIRS})
+  list(APPEND HDF5_C_LIBRARIES MPI::MPI_C)
+endif()
+message(STATUS "spflow: SP_MPI=${SP_MPI}, HDF5 ${HDF5_VERSION} parallel=${HDF5_IS_PARALLEL}")
 find_package(OpenMP REQUIRED COMPONENTS C)
 find_library(FFTW3_OMP_LIB fftw3_omp REQUIRED)
 find_library(M_LIB m)

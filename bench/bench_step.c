@@ -91,7 +91,7 @@ int main(int argc, char **argv) {
     if (!strcmp(cs, "stokes1")) p.fluid.advection = 0;
   }
   sp_error err;
-  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){threads}, &err);
+  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){.threads = threads}, &err);
   if (!s) {
     fprintf(stderr, "create: %s\n", err.msg);
     return 1;

@@ -16,8 +16,12 @@
 #include "cli.h"
 #include "spflow/sp.h"
 #include "spflow/sp_spec.h"
+#ifdef SP_HAVE_MPI
+#include <mpi.h>
+#endif
 
 static atomic_int g_stop; /* set by the signal handler: the CLI's own state */
+static int g_quiet;       /* MPI ranks other than 0 print nothing */
 
 static void on_signal(int sig) {
   (void)sig;
@@ -54,6 +58,7 @@ static void json_num(FILE *f, double v) {
 static int on_progress(const sp_progress *pr, void *ud) {
   cli_progress *c = ud;
   c->step = (long long)pr->step;
+  if (g_quiet) return 0;
   if (c->mode == 2) {
     /* the keys of sp_protocol.h, which the daemon reads */
     fprintf(c->out,
@@ -96,6 +101,7 @@ static int on_progress(const sp_progress *pr, void *ud) {
 
 static void on_log(int level, const char *line, void *ud) {
   cli_progress *c = ud;
+  if (g_quiet) return;
   if (c->mode == 1 && c->bar_drawn) {
     fputc('\n', stderr);
     c->bar_drawn = 0;
@@ -129,7 +135,44 @@ static char *read_file(const char *path, size_t *len) {
   return buf;
 }
 
+static int run_main(int argc, char **argv, const void *mpi_comm);
+
+/* The MPI build runs every `spflow run` through MPI, alone (a singleton
+ * start, no mpirun) or as one of `mpirun -np N` ranks, so one rank and N
+ * ranks run the same code.  Threads inside a rank only call MPI from the
+ * main thread (FUNNELED: OpenMP loops and FFTW's threads never do). */
 int sp_cli_run(int argc, char **argv) {
+#ifdef SP_HAVE_MPI
+  int provided = 0;
+  if (MPI_Init_thread(&argc, &argv, MPI_THREAD_FUNNELED, &provided) != MPI_SUCCESS) {
+    fprintf(stderr, "spflow run: MPI_Init_thread failed\n");
+    return SP_EXIT_FAILED;
+  }
+  int rc;
+  if (provided < MPI_THREAD_FUNNELED) {
+    fprintf(stderr, "spflow run: this MPI does not support MPI_THREAD_FUNNELED\n");
+    rc = SP_EXIT_FAILED;
+  } else {
+    MPI_Comm world = MPI_COMM_WORLD;
+    rc = run_main(argc, argv, &world);
+  }
+  MPI_Finalize();
+  return rc;
+#else
+  return run_main(argc, argv, NULL);
+#endif
+}
+
+static int run_main(int argc, char **argv, const void *mpi_comm) {
+#ifdef SP_HAVE_MPI
+  int rank = 0;
+  MPI_Comm_rank(*(const MPI_Comm *)mpi_comm, &rank);
+  g_quiet = rank != 0;
+  if (g_quiet) {
+    /* usage and spec errors are the same on every rank: rank 0 says them */
+    if (!freopen("/dev/null", "w", stderr)) g_quiet = 1;
+  }
+#endif
   const char *job = NULL, *out = NULL, *resume = NULL, *prog = NULL;
   int threads = 0;
   for (int i = 1; i < argc; i++) {
@@ -156,7 +199,7 @@ int sp_cli_run(int argc, char **argv) {
                     "[--progress bar|ndjson[:FD]|none]\n");
     return SP_EXIT_USAGE;
   }
-  cli_progress cp = {isatty(2) ? 1 : 0, NULL, 0, 0};
+  cli_progress cp = {!g_quiet && isatty(2) ? 1 : 0, NULL, 0, 0};
   if (prog) {
     if (!strcmp(prog, "bar"))
       cp.mode = 1;
@@ -171,8 +214,10 @@ int sp_cli_run(int argc, char **argv) {
         fprintf(stderr, "spflow run: --progress: expected ndjson or ndjson:FD (got %s)\n", prog);
         return SP_EXIT_USAGE;
       }
-      cp.out = fdopen(fd, "w");
-      if (!cp.out) {
+      /* only rank 0 reports: the fd may not even exist on other ranks */
+      cp.out = g_quiet ? NULL : fdopen(fd, "w");
+      if (g_quiet) cp.mode = 0;
+      if (!cp.out && !g_quiet) {
         fprintf(stderr, "spflow run: --progress: cannot write to fd %d: %s\n", fd, strerror(errno));
         return SP_EXIT_USAGE;
       }
@@ -220,6 +265,7 @@ int sp_cli_run(int argc, char **argv) {
   o.log_ud = &cp;
   o.stop = &g_stop;
   o.sim.threads = threads;
+  o.sim.mpi_comm = mpi_comm;
   sp_error err = {0};
   rc = sp_run(&p, &o, &err);
   sp_params_free(&p);

@@ -21,6 +21,10 @@ function(sp_engine_layer name)
   endforeach()
   target_compile_definitions(${name} PRIVATE SP_BUILDING_LIBRARY)
   target_link_libraries(${name} PRIVATE OpenMP::OpenMP_C ${A_LIBS})
+  if(SP_MPI)
+    target_compile_definitions(${name} PRIVATE SP_HAVE_MPI=1)
+    target_link_libraries(${name} PRIVATE MPI::MPI_C)
+  endif()
 endfunction()
 
 # base and spec have their own CMakeLists.txt (include path: include/,
@@ -57,8 +61,14 @@ add_library(spflow::engine ALIAS spflow_engine)
 target_include_directories(spflow_engine PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(spflow_engine PRIVATE ${FFTW3_OMP_LIB} PkgConfig::FFTW3 PkgConfig::CJSON
-  ${HDF5_C_LIBRARIES} ${HDF5_LIBRARIES})
+target_link_libraries(spflow_engine PRIVATE ${SP_FFTW3_MPI} ${FFTW3_OMP_LIB} PkgConfig::FFTW3
+  PkgConfig::CJSON ${HDF5_C_LIBRARIES} ${HDF5_LIBRARIES})
+if(SP_MPI)
+  # PUBLIC: the programs and tests that link the engine see SP_HAVE_MPI
+  # (and mpi.h) too.
+  target_compile_definitions(spflow_engine PUBLIC SP_HAVE_MPI=1)
+  target_link_libraries(spflow_engine PUBLIC MPI::MPI_C)
+endif()
 if(M_LIB)
   target_link_libraries(spflow_engine PUBLIC ${M_LIB})
 endif()

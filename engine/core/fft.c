@@ -14,17 +14,30 @@
  * restarts.  The FFTW planner is not thread safe, so every planner call
  * holds one process-wide mutex (the only global state of the engine apart
  * from HDF5's lock; FFTW manual, "Thread safety").
+ *
+ * On an MPI communicator (issue 10, docs/scaling.md) the same transforms
+ * are FFTW-MPI slabs: real fields are x-slabs [nxl][ny][nzp] from x0, and
+ * the spectrum stays transposed, y-slabs [nyl][nx][nzc] from y0
+ * (FFTW_MPI_TRANSPOSED_OUT / _IN, FFTW manual §6.4.3), so a forward +
+ * inverse pair costs two all-to-alls instead of four.  The plans are made
+ * for every rank count, one included, so that one rank and P ranks run the
+ * same algorithm (tests/mpi pins that the spectra are bitwise equal).
  */
 #include <fftw3.h>
 #include <pthread.h>
 #include <string.h>
+#ifdef SP_HAVE_MPI
+#include <fftw3-mpi.h>
+#endif
 
+#include "comm.h"
 #include "fft.h"
 
 struct sp_fft {
   const sp_grid *g;
   fftw_plan r2c, c2r, r2c_ip;
   sp_cplx *scratch;
+  int mpi; /* FFTW-MPI plans: executed with the fftw_mpi_execute_* calls */
   int64_t count;
   double inv_n;
 };
@@ -34,14 +47,62 @@ static pthread_once_t sp__fftw_threads_once = PTHREAD_ONCE_INIT;
 static int sp__fftw_threads_ok = 0;
 static void sp__fftw_threads_init(void) { sp__fftw_threads_ok = fftw_init_threads(); }
 
+#ifdef SP_HAVE_MPI
+/* fftw_mpi_init after fftw_init_threads (FFTW manual §6.11); MPI itself is
+ * initialised by the program (MPI_Init_thread, FUNNELED). */
+static pthread_once_t sp__fftw_mpi_once = PTHREAD_ONCE_INIT;
+static void sp__fftw_mpi_init(void) {
+  pthread_once(&sp__fftw_threads_once, sp__fftw_threads_init);
+  fftw_mpi_init();
+}
+#endif
+
+int sp__fft_layout(sp_grid *g, const sp_comm *c, sp_error *err) {
+  g->comm = c;
+  g->x0 = 0;
+  g->nxl = g->n[0];
+  g->y0 = 0;
+  g->nyl = g->n[1];
+  g->transposed = 0;
+  g->alloc_cplx = (size_t)g->n[0] * (size_t)g->n[1] * (size_t)g->nzc;
+#ifdef SP_HAVE_MPI
+  if (sp__comm_is_mpi(c)) {
+    pthread_once(&sp__fftw_mpi_once, sp__fftw_mpi_init);
+    ptrdiff_t nxl, x0, nyl, y0;
+    pthread_mutex_lock(&sp__planner_lock);
+    ptrdiff_t alloc = fftw_mpi_local_size_3d_transposed(g->n[0], g->n[1], g->nzc, sp__comm_mpi(c),
+                                                        &nxl, &x0, &nyl, &y0);
+    pthread_mutex_unlock(&sp__planner_lock);
+    g->x0 = (int)x0;
+    g->nxl = (int)nxl;
+    g->y0 = (int)y0;
+    g->nyl = (int)nyl;
+    g->transposed = 1;
+    g->alloc_cplx = (size_t)alloc;
+  }
+#else
+  if (sp__comm_is_mpi(c))
+    return sp__seterr(err, SP_ENOTSUP, "", "this spflow was built without MPI (SP_MPI=OFF)");
+#endif
+  (void)err;
+  g->nreal = (size_t)g->nxl * (size_t)g->n[1] * (size_t)g->nzp;
+  g->ncplx = (size_t)g->nyl * (size_t)g->n[0] * (size_t)g->nzc;
+  /* a rank with no planes still gets a (dummy) buffer: NULL means ENOMEM */
+  if (g->alloc_cplx < g->ncplx) g->alloc_cplx = g->ncplx;
+  if (g->alloc_cplx < 1) g->alloc_cplx = 1;
+  return SP_OK;
+}
+
+/* Real fields get the whole FFTW-MPI allocation (2 alloc doubles, more than
+ * the slab: FFTW's transposition scratch); all of it zeroed. */
 double *sp__field_alloc(const sp_grid *g) {
-  double *p = fftw_alloc_real(g->nreal);
-  if (p) memset(p, 0, g->nreal * sizeof(double));
+  double *p = fftw_alloc_real(2 * g->alloc_cplx);
+  if (p) memset(p, 0, 2 * g->alloc_cplx * sizeof(double));
   return p;
 }
 sp_cplx *sp__cfield_alloc(const sp_grid *g) {
-  sp_cplx *p = (sp_cplx *)fftw_alloc_complex(g->ncplx);
-  if (p) memset(p, 0, g->ncplx * sizeof(sp_cplx));
+  sp_cplx *p = (sp_cplx *)fftw_alloc_complex(g->alloc_cplx);
+  if (p) memset(p, 0, g->alloc_cplx * sizeof(sp_cplx));
   return p;
 }
 void sp__field_free(void *p) {
@@ -67,13 +128,31 @@ sp_fft *sp__fft_create(const sp_grid *g, int threads, sp_error *err) {
   pthread_once(&sp__fftw_threads_once, sp__fftw_threads_init);
   pthread_mutex_lock(&sp__planner_lock);
   if (sp__fftw_threads_ok) fftw_plan_with_nthreads(threads > 0 ? threads : 1);
-  f->r2c = fftw_plan_many_dft_r2c(3, n, 1, rtmp, rembed, 1, 0, (fftw_complex *)f->scratch, cembed,
-                                  1, 0, FFTW_ESTIMATE);
-  f->c2r = fftw_plan_many_dft_c2r(3, n, 1, (fftw_complex *)f->scratch, cembed, 1, 0, rtmp, rembed,
-                                  1, 0, FFTW_ESTIMATE);
-  /* in place: the padded real row is exactly one complex row */
-  f->r2c_ip = fftw_plan_many_dft_r2c(3, n, 1, (double *)f->scratch, rembed, 1, 0,
-                                     (fftw_complex *)f->scratch, cembed, 1, 0, FFTW_ESTIMATE);
+#ifdef SP_HAVE_MPI
+  if (g->transposed) {
+    /* Collective: every rank of the communicator plans the same three
+     * transforms in the same order. */
+    MPI_Comm mc = sp__comm_mpi(g->comm);
+    const unsigned fl = FFTW_ESTIMATE;
+    fftw_complex *sc = (fftw_complex *)f->scratch;
+    f->r2c = fftw_mpi_plan_dft_r2c_3d(n[0], n[1], n[2], rtmp, sc, mc,
+                                      fl | FFTW_MPI_TRANSPOSED_OUT | FFTW_PRESERVE_INPUT);
+    f->c2r = fftw_mpi_plan_dft_c2r_3d(n[0], n[1], n[2], sc, rtmp, mc,
+                                      fl | FFTW_MPI_TRANSPOSED_IN | FFTW_DESTROY_INPUT);
+    f->r2c_ip = fftw_mpi_plan_dft_r2c_3d(n[0], n[1], n[2], (double *)sc, sc, mc,
+                                         fl | FFTW_MPI_TRANSPOSED_OUT);
+    f->mpi = 1;
+  } else
+#endif
+  {
+    f->r2c = fftw_plan_many_dft_r2c(3, n, 1, rtmp, rembed, 1, 0, (fftw_complex *)f->scratch, cembed,
+                                    1, 0, FFTW_ESTIMATE);
+    f->c2r = fftw_plan_many_dft_c2r(3, n, 1, (fftw_complex *)f->scratch, cembed, 1, 0, rtmp, rembed,
+                                    1, 0, FFTW_ESTIMATE);
+    /* in place: the padded real row is exactly one complex row */
+    f->r2c_ip = fftw_plan_many_dft_r2c(3, n, 1, (double *)f->scratch, rembed, 1, 0,
+                                       (fftw_complex *)f->scratch, cembed, 1, 0, FFTW_ESTIMATE);
+  }
   pthread_mutex_unlock(&sp__planner_lock);
   sp__field_free(rtmp);
   if (!f->r2c || !f->c2r || !f->r2c_ip) {
@@ -96,21 +175,41 @@ void sp__fft_destroy(sp_fft *f) {
   sp__free(f);
 }
 
+static void exec_r2c(sp_fft *f, fftw_plan p, double *in, fftw_complex *out) {
+#ifdef SP_HAVE_MPI
+  if (f->mpi) {
+    fftw_mpi_execute_dft_r2c(p, in, out);
+    f->count++;
+    return;
+  }
+#endif
+  fftw_execute_dft_r2c(p, in, out);
+  f->count++;
+}
+static void exec_c2r(sp_fft *f, fftw_complex *in, double *out) {
+#ifdef SP_HAVE_MPI
+  if (f->mpi) {
+    fftw_mpi_execute_dft_c2r(f->c2r, in, out);
+    f->count++;
+    return;
+  }
+#endif
+  fftw_execute_dft_c2r(f->c2r, in, out);
+  f->count++;
+}
+
 void sp__fft_r2c(sp_fft *f, const double *in, sp_cplx *out) {
   /* The r2c plan does not modify its input (FFTW guarantees this for
    * out-of-place r2c), so the cast is safe. */
-  fftw_execute_dft_r2c(f->r2c, (double *)in, (fftw_complex *)out);
-  f->count++;
+  exec_r2c(f, f->r2c, (double *)in, (fftw_complex *)out);
 }
 
 void sp__fft_c2r_destroy(sp_fft *f, sp_cplx *in, double *out) {
-  fftw_execute_dft_c2r(f->c2r, (fftw_complex *)in, out);
-  f->count++;
+  exec_c2r(f, (fftw_complex *)in, out);
 }
 
 void sp__fft_r2c_inplace(sp_fft *f, sp_cplx *inout) {
-  fftw_execute_dft_r2c(f->r2c_ip, (double *)inout, (fftw_complex *)inout);
-  f->count++;
+  exec_r2c(f, f->r2c_ip, (double *)inout, (fftw_complex *)inout);
 }
 
 void sp__fft_c2r(sp_fft *f, const sp_cplx *in, double *out) {
@@ -120,8 +219,7 @@ void sp__fft_c2r(sp_fft *f, const sp_cplx *in, double *out) {
 #pragma omp parallel for schedule(static)
   for (size_t i = 0; i < n; i++)
     sc[i] = in[i] * s;
-  fftw_execute_dft_c2r(f->c2r, (fftw_complex *)sc, out);
-  f->count++;
+  exec_c2r(f, (fftw_complex *)sc, out);
 }
 
 int64_t sp__fft_count(const sp_fft *f) { return f->count; }

@@ -6,6 +6,9 @@
 
 /* ---- FFT (fft.c) ------------------------------------------------------------ */
 typedef struct sp_fft sp_fft;
+/* Fill g's slabs (x0, nxl, y0, nyl, transposed, nreal, ncplx, alloc_cplx)
+ * for the ranks of c (NULL or serial: one slab); called by grid init. */
+int sp__fft_layout(sp_grid *g, const sp_comm *c, sp_error *err);
 /* Plans once (FFTW_ESTIMATE, deterministic) with `threads` threads. */
 sp_fft *sp__fft_create(const sp_grid *g, int threads, sp_error *err);
 void sp__fft_destroy(sp_fft *f);

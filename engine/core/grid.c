@@ -15,9 +15,14 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "fft.h"
 #include "grid.h"
 
 int sp__grid_init(sp_grid *g, const int n[3], double dx, sp_error *err) {
+  return sp__grid_init_comm(g, n, dx, NULL, err);
+}
+
+int sp__grid_init_comm(sp_grid *g, const int n[3], double dx, const sp_comm *c, sp_error *err) {
   memset(g, 0, sizeof *g);
   for (int d = 0; d < 3; d++) {
     if (n[d] < 2 || n[d] % 2)
@@ -29,10 +34,17 @@ int sp__grid_init(sp_grid *g, const int n[3], double dx, sp_error *err) {
   g->dx = dx;
   g->nzc = n[2] / 2 + 1;
   g->nzp = 2 * g->nzc;
-  g->x0 = 0;
-  g->nxl = n[0];
-  g->nreal = (size_t)g->nxl * (size_t)n[1] * (size_t)g->nzp;
-  g->ncplx = (size_t)g->nxl * (size_t)n[1] * (size_t)g->nzc;
+  /* Slabs: every rank needs at least... nothing (a rank may hold zero
+   * planes), but FFTW-MPI's 1-D slab split cannot use more ranks than
+   * planes along x (real) or y (spectral). */
+  const int P = sp__comm_size(c), lim = n[0] < n[1] ? n[0] : n[1];
+  if (P > lim)
+    return sp__seterr(err, SP_EINVAL, "mesh.n",
+                      "mesh.n: %d ranks exceed the slab limit min(nx, ny) = %d (x-slabs in real "
+                      "space, y-slabs in spectral space); run on at most %d ranks",
+                      P, lim, lim);
+  int rc = sp__fft_layout(g, c, err);
+  if (rc) return rc;
   g->ntot = (int64_t)n[0] * n[1] * n[2];
   g->dV = dx * dx * dx;
   /* one slot pair per plane, real or spectral, whichever has more */

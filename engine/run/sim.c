@@ -172,6 +172,20 @@ sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err
   s->walls = ops->walls;
   s->threads = (opts && opts->threads > 0) ? opts->threads : omp_get_num_procs();
   omp_set_num_threads(s->threads);
+  if (opts && opts->mpi_comm) {
+    /* The time step does not know the transposed layout of FFTW-MPI yet:
+     * one rank runs the serial engine, more ranks are refused (issue 10,
+     * docs/scaling.md). */
+    sp_comm *c = sp__comm_create(opts->mpi_comm, err);
+    if (!c) goto fail;
+    const int nranks = sp__comm_size(c);
+    sp__comm_destroy(c);
+    if (nranks > 1) {
+      sp__seterr(err, SP_ENOTSUP, "",
+                 "running on %d MPI ranks is not implemented yet: run on one rank", nranks);
+      goto fail;
+    }
+  }
   s->nu = p->fluid.eta / p->fluid.rho;
   s->dt = sp_params_derived(p).dt; /* auto: factor x the limits (params_check.c) */
   int rc = sp__fluid_create(&s->fl, p->mesh.n, p->mesh.dx, s->nu, s->dt, p->fluid.advection,

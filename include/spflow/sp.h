@@ -35,6 +35,11 @@ typedef struct sp_sim sp_sim;
 /* Options of the process rather than of the physics (not in the job spec). */
 typedef struct sp_sim_opts {
   int threads; /* threads for FFTW and grid/particle loops; <= 0 = all cores */
+  /* MPI builds (SP_MPI=ON): the address of the MPI_Comm whose ranks share
+   * this simulation (the engine duplicates it; every rank calls the
+   * engine's functions collectively); NULL: this process alone, no MPI
+   * call at all.  A build without MPI refuses a non-NULL value. */
+  const void *mpi_comm;
 } sp_sim_opts;
 
 /* Create a simulation at step 0 with its initial configuration.  Copies *p

@@ -58,7 +58,7 @@ static sp_params elec_sphere(int n, double a, double xi, double Z, double lD) {
 
 static sp_sim *mk(const sp_params *p) {
   sp_error err;
-  sp_sim *s = sp_sim_create(p, &(sp_sim_opts){test_threads()}, &err);
+  sp_sim *s = sp_sim_create(p, &(sp_sim_opts){.threads = test_threads()}, &err);
   if (!s) fprintf(stderr, "create: %s\n", err.msg);
   return s;
 }
@@ -381,8 +381,10 @@ static int same_elec_state(sp_sim *a, sp_sim *b) {
   if (memcmp(a->pos, b->pos, n3) || memcmp(a->vel, b->vel, n3) || memcmp(a->fh, b->fh, n3))
     return 0;
   for (int al = 0; al < sp__elec_nspecies(a); al++)
-    if (memcmp(sp__elec_ions(a, al), sp__elec_ions(b, al), a->fl.g.nreal * sizeof(double))) return 0;
-  if (memcmp(sp__elec_charge_density(a), sp__elec_charge_density(b), a->fl.g.nreal * sizeof(double)))
+    if (memcmp(sp__elec_ions(a, al), sp__elec_ions(b, al), a->fl.g.nreal * sizeof(double)))
+      return 0;
+  if (memcmp(sp__elec_charge_density(a), sp__elec_charge_density(b),
+             a->fl.g.nreal * sizeof(double)))
     return 0;
   return 1;
 }
@@ -432,8 +434,8 @@ SP_TEST(resume_bitwise) {
 SP_TEST(threads_deterministic) {
   sp_params p = resume_params(30);
   sp_error err;
-  sp_sim *a = sp_sim_create(&p, &(sp_sim_opts){2}, &err),
-         *b = sp_sim_create(&p, &(sp_sim_opts){2}, &err);
+  sp_sim *a = sp_sim_create(&p, &(sp_sim_opts){.threads = 2}, &err),
+         *b = sp_sim_create(&p, &(sp_sim_opts){.threads = 2}, &err);
   ASSERT(a && b);
   ASSERT(sp_sim_step(a, 30) == SP_OK && sp_sim_step(b, 30) == SP_OK);
   ASSERT_MSG(same_elec_state(a, b), "two 2-thread runs differ");

@@ -40,7 +40,7 @@ SP_TEST(momentum_conservation) {
   memcpy(p.particles.init.user[1].r, r1, sizeof r1);
   p.steps = 400;
   sp_error err;
-  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
+  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){.threads = test_threads()}, &err);
   ASSERT_MSG(s, "create: %s", err.msg);
   const double box = 32.0 * 32 * 32;
   double worst = 0, impulse = 0, vmax = 0;
@@ -110,7 +110,7 @@ static int same_state(const sp_sim *a, const sp_sim *b) {
 static sp_sim *load(const char *dir, int64_t steps) {
   sp_params p = small_suspension(steps);
   sp_error err;
-  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
+  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){.threads = test_threads()}, &err);
   sp_params_free(&p);
   char ck[512];
   snprintf(ck, sizeof ck, "%s/checkpoint.h5", dir);
@@ -165,10 +165,10 @@ SP_TEST(two_sims_deterministic) {
   sp_params p = small_suspension(30);
   p.fluid.fix_cell[0] = 0;
   sp_error err;
-  sp_sim *a = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
-  sp_sim *b = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
+  sp_sim *a = sp_sim_create(&p, &(sp_sim_opts){.threads = test_threads()}, &err);
+  sp_sim *b = sp_sim_create(&p, &(sp_sim_opts){.threads = test_threads()}, &err);
   p.seed = 43;
-  sp_sim *c = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
+  sp_sim *c = sp_sim_create(&p, &(sp_sim_opts){.threads = test_threads()}, &err);
   ASSERT(a && b && c);
   for (int i = 0; i < 30; i++) {
     ASSERT(sp_sim_step(a, 1) == 0);
@@ -190,9 +190,9 @@ SP_TEST(threads_deterministic) {
   sp_params p = small_suspension(25);
   p.fluid.advection = 1;
   sp_error err;
-  sp_sim *a = sp_sim_create(&p, &(sp_sim_opts){2}, &err);
-  sp_sim *b = sp_sim_create(&p, &(sp_sim_opts){2}, &err);
-  sp_sim *c = sp_sim_create(&p, &(sp_sim_opts){1}, &err);
+  sp_sim *a = sp_sim_create(&p, &(sp_sim_opts){.threads = 2}, &err);
+  sp_sim *b = sp_sim_create(&p, &(sp_sim_opts){.threads = 2}, &err);
+  sp_sim *c = sp_sim_create(&p, &(sp_sim_opts){.threads = 1}, &err);
   ASSERT(a && b && c);
   ASSERT(sp_sim_step(a, 25) == 0 && sp_sim_step(b, 25) == 0 && sp_sim_step(c, 25) == 0);
   ASSERT_MSG(same_state(a, b), "two runs with 2 threads differ");
@@ -216,7 +216,7 @@ SP_TEST(blowup_reported) {
   sp_params p = small_suspension(100);
   p.particles.species[0].force[0] = 1e200;
   sp_error err;
-  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
+  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){.threads = test_threads()}, &err);
   ASSERT(s);
   int rc = sp_sim_step(s, 100);
   ASSERT_EQ_INT(rc, SP_ENUMERIC);

@@ -54,7 +54,7 @@ static int drag_case(int n, double a, double xi) {
   const double F = 0.05;
   p.particles.species[0].force[0] = F;
   sp_error err;
-  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
+  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){.threads = test_threads()}, &err);
   ASSERT_MSG(s, "create: %s", err.msg);
   steady st;
   ASSERT(run_steady(s, n, 0, 0, &st) == 0);
@@ -93,7 +93,7 @@ static int torque_case(int n, double a, double xi) {
   const double T = 0.5;
   p.particles.species[0].torque[2] = T;
   sp_error err;
-  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
+  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){.threads = test_threads()}, &err);
   ASSERT_MSG(s, "create: %s", err.msg);
   steady st;
   ASSERT(run_steady(s, n, 2, 1, &st) == 0);

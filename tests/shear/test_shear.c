@@ -63,7 +63,7 @@ SP_TEST(no_particles) {
   const double S = 0.01, L = ny;
   sp_params p = channel(8, ny, 8, S);
   sp_error err;
-  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
+  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){.threads = test_threads()}, &err);
   ASSERT_MSG(s, "create: %s", err.msg);
   ASSERT(sp_sim_step(s, 200) == SP_OK);
   double u[64], dev_band = 0, dev_lin = 0;
@@ -107,7 +107,7 @@ SP_TEST(time_step) {
     sp_params p = channel(16, 32, 16, rates[c]);
     add_particles(&p, 2, 3, 1, 1.0);
     sp_error err;
-    sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
+    sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){.threads = test_threads()}, &err);
     ASSERT_MSG(s, "create: %s", err.msg);
     const int trn[3] = {(16 + 2) / 3, (32 + 2) / 3, (16 + 2) / 3};
     const double L[3] = {16, 32, 16};
@@ -128,7 +128,7 @@ SP_TEST(origin_shift) {
   sp_params p = channel(24, 32, 24, 0.02);
   add_particles(&p, 12, 3, 2, 2.0); /* heavy: rho_t != rho, <rho_t f> != 0 */
   sp_error err;
-  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
+  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){.threads = test_threads()}, &err);
   ASSERT_MSG(s, "create: %s", err.msg);
   ASSERT(sp_sim_step(s, 30) == SP_OK);
   const double o1[3] = {0, 0, 0}, o2[3] = {17.25, -41.5, 9.125}, o3[3] = {-3.0, 100.0, 55.0};
@@ -164,14 +164,14 @@ SP_TEST(resume) {
   add_particles(&p, 6, 3, 2, 1.5);
   const int N = 12, M = 9;
   sp_error err;
-  sp_sim *a = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
+  sp_sim *a = sp_sim_create(&p, &(sp_sim_opts){.threads = test_threads()}, &err);
   ASSERT_MSG(a, "create: %s", err.msg);
   ASSERT(sp_sim_step(a, N) == SP_OK);
   char path[256];
   snprintf(path, sizeof path, "%s/shear_resume_%d.h5", SP_BINARY_DIR, (int)getpid());
   ASSERT_MSG(sp_sim_save_checkpoint(a, path) == SP_OK, "save: %s", sp_sim_errmsg(a));
   ASSERT(sp_sim_step(a, M) == SP_OK);
-  sp_sim *b = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
+  sp_sim *b = sp_sim_create(&p, &(sp_sim_opts){.threads = test_threads()}, &err);
   ASSERT_MSG(b, "create: %s", err.msg);
   ASSERT_MSG(sp_sim_load_checkpoint(b, path) == SP_OK, "load: %s", sp_sim_errmsg(b));
   unlink(path);
@@ -218,7 +218,7 @@ SP_TEST(sphere_spin) {
   for (int d = 0; d < 3; d++)
     p.particles.init.user[0].r[d] = 0.5 * n;
   sp_error err;
-  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
+  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){.threads = test_threads()}, &err);
   ASSERT_MSG(s, "create: %s", err.msg);
   ASSERT(sp_sim_step(s, 2000) == SP_OK);
   double v[3], w[3];
@@ -244,8 +244,8 @@ SP_TEST(deterministic) {
   sp_params p = channel(16, 32, 16, 0.02);
   add_particles(&p, 6, 3, 2, 1.0);
   sp_error err;
-  sp_sim *a = sp_sim_create(&p, &(sp_sim_opts){2}, &err);
-  sp_sim *b = sp_sim_create(&p, &(sp_sim_opts){2}, &err);
+  sp_sim *a = sp_sim_create(&p, &(sp_sim_opts){.threads = 2}, &err);
+  sp_sim *b = sp_sim_create(&p, &(sp_sim_opts){.threads = 2}, &err);
   ASSERT_MSG(a && b, "create: %s", err.msg);
   ASSERT(sp_sim_step(a, 25) == SP_OK && sp_sim_step(b, 25) == SP_OK);
   double oa[SP_MAX_OBS], ob[SP_MAX_OBS];
@@ -266,7 +266,7 @@ SP_TEST(walls_not_crossed) {
   sp_params p = channel(32, 32, 32, 0.05);
   add_particles(&p, 48, 3, 2, 1.0);
   sp_error err;
-  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
+  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){.threads = test_threads()}, &err);
   ASSERT_MSG(s, "create: %s", err.msg);
   const int np = (int)sp_sim_nparticles(s);
   double *pos = calloc(3 * (size_t)np, sizeof(double));
@@ -309,7 +309,7 @@ static int einstein_run(int n, int count, double a, double xi, double S, int ste
   if (!getenv("SHEAR_ADVECTION"))
     p.fluid.advection = 0; /* Stokes flow: the dilute-limit coefficient is for Re -> 0 */
   sp_error err;
-  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){test_threads()}, &err);
+  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){.threads = test_threads()}, &err);
   ASSERT_MSG(s, "create: %s", err.msg);
   const double phi = sp_params_derived(&p).volume_fraction;
   const int ie = obs_index(s, "eta_eff");

@@ -43,8 +43,9 @@ for f in "$src"/spec/*.[ch]; do
   done < <(sed -n 's/^#include "\(.*\)"/\1/p' "$f")
 done
 for f in "$src"/base/*.[ch]; do
-  if sed -n 's/^#include "\(.*\)"/\1/p' "$f" | grep -qv '^base.h$\|^spflow/'; then
-    echo "engine/base/$(basename "$f") includes an engine header other than base.h"
+  # comm.h is base's own (the communicator, engine/base/comm.c)
+  if sed -n 's/^#include "\(.*\)"/\1/p' "$f" | grep -qv '^base.h$\|^comm.h$\|^spflow/'; then
+    echo "engine/base/$(basename "$f") includes an engine header other than base.h or comm.h"
     bad=1
   fi
 done

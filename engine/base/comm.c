@@ -1,0 +1,153 @@
+/* spflow engine: the simulation's communicator (see comm.h).
+ *
+ * No equations here: this file is the one place that speaks MPI apart from
+ * the FFT plans (fft.c) and the collective HDF5 files.  The engine
+ * duplicates the caller's communicator (MPI_Comm_dup, MPI standard §6.4):
+ * messages of the engine and of its caller, or of two simulations sharing
+ * MPI_COMM_WORLD, can then never match each other.
+ */
+#include <string.h>
+
+#include "comm.h"
+#include "base.h"
+
+struct sp_comm {
+  int rank, size;
+  int mpi;
+#ifdef SP_HAVE_MPI
+  MPI_Comm comm;
+#endif
+};
+
+sp_comm *sp__comm_create(const void *mpi_comm, sp_error *err) {
+  sp_comm *c = sp__calloc(1, sizeof *c);
+  if (!c) {
+    sp__seterr(err, SP_ENOMEM, "", "out of memory (communicator)");
+    return NULL;
+  }
+  c->size = 1;
+#ifdef SP_HAVE_MPI
+  c->comm = MPI_COMM_NULL;
+  if (mpi_comm) {
+    int init = 0;
+    MPI_Initialized(&init);
+    if (!init) {
+      sp__free(c);
+      sp__seterr(err, SP_EINVAL, "", "an MPI communicator was given but MPI is not initialised");
+      return NULL;
+    }
+    if (MPI_Comm_dup(*(const MPI_Comm *)mpi_comm, &c->comm) != MPI_SUCCESS) {
+      sp__free(c);
+      sp__seterr(err, SP_EIO, "", "MPI_Comm_dup failed");
+      return NULL;
+    }
+    MPI_Comm_rank(c->comm, &c->rank);
+    MPI_Comm_size(c->comm, &c->size);
+    c->mpi = 1;
+  }
+#else
+  if (mpi_comm) {
+    sp__free(c);
+    sp__seterr(err, SP_ENOTSUP, "", "this spflow was built without MPI (SP_MPI=OFF)");
+    return NULL;
+  }
+#endif
+  return c;
+}
+
+void sp__comm_destroy(sp_comm *c) {
+  if (!c) return;
+#ifdef SP_HAVE_MPI
+  if (c->mpi) MPI_Comm_free(&c->comm);
+#endif
+  sp__free(c);
+}
+
+int sp__comm_rank(const sp_comm *c) { return c ? c->rank : 0; }
+int sp__comm_size(const sp_comm *c) { return c ? c->size : 1; }
+int sp__comm_is_mpi(const sp_comm *c) { return c ? c->mpi : 0; }
+
+#ifdef SP_HAVE_MPI
+MPI_Comm sp__comm_mpi(const sp_comm *c) { return c && c->mpi ? c->comm : MPI_COMM_NULL; }
+
+static int allreduce(const sp_comm *c, void *buf, size_t n, MPI_Datatype t, MPI_Op op) {
+  /* counts above INT_MAX would need derived types; reductions here are
+   * per-particle or per-plane arrays, far smaller */
+  if (n > 0x7fffffff) return SP_EINVAL;
+  return MPI_Allreduce(MPI_IN_PLACE, buf, (int)n, t, op, c->comm) == MPI_SUCCESS ? SP_OK : SP_EIO;
+}
+#endif
+
+int sp__comm_sum(const sp_comm *c, double *buf, size_t n) {
+#ifdef SP_HAVE_MPI
+  if (c && c->mpi && c->size > 1) return allreduce(c, buf, n, MPI_DOUBLE, MPI_SUM);
+#endif
+  (void)c, (void)buf, (void)n;
+  return SP_OK;
+}
+
+int sp__comm_max(const sp_comm *c, double *buf, size_t n) {
+#ifdef SP_HAVE_MPI
+  if (c && c->mpi && c->size > 1) return allreduce(c, buf, n, MPI_DOUBLE, MPI_MAX);
+#endif
+  (void)c, (void)buf, (void)n;
+  return SP_OK;
+}
+
+int sp__comm_max_i64(const sp_comm *c, int64_t *buf, size_t n) {
+#ifdef SP_HAVE_MPI
+  if (c && c->mpi && c->size > 1) return allreduce(c, buf, n, MPI_INT64_T, MPI_MAX);
+#endif
+  (void)c, (void)buf, (void)n;
+  return SP_OK;
+}
+
+int sp__comm_bcast(const sp_comm *c, void *buf, size_t n, int root) {
+#ifdef SP_HAVE_MPI
+  if (c && c->mpi && c->size > 1) {
+    if (n > 0x7fffffff) return SP_EINVAL;
+    return MPI_Bcast(buf, (int)n, MPI_BYTE, root, c->comm) == MPI_SUCCESS ? SP_OK : SP_EIO;
+  }
+#endif
+  (void)c, (void)buf, (void)n, (void)root;
+  return SP_OK;
+}
+
+int sp__comm_gather_planes(const sp_comm *c, const double *mine, int p0, int np, int nglobal,
+                           size_t per, double *all) {
+#ifdef SP_HAVE_MPI
+  if (c && c->mpi && c->size > 1) {
+    if ((size_t)nglobal * per > 0x7fffffff) return SP_EINVAL;
+    int *cnt = sp__malloc(2 * (size_t)c->size * sizeof(int));
+    if (!cnt) return SP_ENOMEM;
+    int *disp = cnt + c->size;
+    int me[2] = {p0, np};
+    int rc = SP_EIO;
+    int *both = sp__malloc(2 * (size_t)c->size * sizeof(int));
+    if (both && MPI_Allgather(me, 2, MPI_INT, both, 2, MPI_INT, c->comm) == MPI_SUCCESS) {
+      for (int r = 0; r < c->size; r++) {
+        disp[r] = both[2 * r] * (int)per;
+        cnt[r] = both[2 * r + 1] * (int)per;
+      }
+      if (MPI_Allgatherv(mine, np * (int)per, MPI_DOUBLE, all, cnt, disp, MPI_DOUBLE, c->comm) ==
+          MPI_SUCCESS)
+        rc = SP_OK;
+    } else if (!both) {
+      rc = SP_ENOMEM;
+    }
+    sp__free(both);
+    sp__free(cnt);
+    return rc;
+  }
+#endif
+  (void)c, (void)nglobal;
+  memmove(all + (size_t)p0 * per, mine, (size_t)np * per * sizeof(double));
+  return SP_OK;
+}
+
+void sp__comm_barrier(const sp_comm *c) {
+#ifdef SP_HAVE_MPI
+  if (c && c->mpi && c->size > 1) MPI_Barrier(c->comm);
+#endif
+  (void)c;
+}
