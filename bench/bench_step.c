@@ -20,6 +20,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "bench_util.h"
 #include "sim.h"
 
 static double now(void) {
@@ -28,21 +29,11 @@ static double now(void) {
   return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
-static long rss_kb(const char *key) {
-  FILE *f = fopen("/proc/self/status", "r");
-  char line[256];
-  long v = -1;
-  while (f && fgets(line, sizeof line, f))
-    if (!strncmp(line, key, strlen(key))) v = atol(line + strlen(key));
-  if (f) fclose(f);
-  return v;
-}
-
 int main(int argc, char **argv) {
   const char *cs = argc > 1 ? argv[1] : "ns1";
   const int steps = argc > 2 ? atoi(argv[2]) : 50;
   const int threads = argc > 3 ? atoi(argv[3]) : 0;
-  const long rss0 = rss_kb("VmRSS:");
+  const long rss0 = bench_rss_kb("VmRSS:");
   sp_params p = sp_params_default();
   p.mode = SP_MODE_NAVIER_STOKES;
   p.mesh.n[0] = p.mesh.n[1] = p.mesh.n[2] = 64;
@@ -128,7 +119,7 @@ int main(int argc, char **argv) {
   sp__field_free(a);
   sp__field_free(c);
   const double ffts = (double)nff / (double)nst;
-  const long hwm = rss_kb("VmHWM:");
+  const long hwm = bench_rss_kb("VmHWM:");
   const double npts = (double)s->fl.g.ntot;
   char fbuf[64];
   /* mode shear transforms on its own doubled grid, not counted here */

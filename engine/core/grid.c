@@ -81,3 +81,25 @@ void sp__grid_free(sp_grid *g) {
     g->keep[d] = NULL;
   }
 }
+
+/* File order is the serial order [i][j][k]; the transposed FFTW-MPI
+ * spectrum is [j - y0][i][k], so a rank's y-slab is a strided block. */
+void sp__grid_spec_to_file(const sp_grid *g, const sp_cplx *f, sp_cplx *blk, sp_ck_slab *sl) {
+  const size_t nzc = (size_t)g->nzc, nyl = (size_t)g->nyl;
+  for (int i = 0; i < g->n[0]; i++)
+    for (int jl = 0; jl < g->nyl; jl++)
+      memcpy(blk + ((size_t)i * nyl + (size_t)jl) * nzc, f + sp__sidx(g, i, jl + g->y0, 0),
+             nzc * sizeof *f);
+  if (sl) {
+    *sl = (sp_ck_slab){
+        .local = 1, .start = {0, (uint64_t)g->y0, 0, 0}, .count = {(uint64_t)g->n[0], nyl, nzc, 2}};
+  }
+}
+
+void sp__grid_spec_from_file(const sp_grid *g, const sp_cplx *blk, sp_cplx *f) {
+  const size_t nzc = (size_t)g->nzc, nyl = (size_t)g->nyl;
+  for (int i = 0; i < g->n[0]; i++)
+    for (int jl = 0; jl < g->nyl; jl++)
+      memcpy(f + sp__sidx(g, i, jl + g->y0, 0), blk + ((size_t)i * nyl + (size_t)jl) * nzc,
+             nzc * sizeof *f);
+}

@@ -17,6 +17,7 @@
 #include <stdint.h>
 
 #include "comm.h"
+#include "io.h"
 #include "sp_internal.h"
 
 typedef double complex sp_cplx;
@@ -56,6 +57,12 @@ int sp__grid_init(sp_grid *g, const int n[3], double dx, sp_error *err);
  * The grid keeps the pointer c; c must outlive it. */
 int sp__grid_init_comm(sp_grid *g, const int n[3], double dx, const sp_comm *c, sp_error *err);
 void sp__grid_free(sp_grid *g);
+/* A spectral field in the global canonical shape [nx][ny][nzc] of files
+ * (checkpoints): this rank's block is i in [0, nx), j in [y0, y0 + nyl);
+ * blk holds nx nyl nzc values (i, j - y0, k), *sl (may be NULL) receives
+ * the block of the [nx][ny][nzc][2] float64 item.  In place is not allowed. */
+void sp__grid_spec_to_file(const sp_grid *g, const sp_cplx *f, sp_cplx *blk, sp_ck_slab *sl);
+void sp__grid_spec_from_file(const sp_grid *g, const sp_cplx *blk, sp_cplx *f);
 /* Real index of local node (i - x0, j, k). */
 static inline size_t sp__ridx(const sp_grid *g, int il, int j, int k) {
   return ((size_t)il * (size_t)g->n[1] + (size_t)j) * (size_t)g->nzp + (size_t)k;

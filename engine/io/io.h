@@ -86,4 +86,19 @@ int sp__ckpt_write(const char *path, const sp_ck_item *items, int nitems, const 
  * stored spec. */
 int sp__ckpt_read(const char *path, sp_ck_item *items, int nitems, char **spec_json, sp_error *err);
 
+/* The same over the ranks of an MPI communicator (io_ckpt.c; MPI builds):
+ * slabs[i].local marks item i as this rank's block [start, start + count)
+ * of its global dims (data holds the block); other items are replicated.
+ * Collective; every rank gets the same return code.  Without MPI (c NULL
+ * or serial) they are sp__ckpt_write / sp__ckpt_read. */
+typedef struct sp_ck_slab {
+  int local;
+  uint64_t start[4], count[4];
+} sp_ck_slab;
+struct sp_comm;
+int sp__ckpt_write_dist(const char *path, const sp_ck_item *items, const sp_ck_slab *slabs,
+                        int nitems, const char *spec_json, const struct sp_comm *c, sp_error *err);
+int sp__ckpt_read_dist(const char *path, sp_ck_item *items, const sp_ck_slab *slabs, int nitems,
+                       char **spec_json, const struct sp_comm *c, sp_error *err);
+
 #endif

@@ -302,3 +302,211 @@ done:
   sp__free(spec);
   return rc;
 }
+
+/* ---- checkpoints of a simulation spread over MPI ranks ------------------
+ *
+ * The file is the same "spflow-checkpoint-1" with the same global shapes
+ * (distributed.md §3): a rank count never shows in it, so a run written on
+ * P ranks resumes on Q, and serial <-> MPI.  An item with a slab is the
+ * local block [start, start + count) of the global dims (the caller's data
+ * holds exactly that block, row-major); an item without one is replicated
+ * (the same on every rank): rank 0 writes it and every rank reads it.
+ * Parallel HDF5 (H5Pset_fapl_mpio) makes every structural call collective,
+ * so every rank makes all of them even after a local failure, and the
+ * first error is agreed on (max over ranks) before anyone renames. */
+/* A serial (or one-process) file access has whole items only. */
+static int ck_slabs_serial(const sp_ck_slab *slabs, int nitems, sp_error *err) {
+  for (int i = 0; slabs && i < nitems; i++)
+    if (slabs[i].local)
+      return sp__seterr(err, SP_EINVAL, "", "checkpoint: slabs need an MPI communicator");
+  return SP_OK;
+}
+
+#ifdef SP_HAVE_MPI
+#include "comm.h"
+
+static int ck_select(hid_t fs, hid_t *ms, const sp_ck_item *it, const sp_ck_slab *sl, int rank0) {
+  hsize_t start[4], count[4];
+  uint64_t n = 1;
+  for (int k = 0; k < it->rank; k++) {
+    start[k] = sl ? (hsize_t)sl->start[k] : 0;
+    count[k] = sl ? (hsize_t)sl->count[k] : (hsize_t)it->dims[k];
+    n *= count[k];
+  }
+  if (n == 0 || (!sl && !rank0)) {
+    *ms = H5Screate(H5S_NULL);
+    return H5Sselect_none(fs) < 0 || *ms < 0 ? -1 : 0;
+  }
+  *ms = H5Screate_simple(it->rank, count, NULL);
+  if (*ms < 0) return -1;
+  return H5Sselect_hyperslab(fs, H5S_SELECT_SET, start, NULL, count, NULL) < 0 ? -1 : 0;
+}
+
+static hid_t ck_fapl_mpi(const sp_comm *c) {
+  hid_t fapl = sp__h5_fapl();
+  if (fapl >= 0 && H5Pset_fapl_mpio(fapl, sp__comm_mpi(c), MPI_INFO_NULL) < 0) sp__h5_close(&fapl);
+  return fapl;
+}
+
+/* Agree on the first (most negative) error code over the ranks; the
+ * message stays the local one when this rank failed. */
+static int ck_agree(const sp_comm *c, int rc, sp_error *err) {
+  int64_t v = -(int64_t)rc;
+  sp__comm_max_i64(c, &v, 1);
+  if (v != 0 && rc == SP_OK)
+    return sp__seterr(err, (int)-v, "", "checkpoint: another rank failed (%s)",
+                      sp_strerror((int)-v));
+  return rc;
+}
+
+int sp__ckpt_write_dist(const char *path, const sp_ck_item *items, const sp_ck_slab *slabs,
+                        int nitems, const char *spec_json, const sp_comm *c, sp_error *err) {
+  if (!sp__comm_is_mpi(c)) {
+    if (ck_slabs_serial(slabs, nitems, err)) return SP_EINVAL;
+    return sp__ckpt_write(path, items, nitems, spec_json, err);
+  }
+  if (!path || !path[0]) return sp__seterr(err, SP_EINVAL, "", "checkpoint: no path");
+  int rc = sp__ck_check_items(items, nitems, err);
+  rc = ck_agree(c, rc, err);
+  if (rc != SP_OK) return rc;
+  const int rank0 = sp__comm_rank(c) == 0;
+  char tmp[4096], dir[4096];
+  if (strlen(path) + 5 > sizeof tmp)
+    return sp__seterr(err, SP_EINVAL, "", "checkpoint: path too long");
+  snprintf(tmp, sizeof tmp, "%s.tmp", path);
+  sp__dirname(path, dir, sizeof dir);
+
+  sp__h5_guard gd;
+  sp__h5_lock(&gd);
+  hid_t fapl = ck_fapl_mpi(c), f = -1, lcpl = H5Pcreate(H5P_LINK_CREATE),
+        dxpl = H5Pcreate(H5P_DATASET_XFER);
+  if (fapl < 0 || lcpl < 0 || dxpl < 0 || H5Pset_create_intermediate_group(lcpl, 1) < 0 ||
+      H5Pset_dxpl_mpio(dxpl, H5FD_MPIO_COLLECTIVE) < 0 ||
+      (f = H5Fcreate(tmp, H5F_ACC_TRUNC, H5P_DEFAULT, fapl)) < 0) {
+    rc = sp__h5_fail(err, SP_EIO, "cannot create %s", tmp);
+  } else {
+    if (sp__h5_attr_str(f, "format", SP__CK_FORMAT) < 0 ||
+        sp__h5_attr_str(f, "spec_json", spec_json ? spec_json : "") < 0 ||
+        sp__h5_attr_str(f, "engine_version", SP_VERSION_STRING) < 0)
+      rc = sp__h5_fail(err, SP_EHDF5, "cannot write the attributes of %s", tmp);
+    for (int i = 0; i < nitems; i++) {
+      const sp_ck_item *it = &items[i];
+      const sp_ck_slab *sl = slabs && slabs[i].local ? &slabs[i] : NULL;
+      hsize_t dims[4];
+      for (int k = 0; k < it->rank; k++)
+        dims[k] = (hsize_t)it->dims[k];
+      hid_t fs = H5Screate_simple(it->rank, dims, NULL), ms = -1, d = -1;
+      d = fs < 0
+              ? -1
+              : H5Dcreate2(f, it->name, sp__ck_ftype(it->type), fs, lcpl, H5P_DEFAULT, H5P_DEFAULT);
+      if (d < 0 || ck_select(fs, &ms, it, sl, rank0) < 0 ||
+          H5Dwrite(d, sp__ck_mtype(it->type), ms, fs, dxpl, it->data) < 0) {
+        if (rc == SP_OK) {
+          rc = sp__h5_fail(err, SP_EHDF5, "cannot write checkpoint item %s in %s", it->name, path);
+          if (err) snprintf(err->field, sizeof err->field, "%s", it->name);
+        }
+      }
+      sp__h5_close(&ms);
+      sp__h5_close(&d);
+      sp__h5_close(&fs);
+    }
+  }
+  if (f >= 0 && H5Fclose(f) < 0 && rc == SP_OK)
+    rc = sp__h5_fail(err, SP_EIO, "cannot close %s", tmp);
+  sp__h5_close(&dxpl);
+  sp__h5_close(&lcpl);
+  sp__h5_close(&fapl);
+  sp__h5_unlock(&gd);
+  rc = ck_agree(c, rc, err);
+  /* the file is complete and closed on every rank: rank 0 makes it durable
+   * and renames it, then tells the others */
+  if (rank0) {
+    if (rc == SP_OK && sp__fsync_path(tmp, 0) != 0)
+      rc = sp__seterr(err, SP_EIO, "", "cannot fsync %s: %s", tmp, strerror(errno));
+    if (rc == SP_OK && rename(tmp, path) != 0)
+      rc = sp__seterr(err, SP_EIO, "", "cannot rename %s over %s: %s", tmp, path, strerror(errno));
+    if (rc == SP_OK) (void)sp__fsync_path(dir, 1);
+    if (rc != SP_OK) unlink(tmp);
+  }
+  return ck_agree(c, rc, err);
+}
+
+int sp__ckpt_read_dist(const char *path, sp_ck_item *items, const sp_ck_slab *slabs, int nitems,
+                       char **spec_json, const sp_comm *c, sp_error *err) {
+  if (!sp__comm_is_mpi(c)) {
+    if (ck_slabs_serial(slabs, nitems, err)) return SP_EINVAL;
+    return sp__ckpt_read(path, items, nitems, spec_json, err);
+  }
+  if (!path || !path[0]) return sp__seterr(err, SP_EINVAL, "", "checkpoint: no path");
+  int rc = sp__ck_check_items(items, nitems, err);
+  struct stat sb;
+  if (rc == SP_OK && stat(path, &sb) != 0)
+    rc = sp__seterr(err, SP_EIO, "", "cannot read checkpoint %s: %s", path, strerror(errno));
+  rc = ck_agree(c, rc, err);
+  if (rc != SP_OK) return rc;
+  char *fmt = NULL, *spec = NULL;
+  sp__h5_guard gd;
+  sp__h5_lock(&gd);
+  hid_t fapl = ck_fapl_mpi(c), f = -1, dxpl = H5Pcreate(H5P_DATASET_XFER);
+  if (fapl < 0 || dxpl < 0 || H5Pset_dxpl_mpio(dxpl, H5FD_MPIO_COLLECTIVE) < 0 ||
+      (f = H5Fopen(path, H5F_ACC_RDONLY, fapl)) < 0) {
+    rc = sp__h5_fail(err, SP_EIO, "cannot open checkpoint %s (not an HDF5 file?)", path);
+  } else {
+    /* the checks read metadata only: the same answer on every rank */
+    int e = sp__h5_attr_read_str(f, "format", &fmt);
+    if (e == -2)
+      rc = sp__seterr(err, SP_ENOMEM, "", "out of memory reading %s", path);
+    else if (e < 0 || strcmp(fmt, SP__CK_FORMAT) != 0)
+      rc = sp__seterr(err, SP_EINVAL, "", "%s is not a %s file (format \"%s\")", path,
+                      SP__CK_FORMAT, fmt ? fmt : "missing");
+    for (int i = 0; i < nitems && rc == SP_OK; i++)
+      rc = sp__ck_check_one(f, path, &items[i], err);
+    if (rc == SP_OK && spec_json && sp__h5_attr_read_str(f, "spec_json", &spec) < 0)
+      rc = sp__h5_fail(err, SP_EINVAL, "checkpoint %s has no @spec_json", path);
+    if (rc == SP_OK) {
+      for (int i = 0; i < nitems; i++) {
+        sp_ck_item *it = &items[i];
+        const sp_ck_slab *sl = slabs && slabs[i].local ? &slabs[i] : NULL;
+        hid_t d = H5Dopen2(f, it->name, H5P_DEFAULT), fs = d < 0 ? -1 : H5Dget_space(d), ms = -1;
+        /* replicated items: every rank reads the whole item */
+        if (fs < 0 || ck_select(fs, &ms, it, sl, 1) < 0 ||
+            H5Dread(d, sp__ck_mtype(it->type), ms, fs, dxpl, it->data) < 0) {
+          if (rc == SP_OK) {
+            rc = sp__h5_fail(err, SP_EIO, "cannot read checkpoint item %s from %s", it->name, path);
+            if (err) snprintf(err->field, sizeof err->field, "%s", it->name);
+          }
+        }
+        sp__h5_close(&ms);
+        sp__h5_close(&fs);
+        sp__h5_close(&d);
+      }
+    }
+  }
+  sp__h5_close(&f);
+  sp__h5_close(&dxpl);
+  sp__h5_close(&fapl);
+  sp__h5_unlock(&gd);
+  sp__free(fmt);
+  rc = ck_agree(c, rc, err);
+  if (rc == SP_OK && spec_json) {
+    *spec_json = spec;
+    spec = NULL;
+  }
+  sp__free(spec);
+  return rc;
+}
+#else
+/* the serial engine has no slabs: every item is whole */
+int sp__ckpt_write_dist(const char *path, const sp_ck_item *items, const sp_ck_slab *slabs,
+                        int nitems, const char *spec_json, const struct sp_comm *c, sp_error *err) {
+  (void)c;
+  if (ck_slabs_serial(slabs, nitems, err)) return SP_EINVAL;
+  return sp__ckpt_write(path, items, nitems, spec_json, err);
+}
+int sp__ckpt_read_dist(const char *path, sp_ck_item *items, const sp_ck_slab *slabs, int nitems,
+                       char **spec_json, const struct sp_comm *c, sp_error *err) {
+  (void)c;
+  if (ck_slabs_serial(slabs, nitems, err)) return SP_EINVAL;
+  return sp__ckpt_read(path, items, nitems, spec_json, err);
+}
+#endif

@@ -13,10 +13,9 @@
  * Failures are reduced over the ranks before any rank returns, so a failing
  * rank never leaves the others waiting in a collective.
  */
-#include <mpi.h>
 
 #include "sp_core.h"
-#include "sp_test.h"
+#include "mpi_test.h"
 
 static double field_value(int i, int j, int k) {
   /* smooth plus hashed noise: every mode is populated */
@@ -234,20 +233,5 @@ SP_TEST(comm_gather) {
   return 0;
 }
 
-static const sp_test_entry tests[] = {T(fft_32),          T(fft_48),         T(fft_100),
-                                      T(fft_zero_planes), T(too_many_ranks), T(comm_gather)};
-
-int main(int argc, char **argv) {
-  int provided;
-  MPI_Init_thread(&argc, &argv, MPI_THREAD_FUNNELED, &provided);
-  int rc = 2;
-  for (size_t i = 0; i < sizeof tests / sizeof tests[0]; i++)
-    if (argc > 1 && !strcmp(argv[1], tests[i].name)) rc = tests[i].fn();
-  int any = 0;
-  MPI_Allreduce(&rc, &any, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
-  int rank;
-  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
-  if (rank == 0) fprintf(stderr, "%s %s\n", any ? "FAIL" : "ok  ", argc > 1 ? argv[1] : "");
-  MPI_Finalize();
-  return any;
-}
+SP_MPI_TEST_MAIN(T(fft_32), T(fft_48), T(fft_100), T(fft_zero_planes), T(too_many_ranks),
+                 T(comm_gather))
