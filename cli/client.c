@@ -1,10 +1,12 @@
 /* spflow submit|status|watch|fetch: a thin client of spflowd (libcurl).
  *
- * curl is always enough (see the README); this is convenience.  The daemon
- * address comes from --url or $SPFLOW_URL (default http://127.0.0.1:8080),
- * the bearer token from --token, $SPFLOW_TOKEN, --token-file F, or
- * --data DIR (DIR/token; default ./spflow-data/token).  With --data DIR and
- * no URL, the port comes from DIR/port (a daemon on this machine).
+ * curl is always enough (see the README); this is convenience.  The data
+ * directory is --data DIR, else $SPFLOW_DATA, else ~/spflow-data -- the same
+ * default as spflowd and scripts/demo.  The daemon address comes from --url,
+ * else $SPFLOW_URL, else DIR/port (the daemon writes it), else
+ * http://127.0.0.1:8080; the bearer token from --token, $SPFLOW_TOKEN,
+ * --token-file F, else DIR/token.  Job ids may be abbreviated to any unique
+ * prefix (resolved against the job list).
  *
  *   spflow submit JOB.json [--priority N] [--dry-run] [--wait]   prints the job id
  *   spflow status [ID] [--json]                                  one job or the list
@@ -18,8 +20,10 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <sys/stat.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <cjson/cJSON.h>
 #include <curl/curl.h>
@@ -63,6 +67,12 @@ static char *read_text(const char *path, size_t *len) {
   return b.data;
 }
 
+static void strip_ws(char *t) {
+  size_t n = strlen(t);
+  while (n > 0 && (t[n - 1] == '\n' || t[n - 1] == '\r' || t[n - 1] == ' '))
+    t[--n] = 0;
+}
+
 static int setup(client *c, int *argc, char **argv) {
   const char *url = getenv("SPFLOW_URL");
   const char *token = getenv("SPFLOW_TOKEN");
@@ -84,10 +94,16 @@ static int setup(client *c, int *argc, char **argv) {
     }
   }
   *argc = out;
+  char dir[4096];
+  const char *origin = "--data";
+  if (data)
+    snprintf(dir, sizeof dir, "%s", data);
+  else
+    sp_cli_data_dir(dir, sizeof dir, &origin);
+  char pf[4200];
   snprintf(c->url, sizeof c->url, "%s", url && url[0] ? url : "http://127.0.0.1:8080");
-  if ((!url || !url[0]) && data) { /* a local daemon: its port file */
-    char pf[4200];
-    snprintf(pf, sizeof pf, "%s/port", data);
+  if (!url || !url[0]) { /* a local daemon: its port file */
+    snprintf(pf, sizeof pf, "%s/port", dir);
     char *port = read_text(pf, NULL);
     if (port && atoi(port) > 0) snprintf(c->url, sizeof c->url, "http://127.0.0.1:%d", atoi(port));
     free(port);
@@ -95,29 +111,32 @@ static int setup(client *c, int *argc, char **argv) {
   size_t ul = strlen(c->url);
   while (ul > 0 && c->url[ul - 1] == '/')
     c->url[--ul] = 0;
-  char path[4200];
   char *tok = NULL;
-  if (token_file || !token || !token[0]) {
-    if (!token_file) {
-      snprintf(path, sizeof path, "%s/token", data ? data : "spflow-data");
-      token_file = path;
-    }
+  if (token_file) {
     tok = read_text(token_file, NULL);
-    if (!tok && (token_file != path || data)) {
-      fprintf(stderr, "spflow: cannot read the token from %s: %s\n", token_file, strerror(errno));
+    if (!tok) {
+      fprintf(stderr, "spflow: cannot read the token from --token-file %s: %s\n", token_file,
+              strerror(errno));
       return -1;
     }
-  } else {
+  } else if (token && token[0]) {
     tok = strdup(token);
+  } else {
+    snprintf(pf, sizeof pf, "%s/token", dir);
+    tok = read_text(pf, NULL);
+    if (!tok) {
+      fprintf(stderr,
+              "spflow: no token: --token and $SPFLOW_TOKEN are not set, and %s (data directory "
+              "from %s) cannot be read: %s\n"
+              "  start the daemon with that data directory (spflowd --data %s, or "
+              "scripts/demo), or pass --data DIR, --token-file F or --token T\n",
+              pf, origin, strerror(errno), dir);
+      return -1;
+    }
   }
-  c->auth[0] = 0;
-  if (tok) {
-    size_t n = strlen(tok);
-    while (n > 0 && (tok[n - 1] == '\n' || tok[n - 1] == '\r' || tok[n - 1] == ' '))
-      tok[--n] = 0;
-    snprintf(c->auth, sizeof c->auth, "Authorization: Bearer %s", tok);
-    free(tok);
-  }
+  strip_ws(tok);
+  snprintf(c->auth, sizeof c->auth, "Authorization: Bearer %s", tok);
+  free(tok);
   return 0;
 }
 
@@ -222,11 +241,21 @@ typedef struct watch {
   char event[32];
   char last_id[32];
   char final[16];
+  int bar;       /* draw the progress bar of `spflow run` (stderr is a terminal) */
+  int bar_drawn; /* the cursor is at the end of a bar line */
 } watch;
 
 static void watch_event(watch *w, const char *data) {
   cJSON *d = cJSON_Parse(data);
-  if (!strcmp(w->event, "progress")) {
+  if (w->bar_drawn && strcmp(w->event, "progress")) {
+    fputc('\n', stderr);
+    w->bar_drawn = 0;
+  }
+  if (!strcmp(w->event, "progress") && w->bar) {
+    sp_cli_bar(stderr, jnum(d, "fraction", 0), (long long)jnum(d, "step", 0),
+               (long long)jnum(d, "steps", 0), jnum(d, "steps_per_s", 0), jnum(d, "eta_s", -1));
+    w->bar_drawn = 1;
+  } else if (!strcmp(w->event, "progress")) {
     printf("step %.0f/%.0f  t=%g  %.1f%%  %.1f steps/s  eta %.0fs\n", jnum(d, "step", 0),
            jnum(d, "steps", 0), jnum(d, "time", 0), 100 * jnum(d, "fraction", 0),
            jnum(d, "steps_per_s", 0), jnum(d, "eta_s", 0));
@@ -270,6 +299,7 @@ static size_t watch_write(char *p, size_t size, size_t n, void *ud) {
 static int cmd_watch(const client *c, const char *id) {
   watch w;
   memset(&w, 0, sizeof w);
+  w.bar = isatty(2);
   for (int attempt = 0; attempt < 100 && !w.final[0]; attempt++) {
     CURL *h = curl_easy_init();
     char url[2048], lei[64];
@@ -293,6 +323,7 @@ static int cmd_watch(const client *c, const char *id) {
     curl_slist_free_all(hdr);
     curl_easy_cleanup(h);
     if (rc == CURLE_HTTP_RETURNED_ERROR) {
+      if (w.bar_drawn) fputc('\n', stderr);
       fprintf(stderr, "spflow: HTTP %ld watching %s\n", status, id);
       free(w.line.data);
       return 1;
@@ -302,6 +333,7 @@ static int cmd_watch(const client *c, const char *id) {
       nanosleep(&ts, NULL); /* the daemon restarted or the stream dropped */
     }
   }
+  if (w.bar_drawn) fputc('\n', stderr);
   free(w.line.data);
   return !strcmp(w.final, "completed") ? 0 : 1;
 }
@@ -505,27 +537,141 @@ static int cmd_status(const client *c, int argc, char **argv) {
   return SP_EXIT_OK;
 }
 
+/* ---- job id prefixes ------------------------------------------------------------- */
+
+/* A full id (26 characters) is used as given; anything shorter is matched
+ * (case-insensitively: ULIDs are upper case) against the ids of every job. */
+static int resolve_id(const client *c, const char *in, char *out, size_t n) {
+  if (strlen(in) == 26) {
+    snprintf(out, n, "%s", in);
+    return 0;
+  }
+  if (!in[0] || strlen(in) > 26 || strchr(in, '/') || strchr(in, '?') || strchr(in, '&')) {
+    fprintf(stderr, "spflow: '%s' is not a job id\n", in);
+    return -1;
+  }
+  char cursor[64] = "", path[256], first[32] = "";
+  int matches = 0;
+  do {
+    snprintf(path, sizeof path, "/api/v1/jobs?limit=200%s%s", cursor[0] ? "&cursor=" : "", cursor);
+    char *text = get_ok(c, path);
+    if (!text) return -1;
+    cJSON *j = cJSON_Parse(text);
+    free(text);
+    const cJSON *it;
+    cJSON_ArrayForEach(it, cJSON_GetObjectItemCaseSensitive(j, "items")) {
+      const char *id = jstr(it, "id");
+      if (!id || strncasecmp(id, in, strlen(in))) continue;
+      if (matches == 0) snprintf(first, sizeof first, "%s", id);
+      if (matches == 1) fprintf(stderr, "spflow: job id '%s' is ambiguous: %s", in, first);
+      if (matches >= 1) fprintf(stderr, ", %s", id);
+      matches++;
+    }
+    const char *next = jstr(j, "next_cursor");
+    snprintf(cursor, sizeof cursor, "%s", next ? next : "");
+    cJSON_Delete(j);
+  } while (cursor[0]);
+  if (matches > 1) {
+    fprintf(stderr, " (give more characters)\n");
+    return -1;
+  }
+  if (matches == 0) {
+    fprintf(stderr, "spflow: no job id starts with '%s' (spflow status lists them)\n", in);
+    return -1;
+  }
+  snprintf(out, n, "%s", first);
+  return 0;
+}
+
+/* ---- help ------------------------------------------------------------------------ */
+
+static const char client_common[] =
+    "\n"
+    "daemon options (every client command):\n"
+    "  --data DIR         data directory of the daemon: token from DIR/token, port from\n"
+    "                     DIR/port (default $SPFLOW_DATA, else ~/spflow-data)\n"
+    "  --url URL          daemon address (default $SPFLOW_URL, else from DIR/port,\n"
+    "                     else http://127.0.0.1:8080)\n"
+    "  --token T          bearer token (default $SPFLOW_TOKEN, else DIR/token)\n"
+    "  --token-file F     read the token from F\n"
+    "  -h, --help         this text (contacts nothing)\n"
+    "\n"
+    "environment: SPFLOW_DATA, SPFLOW_URL, SPFLOW_TOKEN (as above)\n";
+
+static int client_help(const char *cmd) {
+  if (!strcmp(cmd, "submit"))
+    fputs("usage: spflow submit JOB.json [--priority N] [--dry-run] [--wait]\n"
+          "Submit a job document to spflowd and print the job's id.\n"
+          "\n"
+          "options:\n"
+          "  --priority N       -100..100, higher runs sooner (default 0)\n"
+          "  --dry-run          only validate with the daemon (every error is listed)\n"
+          "  --wait             then follow it like spflow watch\n",
+          stdout);
+  else if (!strcmp(cmd, "status"))
+    fputs("usage: spflow status [ID] [--json]\n"
+          "One job's state and progress, or (without ID) every job, newest first.\n"
+          "ID may be abbreviated to any unique prefix.\n"
+          "\n"
+          "options:\n"
+          "  --json             the daemon's JSON as it is\n",
+          stdout);
+  else if (!strcmp(cmd, "watch"))
+    fputs("usage: spflow watch ID\n"
+          "Follow a job until it ends: the progress bar of spflow run on a terminal (else one\n"
+          "line per progress event), state changes and log lines.  ID may be abbreviated to\n"
+          "any unique prefix.  Exit status 0 when the job completed, else 1.\n",
+          stdout);
+  else if (!strcmp(cmd, "fetch"))
+    fputs("usage: spflow fetch ID [NAME...] [-o DIR]\n"
+          "Download a job's files (all of them, or the NAMEs of its manifest) into DIR\n"
+          "(default: the job id) and check each against the manifest's sha256.\n"
+          "ID may be abbreviated to any unique prefix.\n"
+          "\n"
+          "options:\n"
+          "  -o, --out DIR      destination directory\n",
+          stdout);
+  fputs(client_common, stdout);
+  return SP_EXIT_OK;
+}
+
 int sp_cli_client(const char *cmd, int argc, char **argv) {
+  if (sp_cli_wants_help(argc, argv)) return client_help(cmd);
   client c;
   if (setup(&c, &argc, argv) != 0) return SP_EXIT_USAGE;
   curl_global_init(CURL_GLOBAL_DEFAULT);
   int rc;
-  if (!strcmp(cmd, "submit")) {
-    rc = cmd_submit(&c, argc, argv);
-  } else if (!strcmp(cmd, "status")) {
-    rc = cmd_status(&c, argc, argv);
-  } else if (!strcmp(cmd, "watch")) {
-    if (argc < 2) {
-      fprintf(stderr, "usage: spflow watch ID\n");
-      rc = SP_EXIT_USAGE;
-    } else {
-      rc = cmd_watch(&c, argv[1]);
+  char id[64];
+  /* status, watch and fetch take an (abbreviated) id first */
+  int id_arg = 0;
+  if (strcmp(cmd, "submit"))
+    for (int i = 1; i < argc && !id_arg; i++) {
+      if (!strcmp(argv[i], "-o") || !strcmp(argv[i], "--out"))
+        i++;
+      else if (argv[i][0] != '-')
+        id_arg = i;
     }
-  } else if (!strcmp(cmd, "fetch")) {
-    rc = cmd_fetch(&c, argc, argv);
+  if (id_arg && resolve_id(&c, argv[id_arg], id, sizeof id) != 0) {
+    rc = SP_EXIT_FAILED;
   } else {
-    fprintf(stderr, "spflow: unknown client command %s\n", cmd);
-    rc = SP_EXIT_USAGE;
+    if (id_arg) argv[id_arg] = id;
+    if (!strcmp(cmd, "submit")) {
+      rc = cmd_submit(&c, argc, argv);
+    } else if (!strcmp(cmd, "status")) {
+      rc = cmd_status(&c, argc, argv);
+    } else if (!strcmp(cmd, "watch")) {
+      if (!id_arg) {
+        fprintf(stderr, "usage: spflow watch ID   (spflow watch --help)\n");
+        rc = SP_EXIT_USAGE;
+      } else {
+        rc = cmd_watch(&c, id);
+      }
+    } else if (!strcmp(cmd, "fetch")) {
+      rc = cmd_fetch(&c, argc, argv);
+    } else {
+      fprintf(stderr, "spflow: unknown client command %s\n", cmd);
+      rc = SP_EXIT_USAGE;
+    }
   }
   curl_global_cleanup();
   return rc;

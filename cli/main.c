@@ -8,13 +8,23 @@
 #include "spflow/sp.h"
 
 static void usage(FILE *f) {
-  fprintf(f, "usage: spflow <command> [options]\n"
-             "  run JOB.json --out DIR [--resume CHECKPOINT] [--threads N]\n"
-             "      [--progress bar|ndjson[:FD]|none]   run a simulation\n"
-             "  validate JOB.json                       check a job spec, list every error\n"
-             "  schema                                  print the JSON Schema of job specs\n"
-             "  submit|status|watch|fetch ...           client of a running spflowd\n"
-             "  version                                 print the version\n");
+  fprintf(f, "usage: spflow <command> [options]       (spflow <command> --help for each)\n"
+             "\n"
+             "run on this machine:\n"
+             "  run JOB.json --out DIR     run a simulation\n"
+             "  validate JOB.json          check a job document, list every error\n"
+             "  schema                     print the JSON Schema of job documents\n"
+             "\n"
+             "client of a running spflowd (token and port from the data directory):\n"
+             "  submit JOB.json            submit a job, print its id\n"
+             "  status [ID]                one job, or the list\n"
+             "  watch ID                   follow a job's progress until it ends\n"
+             "  fetch ID [NAME...]         download a job's files, check their sha256\n"
+             "\n"
+             "  version                    print the version\n"
+             "\n"
+             "environment: SPFLOW_DATA (data directory, default ~/spflow-data),\n"
+             "SPFLOW_URL, SPFLOW_TOKEN (client), OMP_NUM_THREADS, SLURM_CPUS_PER_TASK (run)\n");
 }
 
 int main(int argc, char **argv) {

@@ -35,18 +35,6 @@ typedef struct cli_progress {
   long long step; /* last step reported */
 } cli_progress;
 
-static void fmt_eta(double s, char *buf, size_t n) {
-  if (!(s >= 0) || !isfinite(s)) {
-    snprintf(buf, n, "--:--");
-    return;
-  }
-  long t = (long)(s + 0.5);
-  if (t >= 3600)
-    snprintf(buf, n, "%ldh%02ldm", t / 3600, (t / 60) % 60);
-  else
-    snprintf(buf, n, "%02ld:%02ld", t / 60, t % 60);
-}
-
 /* JSON has no NaN/Infinity: such values become null. */
 static void json_num(FILE *f, double v) {
   if (isfinite(v))
@@ -82,18 +70,8 @@ static int on_progress(const sp_progress *pr, void *ud) {
     fprintf(c->out, "}}\n");
     fflush(c->out);
   } else if (c->mode == 1) {
-    const int width = 30;
-    int fill = (int)(pr->fraction * width + 0.5);
-    if (fill > width) fill = width;
-    char eta[32];
-    fmt_eta(pr->eta_s, eta, sizeof eta);
-    char bar[64];
-    for (int i = 0; i < width; i++)
-      bar[i] = i < fill ? '#' : '.';
-    bar[width] = 0;
-    fprintf(stderr, "\r[%s] %5.1f%%  step %lld/%lld  %.1f steps/s  ETA %s   ", bar,
-            100 * pr->fraction, (long long)pr->step, (long long)pr->steps, pr->steps_per_s, eta);
-    fflush(stderr);
+    sp_cli_bar(stderr, pr->fraction, (long long)pr->step, (long long)pr->steps, pr->steps_per_s,
+               pr->eta_s);
     c->bar_drawn = 1;
   }
   return 0;
@@ -135,6 +113,56 @@ static char *read_file(const char *path, size_t *len) {
   return buf;
 }
 
+static const char run_usage[] =
+    "usage: spflow run JOB.json --out DIR [options]\n"
+    "Run a simulation described by the job document JOB.json (\"-\" = stdin).\n"
+    "\n"
+    "options:\n"
+    "  --out DIR            output directory (created); refused when it already holds the\n"
+    "                       results of a run (spec.json, observables.csv, result.h5, ...)\n"
+    "  --resume CHECKPOINT  continue from a checkpoint.h5 (the spec may differ only in\n"
+    "                       steps and output); writes into DIR\n"
+    "  --force              overwrite the results already in DIR\n"
+    "  --threads N          threads (default: $OMP_NUM_THREADS, else $SLURM_CPUS_PER_TASK,\n"
+    "                       else every core)\n"
+    "  --progress MODE      bar (default on a terminal), none (default otherwise),\n"
+    "                       ndjson[:FD] (one JSON object per line on FD, default 1)\n"
+    "  -h, --help           this text\n"
+    "\n"
+    "environment:\n"
+    "  OMP_NUM_THREADS, SLURM_CPUS_PER_TASK   default --threads (in that order)\n"
+    "  OMP_WAIT_POLICY      PASSIVE unless set (waiting threads sleep)\n"
+    "\n"
+    "exit status: 0 completed, 1 failed, 2 bad usage or invalid spec,\n"
+    "143 stopped by SIGTERM/SIGINT after writing DIR/checkpoint.h5\n";
+
+/* The files a run writes: a directory holding any of them has results that
+ * --out would overwrite.  (Other files -- the job document itself, the
+ * daemon's stderr.txt -- may share the directory.) */
+static const char *const result_names[] = {
+    "spec.json", "observables.csv", "summary.json",  "log.txt",
+    "result.h5", "result.xmf",      "checkpoint.h5", "vtk"};
+
+static const char *existing_result(const char *dir) {
+  char path[4200];
+  for (size_t i = 0; i < sizeof result_names / sizeof result_names[0]; i++) {
+    snprintf(path, sizeof path, "%s/%s", dir, result_names[i]);
+    if (access(path, F_OK) == 0) return result_names[i];
+  }
+  return NULL;
+}
+
+/* A positive integer from the environment, else 0. */
+static int env_threads(const char *name) {
+  const char *v = getenv(name);
+  if (!v || !v[0]) return 0;
+  char *end;
+  long n = strtol(v, &end, 10);
+  /* OMP_NUM_THREADS may be a list ("4,2") for nested levels: the first counts */
+  if (end == v || (*end && *end != ',') || n <= 0 || n > 1 << 16) return 0;
+  return (int)n;
+}
+
 static int run_main(int argc, char **argv, const void *mpi_comm);
 
 /* The MPI build runs every `spflow run` through MPI, alone (a singleton
@@ -174,18 +202,31 @@ static int run_main(int argc, char **argv, const void *mpi_comm) {
   }
 #endif
   const char *job = NULL, *out = NULL, *resume = NULL, *prog = NULL;
-  int threads = 0;
+  int threads = 0, force = 0;
+  if (sp_cli_wants_help(argc, argv)) {
+    fputs(run_usage, stdout);
+    return SP_EXIT_OK;
+  }
   for (int i = 1; i < argc; i++) {
-    if (!strcmp(argv[i], "--out") && i + 1 < argc)
+    const int has_value = i + 1 < argc;
+    if (!strcmp(argv[i], "--out") && has_value)
       out = argv[++i];
-    else if (!strcmp(argv[i], "--resume") && i + 1 < argc)
+    else if (!strcmp(argv[i], "--resume") && has_value)
       resume = argv[++i];
-    else if (!strcmp(argv[i], "--threads") && i + 1 < argc)
-      threads = atoi(argv[++i]);
-    else if (!strcmp(argv[i], "--progress") && i + 1 < argc)
+    else if (!strcmp(argv[i], "--threads") && has_value) {
+      char *end;
+      long n = strtol(argv[++i], &end, 10);
+      if (*end || n <= 0 || n > 1 << 16) {
+        fprintf(stderr, "spflow run: --threads: expected a positive integer (got %s)\n", argv[i]);
+        return SP_EXIT_USAGE;
+      }
+      threads = (int)n;
+    } else if (!strcmp(argv[i], "--progress") && has_value)
       prog = argv[++i];
+    else if (!strcmp(argv[i], "--force"))
+      force = 1;
     else if (argv[i][0] == '-' && argv[i][1]) {
-      fprintf(stderr, "spflow run: unknown option %s\n", argv[i]);
+      fprintf(stderr, "spflow run: unknown option %s (spflow run --help)\n", argv[i]);
       return SP_EXIT_USAGE;
     } else if (!job)
       job = argv[i];
@@ -195,10 +236,23 @@ static int run_main(int argc, char **argv, const void *mpi_comm) {
     }
   }
   if (!job || !out) {
-    fprintf(stderr, "usage: spflow run JOB.json --out DIR [--resume CHECKPOINT] [--threads N] "
-                    "[--progress bar|ndjson[:FD]|none]\n");
+    fprintf(stderr, "usage: spflow run JOB.json --out DIR [--resume CHECKPOINT] [--force] "
+                    "[--threads N] [--progress bar|ndjson[:FD]|none]   (spflow run --help)\n");
     return SP_EXIT_USAGE;
   }
+  const char *found = resume || force ? NULL : existing_result(out);
+  if (found) {
+    fprintf(stderr,
+            "spflow run: %s already holds the results of a run (%s/%s); choose another --out, "
+            "continue it with --resume %s/checkpoint.h5, or overwrite it with --force\n",
+            out, out, found, out);
+    return SP_EXIT_USAGE;
+  }
+  const char *threads_from = "--threads";
+  if (threads == 0 && (threads = env_threads("OMP_NUM_THREADS")) > 0)
+    threads_from = "OMP_NUM_THREADS";
+  if (threads == 0 && (threads = env_threads("SLURM_CPUS_PER_TASK")) > 0)
+    threads_from = "SLURM_CPUS_PER_TASK";
   cli_progress cp = {!g_quiet && isatty(2) ? 1 : 0, NULL, 0, 0};
   if (prog) {
     if (!strcmp(prog, "bar"))
@@ -266,6 +320,11 @@ static int run_main(int argc, char **argv, const void *mpi_comm) {
   o.stop = &g_stop;
   o.sim.threads = threads;
   o.sim.mpi_comm = mpi_comm;
+  if (threads > 0)
+    fprintf(stderr, "spflow run: %d thread%s (%s)\n", threads, threads == 1 ? "" : "s",
+            threads_from);
+  else
+    fprintf(stderr, "spflow run: one thread per core\n");
   sp_error err = {0};
   rc = sp_run(&p, &o, &err);
   sp_params_free(&p);

@@ -58,9 +58,15 @@ int sp_cli_validate(int argc, char **argv) {
       echo = 1;
     else if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
       printf("usage: spflow validate [--quiet] [--resolved] JOB.json\n"
-             "  checks a job spec and lists every error as <pointer>: <message>;\n"
-             "  --resolved prints the resolved spec (defaults and derived values) on success;\n"
-             "  exit status 0 = valid, 2 = invalid or unreadable\n");
+             "Check a job document (\"-\" = stdin) and list every error as\n"
+             "<pointer>: <message> [rule] on stderr.\n"
+             "\n"
+             "options:\n"
+             "  -q, --quiet   print nothing on success\n"
+             "  --resolved    print the resolved spec (defaults and derived values) on success\n"
+             "  -h, --help    this text\n"
+             "\n"
+             "environment: none.  exit status: 0 valid, 2 invalid or unreadable\n");
       return SP_EXIT_OK;
     } else if (!path && (argv[i][0] != '-' || !strcmp(argv[i], "-")))
       path = argv[i];
@@ -115,9 +121,18 @@ int sp_cli_validate(int argc, char **argv) {
 }
 
 int sp_cli_schema(int argc, char **argv) {
+  if (sp_cli_wants_help(argc, argv)) {
+    printf("usage: spflow schema\n"
+           "Print the JSON Schema (draft 2020-12) of job documents (schema spflow/job/1).\n"
+           "\n"
+           "options:\n"
+           "  -h, --help    this text\n"
+           "\n"
+           "environment: none.  exit status: 0\n");
+    return SP_EXIT_OK;
+  }
   if (argc > 1) {
-    fprintf(stderr, "usage: spflow schema\n");
-    (void)argv;
+    fprintf(stderr, "usage: spflow schema   (spflow schema --help)\n");
     return SP_EXIT_USAGE;
   }
   char *s = sp_spec_schema();

@@ -2,7 +2,7 @@
  *
  * One scheduler thread starts queued jobs (priority DESC, then submission
  * order) while fewer than --max-running engines run.  Each engine is
- *   ENGINE run job.json --out . --progress ndjson:3 [--resume checkpoint.h5]
+ *   ENGINE run job.json --out . --progress ndjson:3 [--resume checkpoint.h5 | --force]
  * inside its job directory DIR (so its messages name files relative to it,
  * never the daemon's absolute paths), in its own process group (setpgid),
  * stdout to /dev/null, stderr appended to DIR/stderr.txt, fd 3 the write end
@@ -584,6 +584,8 @@ static int start_job(srv_job *j) {
   if (resume) {
     argv[a++] = "--resume";
     argv[a++] = "checkpoint.h5";
+  } else {
+    argv[a++] = "--force"; /* a restart from step 0 replaces the partial results */
   }
   if (g_srv.cfg.threads > 0) {
     argv[a++] = "--threads";

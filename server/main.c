@@ -35,7 +35,8 @@ srv g_srv;
 static void usage(FILE *f) {
   fprintf(f, "usage: spflowd [options]\n"
              "  --listen HOST:PORT     bind address (default 127.0.0.1:8080; port 0 = any)\n"
-             "  --data DIR             state directory (default ./spflow-data)\n"
+             "  --data DIR             state directory (default $SPFLOW_DATA, else\n"
+             "                         ~/spflow-data: the spflow client's default too)\n"
              "  --token-file F         bearer token file (default DATA/token, created 0600)\n"
              "  --max-running N        engines at once (1)\n"
              "  --max-queued N         queued jobs before 503 (100)\n"
@@ -72,7 +73,8 @@ static void usage(FILE *f) {
              "  --min-free BYTES       free space DATA needs to accept a job, K/M/G/T (100M)\n"
              "  --heartbeat S          SSE heartbeat interval (15)\n"
              "  --cancel-grace S       SIGTERM -> SIGKILL grace period (10)\n"
-             "Environment: SPFLOWD_TOKEN sets the token (like --token-file). A bind\n"
+             "Environment: SPFLOWD_TOKEN sets the token (like --token-file), SPFLOW_DATA\n"
+             "the data directory. A bind\n"
              "address other than loopback needs --token-file or SPFLOWD_TOKEN.\n");
 }
 
@@ -201,7 +203,11 @@ static void default_engine(char *out, size_t n) {
 static int parse_args(int argc, char **argv) {
   srv_config *c = &g_srv.cfg;
   srv_config_defaults(c);
-  snprintf(c->data_dir, sizeof c->data_dir, "spflow-data");
+  const char *data_env = getenv("SPFLOW_DATA"), *home = getenv("HOME");
+  if (data_env && data_env[0])
+    snprintf(c->data_dir, sizeof c->data_dir, "%s", data_env);
+  else
+    snprintf(c->data_dir, sizeof c->data_dir, "%s/spflow-data", home && home[0] ? home : ".");
   default_engine(c->engine, sizeof c->engine);
   snprintf(c->examples_dir, sizeof c->examples_dir, "%s/examples", SP_SOURCE_DIR);
   snprintf(c->web_dir, sizeof c->web_dir, "%s/web", SP_SOURCE_DIR);

@@ -6,6 +6,12 @@
 #            completes, and its observables equal an uninterrupted run's
 #   invalid  an invalid spec exits 2 and names the pointer
 #   mode     a mode not built in is refused with a message naming it
+#   refuse   an --out holding results is refused (files untouched) unless
+#            --resume or --force; a directory with only the job file is fine
+#   threads  --threads, else OMP_NUM_THREADS, else SLURM_CPUS_PER_TASK
+#   help     every subcommand answers -h and --help (usage, options,
+#            environment; exit 0) without contacting a daemon
+#   nonode   SP_WITH_NODE=0 scripts/deps never runs npm
 set -euo pipefail
 spflow="$1"
 what="$2"
@@ -112,6 +118,106 @@ for k in want:
     assert ('Name="%s"' % k) in x, "XDMF lacks " + k
 print("fields ok")
 PY
+  ;;
+refuse)
+  sed 's/"steps": 400/"steps": 4/' "$tmp/job.json" > "$tmp/short.json"
+  mkdir "$tmp/r"
+  cp "$tmp/short.json" "$tmp/r/job.json" # the job document may live in --out
+  "$spflow" run "$tmp/r/job.json" --out "$tmp/r" --threads 1 --progress none 2> "$tmp/err" ||
+    { cat "$tmp/err"; exit 1; }
+  cp "$tmp/r/observables.csv" "$tmp/obs.before"
+  touch -d '2000-01-01' "$tmp/r/observables.csv"
+  set +e
+  "$spflow" run "$tmp/short.json" --out "$tmp/r" --threads 1 --progress none 2> "$tmp/err"
+  rc=$?
+  set -e
+  [ $rc -eq 2 ] || { echo "second run into the same --out: exit $rc, expected 2"; exit 1; }
+  grep -q "already holds the results" "$tmp/err" && grep -q -- "--force" "$tmp/err" &&
+    grep -q -- "--resume" "$tmp/err" || { cat "$tmp/err"; exit 1; }
+  [ "$(stat -c %Y "$tmp/r/observables.csv")" = "$(date -d 2000-01-01 +%s)" ] ||
+    { echo "the refused run touched observables.csv"; exit 1; }
+  "$spflow" run "$tmp/short.json" --out "$tmp/r" --threads 1 --progress none --force 2> "$tmp/err" ||
+    { cat "$tmp/err"; exit 1; }
+  cmp "$tmp/obs.before" "$tmp/r/observables.csv"
+  sed 's/"steps": 4/"steps": 8/' "$tmp/short.json" > "$tmp/longer.json"
+  "$spflow" run "$tmp/longer.json" --out "$tmp/r" --threads 1 --progress none \
+    --resume "$tmp/r/checkpoint.h5" 2> "$tmp/err" || { cat "$tmp/err"; exit 1; }
+  [ "$(tail -1 "$tmp/r/observables.csv" | cut -d, -f1)" = 8 ] || { echo "resume did not reach 8"; exit 1; }
+  ;;
+threads)
+  sed 's/"steps": 400/"steps": 1/' "$tmp/job.json" > "$tmp/one.json"
+  runs() { # expected-line env...
+    local want="$1"
+    shift
+    rm -rf "$tmp/t"
+    env -u OMP_NUM_THREADS -u SLURM_CPUS_PER_TASK "$@" "$spflow" run "$tmp/one.json" --out "$tmp/t" \
+      --progress none 2> "$tmp/err" || { cat "$tmp/err"; exit 1; }
+    grep -qx "spflow run: $want" "$tmp/err" || { echo "want '$want' for $*:"; cat "$tmp/err"; exit 1; }
+  }
+  runs "1 thread (OMP_NUM_THREADS)" OMP_NUM_THREADS=1
+  runs "2 threads (OMP_NUM_THREADS)" OMP_NUM_THREADS=2,1 SLURM_CPUS_PER_TASK=1
+  runs "2 threads (SLURM_CPUS_PER_TASK)" SLURM_CPUS_PER_TASK=2
+  runs "one thread per core"
+  rm -rf "$tmp/t"
+  OMP_NUM_THREADS=2 "$spflow" run "$tmp/one.json" --out "$tmp/t" --threads 1 --progress none 2> "$tmp/err"
+  grep -qx "spflow run: 1 thread (--threads)" "$tmp/err" || { cat "$tmp/err"; exit 1; }
+  set +e
+  "$spflow" run "$tmp/one.json" --out "$tmp/t2" --threads zero 2> "$tmp/err"
+  rc=$?
+  set -e
+  [ $rc -eq 2 ] && grep -q "positive integer" "$tmp/err" || { echo "--threads zero: $rc"; exit 1; }
+  ;;
+help)
+  # a listening socket that counts connections stands in for a daemon
+  $py - "$spflow" "$tmp" <<'PY'
+import os, socket, subprocess, sys
+spflow, tmp = sys.argv[1], sys.argv[2]
+s = socket.socket()
+s.bind(("127.0.0.1", 0))
+s.listen(16)
+s.setblocking(False)
+port = s.getsockname()[1]
+os.makedirs(tmp + "/data")
+open(tmp + "/data/port", "w").write("%d\n" % port)
+open(tmp + "/data/token", "w").write("t" * 32 + "\n")
+env = dict(os.environ, SPFLOW_DATA=tmp + "/data", SPFLOW_URL="http://127.0.0.1:%d" % port,
+           SPFLOW_TOKEN="t" * 32)
+for cmd in ["run", "validate", "schema", "submit", "status", "watch", "fetch"]:
+    for flag in ["-h", "--help"]:
+        args = [spflow, cmd, flag] + (["JOB"] if cmd in ("submit", "status") else [])
+        p = subprocess.run(args, capture_output=True, env=env, timeout=10)
+        out = p.stdout.decode()
+        assert p.returncode == 0, (cmd, flag, p.returncode, p.stderr)
+        assert out.startswith("usage: spflow " + cmd), (cmd, out[:80])
+        assert "environment" in out and ("options" in out or cmd == "watch"), (cmd, out)
+try:
+    s.accept()
+    raise SystemExit("a --help contacted the daemon")
+except BlockingIOError:
+    pass
+p = subprocess.run([spflow, "--help"], capture_output=True, timeout=10)
+assert p.returncode == 0 and b"SPFLOW_DATA" in p.stdout
+print("help ok")
+PY
+  ;;
+nonode)
+  # scripts/deps in a copy of the tree whose web/ has a lockfile and no
+  # node_modules; npm and node on PATH record that they ran
+  here=$(cd "$(dirname "$0")/../.." && pwd)
+  mkdir -p "$tmp/repo/scripts" "$tmp/repo/web" "$tmp/bin"
+  cp "$here/scripts/deps" "$tmp/repo/scripts/"
+  echo '{}' > "$tmp/repo/web/package-lock.json"
+  for t in npm node; do printf '#!/bin/sh\necho "$0 $*" >> %s/ran\nexit 1\n' "$tmp" > "$tmp/bin/$t"; done
+  chmod +x "$tmp/bin/npm" "$tmp/bin/node"
+  PATH="$tmp/bin:$PATH" SP_WITH_NODE=0 "$tmp/repo/scripts/deps" > "$tmp/out" 2>&1 || { cat "$tmp/out"; exit 1; }
+  PATH="$tmp/bin:$PATH" SP_WITH_NODE=0 "$tmp/repo/scripts/deps" --build >> "$tmp/out" 2>&1 || { cat "$tmp/out"; exit 1; }
+  PATH="$tmp/bin:$PATH" "$tmp/repo/scripts/deps" --build >> "$tmp/out" 2>&1 || { cat "$tmp/out"; exit 1; }
+  [ ! -e "$tmp/ran" ] || { echo "npm/node ran with SP_WITH_NODE=0 or --build:"; cat "$tmp/ran"; exit 1; }
+  # the control: with Node the same tree runs npm ci (the fake fails)
+  set +e
+  PATH="$tmp/bin:$PATH" "$tmp/repo/scripts/deps" >> "$tmp/out" 2>&1
+  set -e
+  grep -q "npm ci" "$tmp/ran" || { echo "control: npm ci did not run"; cat "$tmp/out"; exit 1; }
   ;;
 *) echo "unknown case $what"; exit 2 ;;
 esac

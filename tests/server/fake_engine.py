@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """A stand-in for `spflow run` used by the daemon tests (spflowd --engine).
 
-    fake_engine.py run JOB.json --out DIR --progress ndjson:FD [--resume CKPT] [--threads N]
+    fake_engine.py run JOB.json --out DIR --progress ndjson:FD [--resume CKPT | --force] [--threads N]
 
 It follows the engine contract: NDJSON events on FD (start, progress,
 snapshot, checkpoint, done), human lines on stderr and in DIR/log.txt, the
@@ -54,6 +54,9 @@ def main(argv):
             resume = argv[i + 1]
         elif a == "--threads":
             pass
+        elif a == "--force":
+            i += 1
+            continue
         else:
             print("fake_engine: unknown option " + a, file=sys.stderr)
             return 2
