@@ -44,6 +44,7 @@ typedef struct route {
 
 static const route routes[] = {
     {"GET", "/api/v1/health", srv_h_health, 0, 0},
+    {"GET", "/api/v1/openapi.json", srv_h_openapi, 0, 0},
     {"GET", "/api/v1/info", srv_h_info, 1, 0},
     {"GET", "/api/v1/schema/job", srv_h_schema, 1, 0},
     {"GET", "/api/v1/examples", srv_h_examples, 1, 0},

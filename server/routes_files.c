@@ -365,8 +365,20 @@ enum MHD_Result srv_h_job_file(srv_req *r) {
     close(fd);
     char cr[64];
     snprintf(cr, sizeof cr, "bytes */%lld", (long long)size);
-    char *body = strdup("{\"type\":\"https://spflow.invalid/problems/range-not-satisfiable\","
-                        "\"title\":\"Range not satisfiable\",\"status\":416}");
+    /* the same problem body as srv_reply_problem, which cannot add Content-Range */
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddStringToObject(o, "type", "https://spflow.invalid/problems/range-not-satisfiable");
+    cJSON_AddStringToObject(o, "title", "Range not satisfiable");
+    cJSON_AddNumberToObject(o, "status", 416);
+    cJSON_AddStringToObject(o, "detail", cr);
+    cJSON_AddStringToObject(o, "instance", r->url);
+    cJSON_AddStringToObject(o, "request_id", r->request_id);
+    cJSON *e = cJSON_AddObjectToObject(o, "error");
+    cJSON_AddStringToObject(e, "code", "range-not-satisfiable");
+    cJSON_AddStringToObject(e, "field", "");
+    cJSON_AddStringToObject(e, "message", "Range not satisfiable");
+    char *body = srv_json_print(o);
+    cJSON_Delete(o);
     resp = MHD_create_response_from_buffer(strlen(body), body, MHD_RESPMEM_MUST_FREE);
     MHD_add_response_header(resp, "Content-Type", "application/problem+json");
     MHD_add_response_header(resp, "Content-Range", cr);

@@ -1,0 +1,13 @@
+# The OpenAPI document (server/openapi.json) against the daemon, and the
+# Python client (python/spflow_client.py) against the daemon.
+find_package(Python3 COMPONENTS Interpreter)
+if(NOT Python3_FOUND OR NOT TARGET spflowd)
+  return()
+endif()
+set(SP_API_ENV "SPFLOWD=$<TARGET_FILE:spflowd>;SPFLOW=$<TARGET_FILE:spflow>;FAKE_ENGINE=${PROJECT_SOURCE_DIR}/tests/server/fake_engine.py;MKH5=$<TARGET_FILE:spflowd_mkh5>")
+foreach(t routes responses)
+  add_test(NAME api.openapi_${t}
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_openapi.py ${t})
+  set_tests_properties(api.openapi_${t} PROPERTIES TIMEOUT 120 LABELS "server;api"
+    ENVIRONMENT "${SP_API_ENV}")
+endforeach()
