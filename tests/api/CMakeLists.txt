@@ -11,3 +11,17 @@ foreach(t routes responses)
   set_tests_properties(api.openapi_${t} PROPERTIES TIMEOUT 120 LABELS "server;api"
     ENVIRONMENT "${SP_API_ENV}")
 endforeach()
+foreach(t install workflow real)
+  add_test(NAME api.python_client_${t}
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_client_py.py ${t})
+  set_tests_properties(api.python_client_${t} PROPERTIES TIMEOUT 180 LABELS "server;api"
+    ENVIRONMENT "${SP_API_ENV}")
+endforeach()
+
+# The document itself, by @redocly/cli (npm, pinned; needs Node like tests/web).
+find_program(SP_NPM npm)
+if(SP_NPM)
+  add_test(NAME api.openapi_lint
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/lint.sh $<TARGET_FILE:spflow> ${CMAKE_BINARY_DIR})
+  set_tests_properties(api.openapi_lint PROPERTIES TIMEOUT 300 LABELS "api")
+endif()
