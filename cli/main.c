@@ -14,6 +14,7 @@ static void usage(FILE *f) {
              "  run JOB.json --out DIR     run a simulation\n"
              "  validate JOB.json          check a job document, list every error\n"
              "  schema                     print the JSON Schema of job documents\n"
+             "  import-udf INPUT.udf       convert a KAPSEL input UDF into a job document\n"
              "\n"
              "client of a running spflowd (token and port from the data directory):\n"
              "  submit JOB.json            submit a job, print its id\n"
@@ -46,6 +47,7 @@ int main(int argc, char **argv) {
   if (!strcmp(cmd, "run")) return sp_cli_run(argc - 1, argv + 1);
   if (!strcmp(cmd, "validate")) return sp_cli_validate(argc - 1, argv + 1);
   if (!strcmp(cmd, "schema")) return sp_cli_schema(argc - 1, argv + 1);
+  if (!strcmp(cmd, "import-udf")) return sp_cli_import_udf(argc - 1, argv + 1);
   if (!strcmp(cmd, "submit") || !strcmp(cmd, "status") || !strcmp(cmd, "watch") ||
       !strcmp(cmd, "fetch"))
     return sp_cli_client(cmd, argc - 1, argv + 1);

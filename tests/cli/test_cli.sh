@@ -12,6 +12,9 @@
 #   help     every subcommand answers -h and --help (usage, options,
 #            environment; exit 0) without contacting a daemon
 #   nonode   SP_WITH_NODE=0 scripts/deps never runs npm
+#   udf      spflow import-udf: KAPSEL input UDFs (tests/cli/udf/, written from
+#            the seed paper's input definition) become the expected job
+#            documents; unmappable options are named; chains and CONTINUE fail
 set -euo pipefail
 spflow="$1"
 what="$2"
@@ -182,7 +185,7 @@ open(tmp + "/data/port", "w").write("%d\n" % port)
 open(tmp + "/data/token", "w").write("t" * 32 + "\n")
 env = dict(os.environ, SPFLOW_DATA=tmp + "/data", SPFLOW_URL="http://127.0.0.1:%d" % port,
            SPFLOW_TOKEN="t" * 32)
-for cmd in ["run", "validate", "schema", "submit", "status", "watch", "fetch"]:
+for cmd in ["run", "validate", "schema", "import-udf", "submit", "status", "watch", "fetch"]:
     for flag in ["-h", "--help"]:
         args = [spflow, cmd, flag] + (["JOB"] if cmd in ("submit", "status") else [])
         p = subprocess.run(args, capture_output=True, env=env, timeout=10)
@@ -218,6 +221,97 @@ nonode)
   PATH="$tmp/bin:$PATH" "$tmp/repo/scripts/deps" >> "$tmp/out" 2>&1
   set -e
   grep -q "npm ci" "$tmp/ran" || { echo "control: npm ci did not run"; cat "$tmp/out"; exit 1; }
+  ;;
+udf)
+  udf=$(cd "$(dirname "$0")" && pwd)/udf
+  for f in sediment shear electrophoresis saltfree_ac chain; do
+    set +e
+    "$spflow" import-udf "$udf/$f.udf" > "$tmp/$f.json" 2> "$tmp/$f.err"
+    echo $? > "$tmp/$f.rc"
+    set -e
+  done
+  set +e
+  "$spflow" import-udf "$udf/saltfree_ac.udf" --strict > /dev/null 2>&1
+  strict=$?
+  "$spflow" import-udf "$udf/sediment.udf" --strict > /dev/null 2>&1
+  strict_clean=$?
+  set -e
+  [ $strict -eq 2 ] && [ $strict_clean -eq 0 ] || { echo "--strict: $strict $strict_clean"; exit 1; }
+  $py - "$tmp" <<'PY'
+import json, sys
+tmp = sys.argv[1]
+def load(f):
+    rc = int(open("%s/%s.rc" % (tmp, f)).read())
+    err = open("%s/%s.err" % (tmp, f)).read()
+    doc = json.load(open("%s/%s.json" % (tmp, f))) if rc == 0 else None
+    return rc, doc, err
+def sub(doc, want, path=""):
+    for k, v in want.items():
+        assert k in doc, "%s%s missing in %s" % (path, k, json.dumps(doc))
+        if isinstance(v, dict):
+            sub(doc[k], v, path + k + "/")
+        elif isinstance(v, list) and v and isinstance(v[0], dict):
+            assert len(doc[k]) == len(v), "%s%s: %d items" % (path, k, len(doc[k]))
+            for i, (a, b) in enumerate(zip(doc[k], v)):
+                sub(a, b, "%s%s/%d/" % (path, k, i))
+        else:
+            assert doc[k] == v, "%s%s = %r, want %r" % (path, k, doc[k], v)
+rc, d, err = load("sediment")
+assert rc == 0, err
+sub(d, {"mode": "navier_stokes", "mesh": {"n": [32, 32, 32], "dx": 1},
+        "fluid": {"rho": 1, "eta": 1, "advection": True, "fix_cell": [True, True, True]},
+        "particles": {"radius": 4, "xi": 2, "species": [{"count": 4, "mass_ratio": 1.5}],
+                      "rotation": True, "lj": {"epsilon": 1, "powers": "36:18", "truncate": "repulsive"},
+                      "init": {"type": "random_walk", "iterations": 50}},
+        "gravity": {"g": 0.002, "direction": "-y"}, "time": {"dt": "auto", "factor": 0.5},
+        "steps": 2000, "output": {"every": 100, "formats": ["hdf5", "vtk"]}})
+assert "not mapped" not in err, err
+rc, d, err = load("shear")
+assert rc == 0, err
+sub(d, {"mode": "shear", "mesh": {"n": [32, 64, 32]}, "shear": {"rate": 0.01},
+        "particles": {"radius": 4, "xi": 1, "species": [{"count": 32, "mass_ratio": 1}],
+                      "rotation": False, "init": {"type": "fcc"}},
+        "time": {"dt": 0.05}, "steps": 500, "output": {"every": 50, "formats": ["hdf5"]}})
+assert "gravity" not in d and "not mapped" not in err, err
+rc, d, err = load("electrophoresis")
+assert rc == 0, err
+sub(d, {"mode": "electrolyte",
+        "electrolyte": {"kT": 0.25, "dielectric": 50, "init_profile": "poisson_boltzmann",
+                        "salt": {"valence": [1, -1], "onsager": [0.5, 0.25], "debye_length": 4},
+                        "field": {"type": "dc", "E": [0.05, 0, 0]}},
+        "particles": {"species": [{"count": 1, "charge": -20}],
+                      "init": {"type": "user", "particles": [{"r": [16, 16, 16], "v": [0, 0, 0],
+                                                              "omega": [0, 0, 0]}]}},
+        "steps": 50})
+assert "not mapped" not in err, err
+rc, d, err = load("saltfree_ac")
+assert rc == 0, err
+sub(d, {"fluid": {"eta": 2, "advection": False},
+        "electrolyte": {"salt": None, "counterion": {"valence": 1, "onsager": 0.5},
+                        "field": {"type": "ac", "E": [0, 0.02, 0], "frequency": 0.001}},
+        "particles": {"radius": 3, "species": [{"count": 2, "charge": -10}, {"count": 2, "charge": -5}],
+                      "lj": {"powers": "24:12", "truncate": "none"}, "init": {"type": "bcc"}}})
+lines = [l for l in err.splitlines() if "not mapped" in l and ":" in l]
+named = sorted(l.split("not mapped ")[1].split(" = ")[0] for l in lines if " = " in l)
+assert named == ["constitutive_eq.Electrolyte.alpha_v", "switch.SLIP_tol"], named
+assert "2 options not mapped" in err, err
+rc, d, err = load("chain")
+assert rc == 2, rc
+assert "object_type = chain" in err and "resume.Calculation = CONTINUE" in err, err
+print("udf ok")
+PY
+  # a converted document runs
+  $py -c "import json,sys; d=json.load(open(sys.argv[1])); d['steps']=2; d['output']['formats']=['hdf5']; json.dump(d,open(sys.argv[2],'w'))" \
+    "$tmp/sediment.json" "$tmp/sediment2.json"
+  "$spflow" run "$tmp/sediment2.json" --out "$tmp/sed" --threads 1 --progress none 2> "$tmp/err" ||
+    { cat "$tmp/err"; exit 1; }
+  # a broken file names the line
+  printf '\\begin{data}\nA: {1, 2\n\\end{data}\n' > "$tmp/bad.udf"
+  set +e
+  "$spflow" import-udf "$tmp/bad.udf" > /dev/null 2> "$tmp/err"
+  rc=$?
+  set -e
+  [ $rc -eq 2 ] && grep -q "bad.udf:[23]: missing '}'" "$tmp/err" || { echo "bad udf: $rc"; cat "$tmp/err"; exit 1; }
   ;;
 *) echo "unknown case $what"; exit 2 ;;
 esac
