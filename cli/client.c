@@ -11,7 +11,7 @@
  *   spflow submit JOB.json [--priority N] [--dry-run] [--wait]   prints the job id
  *   spflow status [ID] [--json]                                  one job or the list
  *   spflow watch ID                                              live progress (SSE)
- *   spflow fetch ID [NAME...] [-o DIR]                           download + verify sha256
+ *   spflow fetch ID [NAME...|--all] [-o DIR]                     download + verify sha256
  *
  * Exit status: 0 ok (watch: the job completed), 1 failure (watch: failed or
  * cancelled), 2 usage or an invalid spec (the errors are listed).
@@ -412,20 +412,188 @@ static int download(const client *c, const char *id, const cJSON *f, const char 
   return 0;
 }
 
+/* ---- fetch --all: one GET /archive, unpacked and checked ------------------------ */
+
+typedef struct untar {
+  const char *dir, *id;
+  const cJSON *manifest; /* items */
+  unsigned char hdr[512];
+  int hlen;
+  int64_t left, pad; /* data bytes of the current member, then its padding */
+  FILE *f;
+  EVP_MD_CTX *md;
+  char path[4200], name[400];
+  const char *sha;
+  int files, bad, ended;
+} untar;
+
+static int64_t tar_size(const unsigned char *h) {
+  if (h[124] & 0x80) { /* base-256 */
+    int64_t v = 0;
+    for (int i = 1; i < 12; i++)
+      v = (v << 8) | h[124 + i];
+    return v;
+  }
+  char oct[13];
+  memcpy(oct, h + 124, 12);
+  oct[12] = 0;
+  return (int64_t)strtoll(oct, NULL, 8);
+}
+
+static void untar_finish(untar *u) {
+  if (!u->f) return;
+  int bad = fclose(u->f) != 0;
+  u->f = NULL;
+  unsigned char md[EVP_MAX_MD_SIZE];
+  unsigned int mdlen = 0;
+  EVP_DigestFinal_ex(u->md, md, &mdlen);
+  char hex[2 * EVP_MAX_MD_SIZE + 1];
+  for (unsigned i = 0; i < mdlen; i++)
+    snprintf(hex + 2 * i, 3, "%02x", md[i]);
+  char tmp[4300];
+  snprintf(tmp, sizeof tmp, "%s.part", u->path);
+  if (bad || !u->sha || strcmp(hex, u->sha)) {
+    fprintf(stderr, "spflow: %s: %s\n", u->name,
+            bad       ? "write error"
+            : !u->sha ? "not in the manifest"
+                      : "sha256 mismatch");
+    remove(tmp);
+    u->bad++;
+    return;
+  }
+  if (rename(tmp, u->path) != 0) {
+    u->bad++;
+    return;
+  }
+  printf("%s\n", u->path);
+  u->files++;
+}
+
+static int untar_header(untar *u) {
+  const unsigned char *h = u->hdr;
+  int zero = 1;
+  for (int i = 0; i < 512 && zero; i++)
+    zero = h[i] == 0;
+  if (zero) {
+    u->ended = 1;
+    return 0;
+  }
+  char full[400], name[101], prefix[156];
+  memcpy(name, h, 100);
+  name[100] = 0;
+  memcpy(prefix, h + 345, 155);
+  prefix[155] = 0;
+  snprintf(full, sizeof full, "%s%s%s", prefix, prefix[0] ? "/" : "", name);
+  u->left = tar_size(h);
+  u->pad = (512 - u->left % 512) % 512;
+  size_t il = strlen(u->id);
+  const char *rel = !strncmp(full, u->id, il) && full[il] == '/' ? full + il + 1 : full;
+  if (!rel[0] || rel[0] == '/' || strstr(rel, "..") || h[156] != '0') {
+    fprintf(stderr, "spflow: archive member %s refused\n", full);
+    return -1;
+  }
+  snprintf(u->name, sizeof u->name, "%s", rel);
+  snprintf(u->path, sizeof u->path, "%s/%s", u->dir, rel);
+  u->sha = NULL;
+  const cJSON *f;
+  cJSON_ArrayForEach(f, u->manifest) {
+    if (jstr(f, "name") && !strcmp(jstr(f, "name"), rel)) u->sha = jstr(f, "sha256");
+  }
+  char tmp[4300];
+  snprintf(tmp, sizeof tmp, "%s.part", u->path);
+  if (mkparents(u->path) != 0 || !(u->f = fopen(tmp, "wb"))) {
+    fprintf(stderr, "spflow: %s: %s\n", tmp, strerror(errno));
+    return -1;
+  }
+  EVP_DigestInit_ex(u->md, EVP_sha256(), NULL);
+  if (u->left == 0 && u->pad == 0) untar_finish(u);
+  return 0;
+}
+
+static size_t untar_write(char *p, size_t size, size_t n, void *ud) {
+  untar *u = ud;
+  size_t k = size * n, i = 0;
+  while (i < k && !u->ended) {
+    if (u->left > 0) {
+      size_t m = (int64_t)(k - i) < u->left ? k - i : (size_t)u->left;
+      EVP_DigestUpdate(u->md, p + i, m);
+      if (fwrite(p + i, 1, m, u->f) != m) return 0;
+      u->left -= (int64_t)m;
+      i += m;
+      if (u->left == 0 && u->pad == 0) untar_finish(u);
+    } else if (u->pad > 0) {
+      size_t m = (int64_t)(k - i) < u->pad ? k - i : (size_t)u->pad;
+      u->pad -= (int64_t)m;
+      i += m;
+      if (u->pad == 0) untar_finish(u);
+    } else {
+      size_t m = 512 - (size_t)u->hlen < k - i ? 512 - (size_t)u->hlen : k - i;
+      memcpy(u->hdr + u->hlen, p + i, m);
+      u->hlen += (int)m;
+      i += m;
+      if (u->hlen == 512) {
+        u->hlen = 0;
+        if (untar_header(u) != 0) return 0;
+      }
+    }
+  }
+  return k;
+}
+
+static int fetch_all(const client *c, const char *id, const cJSON *manifest, const char *dir) {
+  untar u;
+  memset(&u, 0, sizeof u);
+  u.dir = dir;
+  u.id = id;
+  u.manifest = manifest;
+  u.md = EVP_MD_CTX_new();
+  CURL *h = curl_easy_init();
+  char url[2048];
+  snprintf(url, sizeof url, "%s/api/v1/jobs/%s/archive", c->url, id);
+  struct curl_slist *hdr = NULL;
+  if (c->auth[0]) hdr = curl_slist_append(hdr, c->auth);
+  curl_easy_setopt(h, CURLOPT_URL, url);
+  curl_easy_setopt(h, CURLOPT_HTTPHEADER, hdr);
+  curl_easy_setopt(h, CURLOPT_WRITEFUNCTION, untar_write);
+  curl_easy_setopt(h, CURLOPT_WRITEDATA, &u);
+  curl_easy_setopt(h, CURLOPT_FAILONERROR, 1L);
+  CURLcode rc = curl_easy_perform(h);
+  curl_slist_free_all(hdr);
+  curl_easy_cleanup(h);
+  if (u.f) { /* cut short */
+    fclose(u.f);
+    char tmp[4300];
+    snprintf(tmp, sizeof tmp, "%s.part", u.path);
+    remove(tmp);
+    u.bad++;
+  }
+  EVP_MD_CTX_free(u.md);
+  if (rc != CURLE_OK || !u.ended) {
+    fprintf(stderr, "spflow: %s: %s\n", url,
+            rc != CURLE_OK ? curl_easy_strerror(rc) : "archive cut short");
+    return SP_EXIT_FAILED;
+  }
+  int expected = cJSON_GetArraySize(manifest);
+  fprintf(stderr, "%d of %d files, sha256 checked, in %s\n", u.files, expected, dir);
+  return u.bad || u.files != expected ? SP_EXIT_FAILED : SP_EXIT_OK;
+}
+
 static int cmd_fetch(const client *c, int argc, char **argv) {
   const char *id = NULL, *dir = NULL;
   const char *names[256];
-  int nn = 0;
+  int nn = 0, all = 0;
   for (int i = 1; i < argc; i++) {
     if ((!strcmp(argv[i], "-o") || !strcmp(argv[i], "--out")) && i + 1 < argc)
       dir = argv[++i];
+    else if (!strcmp(argv[i], "--all"))
+      all = 1;
     else if (!id)
       id = argv[i];
     else if (nn < 256)
       names[nn++] = argv[i];
   }
-  if (!id) {
-    fprintf(stderr, "usage: spflow fetch ID [NAME...] [-o DIR]\n");
+  if (!id || (all && nn)) {
+    fprintf(stderr, "usage: spflow fetch ID [NAME...|--all] [-o DIR]   (spflow fetch --help)\n");
     return SP_EXIT_USAGE;
   }
   if (!dir) dir = id;
@@ -437,6 +605,11 @@ static int cmd_fetch(const client *c, int argc, char **argv) {
   free(text);
   mkdir(dir, 0755);
   int rc = 0, got = 0;
+  if (all) {
+    rc = fetch_all(c, id, cJSON_GetObjectItemCaseSensitive(m, "items"), dir);
+    cJSON_Delete(m);
+    return rc;
+  }
   const cJSON *f;
   cJSON_ArrayForEach(f, cJSON_GetObjectItemCaseSensitive(m, "items")) {
     const char *name = jstr(f, "name");
@@ -623,12 +796,14 @@ static int client_help(const char *cmd) {
           "any unique prefix.  Exit status 0 when the job completed, else 1.\n",
           stdout);
   else if (!strcmp(cmd, "fetch"))
-    fputs("usage: spflow fetch ID [NAME...] [-o DIR]\n"
+    fputs("usage: spflow fetch ID [NAME...|--all] [-o DIR]\n"
           "Download a job's files (all of them, or the NAMEs of its manifest) into DIR\n"
           "(default: the job id) and check each against the manifest's sha256.\n"
           "ID may be abbreviated to any unique prefix.\n"
           "\n"
           "options:\n"
+          "  --all              every file in one request (GET .../archive, a tar stream\n"
+          "                     unpacked on the fly), each checked against the manifest\n"
           "  -o, --out DIR      destination directory\n",
           stdout);
   fputs(client_common, stdout);

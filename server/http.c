@@ -60,6 +60,7 @@ static const route routes[] = {
     {"GET", "/api/v1/jobs/{id}/observables", srv_h_job_observables, 1, 0},
     {"GET", "/api/v1/jobs/{id}/log", srv_h_job_log, 1, 0},
     {"GET", "/api/v1/jobs/{id}/files", srv_h_job_files, 1, 0},
+    {"GET", "/api/v1/jobs/{id}/archive", srv_h_job_archive, 1, 0},
     {"GET", "/api/v1/jobs/{id}/files/{*name}", srv_h_job_file, 1, 0},
     {"GET", "/api/v1/jobs/{id}/slice", srv_h_job_slice, 1, 0},
     {"GET", "/api/v1/jobs/{id}/particles", srv_h_job_particles, 1, 0},

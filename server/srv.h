@@ -281,7 +281,8 @@ const char *srv_header(srv_req *r, const char *name);
 
 /* ---- routes ------------------------------------------------------------------------ */
 enum MHD_Result srv_h_health(srv_req *r);
-enum MHD_Result srv_h_openapi(srv_req *r); /* routes_openapi.c */
+enum MHD_Result srv_h_openapi(srv_req *r);     /* routes_openapi.c */
+enum MHD_Result srv_h_job_archive(srv_req *r); /* routes_archive.c */
 enum MHD_Result srv_h_info(srv_req *r);
 enum MHD_Result srv_h_schema(srv_req *r);
 enum MHD_Result srv_h_examples(srv_req *r);

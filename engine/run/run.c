@@ -484,6 +484,7 @@ int sp_run(const sp_params *p, const sp_run_opts *o, sp_error *err) {
     if ((rc = sp__snapshot(&r, err))) goto fail_log;
   }
   sp__progress(&r, "start", step0, t0);
+  if (!o->resume) sp__progress(&r, "snapshot", step0, t0); /* the initial state was written */
   while (s->step < s->p.steps) {
     if (o->stop && atomic_load(o->stop)) {
       sp__rlog(&r, 2, "stop requested at step %lld: writing a checkpoint", (long long)s->step);

@@ -25,3 +25,10 @@ if(SP_NPM)
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/lint.sh $<TARGET_FILE:spflow> ${CMAKE_BINARY_DIR})
   set_tests_properties(api.openapi_lint PROPERTIES TIMEOUT 300 LABELS "api")
 endif()
+
+foreach(t archive fetch_all snapshots)
+  add_test(NAME api.archive_${t}
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_archive.py ${t})
+  set_tests_properties(api.archive_${t} PROPERTIES TIMEOUT 120 LABELS "server;api"
+    ENVIRONMENT "${SP_API_ENV}")
+endforeach()

@@ -128,6 +128,7 @@ def t_real(d, tmp):
                     "gravity": {"g": 0.01}, "steps": 10, "output": {"every": 5}})
     check(job.wait(progress=False) == "completed", "real job: %s\n%s" % (job.info.get("error"),
                                                                          job.log(tail=10)))
+    check(job.info["snapshots"] == [0, 5, 10], "snapshots of a real run: %s" % job.info["snapshots"])
     obs = job.observables(names=["step", "kinetic_energy", "vp_y"])
     check(list(obs["step"])[-1] == 10 and all(isinstance(v, (int, float)) for v in obs["kinetic_energy"]) and
           obs["kinetic_energy"][-1] > 0,

@@ -233,6 +233,8 @@ def t_responses(d):
     call("GET", base + "/files/summary.json", headers={"Range": "bytes=999999-"})
     call("GET", base + "/files/summary.json", headers={"If-None-Match": '"%s"' % name["sha256"]})
     call("GET", base + "/files/nothing.bin")
+    call("GET", base + "/archive?names=summary.json,log.txt")
+    call("GET", base + "/archive?names=nothing.bin")
     if ts.MKH5:
         call("GET", base + "/slice?field=phi&axis=z&index=1")
         call("GET", base + "/slice?field=phi&axis=q")

@@ -127,6 +127,12 @@ def main(argv):
     dt = 0.5
     emit({"event": "start", "step": start, "steps": steps, "time": start * dt})
     log("fake engine: steps %d..%d" % (start, steps))
+    if not resume:  # the initial state is a snapshot, as in the real engine
+        if vtk:
+            os.makedirs(os.path.join(out, "vtk"), exist_ok=True)
+            with open(os.path.join(out, "vtk", "fields_%08d.vti" % 0), "w") as f:
+                f.write("<VTKFile type=\"ImageData\"/>\n")
+        emit({"event": "snapshot", "step": 0, "time": 0.0})
     t0 = time.time()
     step = start
     while step < steps:

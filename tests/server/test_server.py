@@ -253,7 +253,7 @@ def t_basic(d):
     check(j["exit_code"] == 0 and j["attempt"] == 1, "exit/attempt %s" % j)
     check(j["progress"]["step"] == 20 and j["progress"]["fraction"] == 1, "progress %s" % j)
     check(j["spec"]["mesh"]["n"] == [8, 8, 8], "resolved spec in job")
-    check(j["mode"] == "navier_stokes" and j["snapshots"] == [5, 10, 15, 20], "mode/snapshots %s"
+    check(j["mode"] == "navier_stokes" and j["snapshots"] == [0, 5, 10, 15, 20], "mode/snapshots %s"
           % j)
     files = d.req("GET", "/api/v1/jobs/%s/files" % jid).json()["items"]
     names = {f["name"] for f in files}
