@@ -375,7 +375,7 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
     await t.test('log tail and files are listed', async () => {
       await waitFor('log text', async () => ((await page.textContent('#job-log')) || '').trim().length > 0, { timeout: 15000 });
       await waitFor('files', async () => (await page.locator('#files-body tr').count()) > 0, { timeout: 15000 });
-      const href = await page.locator('#files-body a').first().getAttribute('href');
+      const href = await page.locator('#files-body a[href*="/files/"]').first().getAttribute('href');
       assert.match(href, /\/api\/v1\/jobs\/[^/]+\/files\//);
       const status = await page.evaluate(async (u) => (await fetch(u, { method: 'HEAD' })).status, href);
       assert.equal(status, 200, 'a listed file downloads');
