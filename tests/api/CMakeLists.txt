@@ -15,7 +15,7 @@ foreach(t install workflow real)
   add_test(NAME api.python_client_${t}
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_client_py.py ${t})
   set_tests_properties(api.python_client_${t} PROPERTIES TIMEOUT 180 LABELS "server;api"
-    ENVIRONMENT "${SP_API_ENV}")
+    SKIP_RETURN_CODE 77 ENVIRONMENT "${SP_API_ENV}")
 endforeach()
 
 # The document itself, by @redocly/cli (npm, pinned; needs Node like tests/web).

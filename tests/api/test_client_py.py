@@ -30,6 +30,7 @@ import test_server as ts  # noqa: E402
 import spflow_client as sc  # noqa: E402
 
 check = ts.check
+SKIP = 77
 
 
 def t_install(d, tmp):
@@ -39,6 +40,10 @@ def t_install(d, tmp):
     subprocess.run([sys.executable, "-m", "venv", "--system-site-packages", "--without-pip", venv],
                    check=True)
     py = os.path.join(venv, "bin", "python")
+    if subprocess.run([py, "-c", "import setuptools, wheel, pip"], capture_output=True).returncode:
+        print("SKIP install: %s lacks pip, setuptools or wheel (scripts/deps installs them for "
+              "/usr/bin/python3)" % sys.executable)
+        return SKIP
     p = subprocess.run([py, "-m", "pip", "install", "--no-build-isolation", "--no-deps",
                         "--no-index", "--quiet", src], capture_output=True, text=True)
     check(p.returncode == 0, "pip install ./python: %s %s" % (p.stdout, p.stderr))
@@ -146,7 +151,8 @@ if __name__ == "__main__":
     ok = False
     try:
         d.start()
-        fn(d, tmp)
+        if fn(d, tmp) == SKIP:
+            sys.exit(SKIP)
         ok = True
         print("ok " + name)
     except (ts.Fail, sc.SpflowError) as e:
