@@ -508,8 +508,10 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
       await page.selectOption('#plot-pick', 'max_divergence');
       await page.locator('#plot-obs-max_divergence canvas').waitFor({ timeout: 10000 });
       // From: the rows before it leave the plot; by default the summary's window.
-      const summaryFrom = await page.evaluate(() => window.spflow.app.page.summary && window.spflow.app.page.summary.average_from_step);
-      assert.ok(Number.isFinite(summaryFrom), 'summary.json loaded');
+      // summary.json is fetched after the manifest lists it, asynchronously: wait for it.
+      const readFrom = () => page.evaluate(() => window.spflow.app.page.summary && window.spflow.app.page.summary.average_from_step);
+      await waitFor('summary.json loaded', async () => Number.isFinite(await readFrom()), { timeout: 15000 });
+      const summaryFrom = await readFrom();
       assert.equal(await page.inputValue('#plot-from'), String(summaryFrom), 'from defaults to the averaging window');
       assert.match(await page.textContent('#plot-note'), /summary mean ± standard error/);
       const bands = await page.evaluate(() => window.spflow.app.page.plots[0].view.bands.length);
