@@ -912,15 +912,23 @@ class JobPage {
 
   /** summary.json, once the manifest lists it (the run's averages, for the bands and "from"). */
   async loadSummary() {
-    if (this.summary || !this.files.some((f) => f.name === 'summary.json')) return;
-    try {
-      const r = await fetch(client.fileUrl(this.id, 'summary.json'), { credentials: 'same-origin', cache: 'no-store' });
-      if (!r.ok) return;
-      const s = await r.json();
-      if (this.dead) return;
-      this.summary = s;
-      this.ensurePanels(true);
-    } catch { /* no bands then */ }
+    if (this.summary || this.dead) return;
+    if (this.files.some((f) => f.name === 'summary.json')) {
+      try {
+        const r = await fetch(client.fileUrl(this.id, 'summary.json'), { credentials: 'same-origin', cache: 'no-store' });
+        if (r.ok) {
+          const s = await r.json();
+          if (this.dead) return;
+          this.summary = s;
+          this.ensurePanels(true);
+          return;
+        }
+      } catch { /* retried below */ }
+    }
+    // A finished run has (or is about to list) its summary: a failed or early look is
+    // retried a few times, so one lost request does not leave the plots without bands.
+    this.summaryTries = (this.summaryTries || 0) + 1;
+    if (fmt.isTerminal(this.job.state) && this.summaryTries <= 10) setTimeout(() => { if (!this.dead) this.loadFiles(); }, 1000);
   }
 
   // -- log and files
