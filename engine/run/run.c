@@ -8,8 +8,9 @@
  *   result.h5/.xmf   snapshots every output.every steps (fields + H5MD particles)
  *   vtk/             .vti/.vtp per snapshot and .pvd series, when asked
  *   checkpoint.h5    every output.checkpoint_every steps, at the end, on stop
- *   summary.json     averages over the last three quarters of the run
- *                    (KAPSEL: "excluding the initial one fourth") with a
+ *   summary.json     averages over the rows with step > S, S from
+ *                    output.average_from (default: the last three quarters,
+ *                    KAPSEL's "excluding the initial one fourth"), with a
  *                    block-average standard error, and the final values
  *
  * Resume: the checkpoint restores the state at step S; rows and frames
@@ -200,16 +201,25 @@ static int sp__snapshot(sp_runner *r, sp_error *err) {
 }
 
 /* ---- summary.json ------------------------------------------------------------ *
- * Averages over the rows with step > steps/4; the standard error comes from
- * 10 block averages (blocks longer than the correlation time make the
- * estimate honest for correlated series). */
+ * Averages over the rows with step > S: S = output.average_from when it is an
+ * integer step, floor(average_from x steps) when it is a fraction in [0, 1)
+ * (default 0.25: steps/4, as before the option existed).  The standard error
+ * comes from 10 block averages of m/10 consecutive rows (Flyvbjerg &
+ * Petersen, J. Chem. Phys. 91, 461 (1989)): honest for a correlated series
+ * when a block is longer than its correlation time, which is why the block
+ * length is written next to it. */
+static int64_t sp__average_start(const sp_params *p) {
+  const double f = p->output.average_from;
+  return f >= 1 ? (int64_t)f : (int64_t)floor(f * (double)p->steps);
+}
+
 static int sp__write_summary(sp_runner *r, double wall_s, const char *state, sp_error *err) {
   char *path = sp__path(r, "observables.csv");
   if (!path) return sp__seterr(err, SP_ENOMEM, "", "out of memory");
   FILE *f = fopen(path, "r");
   sp__free(path);
   const int nobs = sp_sim_observable_count(r->sim);
-  const int64_t steps = r->sim->p.steps, start = steps / 4;
+  const int64_t steps = r->sim->p.steps, start = sp__average_start(&r->sim->p);
   size_t nrows = 0, cap = 0;
   double *rows = NULL;
   if (f) {
@@ -256,6 +266,11 @@ static int sp__write_summary(sp_runner *r, double wall_s, const char *state, sp_
   while (first < nrows && rows[first * nobs] <= (double)start)
     first++;
   const size_t m = nrows - first;
+  const int nblocks = 10;
+  const size_t brows = m >= (size_t)nblocks ? m / nblocks : 0;
+  SP__W("  \"average_from\": %.17g,\n", r->sim->p.output.average_from);
+  SP__W("  \"stderr_blocks\": %d,\n  \"block_rows\": %zu,\n  \"block_steps\": %lld,\n", nblocks,
+        brows, (long long)brows * (long long)r->sim->p.output.observables_every);
   SP__W("  \"average_rows\": %zu,\n  \"averages\": {", m);
   for (int i = 2; i < nobs; i++) {
     double mean = 0;
@@ -263,10 +278,10 @@ static int sp__write_summary(sp_runner *r, double wall_s, const char *state, sp_
       mean += rows[k * nobs + i];
     mean = m ? mean / (double)m : NAN;
     double se = NAN;
-    const int nb = 10;
-    if (m >= (size_t)nb) {
+    const int nb = nblocks;
+    if (brows) {
       double bm[10], bmean = 0;
-      const size_t bl = m / nb;
+      const size_t bl = brows;
       for (int b = 0; b < nb; b++) {
         double sum = 0;
         for (size_t k = 0; k < bl; k++)

@@ -31,6 +31,8 @@
  *   [neutrality] salt-free: colloid charges all of one sign (docs/method.md §5).
  *   [stability]  mode electrolyte, numeric dt: dt <= 2 T, T the smaller of
  *                the viscous and ion-diffusion limits (explicit terms).
+ *   [window]     output.average_from: in [0, 1) a fraction, else an integer
+ *                step below steps (docs/job-spec.md "output").
  */
 #include <math.h>
 #include <stdarg.h>
@@ -387,6 +389,19 @@ static int check_user(const sp_params *p, sp__xctx *x) {
   return SP_OK;
 }
 
+static void check_window(const sp_params *p, sp__xctx *x) {
+  char b1[32], b2[32];
+  const double f = p->output.average_from;
+  if (f < 1) return;
+  if (f != floor(f))
+    xerr(x, "/output/average_from", "window",
+         "must be a fraction in [0, 1) or an integer step number (got %s)", g(f, b1));
+  else if (f >= (double)p->steps)
+    xerr(x, "/output/average_from", "window",
+         "the averaging window must start before the last step: step %s >= steps = %s", g(f, b1),
+         g((double)p->steps, b2));
+}
+
 int sp__spec_cross_check(const sp_params *p, unsigned skip, sp_spec_errors *errs, int *nerr) {
   int dummy = 0;
   sp__xctx x = {errs, nerr ? nerr : &dummy, 0};
@@ -396,6 +411,7 @@ int sp__spec_cross_check(const sp_params *p, unsigned skip, sp_spec_errors *errs
   if (!(skip & (SP__SEC_MODE | SP__SEC_OUTPUT | SP__SEC_PARTICLES))) check_mode_only(p, &x);
   if (!(skip & (geo | SP__SEC_ELECTROLYTE | SP__SEC_FLUID | SP__SEC_TIME)))
     check_electrolyte(p, &x);
+  if (!(skip & (SP__SEC_OUTPUT | SP__SEC_STEPS))) check_window(p, &x);
   /* Placement rules assume sizes are sane: run them only if the rules
    * above passed. */
   const int failed = *x.nerr - start;

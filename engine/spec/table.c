@@ -501,6 +501,15 @@ static const sp__field t_output[] = {
      .b = {B_GE1},
      .dflt = {1},
      .doc = "steps between rows of the observables time series"},
+    {.key = "average_from",
+     .type = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = OFF(output.average_from),
+     .b = {B_GE0},
+     .dflt = {0.25},
+     .doc = "start of summary.json's averaging window: a number in [0, 1) is a fraction of "
+            "steps, an integer >= 1 a step number; default 0.25 (KAPSEL: excluding the "
+            "initial one fourth)"},
     {0}};
 
 const sp__field sp__spec_root[] = {

@@ -161,6 +161,7 @@ typedef struct sp_params {
     int formats;               /* SP_FMT_* bits, default hdf5 */
     int64_t checkpoint_every;  /* -1 = default 10*every; 0 = only at the end */
     int64_t observables_every; /* default 1 */
+    double average_from;       /* summary window: [0, 1) fraction of steps, >= 1 step; 0.25 */
   } output;
 
   uint64_t seed; /* seed, default 1 */

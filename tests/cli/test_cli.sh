@@ -11,6 +11,10 @@
 #   threads  --threads, else OMP_NUM_THREADS, else SLURM_CPUS_PER_TASK
 #   help     every subcommand answers -h and --help (usage, options,
 #            environment; exit 0) without contacting a daemon
+#   summary  summary.json averages the rows with step > S (output.average_from
+#            as default 0.25, a fraction and a step), its standard error is
+#            the 10-block one recomputed here, the block length is stated;
+#            a non-integer step or one at or past steps is refused
 #   nonode   SP_WITH_NODE=0 scripts/deps never runs npm
 #   udf      spflow import-udf: KAPSEL input UDFs (tests/cli/udf/, written from
 #            the seed paper's input definition) become the expected job
@@ -46,6 +50,59 @@ print("ndjson ok:", len(ev), "events")
 PY
   for f in spec.json observables.csv summary.json log.txt result.h5 result.xmf checkpoint.h5 vtk/fields.pvd vtk/particles.pvd; do
     [ -s "$tmp/a/$f" ] || { echo "missing $f"; exit 1; }
+  done
+  ;;
+summary)
+  cat > "$tmp/s.json" <<'JSON'
+{"mode": "navier_stokes", "mesh": {"n": [16, 16, 16]},
+ "fluid": {"fix_cell": [true, true, true]},
+ "particles": {"radius": 3, "xi": 2, "species": [{"count": 2, "mass_ratio": 2}]},
+ "gravity": {"g": 0.01}, "steps": 400, "seed": 7,
+ "output": {"every": 400, "observables_every": 2}}
+JSON
+  check() { # $1 = average_from or "", $2 = the expected S
+    if [ -n "$1" ]; then
+      sed "s/\"observables_every\": 2/\"observables_every\": 2, \"average_from\": $1/" "$tmp/s.json" > "$tmp/s2.json"
+    else cp "$tmp/s.json" "$tmp/s2.json"; fi
+    rm -rf "$tmp/s"
+    "$spflow" run "$tmp/s2.json" --out "$tmp/s" --threads 1 --progress none 2> "$tmp/err" || { cat "$tmp/err"; exit 1; }
+    $py - "$tmp/s" "$2" <<'PY'
+import csv, json, math, sys
+d, S = sys.argv[1], int(sys.argv[2])
+rows = list(csv.reader(open(d + "/observables.csv")))
+head, body = rows[0], [[float(x) for x in r] for r in rows[1:]]
+w = [r for r in body if r[0] > S]
+s = json.load(open(d + "/summary.json"))
+assert s["average_from_step"] == S, (s["average_from_step"], S)
+assert s["average_rows"] == len(w) and len(w) > 0, (s["average_rows"], len(w))
+bl = len(w) // 10
+assert s["stderr_blocks"] == 10 and s["block_rows"] == bl and s["block_steps"] == 2 * bl, s
+for name in ("kinetic_energy", "vp_y"):
+    i = head.index(name)
+    x = [r[i] for r in w]
+    mean = sum(x) / len(x)
+    bm = [sum(x[b * bl:(b + 1) * bl]) / bl for b in range(10)]
+    m = sum(bm) / 10
+    se = math.sqrt(sum((v - m) ** 2 for v in bm) / 90)
+    got = s["averages"][name]
+    assert abs(got["mean"] - mean) <= 1e-12 * abs(mean), (name, got, mean)
+    assert abs(got["stderr"] - se) <= 1e-5 * se, (name, got, se)
+print("summary window S =", S, "rows", len(w), "block", bl, "rows")
+PY
+  }
+  check "" 100
+  check 0.5 200
+  check 300 300
+  check 0 0
+  for bad in 2.5 400; do
+    sed "s/\"observables_every\": 2/\"observables_every\": 2, \"average_from\": $bad/" "$tmp/s.json" > "$tmp/bad.json"
+    set +e
+    "$spflow" validate "$tmp/bad.json" > "$tmp/out" 2>&1
+    rc=$?
+    set -e
+    [ $rc -eq 2 ] || { echo "average_from $bad: exit $rc"; cat "$tmp/out"; exit 1; }
+    grep -q "/output/average_from" "$tmp/out" || { echo "average_from $bad: pointer not named"; cat "$tmp/out"; exit 1; }
+    echo "average_from $bad refused: $(grep average_from "$tmp/out" | head -1)"
   done
   ;;
 sigterm)
