@@ -127,6 +127,11 @@ static const char run_usage[] =
     "                       else every core)\n"
     "  --progress MODE      bar (default on a terminal), none (default otherwise),\n"
     "                       ndjson[:FD] (one JSON object per line on FD, default 1)\n"
+    "  --fft-planning P     estimate, measure or patient: how FFTW plans the transforms\n"
+    "                       (default: measure from 128^3 grid points, estimate below);\n"
+    "                       a resumed run plans as its checkpoint says\n"
+    "  --fft-wisdom FILE    cache of measured FFT plans (default\n"
+    "                       $XDG_CACHE_HOME/spflow/fftw-wisdom); none: no cache\n"
     "  -h, --help           this text\n"
     "\n"
     "environment:\n"
@@ -201,8 +206,8 @@ static int run_main(int argc, char **argv, const void *mpi_comm) {
     if (!freopen("/dev/null", "w", stderr)) g_quiet = 1;
   }
 #endif
-  const char *job = NULL, *out = NULL, *resume = NULL, *prog = NULL;
-  int threads = 0, force = 0;
+  const char *job = NULL, *out = NULL, *resume = NULL, *prog = NULL, *wisdom = NULL;
+  int threads = 0, force = 0, planning = SP_FFT_MEASURE;
   if (sp_cli_wants_help(argc, argv)) {
     fputs(run_usage, stdout);
     return SP_EXIT_OK;
@@ -225,6 +230,19 @@ static int run_main(int argc, char **argv, const void *mpi_comm) {
       prog = argv[++i];
     else if (!strcmp(argv[i], "--force"))
       force = 1;
+    else if (!strcmp(argv[i], "--fft-planning") && has_value) {
+      const char *v = argv[++i];
+      planning = !strcmp(v, "estimate")  ? SP_FFT_ESTIMATE
+                 : !strcmp(v, "measure") ? SP_FFT_MEASURE
+                 : !strcmp(v, "patient") ? SP_FFT_PATIENT
+                                         : -1;
+      if (planning < 0) {
+        fprintf(stderr,
+                "spflow run: --fft-planning: expected estimate, measure or patient (got %s)\n", v);
+        return SP_EXIT_USAGE;
+      }
+    } else if (!strcmp(argv[i], "--fft-wisdom") && has_value)
+      wisdom = argv[++i];
     else if (argv[i][0] == '-' && argv[i][1]) {
       fprintf(stderr, "spflow run: unknown option %s (spflow run --help)\n", argv[i]);
       return SP_EXIT_USAGE;
@@ -237,7 +255,9 @@ static int run_main(int argc, char **argv, const void *mpi_comm) {
   }
   if (!job || !out) {
     fprintf(stderr, "usage: spflow run JOB.json --out DIR [--resume CHECKPOINT] [--force] "
-                    "[--threads N] [--progress bar|ndjson[:FD]|none]   (spflow run --help)\n");
+                    "[--threads N] [--progress bar|ndjson[:FD]|none] "
+                    "[--fft-planning estimate|measure|patient] [--fft-wisdom FILE|none]   "
+                    "(spflow run --help)\n");
     return SP_EXIT_USAGE;
   }
   const char *found = resume || force ? NULL : existing_result(out);
@@ -325,6 +345,23 @@ static int run_main(int argc, char **argv, const void *mpi_comm) {
             threads_from);
   else
     fprintf(stderr, "spflow run: one thread per core\n");
+  o.sim.fft_planning = planning;
+  /* measured plans are cached per user: $XDG_CACHE_HOME/spflow/fftw-wisdom
+   * (default ~/.cache/...); FFTW wisdom is valid only on the machine that
+   * measured it, so a home directory shared by different CPUs wants
+   * --fft-wisdom per machine */
+  char wbuf[4096];
+  if (!wisdom) {
+    const char *xdg = getenv("XDG_CACHE_HOME"), *home = getenv("HOME");
+    if (xdg && xdg[0])
+      snprintf(wbuf, sizeof wbuf, "%s/spflow/fftw-wisdom", xdg);
+    else if (home && home[0])
+      snprintf(wbuf, sizeof wbuf, "%s/.cache/spflow/fftw-wisdom", home);
+    else
+      wbuf[0] = '\0';
+    wisdom = wbuf;
+  }
+  o.fft_wisdom_file = (wisdom[0] && strcmp(wisdom, "none")) ? wisdom : NULL;
   sp_error err = {0};
   rc = sp_run(&p, &o, &err);
   sp_params_free(&p);

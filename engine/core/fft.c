@@ -9,11 +9,19 @@
  * with inembed/onembed.  FFTW's multi-dimensional c2r destroys its input
  * (FFTW_PRESERVE_INPUT is not available for it), hence the scratch copy.
  *
- * Plans are made once, with FFTW_ESTIMATE: planning by measurement could
- * pick a different algorithm in a resumed process and break bit-for-bit
- * restarts.  The FFTW planner is not thread safe, so every planner call
- * holds one process-wide mutex (the only global state of the engine apart
- * from HDF5's lock; FFTW manual, "Thread safety").
+ * Plans are made once, with FFTW_ESTIMATE (the default: deterministic, the
+ * same algorithm in every process) or by measurement (FFTW_MEASURE /
+ * FFTW_PATIENT: 1.3x faster transforms at 64^3, 5.7x at 256^3 on the
+ * development machine, bench/).  A measured plan depends on timings, so a
+ * resumed process must not measure again: it plans from the FFTW wisdom
+ * that the first process exported right after planning (kept in the
+ * checkpoint), and FFTW rebuilds exactly the same plans from it ("Words of
+ * Wisdom", FFTW manual 3.3), which keeps restarts bit for bit.  The
+ * planner is not thread safe and its wisdom is process-wide, so every
+ * planner call holds one process-wide mutex (the only global state of the
+ * engine apart from HDF5's lock; FFTW manual, "Thread safety"), and each
+ * planning starts from forgotten wisdom plus the wisdom it is given: what
+ * one simulation plans never depends on what another one planned before.
  *
  * On an MPI communicator (issue 10, docs/scaling.md) the same transforms
  * are FFTW-MPI slabs: real fields are x-slabs [nxl][ny][nzp] from x0, and
@@ -22,6 +30,14 @@
  * inverse pair costs two all-to-alls instead of four.  The plans are made
  * for every rank count, one included, so that one rank and P ranks run the
  * same algorithm (tests/mpi pins that the spectra are bitwise equal).
+ * Distributed plans are always FFTW_ESTIMATE, whatever planning is asked
+ * for: FFTW-MPI's planner does make the ranks agree on one measured plan,
+ * and fftw_mpi_gather_wisdom / fftw_mpi_broadcast_wisdom (§6.8) would carry
+ * it through a checkpoint, but a measured plan is a plan for one rank count
+ * (the local slab sizes are part of every sub-problem), so a checkpoint
+ * resumed on another number of ranks -- which the checkpoint format allows
+ * (io_ckpt.c) -- would measure again and differ in the last bits, and the
+ * cross-rank-count bitwise equality above would be lost.
  */
 #include <fftw3.h>
 #include <pthread.h>
@@ -29,6 +45,7 @@
 #ifdef SP_HAVE_MPI
 #include <fftw3-mpi.h>
 #endif
+#include <time.h>
 
 #include "comm.h"
 #include "fft.h"
@@ -40,6 +57,9 @@ struct sp_fft {
   int mpi; /* FFTW-MPI plans: executed with the fftw_mpi_execute_* calls */
   int64_t count;
   double inv_n;
+  char *wisdom;        /* exported after planning (measure/patient), or NULL */
+  double plan_seconds; /* wall time of the planning */
+  int from_wisdom;     /* every plan was rebuilt from the given wisdom */
 };
 
 static pthread_mutex_t sp__planner_lock = PTHREAD_MUTEX_INITIALIZER;
@@ -109,7 +129,58 @@ void sp__field_free(void *p) {
   if (p) fftw_free(p);
 }
 
+static void sp__fft_destroy_plans(sp_fft *f);
+
+/* ---- planning flags and wisdom ------------------------------------------ */
+static double sp__wall(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* Takes the planner lock and returns the planner flags.  With wisdom given
+ * the plans are first asked of the wisdom alone (FFTW_WISDOM_ONLY, see
+ * sp__fft_plan_retry). */
+static unsigned sp__fft_plan_begin(sp_fft *f, const sp_fft_plan_opts *o) {
+  /* distributed plans: estimate only (see the head of this file) */
+  const int pl = o && !f->g->transposed ? o->planning : SP_FFT_ESTIMATE;
+  pthread_mutex_lock(&sp__planner_lock);
+  f->plan_seconds = sp__wall();
+  fftw_forget_wisdom();
+  /* a malformed wisdom string is ignored: the plans are then measured */
+  f->from_wisdom = pl != SP_FFT_ESTIMATE && o->wisdom && o->wisdom[0] &&
+                   fftw_import_wisdom_from_string(o->wisdom);
+  const unsigned flags = pl == SP_FFT_PATIENT   ? FFTW_PATIENT
+                         : pl == SP_FFT_MEASURE ? FFTW_MEASURE
+                                                : FFTW_ESTIMATE;
+  return f->from_wisdom ? flags | FFTW_WISDOM_ONLY : flags;
+}
+
+/* A plan asked of the wisdom alone is NULL when the wisdom does not hold
+ * it (another thread count, another machine): then it is measured. */
+static unsigned sp__fft_plan_retry(sp_fft *f, unsigned flags) {
+  f->from_wisdom = 0;
+  return flags & ~(unsigned)FFTW_WISDOM_ONLY;
+}
+
+/* Exports the wisdom of measured plans and releases the planner lock. */
+static void sp__fft_plan_end(sp_fft *f, unsigned flags) {
+  if (!(flags & FFTW_ESTIMATE)) f->wisdom = fftw_export_wisdom_to_string();
+  f->plan_seconds = sp__wall() - f->plan_seconds;
+  pthread_mutex_unlock(&sp__planner_lock);
+}
+
+const char *sp__fft_wisdom(const sp_fft *f) { return f->wisdom; }
+double sp__fft_planning_seconds(const sp_fft *f) { return f->plan_seconds; }
+int sp__fft_from_wisdom(const sp_fft *f) { return f->from_wisdom; }
+
+/* ---- plans ------------------------------------------------------------------ */
 sp_fft *sp__fft_create(const sp_grid *g, int threads, sp_error *err) {
+  return sp__fft_create_planned(g, threads, NULL, err);
+}
+
+sp_fft *sp__fft_create_planned(const sp_grid *g, int threads, const sp_fft_plan_opts *po,
+                               sp_error *err) {
   sp_fft *f = sp__calloc(1, sizeof *f);
   if (!f) return NULL;
   f->g = g;
@@ -126,34 +197,39 @@ sp_fft *sp__fft_create(const sp_grid *g, int threads, sp_error *err) {
   int rembed[3] = {g->n[0], g->n[1], g->nzp};
   int cembed[3] = {g->n[0], g->n[1], g->nzc};
   pthread_once(&sp__fftw_threads_once, sp__fftw_threads_init);
-  pthread_mutex_lock(&sp__planner_lock);
+  unsigned flags = sp__fft_plan_begin(f, po);
   if (sp__fftw_threads_ok) fftw_plan_with_nthreads(threads > 0 ? threads : 1);
 #ifdef SP_HAVE_MPI
   if (g->transposed) {
     /* Collective: every rank of the communicator plans the same three
-     * transforms in the same order. */
+     * transforms in the same order (flags: estimate, sp__fft_plan_begin). */
     MPI_Comm mc = sp__comm_mpi(g->comm);
-    const unsigned fl = FFTW_ESTIMATE;
     fftw_complex *sc = (fftw_complex *)f->scratch;
     f->r2c = fftw_mpi_plan_dft_r2c_3d(n[0], n[1], n[2], rtmp, sc, mc,
-                                      fl | FFTW_MPI_TRANSPOSED_OUT | FFTW_PRESERVE_INPUT);
+                                      flags | FFTW_MPI_TRANSPOSED_OUT | FFTW_PRESERVE_INPUT);
     f->c2r = fftw_mpi_plan_dft_c2r_3d(n[0], n[1], n[2], sc, rtmp, mc,
-                                      fl | FFTW_MPI_TRANSPOSED_IN | FFTW_DESTROY_INPUT);
+                                      flags | FFTW_MPI_TRANSPOSED_IN | FFTW_DESTROY_INPUT);
     f->r2c_ip = fftw_mpi_plan_dft_r2c_3d(n[0], n[1], n[2], (double *)sc, sc, mc,
-                                         fl | FFTW_MPI_TRANSPOSED_OUT);
+                                         flags | FFTW_MPI_TRANSPOSED_OUT);
     f->mpi = 1;
   } else
 #endif
   {
-    f->r2c = fftw_plan_many_dft_r2c(3, n, 1, rtmp, rembed, 1, 0, (fftw_complex *)f->scratch, cembed,
-                                    1, 0, FFTW_ESTIMATE);
-    f->c2r = fftw_plan_many_dft_c2r(3, n, 1, (fftw_complex *)f->scratch, cembed, 1, 0, rtmp, rembed,
-                                    1, 0, FFTW_ESTIMATE);
-    /* in place: the padded real row is exactly one complex row */
-    f->r2c_ip = fftw_plan_many_dft_r2c(3, n, 1, (double *)f->scratch, rembed, 1, 0,
-                                       (fftw_complex *)f->scratch, cembed, 1, 0, FFTW_ESTIMATE);
+    for (;;) {
+      /* measuring overwrites the arrays: they hold nothing yet */
+      f->r2c = fftw_plan_many_dft_r2c(3, n, 1, rtmp, rembed, 1, 0, (fftw_complex *)f->scratch,
+                                      cembed, 1, 0, flags);
+      f->c2r = fftw_plan_many_dft_c2r(3, n, 1, (fftw_complex *)f->scratch, cembed, 1, 0, rtmp,
+                                      rembed, 1, 0, flags);
+      /* in place: the padded real row is exactly one complex row */
+      f->r2c_ip = fftw_plan_many_dft_r2c(3, n, 1, (double *)f->scratch, rembed, 1, 0,
+                                         (fftw_complex *)f->scratch, cembed, 1, 0, flags);
+      if ((f->r2c && f->c2r && f->r2c_ip) || !(flags & FFTW_WISDOM_ONLY)) break;
+      sp__fft_destroy_plans(f);
+      flags = sp__fft_plan_retry(f, flags);
+    }
   }
-  pthread_mutex_unlock(&sp__planner_lock);
+  sp__fft_plan_end(f, flags);
   sp__field_free(rtmp);
   if (!f->r2c || !f->c2r || !f->r2c_ip) {
     sp__fft_destroy(f);
@@ -164,13 +240,20 @@ sp_fft *sp__fft_create(const sp_grid *g, int threads, sp_error *err) {
   return f;
 }
 
-void sp__fft_destroy(sp_fft *f) {
-  if (!f) return;
-  pthread_mutex_lock(&sp__planner_lock);
+/* With the planner lock held. */
+static void sp__fft_destroy_plans(sp_fft *f) {
   if (f->r2c) fftw_destroy_plan(f->r2c);
   if (f->c2r) fftw_destroy_plan(f->c2r);
   if (f->r2c_ip) fftw_destroy_plan(f->r2c_ip);
+  f->r2c = f->c2r = f->r2c_ip = NULL;
+}
+
+void sp__fft_destroy(sp_fft *f) {
+  if (!f) return;
+  pthread_mutex_lock(&sp__planner_lock);
+  sp__fft_destroy_plans(f);
   pthread_mutex_unlock(&sp__planner_lock);
+  if (f->wisdom) fftw_free(f->wisdom);
   sp__field_free(f->scratch);
   sp__free(f);
 }

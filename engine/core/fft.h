@@ -9,8 +9,24 @@ typedef struct sp_fft sp_fft;
 /* Fill g's slabs (x0, nxl, y0, nyl, transposed, nreal, ncplx, alloc_cplx)
  * for the ranks of c (NULL or serial: one slab); called by grid init. */
 int sp__fft_layout(sp_grid *g, const sp_comm *c, sp_error *err);
-/* Plans once (FFTW_ESTIMATE, deterministic) with `threads` threads. */
+/* How plans are made (fft.c): planning is an sp_fft_planning value
+ * (include/spflow/sp.h); wisdom (measure/patient only) is FFTW wisdom to
+ * rebuild the plans from, e.g. a checkpoint's, or NULL. */
+typedef struct sp_fft_plan_opts {
+  int planning;
+  const char *wisdom;
+} sp_fft_plan_opts;
+/* Plans once with `threads` threads: FFTW_ESTIMATE (deterministic). */
 sp_fft *sp__fft_create(const sp_grid *g, int threads, sp_error *err);
+/* The same with the planning of *po (NULL = estimate). */
+sp_fft *sp__fft_create_planned(const sp_grid *g, int threads, const sp_fft_plan_opts *po,
+                               sp_error *err);
+/* The FFTW wisdom exported right after measured planning (NULL with
+ * estimate), the planning's wall time, and whether every plan was rebuilt
+ * from the wisdom given (then a resumed run repeats the plans exactly). */
+const char *sp__fft_wisdom(const sp_fft *f);
+double sp__fft_planning_seconds(const sp_fft *f);
+int sp__fft_from_wisdom(const sp_fft *f);
 void sp__fft_destroy(sp_fft *f);
 /* Forward, unnormalised: out_k = sum_x in(x) e^{-i k.x}. in is not modified. */
 void sp__fft_r2c(sp_fft *f, const double *in, sp_cplx *out);

@@ -239,7 +239,8 @@ void sp__fluid_pressure_advective(const sp_grid *g, sp_fft *f, double *const ur[
 /* ---- the fluid object ---------------------------------------------------------- */
 
 int sp__fluid_create(sp_fluid *f, const int n[3], double dx, double nu, double dt, int advection,
-                     const int fix_cell[3], int pressure, int threads, sp_error *err) {
+                     const int fix_cell[3], int pressure, int threads, const sp_fft_plan_opts *po,
+                     sp_error *err) {
   memset(f, 0, sizeof *f);
   f->nu = nu;
   f->dt = dt;
@@ -248,7 +249,7 @@ int sp__fluid_create(sp_fluid *f, const int n[3], double dx, double nu, double d
     f->fix_cell[d] = fix_cell[d];
   int rc = sp__grid_init(&f->g, n, dx, err);
   if (rc) return rc;
-  f->fft = sp__fft_create(&f->g, threads, err);
+  f->fft = sp__fft_create_planned(&f->g, threads, po, err);
   if (!f->fft) {
     sp__fluid_destroy(f);
     return err && err->code ? err->code : SP_ENOMEM;

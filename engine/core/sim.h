@@ -46,6 +46,13 @@ typedef struct sp_mode_ops {
   int walls;
 } sp_mode_ops;
 
+/* sp__fluid_create on grid n with the simulation's parameters, threads and
+ * FFT planning, from its current wisdom; keeps the wisdom exported after
+ * (s->fl first, then a mode's own fluid). */
+int sp__sim_fluid_create(sp_sim *s, sp_fluid *fl, const int n[3], int pressure, sp_error *err);
+/* Names of the sp_fft_planning values ("estimate", "measure", "patient"). */
+extern const char *const sp__planning_names[3];
+
 struct sp_sim {
   sp_params p;      /* copy of the caller's parameters (owned) */
   char errmsg[512]; /* message of the last failure */
@@ -54,6 +61,13 @@ struct sp_sim {
   /* the fluid on the particles' grid (fl.g): in mode shear the physical
    * half of the doubled-grid fluid the mode owns */
   sp_fluid fl;
+  /* FFT planning (sp__sim_fluid_create): the mode, the wisdom the next
+   * planning starts from and, after it, the one exported (owned), the
+   * total planning time, and whether every plan came from given wisdom */
+  int fft_planning;
+  char *fft_wisdom;
+  double fft_plan_seconds;
+  int fft_from_wisdom;
   double nu, dt, time;
   int64_t step;
   double *phisum; /* sum_i phi_i at the current positions */

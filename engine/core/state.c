@@ -1,12 +1,36 @@
 /* spflow engine: the parts of the simulation state every mode shares --
- * failure messages, the observables list, the finiteness check, and the
- * snapshot fields (the pressure is the fluid's, fluid.c "pressure"). */
+ * failure messages, the observables list, the finiteness check, the
+ * snapshot fields (the pressure is the fluid's, fluid.c "pressure"), and
+ * the fluids with the simulation's FFT planning. */
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
 
 #include "sim.h"
+
+int sp__sim_fluid_create(sp_sim *s, sp_fluid *fl, const int n[3], int pressure, sp_error *err) {
+  const sp_fft_plan_opts po = {s->fft_planning, s->fft_wisdom};
+  const sp_params *p = &s->p;
+  int rc = sp__fluid_create(fl, n, p->mesh.dx, s->nu, s->dt, p->fluid.advection, p->fluid.fix_cell,
+                            pressure, s->threads, &po, err);
+  if (rc) return rc;
+  const sp_fft *f = fl->fft;
+  /* a second grid (mode shear) plans from the wisdom of the first one, so
+   * the last export covers every plan of the simulation */
+  s->fft_from_wisdom = (fl == &s->fl || s->fft_from_wisdom) && sp__fft_from_wisdom(f);
+  s->fft_plan_seconds += sp__fft_planning_seconds(f);
+  if (sp__fft_wisdom(f)) {
+    char *w = sp__strdup(sp__fft_wisdom(f));
+    if (!w) {
+      sp__fluid_destroy(fl);
+      return sp__seterr(err, SP_ENOMEM, "", "out of memory (FFT wisdom)");
+    }
+    sp__free(s->fft_wisdom);
+    s->fft_wisdom = w;
+  }
+  return SP_OK;
+}
 
 int sp__state_fail(sp_sim *s, int code, const char *fmt, ...) {
   va_list ap;

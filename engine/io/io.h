@@ -81,6 +81,17 @@ typedef struct sp_ck_item {
 } sp_ck_item;
 int sp__ckpt_write(const char *path, const sp_ck_item *items, int nitems, const char *spec_json,
                    sp_error *err);
+/* The same plus named texts (scalar string datasets at the root; an entry
+ * with text NULL is skipped). */
+typedef struct sp_ck_text {
+  const char *name;
+  const char *text;
+} sp_ck_text;
+int sp__ckpt_write_texts(const char *path, const sp_ck_item *items, int nitems,
+                         const char *spec_json, const sp_ck_text *texts, int ntexts, sp_error *err);
+/* *out receives a malloc'ed copy (sp__free) of the text `name`, or NULL
+ * when the checkpoint has none. */
+int sp__ckpt_read_text(const char *path, const char *name, char **out, sp_error *err);
 /* Reads each item, checking rank and dims match exactly (error otherwise).
  * *spec_json (may be NULL) receives a malloc'ed copy (sp__free) of the
  * stored spec. */

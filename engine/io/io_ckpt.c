@@ -12,6 +12,10 @@
  *   <name>       one dataset per item: float64, int64 or uint64 (little-
  *                endian), rank 1..4, contiguous; a name with '/' lives in
  *                intermediate groups created on the way ("fluid/u_k").
+ *   <text>       optional scalar fixed-length string datasets at the root
+ *                (fft_planning, fft_wisdom: the FFTW wisdom a resumed run
+ *                plans from); a dataset, not an attribute, because wisdom
+ *                can exceed the 64 KiB of a compact attribute.
  *
  * The file is written as path.tmp, closed (which flushes it), fsync'ed
  * through a plain descriptor, renamed over path, and the directory is
@@ -123,8 +127,32 @@ done:
   return rc;
 }
 
+/* A text as a scalar fixed-length string dataset. */
+static int sp__ck_write_text(hid_t f, const sp_ck_text *tx) {
+  hid_t t = H5I_INVALID_HID, s = H5I_INVALID_HID, d = H5I_INVALID_HID;
+  int rc = -1;
+  const size_t len = strlen(tx->text);
+  if ((t = H5Tcopy(H5T_C_S1)) < 0 || H5Tset_size(t, len ? len : 1) < 0 ||
+      H5Tset_strpad(t, H5T_STR_NULLPAD) < 0 || (s = H5Screate(H5S_SCALAR)) < 0 ||
+      (d = H5Dcreate2(f, tx->name, t, s, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT)) < 0 ||
+      H5Dwrite(d, t, H5S_ALL, H5S_ALL, H5P_DEFAULT, len ? tx->text : "") < 0)
+    goto done;
+  rc = 0;
+done:
+  sp__h5_close(&d);
+  sp__h5_close(&s);
+  sp__h5_close(&t);
+  return rc;
+}
+
 int sp__ckpt_write(const char *path, const sp_ck_item *items, int nitems, const char *spec_json,
                    sp_error *err) {
+  return sp__ckpt_write_texts(path, items, nitems, spec_json, NULL, 0, err);
+}
+
+int sp__ckpt_write_texts(const char *path, const sp_ck_item *items, int nitems,
+                         const char *spec_json, const sp_ck_text *texts, int ntexts,
+                         sp_error *err) {
   if (!path || !path[0]) return sp__seterr(err, SP_EINVAL, "", "checkpoint: no path");
   int rc = sp__ck_check_items(items, nitems, err);
   if (rc != SP_OK) return rc;
@@ -149,6 +177,9 @@ int sp__ckpt_write(const char *path, const sp_ck_item *items, int nitems, const 
     rc = sp__h5_fail(err, SP_EHDF5, "cannot write the attributes of %s", tmp);
   } else {
     rc = sp__ck_write_items(f, path, items, nitems, err);
+    for (int i = 0; i < ntexts && rc == SP_OK; i++)
+      if (texts[i].text && sp__ck_write_text(f, &texts[i]) < 0)
+        rc = sp__h5_fail(err, SP_EHDF5, "cannot write %s into %s", texts[i].name, tmp);
   }
   sp__h5_close(&fapl);
   /* closing flushes everything to the OS; its failure is a write error */
@@ -510,3 +541,45 @@ int sp__ckpt_read_dist(const char *path, sp_ck_item *items, const sp_ck_slab *sl
   return sp__ckpt_read(path, items, nitems, spec_json, err);
 }
 #endif
+
+int sp__ckpt_read_text(const char *path, const char *name, char **out, sp_error *err) {
+  *out = NULL;
+  sp__h5_guard gd;
+  sp__h5_lock(&gd);
+  int rc = SP_OK;
+  hid_t fapl = sp__h5_fapl(), f = -1, d = -1, t = -1, mt = -1;
+  char *buf = NULL;
+  if (fapl < 0 || H5Fis_hdf5(path) <= 0 || (f = H5Fopen(path, H5F_ACC_RDONLY, fapl)) < 0) {
+    rc = sp__h5_fail(err, SP_EIO, "cannot open checkpoint %s (not an HDF5 file?)", path);
+    goto done;
+  }
+  if (H5Lexists(f, name, H5P_DEFAULT) <= 0) goto done; /* absent: *out stays NULL */
+  size_t n = 0;
+  if ((d = H5Dopen2(f, name, H5P_DEFAULT)) < 0 || (t = H5Dget_type(d)) < 0 ||
+      H5Tget_class(t) != H5T_STRING || H5Tis_variable_str(t) != 0 || (n = H5Tget_size(t)) == 0 ||
+      (mt = H5Tcopy(t)) < 0 || H5Tset_size(mt, n + 1) < 0 ||
+      H5Tset_strpad(mt, H5T_STR_NULLTERM) < 0) {
+    rc = sp__h5_fail(err, SP_EINVAL, "checkpoint %s: %s is not a text", path, name);
+    goto done;
+  }
+  if (!(buf = sp__malloc(n + 1))) {
+    rc = sp__seterr(err, SP_ENOMEM, "", "out of memory reading %s", path);
+    goto done;
+  }
+  if (H5Dread(d, mt, H5S_ALL, H5S_ALL, H5P_DEFAULT, buf) < 0) {
+    rc = sp__h5_fail(err, SP_EIO, "cannot read %s from %s", name, path);
+    goto done;
+  }
+  buf[n] = '\0';
+  *out = buf;
+  buf = NULL;
+done:
+  sp__free(buf);
+  sp__h5_close(&mt);
+  sp__h5_close(&t);
+  sp__h5_close(&d);
+  sp__h5_close(&f);
+  sp__h5_close(&fapl);
+  sp__h5_unlock(&gd);
+  return rc;
+}

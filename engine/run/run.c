@@ -383,6 +383,86 @@ static void sp__runner_free(sp_runner *r) {
   sp__free(r->obs_names);
 }
 
+/* Text of a whole small file (sp__malloc'ed), or NULL when unreadable. */
+static char *sp__slurp(const char *path) {
+  FILE *f = fopen(path, "rb");
+  if (!f) return NULL;
+  char *buf = NULL;
+  size_t n = 0, cap = 0, k;
+  char chunk[8192];
+  while ((k = fread(chunk, 1, sizeof chunk, f)) > 0) {
+    if (n + k + 1 > cap) {
+      cap = 2 * (n + k + 1);
+      char *nb = realloc(buf, cap);
+      if (!nb) {
+        free(buf);
+        fclose(f);
+        return NULL;
+      }
+      buf = nb;
+    }
+    memcpy(buf + n, chunk, k);
+    n += k;
+  }
+  fclose(f);
+  if (buf) buf[n] = '\0';
+  return buf;
+}
+
+/* The simulation with its FFT plans.  A resumed run plans as the run that
+ * wrote the checkpoint did, from the checkpoint's wisdom, whatever
+ * o->sim.fft_planning says: that keeps it bit for bit.  A new run with
+ * measured plans starts from the wisdom cache o->fft_wisdom_file (plans
+ * measured once per machine, grid and thread count) and adds its own. */
+static sp_sim *sp__run_create(sp_runner *r, const sp_params *p, sp_error *err) {
+  const sp_run_opts *o = r->o;
+  sp_sim_opts so = o->sim;
+  char *wis = NULL;
+  const char *from = "";
+  if (o->resume) {
+    int pl;
+    if (sp_checkpoint_fft_planning(o->resume, &pl, &wis, err)) return NULL;
+    if (pl != so.fft_planning)
+      sp__rlog(r, 1, "FFT planning %s, as in the checkpoint (not %s)", sp__planning_names[pl],
+               sp__planning_names[so.fft_planning]);
+    so.fft_planning = pl;
+    from = "the checkpoint's";
+  } else if (so.fft_planning != SP_FFT_ESTIMATE && o->fft_wisdom_file) {
+    wis = sp__slurp(o->fft_wisdom_file);
+    from = "the cached";
+  }
+  so.fft_wisdom = wis;
+  sp_sim *s = sp_sim_create(p, &so, err);
+  free(wis);
+  if (!s) return NULL;
+  const int pl = sp_sim_fft_planning(s), hit = sp_sim_fft_from_wisdom(s);
+  sp__rlog(r, 1, "FFT plans: %s with %d thread%s, %.3f s%s%s%s", sp__planning_names[pl], s->threads,
+           s->threads > 1 ? "s" : "", sp_sim_fft_planning_seconds(s), hit ? " (from " : "",
+           hit ? from : "", hit ? " wisdom)" : "");
+  if (pl == SP_FFT_ESTIMATE || hit) return s;
+  if (o->resume) {
+    sp__rlog(r, 2,
+             "warning: the checkpoint's FFT wisdom has no plan for this grid and thread count "
+             "(written with another --threads, or on another machine): the plans were measured "
+             "again, and the resumed run may differ from an uninterrupted one in the last bits");
+  } else if (o->fft_wisdom_file) {
+    sp_error e2 = {0};
+    const char *w = sp_sim_fft_wisdom(s);
+    char *dir = sp__strdup(o->fft_wisdom_file);
+    char *slash = dir ? strrchr(dir, '/') : NULL;
+    if (slash && slash != dir) {
+      *slash = '\0';
+      (void)sp__mkdir_p(dir);
+    }
+    sp__free(dir);
+    if (w && sp__write_file_atomic(o->fft_wisdom_file, w, strlen(w), &e2))
+      sp__rlog(r, 2, "warning: FFT wisdom not cached: %s", e2.msg);
+    else if (w)
+      sp__rlog(r, 1, "FFT wisdom cached in %s", o->fft_wisdom_file);
+  }
+  return s;
+}
+
 int sp_run(const sp_params *p, const sp_run_opts *o, sp_error *err) {
   sp_error lerr = {0};
   if (!err) err = &lerr;
@@ -406,7 +486,7 @@ int sp_run(const sp_params *p, const sp_run_opts *o, sp_error *err) {
   }
   sp__rlog(&r, 1, "spflow %s: %s run of \"%s\" into %s", SP_VERSION_STRING,
            o->resume ? "resumed" : "new", p->name, o->out_dir);
-  r.sim = sp_sim_create(p, &o->sim, err);
+  r.sim = sp__run_create(&r, p, err);
   if (!r.sim) {
     rc = err->code ? err->code : SP_EINVAL;
     sp__rlog(&r, 3, "error: %s", err->msg);

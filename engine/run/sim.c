@@ -131,10 +131,20 @@ int sp_sim_observe(sp_sim *s, double *v) {
 }
 
 /* ---- creation ---------------------------------------------------------------- */
+const char *const sp__planning_names[3] = {"estimate", "measure", "patient"};
+
+int sp_sim_fft_planning(const sp_sim *s) { return s->fft_planning; }
+double sp_sim_fft_planning_seconds(const sp_sim *s) { return s->fft_plan_seconds; }
+const char *sp_sim_fft_wisdom(const sp_sim *s) {
+  return s->fft_planning == SP_FFT_ESTIMATE ? NULL : s->fft_wisdom;
+}
+int sp_sim_fft_from_wisdom(const sp_sim *s) { return s->fft_from_wisdom; }
+
 void sp_sim_destroy(sp_sim *s) {
   if (!s) return;
   if (s->mode_ops && s->mode_ops->destroy) s->mode_ops->destroy(s);
   sp__fluid_destroy(&s->fl);
+  sp__free(s->fft_wisdom);
   sp__field_free(s->phisum);
   void *parr[] = {s->spec,     s->img, s->rad,     s->mass,   s->inertia, s->fixed,
                   s->pos,      s->vel, s->omg,     s->q,      s->vel_old, s->omg_old,
@@ -188,9 +198,17 @@ sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err
   }
   s->nu = p->fluid.eta / p->fluid.rho;
   s->dt = sp_params_derived(p).dt; /* auto: factor x the limits (params_check.c) */
-  int rc = sp__fluid_create(&s->fl, p->mesh.n, p->mesh.dx, s->nu, s->dt, p->fluid.advection,
-                            p->fluid.fix_cell, (p->output.fields & SP_OUT_PRESSURE) != 0,
-                            s->threads, err);
+  s->fft_planning = opts ? opts->fft_planning : SP_FFT_ESTIMATE;
+  if (s->fft_planning < SP_FFT_ESTIMATE || s->fft_planning > SP_FFT_PATIENT) {
+    sp__seterr(err, SP_EINVAL, "fft_planning",
+               "fft_planning: must be estimate, measure or patient");
+    goto fail;
+  }
+  if (opts && opts->fft_wisdom && s->fft_planning != SP_FFT_ESTIMATE &&
+      !(s->fft_wisdom = sp__strdup(opts->fft_wisdom)))
+    goto oom;
+  int rc =
+      sp__sim_fluid_create(s, &s->fl, p->mesh.n, (p->output.fields & SP_OUT_PRESSURE) != 0, err);
   if (rc) goto fail;
   s->phisum = sp__field_alloc(&s->fl.g);
   if (!s->phisum) goto oom;
@@ -355,11 +373,34 @@ int sp_sim_save_checkpoint(sp_sim *s, const char *path) {
   int n = sp__ck_items(s, it, meta_i, meta_d, img64, rngw);
   char *spec = sp_spec_to_json(&s->p);
   sp_error err = {0};
-  int rc = spec ? sp__ckpt_write(path, it, n, spec, &err) : SP_ENOMEM;
+  /* the plans' wisdom, so that a resumed run rebuilds the same plans */
+  const sp_ck_text tx[2] = {{"fft_planning", sp__planning_names[s->fft_planning]},
+                            {"fft_wisdom", sp_sim_fft_wisdom(s)}};
+  int rc = spec ? sp__ckpt_write_texts(path, it, n, spec, tx, 2, &err) : SP_ENOMEM;
   free(spec);
   sp__free(img64);
   if (rc) return sp__state_fail(s, rc, "checkpoint %s: %s", path, err.msg);
   return SP_OK;
+}
+
+int sp_checkpoint_fft_planning(const char *path, int *planning, char **wisdom, sp_error *err) {
+  char *name = NULL;
+  *planning = SP_FFT_ESTIMATE;
+  *wisdom = NULL;
+  int rc = sp__ckpt_read_text(path, "fft_planning", &name, err);
+  if (rc == SP_OK && name) { /* a checkpoint without it was planned by estimate */
+    int k = SP_FFT_PATIENT;
+    while (k > SP_FFT_ESTIMATE && strcmp(name, sp__planning_names[k]))
+      k--;
+    if (strcmp(name, sp__planning_names[k]))
+      rc = sp__seterr(err, SP_EINVAL, "resume", "checkpoint %s: unknown fft_planning \"%s\"", path,
+                      name);
+    *planning = k;
+  }
+  sp__free(name);
+  if (rc == SP_OK && *planning != SP_FFT_ESTIMATE)
+    rc = sp__ckpt_read_text(path, "fft_wisdom", wisdom, err);
+  return rc;
 }
 
 int sp_sim_load_checkpoint(sp_sim *s, const char *path) {

@@ -32,9 +32,23 @@ extern "C" {
 
 typedef struct sp_sim sp_sim;
 
+/* How FFTW plans the transforms.  Estimate picks the algorithm by a model
+ * (the same in every process); measure and patient time candidates (faster
+ * transforms, 1.3x at 64^3 and 5-6x at 256^3, at a planning cost of
+ * seconds to minutes) and give plans that depend on the machine and the
+ * moment, so a checkpoint keeps their FFTW wisdom and a resumed run
+ * rebuilds the same plans from it. */
+typedef enum sp_fft_planning {
+  SP_FFT_ESTIMATE = 0, /* FFTW_ESTIMATE (default) */
+  SP_FFT_MEASURE = 1,  /* FFTW_MEASURE */
+  SP_FFT_PATIENT = 2   /* FFTW_PATIENT */
+} sp_fft_planning;
+
 /* Options of the process rather than of the physics (not in the job spec). */
 typedef struct sp_sim_opts {
-  int threads; /* threads for FFTW and grid/particle loops; <= 0 = all cores */
+  int threads;            /* threads for FFTW and grid/particle loops; <= 0 = all cores */
+  int fft_planning;       /* sp_fft_planning */
+  const char *fft_wisdom; /* FFTW wisdom (text) to plan from with measure/patient, or NULL */
   /* MPI builds (SP_MPI=ON): the address of the MPI_Comm whose ranks share
    * this simulation (the engine duplicates it; every rank calls the
    * engine's functions collectively); NULL: this process alone, no MPI
@@ -50,6 +64,15 @@ SP_API sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_err
 
 /* Release everything; NULL is a no-op. */
 SP_API void sp_sim_destroy(sp_sim *sim);
+
+/* FFT planning of this simulation: the mode, the wall time it took, the
+ * FFTW wisdom of its plans (NULL with estimate; owned by sim), and whether
+ * the plans were rebuilt from the wisdom given in sp_sim_opts (1) or
+ * planned afresh (0). */
+SP_API int sp_sim_fft_planning(const sp_sim *sim);
+SP_API double sp_sim_fft_planning_seconds(const sp_sim *sim);
+SP_API const char *sp_sim_fft_wisdom(const sp_sim *sim);
+SP_API int sp_sim_fft_from_wisdom(const sp_sim *sim);
 
 /* Advance n steps.  Returns SP_OK, SP_ENUMERIC on a NaN/blow-up (message
  * names the step and the quantity; the state is that of the last good
@@ -85,6 +108,12 @@ SP_API int sp_sim_get_particles(const sp_sim *sim, double *pos, double *vel, dou
  * mode or particle set. */
 SP_API int sp_sim_save_checkpoint(sp_sim *sim, const char *path);
 SP_API int sp_sim_load_checkpoint(sp_sim *sim, const char *path);
+/* The FFT planning a checkpoint was written with, and its FFTW wisdom
+ * (*wisdom: malloc'ed, release with free(); NULL with estimate).  Create
+ * the simulation that loads the checkpoint with these in sp_sim_opts, and
+ * its plans are those of the run that wrote it (bit-for-bit resume). */
+SP_API int sp_checkpoint_fft_planning(const char *path, int *planning, char **wisdom,
+                                      sp_error *err);
 
 /* ---- the run driver ------------------------------------------------- */
 
@@ -116,7 +145,9 @@ typedef struct sp_run_opts {
   sp_log_fn log;              /* may be NULL */
   void *log_ud;
   atomic_int *stop; /* set nonzero (e.g. from a signal handler) to stop cleanly */
-  sp_sim_opts sim;  /* threads */
+  sp_sim_opts sim;  /* threads, FFT planning (a resume plans as its checkpoint) */
+  const char
+      *fft_wisdom_file; /* FFTW wisdom cache read and updated by measured planning, or NULL */
 } sp_run_opts;
 
 /* Run the job described by *p to p->steps, writing spec.json,

@@ -24,6 +24,8 @@ spflow="$1"
 what="$2"
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
+# measured FFT plans are cached here, not in the user's home
+export XDG_CACHE_HOME="$tmp/cache"
 py=/usr/bin/python3
 cat > "$tmp/job.json" <<'JSON'
 {"mode": "navier_stokes", "mesh": {"n": [16, 16, 16]},

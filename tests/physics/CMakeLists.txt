@@ -6,5 +6,5 @@ sp_add_tests(EXE test_stokes SOURCES test_stokes.c LABELS "physics" TIMEOUT 900
 sp_add_tests(EXE test_stokes_slow SOURCES test_stokes.c LABELS "physics;slow" TIMEOUT 3000
   TESTS drag_a4_phi_0049)
 sp_add_tests(EXE test_sim SOURCES test_sim.c LABELS "physics;unit" TIMEOUT 300
-  TESTS momentum_conservation resume_bitwise two_sims_deterministic threads_deterministic blowup_reported
+  TESTS momentum_conservation resume_bitwise resume_measured_plans two_sims_deterministic threads_deterministic blowup_reported
         refuses_unknown_mode)

@@ -210,6 +210,53 @@ SP_TEST(threads_deterministic) {
   return 0;
 }
 
+/* Measured FFT plans keep a resume bit for bit: the checkpoint holds the
+ * FFTW wisdom of the plans, a simulation created with it rebuilds every
+ * plan from it (none measured again) and continues exactly as the
+ * uninterrupted run.  And an estimate simulation created after measured
+ * ones plans as if nothing had been measured: each planning starts from
+ * its own wisdom only. */
+SP_TEST(resume_measured_plans) {
+  char base[] = "/tmp/spflow_plans_XXXXXX";
+  ASSERT(mkdtemp(base));
+  char ck[600];
+  snprintf(ck, sizeof ck, "%s/checkpoint.h5", base);
+  sp_params p = small_suspension(20);
+  p.fluid.advection = 1;
+  sp_error err;
+  const int t = test_threads();
+  sp_sim *e0 = sp_sim_create(&p, &(sp_sim_opts){.threads = t}, &err);
+  sp_sim *a = sp_sim_create(&p, &(sp_sim_opts){.threads = t, .fft_planning = SP_FFT_MEASURE}, &err);
+  ASSERT(e0 && a);
+  ASSERT(sp_sim_fft_wisdom(e0) == NULL && sp_sim_fft_wisdom(a) != NULL);
+  ASSERT(!sp_sim_fft_from_wisdom(a));
+  ASSERT(sp_sim_step(a, 10) == 0 && sp_sim_save_checkpoint(a, ck) == 0 && sp_sim_step(a, 10) == 0);
+  int pl = -1;
+  char *w = NULL;
+  ASSERT(sp_checkpoint_fft_planning(ck, &pl, &w, &err) == SP_OK);
+  ASSERT_EQ_INT(pl, SP_FFT_MEASURE);
+  ASSERT(w && strcmp(w, sp_sim_fft_wisdom(a)) == 0);
+  sp_sim *b = sp_sim_create(
+      &p, &(sp_sim_opts){.threads = t, .fft_planning = SP_FFT_MEASURE, .fft_wisdom = w}, &err);
+  free(w);
+  ASSERT(b);
+  ASSERT_MSG(sp_sim_fft_from_wisdom(b), "the plans were measured again instead of rebuilt");
+  ASSERT(sp_sim_load_checkpoint(b, ck) == 0 && sp_sim_step(b, 10) == 0);
+  ASSERT_MSG(same_state(a, b), "resumed state differs from the uninterrupted run");
+  sp_sim *e1 = sp_sim_create(&p, &(sp_sim_opts){.threads = t}, &err);
+  ASSERT(e1 && sp_sim_step(e0, 20) == 0 && sp_sim_step(e1, 20) == 0);
+  ASSERT_MSG(same_state(e0, e1), "estimate plans changed after measured planning");
+  sp_sim_destroy(a);
+  sp_sim_destroy(b);
+  sp_sim_destroy(e0);
+  sp_sim_destroy(e1);
+  sp_params_free(&p);
+  char cmd[800];
+  snprintf(cmd, sizeof cmd, "rm -rf %s", base);
+  ASSERT(system(cmd) == 0);
+  return 0;
+}
+
 /* A blow-up stops the step with SP_ENUMERIC and a message naming the step
  * and the quantity; the state stays readable. */
 SP_TEST(blowup_reported) {
@@ -244,5 +291,6 @@ SP_TEST(refuses_unknown_mode) {
   return 0;
 }
 
-SP_TEST_MAIN(T(momentum_conservation), T(resume_bitwise), T(two_sims_deterministic),
-             T(threads_deterministic), T(blowup_reported), T(refuses_unknown_mode))
+SP_TEST_MAIN(T(momentum_conservation), T(resume_bitwise), T(resume_measured_plans),
+             T(two_sims_deterministic), T(threads_deterministic), T(blowup_reported),
+             T(refuses_unknown_mode))
