@@ -1,6 +1,6 @@
 add_executable(bench_step bench_step.c)
 target_include_directories(bench_step PRIVATE ${SP_ENGINE_INTERNAL_INCLUDES})
-target_link_libraries(bench_step PRIVATE spflow_engine)
+target_link_libraries(bench_step PRIVATE spflow_engine ${FFTW3_OMP_LIB} PkgConfig::FFTW3)
 if(SP_MPI)
   add_executable(bench_fft_mpi bench_fft_mpi.c)
   target_include_directories(bench_fft_mpi PRIVATE ${SP_ENGINE_INTERNAL_INCLUDES})
