@@ -373,8 +373,11 @@ int sp_sim_save_checkpoint(sp_sim *s, const char *path) {
   int n = sp__ck_items(s, it, meta_i, meta_d, img64, rngw);
   char *spec = sp_spec_to_json(&s->p);
   sp_error err = {0};
-  /* the plans' wisdom, so that a resumed run rebuilds the same plans */
-  const sp_ck_text tx[2] = {{"fft_planning", sp__planning_names[s->fft_planning]},
+  /* the plans' wisdom, so that a resumed run rebuilds the same plans
+   * (nothing with estimate: a checkpoint without is an estimate one) */
+  const sp_ck_text tx[2] = {{"fft_planning", s->fft_planning == SP_FFT_ESTIMATE
+                                                 ? NULL
+                                                 : sp__planning_names[s->fft_planning]},
                             {"fft_wisdom", sp_sim_fft_wisdom(s)}};
   int rc = spec ? sp__ckpt_write_texts(path, it, n, spec, tx, 2, &err) : SP_ENOMEM;
   free(spec);

@@ -15,7 +15,7 @@ spflow=$1 digest=$2 case=$3 work=$4 split=$5 update=${6:-}
 rm -rf "$work"
 mkdir -p "$work"
 steps=$(sed -n 's/.*"steps": *\([0-9]*\).*/\1/p' "$case/spec.json")
-run() { "$spflow" run "$@" --threads 1 --progress none > "$work/stdout.txt" 2>&1 || {
+run() { "$spflow" run "$@" --threads 1 --fft-planning estimate --progress none > "$work/stdout.txt" 2>&1 || {
   cat "$work/stdout.txt"; echo "FAIL: spflow run $*"; exit 1; }; }
 outputs() { # dir -> dir/observables.csv dir/checkpoint.digest dir/result.digest
   "$digest" "$1/checkpoint.h5" > "$1/checkpoint.digest"
