@@ -49,9 +49,9 @@ typedef struct sp_mode_ops {
 /* sp__fluid_create on grid n with the simulation's parameters, threads and
  * FFT planning, from its current wisdom; keeps the wisdom exported after
  * (s->fl first, then a mode's own fluid). */
-int sp__sim_fluid_create(sp_sim *s, sp_fluid *fl, const int n[3], int pressure, sp_error *err);
+int sp__state_fluid_create(sp_sim *s, sp_fluid *fl, const int n[3], int pressure, sp_error *err);
 /* Names of the sp_fft_planning values ("estimate", "measure", "patient"). */
-extern const char *const sp__planning_names[3];
+extern const char *const sp__state_planning_names[3];
 
 struct sp_sim {
   sp_params p;      /* copy of the caller's parameters (owned) */
@@ -61,7 +61,7 @@ struct sp_sim {
   /* the fluid on the particles' grid (fl.g): in mode shear the physical
    * half of the doubled-grid fluid the mode owns */
   sp_fluid fl;
-  /* FFT planning (sp__sim_fluid_create): the mode, the wisdom the next
+  /* FFT planning (sp__state_fluid_create): the mode, the wisdom the next
    * planning starts from and, after it, the one exported (owned), the
    * total planning time, and whether every plan came from given wisdom */
   int fft_planning;

@@ -9,7 +9,9 @@
 
 #include "sim.h"
 
-int sp__sim_fluid_create(sp_sim *s, sp_fluid *fl, const int n[3], int pressure, sp_error *err) {
+const char *const sp__state_planning_names[3] = {"estimate", "measure", "patient"};
+
+int sp__state_fluid_create(sp_sim *s, sp_fluid *fl, const int n[3], int pressure, sp_error *err) {
   const sp_fft_plan_opts po = {s->fft_planning, s->fft_wisdom};
   const sp_params *p = &s->p;
   int rc = sp__fluid_create(fl, n, p->mesh.dx, s->nu, s->dt, p->fluid.advection, p->fluid.fix_cell,

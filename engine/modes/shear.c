@@ -414,7 +414,7 @@ static int sh_init(sp_sim *s, sp_error *err) {
   const int pressure = s->fl.pik != NULL;
   sp__field_free(s->fl.pik);
   s->fl.pik = NULL;
-  int rc = sp__sim_fluid_create(s, &m->fl2, n2, pressure, err);
+  int rc = sp__state_fluid_create(s, &m->fl2, n2, pressure, err);
   if (rc) return rc;
   /* forced modes: odd j <= SH_JMAX inside the 2/3 band of the doubled grid */
   const int ny2 = m->fl2.g.n[1];

@@ -423,8 +423,8 @@ static sp_sim *sp__run_create(sp_runner *r, const sp_params *p, sp_error *err) {
     int pl;
     if (sp_checkpoint_fft_planning(o->resume, &pl, &wis, err)) return NULL;
     if (pl != so.fft_planning)
-      sp__rlog(r, 1, "FFT planning %s, as in the checkpoint (not %s)", sp__planning_names[pl],
-               sp__planning_names[so.fft_planning]);
+      sp__rlog(r, 1, "FFT planning %s, as in the checkpoint (not %s)", sp__state_planning_names[pl],
+               sp__state_planning_names[so.fft_planning]);
     so.fft_planning = pl;
     from = "the checkpoint's";
   } else if (so.fft_planning != SP_FFT_ESTIMATE && o->fft_wisdom_file) {
@@ -436,9 +436,9 @@ static sp_sim *sp__run_create(sp_runner *r, const sp_params *p, sp_error *err) {
   free(wis);
   if (!s) return NULL;
   const int pl = sp_sim_fft_planning(s), hit = sp_sim_fft_from_wisdom(s);
-  sp__rlog(r, 1, "FFT plans: %s with %d thread%s, %.3f s%s%s%s", sp__planning_names[pl], s->threads,
-           s->threads > 1 ? "s" : "", sp_sim_fft_planning_seconds(s), hit ? " (from " : "",
-           hit ? from : "", hit ? " wisdom)" : "");
+  sp__rlog(r, 1, "FFT plans: %s with %d thread%s, %.3f s%s%s%s", sp__state_planning_names[pl],
+           s->threads, s->threads > 1 ? "s" : "", sp_sim_fft_planning_seconds(s),
+           hit ? " (from " : "", hit ? from : "", hit ? " wisdom)" : "");
   if (pl == SP_FFT_ESTIMATE || hit) return s;
   if (o->resume) {
     sp__rlog(r, 2,

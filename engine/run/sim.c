@@ -131,8 +131,6 @@ int sp_sim_observe(sp_sim *s, double *v) {
 }
 
 /* ---- creation ---------------------------------------------------------------- */
-const char *const sp__planning_names[3] = {"estimate", "measure", "patient"};
-
 int sp_sim_fft_planning(const sp_sim *s) { return s->fft_planning; }
 double sp_sim_fft_planning_seconds(const sp_sim *s) { return s->fft_plan_seconds; }
 const char *sp_sim_fft_wisdom(const sp_sim *s) {
@@ -208,7 +206,7 @@ sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err
       !(s->fft_wisdom = sp__strdup(opts->fft_wisdom)))
     goto oom;
   int rc =
-      sp__sim_fluid_create(s, &s->fl, p->mesh.n, (p->output.fields & SP_OUT_PRESSURE) != 0, err);
+      sp__state_fluid_create(s, &s->fl, p->mesh.n, (p->output.fields & SP_OUT_PRESSURE) != 0, err);
   if (rc) goto fail;
   s->phisum = sp__field_alloc(&s->fl.g);
   if (!s->phisum) goto oom;
@@ -377,7 +375,7 @@ int sp_sim_save_checkpoint(sp_sim *s, const char *path) {
    * (nothing with estimate: a checkpoint without is an estimate one) */
   const sp_ck_text tx[2] = {{"fft_planning", s->fft_planning == SP_FFT_ESTIMATE
                                                  ? NULL
-                                                 : sp__planning_names[s->fft_planning]},
+                                                 : sp__state_planning_names[s->fft_planning]},
                             {"fft_wisdom", sp_sim_fft_wisdom(s)}};
   int rc = spec ? sp__ckpt_write_texts(path, it, n, spec, tx, 2, &err) : SP_ENOMEM;
   free(spec);
@@ -393,9 +391,9 @@ int sp_checkpoint_fft_planning(const char *path, int *planning, char **wisdom, s
   int rc = sp__ckpt_read_text(path, "fft_planning", &name, err);
   if (rc == SP_OK && name) { /* a checkpoint without it was planned by estimate */
     int k = SP_FFT_PATIENT;
-    while (k > SP_FFT_ESTIMATE && strcmp(name, sp__planning_names[k]))
+    while (k > SP_FFT_ESTIMATE && strcmp(name, sp__state_planning_names[k]))
       k--;
-    if (strcmp(name, sp__planning_names[k]))
+    if (strcmp(name, sp__state_planning_names[k]))
       rc = sp__seterr(err, SP_EINVAL, "resume", "checkpoint %s: unknown fft_planning \"%s\"", path,
                       name);
     *planning = k;
