@@ -32,6 +32,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "bench_util.h"
 #include "sim.h"
 
 static double now(void) {
@@ -44,16 +45,6 @@ static double cpu(void) {
   struct timespec ts;
   clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
   return ts.tv_sec + 1e-9 * ts.tv_nsec;
-}
-
-static long rss_kb(const char *key) {
-  FILE *f = fopen("/proc/self/status", "r");
-  char line[256];
-  long v = -1;
-  while (f && fgets(line, sizeof line, f))
-    if (!strncmp(line, key, strlen(key))) v = atol(line + strlen(key));
-  if (f) fclose(f);
-  return v;
 }
 
 static void one_user_particle(sp_params *p, double x) {
@@ -165,7 +156,7 @@ int main(int argc, char **argv) {
     o.fft_planning = SP_FFT_PATIENT;
   const double npts = (double)p.mesh.n[0] * p.mesh.n[1] * p.mesh.n[2];
   for (int k = 0; k < nrun; k++) {
-    const long rss0 = rss_kb("VmRSS:"), hwm0 = rss_kb("VmHWM:");
+    const long rss0 = bench_rss_kb("VmRSS:"), hwm0 = bench_rss_kb("VmHWM:");
     sp_error err;
     o.threads = rr[k].threads;
     rr[k].s = sp_sim_create(&p, &o, &err);
@@ -178,7 +169,7 @@ int main(int argc, char **argv) {
       fprintf(stderr, "step: %s\n", sp_sim_errmsg(rr[k].s));
       return 1;
     }
-    const long hwm = rss_kb("VmHWM:");
+    const long hwm = bench_rss_kb("VmHWM:");
     /* growth of the peak over the resident size before creation (a second
      * simulation starts from the first one's peak) */
     rr[k].mem = (hwm - (hwm0 > rss0 && k > 0 ? hwm0 : rss0)) * 1024.0 / 8 / npts;

@@ -18,6 +18,9 @@ int sp__state_fluid_create(sp_sim *s, sp_fluid *fl, const int n[3], int pressure
                             pressure, s->threads, &po, err);
   if (rc) return rc;
   const sp_fft *f = fl->fft;
+  /* distributed plans are estimate ones whatever was asked (fft.c): the
+   * simulation, its log and its checkpoints say so */
+  if (fl->g.transposed) s->fft_planning = SP_FFT_ESTIMATE;
   /* a second grid (mode shear) plans from the wisdom of the first one, so
    * the last export covers every plan of the simulation */
   s->fft_from_wisdom = (fl == &s->fl || s->fft_from_wisdom) && sp__fft_from_wisdom(f);

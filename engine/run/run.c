@@ -436,6 +436,11 @@ static sp_sim *sp__run_create(sp_runner *r, const sp_params *p, sp_error *err) {
   free(wis);
   if (!s) return NULL;
   const int pl = sp_sim_fft_planning(s), hit = sp_sim_fft_from_wisdom(s);
+  if (pl != so.fft_planning)
+    sp__rlog(r, 1,
+             "FFT planning estimate, not %s: the grid is spread over MPI ranks, where a measured "
+             "plan is one rank count's and a checkpoint must resume bit for bit on any",
+             sp__state_planning_names[so.fft_planning]);
   sp__rlog(r, 1, "FFT plans: %s with %d thread%s, %.3f s%s%s%s", sp__state_planning_names[pl],
            s->threads, s->threads > 1 ? "s" : "", sp_sim_fft_planning_seconds(s),
            hit ? " (from " : "", hit ? from : "", hit ? " wisdom)" : "");

@@ -182,6 +182,36 @@ SP_TEST(fft_100) { return check_size(100, 100, 100); }
 /* uneven box; with 3 ranks one rank holds no x-planes (blocks of 2, 2, 0) */
 SP_TEST(fft_zero_planes) { return check_size(4, 4, 12); }
 
+/* Distributed plans are estimate ones whatever planning is asked (fft.c:
+ * a measured plan belongs to one rank count, and checkpoints resume on
+ * any): no wisdom to keep, and the spectrum of a "measured" plan is that of
+ * the estimate plan bit for bit. */
+SP_TEST(measure_is_estimate) {
+  const int n[3] = {32, 24, 20};
+  MPI_Comm world = MPI_COMM_WORLD;
+  dist w;
+  int bad = dist_init(&w, n, &world);
+  sp_error err = {0};
+  const sp_fft_plan_opts po = {SP_FFT_MEASURE, NULL};
+  sp_fft *fm = bad ? NULL : sp__fft_create_planned(&w.g, 1, &po, &err);
+  sp_cplx *sm = sp__cfield_alloc(&w.g);
+  bad |= !fm || !sm;
+  if (all_fail(bad)) return 1;
+  fill_slab(&w.g, w.r);
+  sp__fft_r2c(w.f, w.r, w.s);
+  sp__fft_r2c(fm, w.r, sm);
+  long cnt[2] = {sp__fft_wisdom(fm) != NULL || sp__fft_from_wisdom(fm), 0};
+  for (size_t q = 0; q < w.g.ncplx; q++)
+    cnt[1] += memcmp(&w.s[q], &sm[q], sizeof(sp_cplx)) != 0;
+  MPI_Allreduce(MPI_IN_PLACE, cnt, 2, MPI_LONG, MPI_SUM, MPI_COMM_WORLD);
+  sp__field_free(sm);
+  sp__fft_destroy(fm);
+  dist_free(&w);
+  ASSERT_EQ_INT(cnt[0], 0);
+  ASSERT_EQ_INT(cnt[1], 0);
+  return 0;
+}
+
 /* More ranks than min(nx, ny): a validation error naming mesh.n and the
  * limit, on every rank, and no hang. */
 SP_TEST(too_many_ranks) {
@@ -233,5 +263,5 @@ SP_TEST(comm_gather) {
   return 0;
 }
 
-SP_MPI_TEST_MAIN(T(fft_32), T(fft_48), T(fft_100), T(fft_zero_planes), T(too_many_ranks),
-                 T(comm_gather))
+SP_MPI_TEST_MAIN(T(fft_32), T(fft_48), T(fft_100), T(fft_zero_planes), T(measure_is_estimate),
+                 T(too_many_ranks), T(comm_gather))
