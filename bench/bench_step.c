@@ -132,7 +132,10 @@ static double time_fft_dft(fftw_plan pl, double *a, sp_cplx *c, int n) {
 }
 
 int main(int argc, char **argv) {
-  const char *cs = argc > 1 ? argv[1] : "ns1";
+  char cs[64];
+  snprintf(cs, sizeof cs, "%s", argc > 1 ? argv[1] : "ns1");
+  char *kap = strstr(cs, "_kapsel");
+  if (kap) *kap = 0;
   const int steps = argc > 2 ? atoi(argv[2]) : 50;
   const char *tl = argc > 3 ? argv[3] : "0";
   const char *planning = argc > 4 ? argv[4] : "estimate";
@@ -149,6 +152,7 @@ int main(int argc, char **argv) {
     fprintf(stderr, "bench_step: unknown case %s\n", cs);
     return 2;
   }
+  if (kap) p.particles.coupling = SP_COUPLING_KAPSEL; /* "<case>_kapsel" */
   sp_sim_opts o = {0};
   if (!strcmp(planning, "measure"))
     o.fft_planning = SP_FFT_MEASURE;
@@ -244,9 +248,9 @@ int main(int argc, char **argv) {
     char fbuf[64];
     /* mode shear transforms on its own doubled grid, not counted here */
     snprintf(fbuf, sizeof fbuf, p.mode == SP_MODE_SHEAR ? "%.0f+doubled" : "%.0f", ffts);
-    printf("%-8s %dx%dx%d particles=%-4lld threads=%d plan=%s  step %.2f ms (cpu %.2f)  "
+    printf("%-12s %dx%dx%d particles=%-4lld threads=%d plan=%s  step %.2f ms (cpu %.2f)  "
            "FFTs/step %s  ",
-           cs, n[0], n[1], n[2], (long long)x->s->np, x->threads, planning, 1e3 * x->t_step,
+           argc > 1 ? argv[1] : "ns1", n[0], n[1], n[2], (long long)x->s->np, x->threads, planning, 1e3 * x->t_step,
            1e3 * x->c_step, fbuf);
     if (ref)
       printf("r2c engine %.3f MEASURE %.3f ESTIMATE %.3f ms  step/r2c(MEASURE) %.1f  ",

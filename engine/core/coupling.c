@@ -2,10 +2,33 @@
  * the fluid (docs/method.md §2, §3.2-3.3; the step of navier_stokes.c's file comment, items
  * 3, 4 and 6):
  *   phi_i(x) = g(|x - R_i|) on each particle's stencil, phi = sum_i phi_i;
- *   F^H_i = (rho dV/dt) sum_x phit_i (u* - V_i - W_i x r),
- *   N^H_i = (rho dV/dt) sum_x phit_i r x (u* - V_i - W_i x r),
- *   u <- u* (1 - phi) + sum_i phit_i (V_i + W_i x r)   (rigidity constraint),
- * with the overlap weight phit_i = phi_i / max(phi, 1).
+ *   F^H_i = (rho dV/dt) sum_x w_i (u* - V_i - W_i x r),
+ *   N^H_i = (rho dV/dt) sum_x w_i r x (u* - V_i - W_i x r),
+ *   u <- u* (1 - alpha) + sum_i w_i (V_i + W_i x r)   (rigidity constraint),
+ * with alpha and w_i set by particles.coupling (issue 18):
+ *
+ * "kapsel" (KAPSEL): alpha = min(phi, 1), w_i = phi_i / max(phi, 1), once
+ * per step.  Per unit time the interface fluid relaxes to the particle at
+ * the rate -ln(1 - phi)/dt, so the model itself depends on dt: as dt -> 0
+ * every node with phi > 0 locks to the particle and the hydrodynamic
+ * radius grows towards a + xi/2 (measured, one sphere a = 4, xi = 2,
+ * L = 32: a_h = 3.79, 3.96, 4.11, 4.23, 4.34 at dt factors 2, 1, 0.5,
+ * 0.25, 0.125).
+ *
+ * "relaxation" (default) fixes the relaxation instead: the constraint is
+ * the exact solution over dt of the penalty du/dt = chi (u_p - u),
+ * chi = -ln(1 - phi)/tau, tau = 3 dx^2/(4 pi^2 nu) (the large-grid default
+ * step, so both couplings coincide at dt = tau):
+ *   alpha = 1 - (1 - phi)^q,  q = dt/tau  (alpha = 1 where phi >= 1),
+ *   w_i = alpha phi_i / phi,
+ * a Brinkman penalisation (Angot, Bruneau & Fabrie, Numer. Math. 81, 497
+ * (1999)) that is a fixed function of a/dx, xi/dx, applied after the
+ * viscous step as a direct forcing (Uhlmann, J. Comput. Phys. 209, 448
+ * (2005)); the splitting error is first order in dt, ~ nu dt/xi^2.  The
+ * backward-Euler form alpha = q phi/(1 - phi + q phi) was tried: twice
+ * the dt dependence.  F^H uses the same w_i, so the exchanged momentum is
+ * the correction's (total momentum conserved with the excess mass
+ * M - rho dV sum w_i).  Cost: one exp/log1p per interface node and entry.
  *
  * Determinism: the per-particle loops write disjoint data; the scatters
  * into grid fields run serially in particle order. */
@@ -69,7 +92,7 @@ void sp__coupling_hydro_force(sp_sim *s) {
     double F[3] = {0, 0, 0}, N[3] = {0, 0, 0};
     for (int m = 0; m < s->ent_n[i]; m++) {
       const double ps = s->phisum[e[m].idx];
-      const double w = ps > 1.0 ? e[m].phi / ps : e[m].phi;
+      const double w = sp__cw(s, ps, e[m].phi);
       double wr[3] = {0, 0, 0};
       if (rot) sp__cross(W, e[m].r, wr);
       double du[3];
@@ -89,7 +112,7 @@ void sp__coupling_hydro_force(sp_sim *s) {
   }
 }
 
-/* Rigidity constraint: ur <- ur (1 - phi) + sum_i phit_i (V_i + W_i x r). */
+/* Rigidity constraint: ur <- ur (1 - alpha) + sum_i w_i (V_i + W_i x r). */
 void sp__coupling_constraint(sp_sim *s) {
   const sp_grid *g = &s->fl.g;
   const int ny = g->n[1], nz = g->n[2];
@@ -100,7 +123,7 @@ void sp__coupling_constraint(sp_sim *s) {
       for (int k = 0; k < nz; k++, r++) {
         const double ps = s->phisum[r];
         if (ps == 0) continue;
-        const double keep = ps >= 1.0 ? 0.0 : 1.0 - ps;
+        const double keep = sp__ckeep(s, ps);
         s->fl.ur[0][r] *= keep;
         s->fl.ur[1][r] *= keep;
         s->fl.ur[2][r] *= keep;
@@ -112,7 +135,7 @@ void sp__coupling_constraint(sp_sim *s) {
     const double *V = &s->vel[3 * i], *W = &s->omg[3 * i];
     for (int m = 0; m < s->ent_n[i]; m++) {
       const double ps = s->phisum[e[m].idx];
-      const double w = ps > 1.0 ? e[m].phi / ps : e[m].phi;
+      const double w = sp__cw(s, ps, e[m].phi);
       double wr[3] = {0, 0, 0};
       if (rot) sp__cross(W, e[m].r, wr);
       for (int d = 0; d < 3; d++)

@@ -39,7 +39,8 @@ void sp__fluid_project(const sp_grid *g, sp_cplx *u[3], int dealias, double *ke_
       const double kx = w.kx, ky = w.ky;
       size_t c = w.c;
       for (int k = 0; k < nzc; k++, c++) {
-        if (dealias && !(w.keep && g->keep[2][k])) {
+        if (dealias == SP_MASK_NYQUIST ? (2 * w.i == g->n[0] || 2 * w.j == g->n[1] || 2 * k == g->n[2])
+                                       : dealias && !(w.keep && g->keep[2][k])) {
           u[0][c] = u[1][c] = u[2][c] = 0;
           continue;
         }
@@ -67,6 +68,17 @@ void sp__fluid_project(const sp_grid *g, sp_cplx *u[3], int dealias, double *ke_
   }
   if (ke_sum) *ke_sum = sp__grid_total(g, np, 0);
   if (div_sum) *div_sum = sp__grid_total(g, np, 1);
+}
+
+void sp__fluid_masked_copy(const sp_grid *g, const sp_cplx *src, sp_cplx *dst, double scale) {
+  const int np = sp__grid_kplanes(g), nr = sp__grid_krows(g), nzc = g->nzc;
+#pragma omp parallel for schedule(static)
+  for (int pl = 0; pl < np; pl++)
+    for (int r = 0; r < nr; r++) {
+      const sp_krow w = sp__grid_krow(g, pl, r);
+      for (int k = 0; k < nzc; k++)
+        dst[w.c + k] = w.keep && g->keep[2][k] ? scale * src[w.c + k] : 0;
+    }
 }
 
 /* The five independent components of the traceless dyad, U_xx - U_zz,
@@ -245,6 +257,7 @@ int sp__fluid_create(sp_fluid *f, const int n[3], double dx, double nu, double d
   f->nu = nu;
   f->dt = dt;
   f->advection = advection;
+  f->state_mask = SP_MASK_23;
   for (int d = 0; d < 3; d++)
     f->fix_cell[d] = fix_cell[d];
   int rc = sp__grid_init(&f->g, n, dx, err);
@@ -289,9 +302,15 @@ void sp__fluid_destroy(sp_fluid *f) {
 }
 
 void sp__fluid_advance_step(sp_fluid *f, double scale) {
-  if (f->advection)
+  if (f->advection && f->state_mask == SP_MASK_23) {
     for (int d = 0; d < 3; d++)
       sp__fft_c2r(f->fft, f->uk[d], f->ur[d]);
+  } else if (f->advection) { /* the advected velocity in the 2/3 mask: products alias-free */
+    for (int d = 0; d < 3; d++) {
+      sp__fluid_masked_copy(&f->g, f->uk[d], f->w[0], 1.0 / (double)f->g.ntot);
+      sp__fft_c2r_destroy(f->fft, f->w[0], f->ur[d]);
+    }
+  }
   sp__fluid_advance(&f->g, f->fft, f->uk, f->advection ? f->ur : NULL, f->w, f->nu, f->dt, f->visc,
                     scale);
   sp__fluid_fix_cell(f);
@@ -307,7 +326,7 @@ void sp__fluid_from_real(sp_fluid *f) {
   for (int d = 0; d < 3; d++)
     sp__fft_r2c(f->fft, f->ur[d], f->uk[d]);
   if (f->pik) sp__fluid_pressure_impulse(&f->g, f->uk, f->pik);
-  sp__fluid_project(&f->g, f->uk, 1, &f->ke_sum, &f->div_sum);
+  sp__fluid_project(&f->g, f->uk, f->state_mask, &f->ke_sum, &f->div_sum);
 }
 
 void sp__fluid_pressure(sp_fluid *f, double rho, int have_velocity, const double **out) {

@@ -6,11 +6,16 @@
 
 /* ---- fluid (fluid.c) -------------------------------------------------------- */
 /* Leray projection u_k <- u_k - k (k.u_k)/K^2, zeroing the modes outside
- * the 2/3 mask when `dealias`;
+ * the 2/3 mask when `dealias` is SP_MASK_23 (1), only the Nyquist planes
+ * n_d = N_d/2 when SP_MASK_NYQUIST (their sine part is lost in the real
+ * transform, so keeping them breaks the mirror symmetries);
  * accumulates, when non-NULL, the kinetic-energy sum sum_k w |u_k|^2 and the
  * divergence bound sum_k w |k.u_k| of the result.  k = 0 untouched. */
+enum { SP_MASK_NONE = 0, SP_MASK_23 = 1, SP_MASK_NYQUIST = 2 };
 void sp__fluid_project(const sp_grid *g, sp_cplx *u[3], int dealias, double *ke_sum,
                        double *div_sum);
+/* dst = scale src on the 2/3 mask, 0 elsewhere (one scalar spectral field) */
+void sp__fluid_masked_copy(const sp_grid *g, const sp_cplx *src, sp_cplx *dst, double scale);
 /* The nonlinear term N_k = -P[i k.(u u)] of the real field ur (3
  * components), dealiased, into nk[3]; uses one real and one complex work
  * field. 5 forward FFTs. */
@@ -53,6 +58,10 @@ typedef struct sp_fluid {
   double *visc[3];        /* per-axis viscous factors exp(-nu dt k_d^2) */
   sp_cplx *pik;           /* pressure impulse of the last constraint (pressure output only) */
   double ke_sum, div_sum; /* spectral sums of the current u_k (sp__fluid_project) */
+  /* the modes the state keeps (sp__fluid_from_real): SP_MASK_23 (the
+   * default, as KAPSEL) or SP_MASK_NYQUIST (the relaxation coupling, issue
+   * 18); with SP_MASK_NYQUIST the advected velocity is a 2/3-masked copy */
+  int state_mask;
 } sp_fluid;
 
 /* Grid n x dx, kinematic viscosity nu, step dt; advection allocates the
@@ -63,11 +72,12 @@ int sp__fluid_create(sp_fluid *f, const int n[3], double dx, double nu, double d
                      sp_error *err);
 void sp__fluid_destroy(sp_fluid *f);
 /* u_k <- u*_k: the fused update (advection from u(x) = IFFT u_k, made
- * here), times scale, then FIX_CELL. */
+ * here, of the 2/3-masked u_k), times scale, then FIX_CELL. */
 void sp__fluid_advance_step(sp_fluid *f, double scale);
 /* FIX_CELL: zero the mean of u_k along the flagged axes. */
 void sp__fluid_fix_cell(sp_fluid *f);
-/* u_k = P[FFT ur], truncated; the pressure impulse and the spectral sums. */
+/* u_k = P[FFT ur], truncated to state_mask; the pressure impulse and the
+ * spectral sums. */
 void sp__fluid_from_real(sp_fluid *f);
 /* The pressure of the current state (see "pressure" in fluid.c) into a
  * real field returned in *out (f->wr or f->ur[0]); ur must hold u(x) when

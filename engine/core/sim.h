@@ -3,6 +3,8 @@
 #ifndef SPFLOW_SP_SIM_H
 #define SPFLOW_SP_SIM_H
 
+#include <math.h>
+
 #include "forces.h"
 #include "io.h"
 #include "sp_core.h"
@@ -71,6 +73,9 @@ struct sp_sim {
   double nu, dt, time;
   int64_t step;
   double *phisum; /* sum_i phi_i at the current positions */
+  /* particles.coupling (coupling.c): relax_q = dt / tau of the relaxation
+   * coupling, 0 for the KAPSEL one */
+  double relax_q;
 
   /* particles, arrays of np (x3 / x4) */
   int64_t np;
@@ -99,6 +104,23 @@ struct sp_sim {
   int walls; /* mode_ops->walls */
   void *mode_data;
 };
+
+/* relaxation time tau of the relaxation coupling, 3 dx^2 / (4 pi^2 nu) */
+static inline double sp__relax_time(double dx, double nu) {
+  return 3.0 * dx * dx / (4.0 * M_PI * M_PI * nu);
+}
+
+/* Correction weight w_i of a profile value phi at a node with phisum ps,
+ * and the fraction 1 - alpha of u* the constraint keeps there
+ * (coupling.c). */
+static inline double sp__cw(const sp_sim *s, double ps, double phi) {
+  if (s->relax_q == 0 || ps >= 1.0) return ps > 1.0 ? phi / ps : phi;
+  return -expm1(s->relax_q * log1p(-ps)) * phi / ps;
+}
+static inline double sp__ckeep(const sp_sim *s, double ps) {
+  if (ps >= 1.0) return 0.0;
+  return s->relax_q == 0 ? 1.0 - ps : exp(s->relax_q * log1p(-ps));
+}
 
 /* ---- building blocks of a step, for the modes ----------------------------- */
 

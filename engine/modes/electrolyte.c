@@ -39,9 +39,10 @@
  *   L = 32; 14 % at a = 6, L = 48: an error ~ 1/a).  The bound charge's
  *   force belongs to the particle: applied directly (Q_i), the same case is
  *   -4 % (mostly the finite box, see tests/electrolyte).  The ions' force
- *   acts on the fluid.  The ideal-gas (osmotic) part of -sum C grad mu is
- *   a gradient and is absorbed in the pressure.
- *   E(t) = E (dc) or E sin(2 pi f t) (ac).
+ *   acts on the fluid.  electrolyte.self_force = "fluid" restores KAPSEL's
+ *   way (rho_e with q_s on the fluid, no Q_i), to reproduce KAPSEL results.  The ideal-gas
+ * (osmotic) part of -sum C grad mu is a gradient and is absorbed in the pressure. E(t) = E (dc) or
+ * E sin(2 pi f t) (ac).
  *
  * One step (all right-hand sides at time n, positions R^n):
  *   1. Q_i from the cached grad Psi; u^n(x) (3 inverse FFTs); the ions'
@@ -593,13 +594,15 @@ static void sp__elec_force(sp_sim *s, const double E[3]) {
   sp_elec *e = E_(s);
   const sp_grid *g = &s->fl.g;
   const double irho = 1.0 / s->p.fluid.rho;
+  /* self_force fluid (KAPSEL): the shell charge's force acts on the fluid */
+  const double own = s->p.electrolyte.self_force == SP_SELF_FORCE_FLUID ? 0.0 : 1.0;
   for (int d = 0; d < 3; d++) {
     double *f = e->jr[d];
     const double *gp = e->gpsi[d];
     const double Ed = E[d];
 #pragma omp parallel for schedule(static)
     for (size_t r = 0; r < g->nreal; r++)
-      f[r] = (e->rho[r] - e->qs[r]) * (Ed - gp[r]) * irho;
+      f[r] = (e->rho[r] - own * e->qs[r]) * (Ed - gp[r]) * irho;
     sp__fft_r2c(s->fl.fft, f, e->fk[d]);
   }
   sp__fluid_project(g, e->fk, 1, NULL, NULL);
@@ -697,6 +700,7 @@ static void sp__elec_coulomb(sp_sim *s, const double E[3]) {
  * for steady states), added to the other forces at R^{n+1}. */
 static int sp__elec_additional_forces(sp_sim *s) {
   const sp_elec *e = E_(s);
+  if (s->p.electrolyte.self_force == SP_SELF_FORCE_FLUID) return SP_OK; /* on the fluid */
   for (int64_t i = 0; i < 3 * s->np; i++) {
     s->fr[i] += e->fc[i];
     if (s->p.particles.rotation) s->tr[i] += e->tc[i];

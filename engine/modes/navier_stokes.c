@@ -16,18 +16,21 @@
  *  2. u*(x) = IFFT u*_k (3 inverse).
  *  3. R^{n+1} = R^n + dt (3 V^n - V^{n-1})/2, quaternion likewise (Euler at
  *     the first step); profiles phi_i at the new positions.
- *  4. F^H_i = (rho dV/dt) sum_x phit_i (u* - V_i^n - W_i^n x r),
- *     N^H_i = (rho dV/dt) sum_x phit_i r x (u* - V_i^n - W_i^n x r),
- *     with the overlap weight phit_i = phi_i / max(sum phi, 1).
+ *  4. F^H_i = (rho dV/dt) sum_x w_i (u* - V_i^n - W_i^n x r),
+ *     N^H_i = (rho dV/dt) sum_x w_i r x (u* - V_i^n - W_i^n x r),
+ *     with the coupling's weights w_i (core/coupling.c).
  *  5. V^{n+1} = V^n + dt (2 F^H + F^r(R^{n+1}) + F^r(R^n)) / (2M) (Euler
  *     at the first step), W likewise with the torques, I = 2/5 M a^2.
- *  6. Constraint: u <- u* + phi (u_p - u*) with
- *     phi u_p = sum_i phit_i (V_i + W_i x r); then u_k = P[FFT u]
- *     (3 forward), truncated to the 2/3 mask.
- * The state is kept truncated, as in KAPSEL (its u* comes from a truncated
- * zeta), so u* and the products are alias-free.  Keeping the modes beyond
- * the mask in the state instead was tried: it changes the drag of a sphere
- * by -1 to -3 % (a = 4, xi = 2, default dt) and was not kept.
+ *  6. Constraint: u <- u* + alpha (u_p - u*) with
+ *     alpha u_p = sum_i w_i (V_i + W_i x r) (core/coupling.c); then
+ *     u_k = P[FFT u] (3 forward).
+ * particles.coupling = kapsel keeps the state in the 2/3 mask, as KAPSEL
+ * (its u* comes from a truncated zeta), so u* and the products are
+ * alias-free.  The default (relaxation) coupling keeps every mode but the
+ * Nyquist planes and truncates only the advected velocity (a masked copy
+ * before the products): truncating the constrained field once per step is
+ * a filter whose strength per unit time grows as 1/dt (issue 18: at
+ * xi = 1 dx it doubled the dt dependence of the drag).
  * 14 FFTs per step (KAPSEL v3 uses 20; the projection of the correction is
  * redundant, docs/method.md §3.3); 6 in the Stokes approximation
  * (fluid.advection = false drops the nonlinear term).

@@ -208,6 +208,10 @@ sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err
   int rc =
       sp__state_fluid_create(s, &s->fl, p->mesh.n, (p->output.fields & SP_OUT_PRESSURE) != 0, err);
   if (rc) goto fail;
+  if (p->particles.coupling == SP_COUPLING_RELAXATION)
+    s->relax_q = s->dt / sp__relax_time(p->mesh.dx, s->nu);
+  /* the relaxation coupling keeps the state beyond the 2/3 mask (navier_stokes.c) */
+  if (p->mode == SP_MODE_NAVIER_STOKES && s->relax_q > 0) s->fl.state_mask = SP_MASK_NYQUIST;
   s->phisum = sp__field_alloc(&s->fl.g);
   if (!s->phisum) goto oom;
 
@@ -296,7 +300,7 @@ sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err
     sp__coupling_constraint(s);
     sp__fluid_from_real(&s->fl);
     sp__fluid_fix_cell(&s->fl);
-    sp__fluid_project(&s->fl.g, s->fl.uk, 1, &s->fl.ke_sum, &s->fl.div_sum);
+    sp__fluid_project(&s->fl.g, s->fl.uk, s->fl.state_mask, &s->fl.ke_sum, &s->fl.div_sum);
   }
   if (s->mode_ops->init) {
     rc = s->mode_ops->init(s, err);

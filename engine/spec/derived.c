@@ -29,6 +29,72 @@ double sp__spec_dt_diffusion(const sp_params *p) {
   return 1.0 / (p->electrolyte.kT * gmax * sp__spec_k2max(p));
 }
 
+/* ---- the calibrated hydrodynamic radius a_h of an SP sphere ----------------
+ *
+ * The drag of one sphere of nominal radius a under a constant force F in a
+ * periodic cube of side L (a simple-cubic array) is matched to the exact
+ * array drag: a_h solves  F / (6 pi eta a_h U) = K(a_h / L), K from
+ * Hasimoto (1959) with the Sangani & Acrivos (1982) terms
+ * (K = 1/(1 - 1.7601 c^1/3 + c - 1.5593 c^2 + 3.9799 c^8/3 - 3.0734 c^10/3),
+ * c = 4 pi a_h^3 / (3 L^3)).  a_h depends on a/dx, xi/dx, the coupling and
+ * nu dt/dx^2 (sim.c, issue 18); the table below is measured by
+ * tests/physics/test_convergence.c (one sphere at the centre of a 32^3
+ * box, Stokes approximation, FIX_CELL; dt = f / (nu K^2_max) with the
+ * 32^3 limit K^2_max = 3 (2 pi 11/32)^2, f = 1, 0.5, 0.25), which also
+ * checks it.  Between the tabulated points a_h/dx is interpolated linearly
+ * in a/dx, xi/dx and nu dt/dx^2 (extrapolated up to 10 % beyond the longest
+ * step); outside them it is not defined (NaN). */
+#define NA 3
+#define NX 2
+#define NT 3
+static const double tab_a[NA] = {4, 6, 8};
+static const double tab_xi[NX] = {1, 2};
+/* nu dt / dx^2 at f = 1, 0.5, 0.25 on 32^3: 1 / (3 (2 pi 11/32)^2) f */
+static double tab_t(int i) {
+  const double k = 2 * M_PI * 11.0 / 32.0;
+  return 1.0 / (3 * k * k) * (i == 0 ? 0.25 : i == 1 ? 0.5 : 1.0);
+}
+/* a_h / dx, [coupling][a][xi][dt: f = 0.25, 0.5, 1] */
+static const double tab_ah[2][NA][NX][NT] = {
+    /* relaxation: xi = 1, xi = 2 */
+    {{{3.7334, 3.7025, 3.6501}, {3.9497, 3.9437, 3.9301}},
+     {{5.8080, 5.7859, 5.7437}, {5.9483, 5.9426, 5.9299}},
+     {{7.7734, 7.7480, 7.7016}, {7.9489, 7.9432, 7.9305}}},
+    /* kapsel */
+    {{{3.8883, 3.7993, 3.6965}, {4.2321, 4.1052, 3.9596}},
+     {{5.9928, 5.8969, 5.7899}, {6.2243, 6.0997, 5.9596}},
+     {{7.9509, 7.8595, 7.7536}, {8.2263, 8.1024, 7.9632}}}};
+
+/* index i and weight w of x in the sorted grid v[0..n-1]; -1 outside;
+ * beyond v[n-1] up to v[n-1] (1 + over) by linear extrapolation */
+static int bracket(const double *v, int n, double x, double over, double *w) {
+  const double eps = 1e-9;
+  if (x < v[0] * (1 - eps) || x > v[n - 1] * (1 + over + eps)) return -1;
+  int i = 0;
+  while (i < n - 2 && x > v[i + 1])
+    i++;
+  *w = fmax((x - v[i]) / (v[i + 1] - v[i]), 0.0);
+  if (*w > 1 && over == 0) *w = 1;
+  return i;
+}
+
+static double sp__hydro_radius(int coupling, double a, double xi, double nu, double dt, double dx) {
+  if (coupling < 0 || coupling > 1 || dx <= 0) return NAN;
+  const double t[NT] = {tab_t(0), tab_t(1), tab_t(2)};
+  double wa, wx, wt;
+  /* the auto step at other grid sizes is up to 6 % longer than on 32^3 */
+  const int ia = bracket(tab_a, NA, a / dx, 0, &wa), ix = bracket(tab_xi, NX, xi / dx, 0, &wx),
+            it = bracket(t, NT, nu * dt / (dx * dx), 0.1, &wt);
+  if (ia < 0 || ix < 0 || it < 0) return NAN;
+  double r = 0;
+  for (int p = 0; p < 2; p++)
+    for (int q = 0; q < 2; q++)
+      for (int s = 0; s < 2; s++)
+        r += (p ? wa : 1 - wa) * (q ? wx : 1 - wx) * (s ? wt : 1 - wt) *
+             tab_ah[coupling][ia + p][ix + q][it + s];
+  return r * dx;
+}
+
 sp_derived sp_params_derived(const sp_params *p0) {
   sp_derived d;
   memset(&d, 0, sizeof d);
@@ -78,6 +144,12 @@ sp_derived sp_params_derived(const sp_params *p0) {
     d.reynolds = fmax(d.reynolds, 2 * a * U * rho / eta);
   }
   d.volume_fraction = V > 0 ? vp / V : 0;
+  for (int s = 0; s < sp__spec_nspecies(&p) && s < SP_MAX_SPECIES; s++)
+    d.hydrodynamic_radius[s] =
+        p.mode == SP_MODE_NAVIER_STOKES
+            ? sp__hydro_radius(p.particles.coupling, sp_params_species_radius(&p, s),
+                               p.particles.xi, nu, d.dt, dx)
+            : NAN;
 
   if (p.mode == SP_MODE_ELECTROLYTE) {
     const double kT = p.electrolyte.kT, eps = p.electrolyte.dielectric;

@@ -28,6 +28,10 @@ static const sp__enumval ev_mode[] = {{"navier_stokes", SP_MODE_NAVIER_STOKES, 0
 static const sp__enumval ev_shear_method[] = {{"walls", SP_SHEAR_WALLS, 0}, {NULL, 0, 0}};
 static const sp__enumval ev_profile[] = {
     {"uniform", SP_PROFILE_UNIFORM, 0}, {"poisson_boltzmann", SP_PROFILE_PB, 0}, {NULL, 0, 0}};
+static const sp__enumval ev_coupling[] = {
+    {"relaxation", SP_COUPLING_RELAXATION, 0}, {"kapsel", SP_COUPLING_KAPSEL, 0}, {NULL, 0, 0}};
+static const sp__enumval ev_self_force[] = {
+    {"particle", SP_SELF_FORCE_PARTICLE, 0}, {"fluid", SP_SELF_FORCE_FLUID, 0}, {NULL, 0, 0}};
 static const sp__enumval ev_field[] = {
     {"dc", SP_FIELD_DC, 0}, {"ac", SP_FIELD_AC, 0}, {NULL, 0, 0}};
 static const sp__enumval ev_motion[] = {
@@ -218,6 +222,15 @@ static const sp__field t_electrolyte[] = {
      .enums = ev_profile,
      .dflt = {SP_PROFILE_UNIFORM},
      .doc = "initial ion distribution"},
+    {.key = "self_force",
+     .type = SP__T_ENUM,
+     .store = SP__S_INT,
+     .off = OFF(electrolyte.self_force),
+     .enums = ev_self_force,
+     .dflt = {SP_SELF_FORCE_PARTICLE},
+     .doc = "where the Coulomb force on a particle's own smoothed charge acts: particle "
+            "(directly on it) or fluid (on the fluid at the shell, as KAPSEL; reproduces KAPSEL's "
+            "mobilities, which are low by ~1/a)"},
     {.key = "salt",
      .type = SP__T_OBJECT,
      .sub = t_salt,
@@ -415,6 +428,16 @@ static const sp__field t_particles[] = {
      .off = OFF(particles.rotation),
      .dflt = {1},
      .doc = "solve rotational motion (KAPSEL switch.ROTATION)"},
+    {.key = "coupling",
+     .type = SP__T_ENUM,
+     .store = SP__S_INT,
+     .off = OFF(particles.coupling),
+     .enums = ev_coupling,
+     .dflt = {SP_COUPLING_RELAXATION},
+     .doc = "rigidity constraint: relaxation (the interface fluid relaxes to the particle "
+            "velocity with a fixed time 3 dx^2/(4 pi^2 nu): the drag converges as dt -> 0) or "
+            "kapsel (u <- u + phi (u_p - u) once per step, as KAPSEL: the hydrodynamic radius "
+            "grows as dt shrinks)"},
     {.key = "lj",
      .type = SP__T_OBJECT,
      .sub = t_lj,
@@ -637,4 +660,14 @@ const sp__field sp__spec_derived[] = {
      .n = SP_MAX_SPECIES,
      .doc = "Debye-Hueckel zeta potential of each species index, (kT/e) Z l_B / (a (1 + kappa a)) "
             "(seed paper eq. 41) [kT/e]; 0 beyond the species count and outside mode electrolyte"},
+    {.key = "hydrodynamic_radius",
+     .type = SP__T_VEC,
+     .elem = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = DOFF(hydrodynamic_radius),
+     .n = SP_MAX_SPECIES,
+     .doc = "calibrated hydrodynamic radius a_h of each species index for the run's a/dx, xi/dx, "
+            "nu dt/dx^2 and particles.coupling, from the drag of one sphere (docs/method.md) "
+            "[length]; null outside the measured range (a/dx 4..8, xi/dx 1..2, nu dt/dx^2 "
+            "0.018..0.079) and outside mode navier_stokes; 0 beyond the species count"},
     {0}};

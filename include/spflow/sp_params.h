@@ -46,6 +46,18 @@ typedef enum sp_init_type {
 typedef enum sp_field_type { SP_FIELD_NONE = 0, SP_FIELD_DC = 1, SP_FIELD_AC = 2 } sp_field_type;
 typedef enum sp_init_profile { SP_PROFILE_UNIFORM = 0, SP_PROFILE_PB = 1 } sp_init_profile;
 typedef enum sp_shear_method { SP_SHEAR_WALLS = 0 } sp_shear_method;
+/* particles.coupling: how the rigidity constraint relaxes the fluid in the
+ * interface (engine/sim.c) */
+typedef enum sp_coupling {
+  SP_COUPLING_RELAXATION = 0, /* "relaxation": fixed relaxation time, converges as dt -> 0 */
+  SP_COUPLING_KAPSEL = 1      /* "kapsel": u <- u + phi (u_p - u) once per step (KAPSEL) */
+} sp_coupling;
+/* electrolyte.self_force: where the Coulomb force on a particle's own
+ * smoothed charge acts (engine/electrolyte.c) */
+typedef enum sp_self_force {
+  SP_SELF_FORCE_PARTICLE = 0, /* "particle": on the particle directly (default) */
+  SP_SELF_FORCE_FLUID = 1     /* "fluid": on the fluid, handed over by the coupling (KAPSEL) */
+} sp_self_force;
 
 /* gravity.direction: axis 0..2 and sign */
 typedef enum sp_direction {
@@ -112,6 +124,7 @@ typedef struct sp_params {
     double kT;                 /* electrolyte.kT, default 1 */
     double dielectric;         /* electrolyte.dielectric, default 1 */
     int init_profile;          /* sp_init_profile */
+    int self_force;            /* sp_self_force, default particle */
     int has_salt;              /* electrolyte.salt is an object (not null) */
     double salt_valence[2];    /* salt.valence [z+, z-], default [1,-1] */
     double salt_onsager[2];    /* salt.onsager [G+, G-], default [1,1] */
@@ -129,6 +142,7 @@ typedef struct sp_params {
     double xi;     /* particles.xi interface thickness */
     sp_species species[SP_MAX_SPECIES];
     int rotation; /* particles.rotation, default 1 */
+    int coupling; /* sp_coupling, default relaxation */
     struct {
       double epsilon; /* lj.epsilon, default 1 */
       int powers;     /* sp_lj_powers, default 12:6 */

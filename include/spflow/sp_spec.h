@@ -73,6 +73,10 @@ typedef struct sp_derived {
    * zeta = (kT/e) Z l_B / (a (1 + kappa a)) (seed paper eq. 41); entries
    * beyond particles.nspecies are 0 */
   double zeta_dh[SP_MAX_SPECIES];
+  /* navier_stokes: calibrated hydrodynamic radius a_h of each species for
+   * its (a/dx, xi/dx, nu dt/dx^2, coupling), NaN outside the measured
+   * table (engine/spec/derived.c); 0 beyond the species count */
+  double hydrodynamic_radius[SP_MAX_SPECIES];
 } sp_derived;
 
 SP_API sp_derived sp_params_derived(const sp_params *p);

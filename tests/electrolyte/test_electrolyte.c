@@ -520,6 +520,67 @@ SP_TEST(mobility_fast) { return henry_case(32, 4, -4, 4, 0.05); }
 SP_TEST(mobility_henry_ka1) { return henry_case(64, 5, -5, 5, 0.05); }
 SP_TEST(mobility_henry_ka3) { return henry_case(48, 6, -10, 2, 0.05); }
 
+/* electrolyte.self_force (issue 18 item 4) on KAPSEL's colloid_1 sample
+ * (examples/electrophoresis_single: 64^3, a = 5, xi = 2, Z = -100, Debye
+ * length 10, E_x = 0.1, 5000 steps): "particle" (default) against the
+ * isolated-sphere O'Brien-White value -0.0688 (validation.md §5, the
+ * finite box and double-layer overlap allow a few %: within 3 %);
+ * "fluid" with the KAPSEL coupling against KAPSEL's own result -0.0624
+ * (an independent run of KAPSEL's way reproduced it within 0.3 %; here
+ * within 1 %). */
+static double kapsel_sample_vx(int self_force, int coupling) {
+  sp_params p = elec_sphere(64, 5, 2, -100, 10);
+  p.particles.species[0].mass_ratio = 1.1;
+  p.particles.coupling = coupling;
+  p.electrolyte.self_force = self_force;
+  p.electrolyte.field_type = SP_FIELD_DC;
+  p.electrolyte.field_E[0] = 0.1;
+  sp_sim *s = mk(&p);
+  if (!s) return NAN;
+  double v[3] = {NAN, NAN, NAN};
+  if (sp_sim_step(s, 5000) == SP_OK) sp_sim_get_particles(s, NULL, v, NULL, NULL, NULL);
+  fprintf(stderr, "colloid_1, self_force %s, coupling %s: V_x = %.5f at step 5000\n",
+          self_force ? "fluid" : "particle", coupling ? "kapsel" : "relaxation", v[0]);
+  sp_sim_destroy(s);
+  sp_params_free(&p);
+  return v[0];
+}
+SP_TEST(kapsel_sample_self_force_particle) {
+  const double V = kapsel_sample_vx(SP_SELF_FORCE_PARTICLE, SP_COUPLING_RELAXATION);
+  ASSERT_MSG(fabs(V / -0.0688 - 1) <= 0.03, "V_x %.5f vs O'Brien-White -0.0688", V);
+  return 0;
+}
+SP_TEST(kapsel_sample_self_force_fluid) {
+  const double V = kapsel_sample_vx(SP_SELF_FORCE_FLUID, SP_COUPLING_KAPSEL);
+  ASSERT_MSG(fabs(V / -0.0624 - 1) <= 0.01, "V_x %.5f vs KAPSEL -0.0624", V);
+  return 0;
+}
+
+/* CI: the two self_force settings differ the way the header says: with the
+ * shell force on the fluid the particle is slower (32^3, a = 4, kappa a =
+ * 1, 400 steps from the PB equilibrium). */
+SP_TEST(self_force_fluid_slower) {
+  double V[2];
+  for (int k = 0; k < 2; k++) {
+    sp_params p = elec_sphere(32, 4, 2, -4, 4);
+    p.electrolyte.self_force = k ? SP_SELF_FORCE_FLUID : SP_SELF_FORCE_PARTICLE;
+    p.electrolyte.field_type = SP_FIELD_DC;
+    p.electrolyte.field_E[0] = 0.01;
+    sp_sim *s = mk(&p);
+    ASSERT(s);
+    ASSERT(sp_sim_step(s, 400) == SP_OK);
+    double v[3];
+    sp_sim_get_particles(s, NULL, v, NULL, NULL, NULL);
+    V[k] = v[0];
+    sp_sim_destroy(s);
+    sp_params_free(&p);
+  }
+  fprintf(stderr, "V_x particle %.5e, fluid %.5e (ratio %.3f)\n", V[0], V[1], V[1] / V[0]);
+  ASSERT(V[0] < 0 && V[1] < 0);
+  ASSERT_MSG(V[1] / V[0] < 0.95, "fluid/particle velocity ratio %.3f", V[1] / V[0]);
+  return 0;
+}
+
 /* O'Brien-White at kappa a = 1, zeta~ = 1.5 (Qt = 3.10275), m = 2/3. */
 SP_TEST(mobility_ow_ka1) {
   const double a = 5, lD = 5, Qt = 3.10275, Em_ow = 1.424617;
@@ -597,4 +658,6 @@ SP_TEST(bench) {
 SP_TEST_MAIN(T(bench), T(ac_field_follows), T(threads_deterministic), T(dh_equilibrium),
              T(conservation_moving), T(saltfree_counterions), T(per_particle_charge),
              T(field_reverse_linear), T(resume_bitwise), T(mobility_fast), T(mobility_henry_ka1),
-             T(mobility_henry_ka3), T(mobility_ow_ka1), T(explore))
+             T(mobility_henry_ka3), T(mobility_ow_ka1), T(explore),
+             T(kapsel_sample_self_force_particle), T(kapsel_sample_self_force_fluid),
+             T(self_force_fluid_slower))

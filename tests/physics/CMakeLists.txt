@@ -8,3 +8,11 @@ sp_add_tests(EXE test_stokes_slow SOURCES test_stokes.c LABELS "physics;slow" TI
 sp_add_tests(EXE test_sim SOURCES test_sim.c LABELS "physics;unit" TIMEOUT 300
   TESTS momentum_conservation resume_bitwise resume_measured_plans two_sims_deterministic threads_deterministic blowup_reported
         refuses_unknown_mode)
+sp_add_tests(EXE test_convergence SOURCES test_convergence.c LABELS "physics" TIMEOUT 600
+  TESTS relaxation_ah_phi_0085 relaxation_dt_a4_xi2 kapsel_dt_a4_xi2)
+sp_add_tests(EXE test_convergence_slow SOURCES test_convergence.c LABELS "physics;slow" TIMEOUT 7200
+  TESTS relaxation_drag_table kapsel_drag_table relaxation_torque)
+sp_add_tests(EXE test_inertia SOURCES test_inertia.c LABELS "physics" TIMEOUT 600
+  TESTS oseen_modes)
+sp_add_tests(EXE test_inertia_slow SOURCES test_inertia.c LABELS "physics;slow" TIMEOUT 3000
+  TESTS drag_re01_stokes drag_re01_ns drag_re1_stokes drag_re1_ns)

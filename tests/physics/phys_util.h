@@ -101,6 +101,34 @@ static inline sp_params one_sphere(int n, double a, double xi) {
   return p;
 }
 
+/* ---- steady states of one sphere ------------------------------------------ */
+typedef struct {
+  double U;      /* extrapolated steady value */
+  double U_last; /* last sample */
+} steady;
+
+/* Run to t1 = max(2.5/lambda, 40), then t2 = t1 + 1/lambda; sample the
+ * quantity q(sim) (a particle velocity component). */
+static inline int run_steady(sp_sim *s, double L, int comp, int angular, steady *out) {
+  const double lambda = pow(2 * M_PI / L, 2); /* nu = 1 */
+  double t1 = fmax(2.5 / lambda, 40.0), t2 = t1 + 1.0 / lambda;
+  double v[3], w[3], q1 = 0, q2 = 0, ta = 0, tb = 0;
+  while (sp_sim_time(s) < t1)
+    if (sp_sim_step(s, 1)) return 1;
+  sp_sim_get_particles(s, NULL, v, w, NULL, NULL);
+  q1 = angular ? w[comp] : v[comp];
+  ta = sp_sim_time(s);
+  while (sp_sim_time(s) < t2)
+    if (sp_sim_step(s, 1)) return 1;
+  sp_sim_get_particles(s, NULL, v, w, NULL, NULL);
+  q2 = angular ? w[comp] : v[comp];
+  tb = sp_sim_time(s);
+  const double e = exp(-lambda * (tb - ta));
+  out->U = (q2 - q1 * e) / (1 - e);
+  out->U_last = q2;
+  return 0;
+}
+
 /* Whole file as a NUL-terminated string (caller frees), NULL if absent. */
 static inline char *slurp_file(const char *path) {
   FILE *f = fopen(path, "rb");

@@ -11,7 +11,8 @@
 /* Two spheres of different radius and density pushed by opposite forces,
  * FIX_CELL off, full Navier-Stokes.  The external forces cancel, so the
  * total momentum -- fluid field (which includes the particle interiors) plus
- * the particles' excess mass (M_i - rho dV sum phi_i) V_i -- stays zero.
+ * the particles' excess mass (M_i - rho dV sum w_i) V_i, w_i the coupling's
+ * weights (sp__cw) -- stays zero.
  * The scheme conserves it up to the change of the discrete particle volume
  * sum phi_i as a sphere moves across the grid (docs/method.md §3.2-3.3), a
  * few 1e-4 of its mass; the bound asserted is 1e-3 of the applied impulse
@@ -54,7 +55,7 @@ SP_TEST(momentum_conservation) {
       for (int m = 0; m < s->ent_n[i]; m++) {
         const sp_stencil_entry *e = s->ent + s->ent_off[i] + m;
         const double ps = s->phisum[e->idx];
-        mt += ps > 1 ? e->phi / ps : e->phi;
+        mt += sp__cw(s, ps, e->phi);
       }
       for (int d = 0; d < 3; d++)
         P[d] += (s->mass[i] - p.fluid.rho * s->fl.g.dV * mt) * s->vel[3 * i + d];

@@ -7,38 +7,16 @@
  *     rotating_sphere_sc.csv, <= 2 %;
  *   - no translation-rotation coupling for a sphere at a symmetric
  *     position (<= 1e-8 relative).
+ * These run particles.coupling = kapsel at its default step: the figures
+ * with the nominal radius hold there partly by a cancellation (issue 18:
+ * the KAPSEL coupling's radius grows as dt shrinks).  The default
+ * (relaxation) coupling is checked through its calibrated hydrodynamic
+ * radius in test_convergence.c.
  * The steady state is reached with time constant 1/lambda,
  * lambda = nu (2 pi / L)^2 (the slowest fluid mode), and the remaining
  * single-exponential approach is extrapolated from two late samples. */
 #include "phys_util.h"
 #include "sp_test.h"
-
-typedef struct {
-  double U;      /* extrapolated steady value */
-  double U_last; /* last sample */
-} steady;
-
-/* Run to t1 = max(2.5/lambda, 40), then t2 = t1 + 1/lambda; sample the
- * quantity q(sim) (a particle velocity component). */
-static int run_steady(sp_sim *s, double L, int comp, int angular, steady *out) {
-  const double lambda = pow(2 * M_PI / L, 2); /* nu = 1 */
-  double t1 = fmax(2.5 / lambda, 40.0), t2 = t1 + 1.0 / lambda;
-  double v[3], w[3], q1 = 0, q2 = 0, ta = 0, tb = 0;
-  while (sp_sim_time(s) < t1)
-    if (sp_sim_step(s, 1)) return 1;
-  sp_sim_get_particles(s, NULL, v, w, NULL, NULL);
-  q1 = angular ? w[comp] : v[comp];
-  ta = sp_sim_time(s);
-  while (sp_sim_time(s) < t2)
-    if (sp_sim_step(s, 1)) return 1;
-  sp_sim_get_particles(s, NULL, v, w, NULL, NULL);
-  q2 = angular ? w[comp] : v[comp];
-  tb = sp_sim_time(s);
-  const double e = exp(-lambda * (tb - ta));
-  out->U = (q2 - q1 * e) / (1 - e);
-  out->U_last = q2;
-  return 0;
-}
 
 static double phi_of(double a, double L) { return 4.0 / 3.0 * M_PI * a * a * a / (L * L * L); }
 
@@ -51,6 +29,7 @@ static double K_ref(double a_over_L) {
 
 static int drag_case(int n, double a, double xi) {
   sp_params p = one_sphere(n, a, xi);
+  p.particles.coupling = SP_COUPLING_KAPSEL;
   const double F = 0.05;
   p.particles.species[0].force[0] = F;
   sp_error err;
@@ -90,6 +69,7 @@ SP_TEST(drag_a4_phi_0049) { return drag_case(38, 4, 2); }
 
 static int torque_case(int n, double a, double xi) {
   sp_params p = one_sphere(n, a, xi);
+  p.particles.coupling = SP_COUPLING_KAPSEL;
   const double T = 0.5;
   p.particles.species[0].torque[2] = T;
   sp_error err;
