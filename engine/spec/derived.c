@@ -149,7 +149,9 @@ sp_derived sp_params_derived(const sp_params *p0) {
         p.mode == SP_MODE_NAVIER_STOKES
             ? sp__hydro_radius(p.particles.coupling, sp_params_species_radius(&p, s),
                                p.particles.xi, nu, d.dt, dx)
-            : NAN;
+            : 0;
+  for (int s = 0; s < SP_MAX_SPECIES; s++) /* outside the table: 0 (the schema has numbers) */
+    if (!isfinite(d.hydrodynamic_radius[s])) d.hydrodynamic_radius[s] = 0;
 
   if (p.mode == SP_MODE_ELECTROLYTE) {
     const double kT = p.electrolyte.kT, eps = p.electrolyte.dielectric;

@@ -74,7 +74,7 @@ typedef struct sp_derived {
    * beyond particles.nspecies are 0 */
   double zeta_dh[SP_MAX_SPECIES];
   /* navier_stokes: calibrated hydrodynamic radius a_h of each species for
-   * its (a/dx, xi/dx, nu dt/dx^2, coupling), NaN outside the measured
+   * its (a/dx, xi/dx, nu dt/dx^2, coupling), 0 outside the measured
    * table (engine/spec/derived.c); 0 beyond the species count */
   double hydrodynamic_radius[SP_MAX_SPECIES];
 } sp_derived;
