@@ -39,8 +39,9 @@ void sp__fluid_project(const sp_grid *g, sp_cplx *u[3], int dealias, double *ke_
       const double kx = w.kx, ky = w.ky;
       size_t c = w.c;
       for (int k = 0; k < nzc; k++, c++) {
-        if (dealias == SP_MASK_NYQUIST ? (2 * w.i == g->n[0] || 2 * w.j == g->n[1] || 2 * k == g->n[2])
-                                       : dealias && !(w.keep && g->keep[2][k])) {
+        if (dealias == SP_MASK_NYQUIST
+                ? (2 * w.i == g->n[0] || 2 * w.j == g->n[1] || 2 * k == g->n[2])
+                : dealias && !(w.keep && g->keep[2][k])) {
           u[0][c] = u[1][c] = u[2][c] = 0;
           continue;
         }
