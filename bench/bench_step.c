@@ -250,8 +250,8 @@ int main(int argc, char **argv) {
     snprintf(fbuf, sizeof fbuf, p.mode == SP_MODE_SHEAR ? "%.0f+doubled" : "%.0f", ffts);
     printf("%-12s %dx%dx%d particles=%-4lld threads=%d plan=%s  step %.2f ms (cpu %.2f)  "
            "FFTs/step %s  ",
-           argc > 1 ? argv[1] : "ns1", n[0], n[1], n[2], (long long)x->s->np, x->threads, planning, 1e3 * x->t_step,
-           1e3 * x->c_step, fbuf);
+           argc > 1 ? argv[1] : "ns1", n[0], n[1], n[2], (long long)x->s->np, x->threads, planning,
+           1e3 * x->t_step, 1e3 * x->c_step, fbuf);
     if (ref)
       printf("r2c engine %.3f MEASURE %.3f ESTIMATE %.3f ms  step/r2c(MEASURE) %.1f  ",
              1e3 * x->t_fft, 1e3 * x->t_meas, 1e3 * x->t_est, x->t_step / x->t_meas);
