@@ -2,7 +2,8 @@
  *
  * Progress goes to a terminal as a bar with ETA (stderr), or as NDJSON --
  * one JSON object per line -- to a file descriptor for the daemon
- * (--progress ndjson[:FD], default FD 1).  SIGTERM/SIGINT ask the run to
+ * (--progress ndjson[:FD], default FD 1) or appended to a file
+ * (--progress ndjson:@FILE).  SIGTERM/SIGINT ask the run to
  * stop: it writes a checkpoint and the process exits with status 143.
  */
 #include <errno.h>
@@ -126,7 +127,8 @@ static const char run_usage[] =
     "  --threads N          threads (default: $OMP_NUM_THREADS, else $SLURM_CPUS_PER_TASK,\n"
     "                       else every core)\n"
     "  --progress MODE      bar (default on a terminal), none (default otherwise),\n"
-    "                       ndjson[:FD] (one JSON object per line on FD, default 1)\n"
+    "                       ndjson[:FD] (one JSON object per line on FD, default 1),\n"
+    "                       ndjson:@FILE (appended to FILE, flushed per line)\n"
     "  --fft-planning P     estimate, measure or patient: how FFTW plans the transforms\n"
     "                       (default: measure from 128^3 grid points, estimate below);\n"
     "                       a resumed run plans as its checkpoint says\n"
@@ -255,7 +257,7 @@ static int run_main(int argc, char **argv, const void *mpi_comm) {
   }
   if (!job || !out) {
     fprintf(stderr, "usage: spflow run JOB.json --out DIR [--resume CHECKPOINT] [--force] "
-                    "[--threads N] [--progress bar|ndjson[:FD]|none] "
+                    "[--threads N] [--progress bar|ndjson[:FD|:@FILE]|none] "
                     "[--fft-planning estimate|measure|patient] [--fft-wisdom FILE|none]   "
                     "(spflow run --help)\n");
     return SP_EXIT_USAGE;
@@ -282,21 +284,37 @@ static int run_main(int argc, char **argv, const void *mpi_comm) {
     else if (!strncmp(prog, "ndjson", 6)) {
       cp.mode = 2;
       int fd = 1;
-      if (prog[6] == ':')
+      const char *file = NULL;
+      if (prog[6] == ':' && prog[7] == '@' && prog[8])
+        file = prog + 8;
+      else if (prog[6] == ':')
         fd = atoi(prog + 7);
       else if (prog[6]) {
-        fprintf(stderr, "spflow run: --progress: expected ndjson or ndjson:FD (got %s)\n", prog);
+        fprintf(stderr,
+                "spflow run: --progress: expected ndjson, ndjson:FD or ndjson:@FILE (got %s)\n",
+                prog);
         return SP_EXIT_USAGE;
       }
-      /* only rank 0 reports: the fd may not even exist on other ranks */
-      cp.out = g_quiet ? NULL : fdopen(fd, "w");
+      /* only rank 0 reports: the fd may not even exist on other ranks.  A
+       * file is appended to (a resumed run continues it) and flushed per
+       * line, so a reader that keeps its offset never sees half a line
+       * twice -- the daemon tails it this way under mpirun and srun, where
+       * an inherited fd does not reach the ranks. */
+      if (!g_quiet) cp.out = file ? fopen(file, "a") : fdopen(fd, "w");
+      if (cp.out) setvbuf(cp.out, NULL, _IOFBF, 1 << 16); /* a line goes out in one write */
       if (g_quiet) cp.mode = 0;
       if (!cp.out && !g_quiet) {
-        fprintf(stderr, "spflow run: --progress: cannot write to fd %d: %s\n", fd, strerror(errno));
+        if (file)
+          fprintf(stderr, "spflow run: --progress: cannot append to %s: %s\n", file,
+                  strerror(errno));
+        else
+          fprintf(stderr, "spflow run: --progress: cannot write to fd %d: %s\n", fd,
+                  strerror(errno));
         return SP_EXIT_USAGE;
       }
     } else {
-      fprintf(stderr, "spflow run: --progress: expected bar, none or ndjson[:FD] (got %s)\n", prog);
+      fprintf(stderr, "spflow run: --progress: expected bar, none or ndjson[:FD|:@FILE] (got %s)\n",
+              prog);
       return SP_EXIT_USAGE;
     }
   }

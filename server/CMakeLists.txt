@@ -15,7 +15,7 @@ add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/openapi_json.c
 # everything but main.c, shared by the daemon and the HTTP fuzz harness
 add_library(spflowd_core OBJECT
   http.c routes_jobs.c routes_files.c routes_misc.c routes_openapi.c routes_archive.c
-  store.c jobqueue.c events.c conn.c slice.c jsonutil.c ${CMAKE_CURRENT_BINARY_DIR}/openapi_json.c)
+  store.c jobqueue.c backend_local.c backend_slurm.c events.c conn.c slice.c jsonutil.c ${CMAKE_CURRENT_BINARY_DIR}/openapi_json.c)
 target_include_directories(spflowd_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
   PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(spflowd_core PRIVATE ${HDF5_C_DEFINITIONS} ${HDF5_DEFINITIONS})

@@ -1,20 +1,25 @@
-/* spflowd: the scheduler and the engine children.
+/* spflowd: the scheduler and the run monitors.
  *
- * One scheduler thread starts queued jobs (priority DESC, then submission
- * order) while fewer than --max-running engines run.  Each engine is
- *   ENGINE run job.json --out . --progress ndjson:3 [--resume checkpoint.h5 | --force]
+ * One scheduler thread hands queued jobs (priority DESC, then submission
+ * order) to their backend (srv.h: srv_backend; the job's resources.backend,
+ * else the daemon's default): local while fewer than --max-running engines
+ * run, slurm while fewer than --slurm-max-jobs are handed to it.  Each run is
+ *   ENGINE run job.json --out . --progress ndjson:@progress.ndjson
+ *          [--resume checkpoint.h5 | --force] [--threads N]
  * inside its job directory DIR (so its messages name files relative to it,
- * never the daemon's absolute paths), in its own process group (setpgid),
- * stdout to /dev/null, stderr appended to DIR/stderr.txt, fd 3 the write end
- * of a pipe carrying NDJSON progress, and RLIMIT_FSIZE set to what is left
- * of the disk quota (no file can outgrow it between two quota polls).
- * A monitor thread per engine reads the pipe, publishes progress/log events,
- * enforces the disk quota and the cancel grace period, reaps the child and
- * records the final state.  A crashing engine only fails its job.
+ * never the daemon's absolute paths), stderr appended to DIR/stderr.txt.
+ * A monitor thread per run tails DIR/progress.ndjson from a saved byte
+ * offset (an inherited fd would not reach ranks under mpirun or srun),
+ * publishes progress/log events, enforces the disk quota and the cancel
+ * grace period, and records the final state once the poller thread -- one
+ * poll call per backend and tick with all of its runs -- has seen the run
+ * end.  A crashing engine only fails its job.
  *
  * Exit status -> state: 0 completed; 143/SIGTERM after a cancel -> cancelled,
- * during daemon shutdown -> interrupted; anything else -> failed with a
- * reason (the engine's "done" error, else its last stderr line).
+ * during daemon shutdown -> interrupted; at a scheduler's time limit ->
+ * interrupted and re-queued to resume (up to --max-attempts runs); anything
+ * else -> failed with a reason (the engine's "done" error, else its last
+ * stderr line).
  *
  * A full disk must not leave a job "running" forever: finish_run retries the
  * final store write, first after deleting DATA/reserve (a few MiB set aside
@@ -26,7 +31,6 @@
 #include <dirent.h>
 #include <errno.h>
 #include <fcntl.h>
-#include <poll.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -101,27 +105,6 @@ static void redact_paths(char *s, size_t n) {
     snprintf(rest, sizeof rest, "%s", p + dl);
     snprintf(p, n - (size_t)(p - s), "DATA%s", rest);
   }
-}
-
-/* /proc/<pid>/stat field 22 (start time in clock ticks), 0 if gone. */
-static int64_t proc_start_time(pid_t pid) {
-  char p[64];
-  snprintf(p, sizeof p, "/proc/%d/stat", (int)pid);
-  size_t n;
-  char *s = srv_read_file(p, 4096, &n);
-  if (!s) return 0;
-  char *rp = strrchr(s, ')'); /* the command name may hold spaces */
-  int64_t v = 0;
-  if (rp) {
-    char *tok = rp + 2;
-    for (int field = 3; field < 22 && tok; field++) {
-      tok = strchr(tok, ' ');
-      if (tok) tok++;
-    }
-    if (tok) v = strtoll(tok, NULL, 10);
-  }
-  free(s);
-  return v;
 }
 
 /* ---- manifest ------------------------------------------------------------ */
@@ -288,7 +271,7 @@ static void handle_line(srv_run *R, const char *line, double *last_persist) {
     if (step >= 0) R->last_step = step;
     double now = srv_now_mono();
     if (now - *last_persist > 2.0) {
-      srv_store_set_progress(R->id, stored);
+      srv_store_set_progress(R->id, stored, R->prog_off);
       *last_persist = now;
     }
     pthread_mutex_unlock(&g_srv.lock);
@@ -356,39 +339,55 @@ static void tail_stderr(srv_run *R, const char *path, off_t *off, char *last_lin
   close(fd);
 }
 
-/* One read() of the progress pipe; every complete line is handled, a
- * partial one kept in buf.  Returns what read() returned. */
-static ssize_t read_events(srv_run *R, char *buf, size_t *len, size_t cap, double *last_persist) {
-  ssize_t k = read(R->pipe_fd, buf + *len, cap - *len - 1);
-  if (k <= 0) return k;
-  *len += (size_t)k;
-  buf[*len] = 0;
-  char *p = buf, *nl;
-  while ((nl = memchr(p, '\n', (size_t)(buf + *len - p)))) {
-    *nl = 0;
-    handle_line(R, p, last_persist);
-    p = nl + 1;
+/* Handle the complete lines of DIR/progress.ndjson after R->prog_off (the
+ * offset advances past each handled line; a partial last line waits for
+ * the rest).  The engine appends and flushes per line, so the same reader
+ * serves every backend, and a restarted daemon resumes at the offset it
+ * saved.  A line longer than the buffer is skipped. */
+static void tail_progress(srv_run *R, const char *path, char *buf, size_t cap,
+                          double *last_persist) {
+  int fd = open(path, O_RDONLY | O_CLOEXEC | O_NOFOLLOW);
+  if (fd < 0) return;
+  for (;;) {
+    ssize_t k = pread(fd, buf, cap - 1, (off_t)R->prog_off);
+    if (k <= 0) break;
+    buf[k] = 0;
+    char *p = buf, *nl;
+    while ((nl = memchr(p, '\n', (size_t)(buf + k - p)))) {
+      *nl = 0;
+      handle_line(R, p, last_persist);
+      R->prog_off += nl + 1 - p;
+      p = nl + 1;
+    }
+    if (p == buf) {
+      if (k == (ssize_t)cap - 1) R->prog_off += k; /* an over-long line */
+      break;
+    }
   }
-  *len -= (size_t)(p - buf);
-  memmove(buf, p, *len);
-  if (*len >= cap - 1) *len = 0; /* a line over 64 KiB: dropped */
-  return k;
+  close(fd);
 }
 
 /* The final record of a run; 0 written, 1 the store failed, -1 no such job.
+ * requeue: the job goes back to the queue to resume (a time limit).
  * Called with the lock held. */
 static int record_final(srv_run *R, const char *state, const char *err, int has_exit, int code,
-                        const char *now) {
+                        const char *now, int requeue) {
   srv_job j;
   if (srv_store_get(R->id, &j) != 0) return -1;
-  snprintf(j.state, sizeof j.state, "%s", state);
+  snprintf(j.state, sizeof j.state, "%s", requeue ? ST(QUEUED) : state);
   free(j.error);
   j.error = err[0] ? strdup(err) : NULL;
   j.has_exit = has_exit;
   j.exit_code = code;
   j.pid = 0;
   j.pid_start = 0;
-  snprintf(j.finished_at, sizeof j.finished_at, "%s", now);
+  j.handle[0] = 0;
+  j.reason[0] = 0;
+  j.progress_off = R->prog_off;
+  if (requeue)
+    j.resume = 1;
+  else
+    snprintf(j.finished_at, sizeof j.finished_at, "%s", now);
   if (R->progress_json) {
     free(j.progress);
     j.progress = strdup(R->progress_json);
@@ -398,11 +397,20 @@ static int record_final(srv_run *R, const char *state, const char *err, int has_
   return rc;
 }
 
+/* Attempts of a job so far (the store's count). */
+static int job_attempts(const char *id) {
+  srv_job j;
+  int n = 0;
+  if (srv_store_get(id, &j) == 0) n = j.attempt;
+  srv_job_free(&j);
+  return n;
+}
+
 static void finish_run(srv_run *R, int status, const char *last_stderr) {
   char state[16];
   snprintf(state, sizeof state, "%s", ST(FAILED));
   char err[700] = "";
-  int has_exit = 0, code = 0;
+  int has_exit = 0, code = 0, requeue = 0;
   int shutting = atomic_load(&g_srv.shutting_down);
   if (WIFEXITED(status)) {
     has_exit = 1;
@@ -436,6 +444,22 @@ static void finish_run(srv_run *R, int status, const char *last_stderr) {
   } else if (shutting && (stopped || WIFSIGNALED(status))) {
     snprintf(state, sizeof state, "%s", ST(INTERRUPTED));
     snprintf(err, sizeof err, "daemon shutdown");
+  } else if (R->walltime || (stopped && R->be != &srv_backend_local)) {
+    /* the scheduler's time limit (--signal=TERM@GRACE: the engine
+     * checkpointed): resubmitted to resume, up to --max-attempts runs */
+    pthread_mutex_lock(&g_srv.lock);
+    int attempts = job_attempts(R->id);
+    pthread_mutex_unlock(&g_srv.lock);
+    if (srv_job_has_checkpoint(R->id) && attempts < g_srv.cfg.max_attempts) {
+      snprintf(state, sizeof state, "%s", ST(INTERRUPTED));
+      snprintf(err, sizeof err, "time limit reached (run %d of at most %d); resubmitted to resume",
+               attempts, g_srv.cfg.max_attempts);
+      requeue = 1;
+    } else {
+      snprintf(err, sizeof err, "time limit reached %s(run %d, --max-attempts %d)",
+               srv_job_has_checkpoint(R->id) ? "" : "with no checkpoint ", attempts,
+               g_srv.cfg.max_attempts);
+    }
   } else if (WIFEXITED(status) && code == SP_EXIT_FAILED) {
     snprintf(err, sizeof err, "engine failed: %s", detail[0] ? detail : "exit status 1");
   } else if (WIFEXITED(status) && code == SP_EXIT_USAGE) {
@@ -452,15 +476,15 @@ static void finish_run(srv_run *R, int status, const char *last_stderr) {
   }
   redact_paths(err, sizeof err);
   /* a shutdown leaves the (re)scan to the recovery of the next start */
-  if (strcmp(state, ST(INTERRUPTED)) != 0) srv_manifest_scan(R->id, 1);
+  if (strcmp(state, ST(INTERRUPTED)) != 0 || requeue) srv_manifest_scan(R->id, 1);
   char now[32];
   srv_now_iso(now);
   pthread_mutex_lock(&g_srv.lock);
   R->reaped = 1;
-  snprintf(R->final_state, sizeof R->final_state, "%s", state);
+  snprintf(R->final_state, sizeof R->final_state, "%s", requeue ? ST(QUEUED) : state);
   snprintf(R->final_error, sizeof R->final_error, "%s", err);
   for (int tries = 0;; tries++) {
-    int rc = record_final(R, state, err, has_exit, code, now);
+    int rc = record_final(R, state, err, has_exit, code, now, requeue);
     if (rc <= 0) break; /* written, or the job is gone */
     if (tries == 0)
       srv_log("job %s: cannot record that it %s: the job database cannot be written (disk "
@@ -482,96 +506,144 @@ static void finish_run(srv_run *R, int status, const char *last_stderr) {
       *pp = R->next;
       break;
     }
-  g_srv.nrunning--;
+  if (R->be == &srv_backend_local)
+    g_srv.nrunning--;
+  else
+    g_srv.nslurm--;
   pthread_cond_broadcast(&g_srv.sched_cv);
   /* published under the lock, so state events keep the order of the
    * store's transitions (lock order: g_srv.lock, then the event ring's) */
   srv_event_state(R->id, state, err[0] ? err : NULL);
+  if (requeue) srv_event_state(R->id, ST(QUEUED), NULL);
   pthread_mutex_unlock(&g_srv.lock);
   srv_log("job %s %s%s%s", R->id, state, err[0] ? ": " : "", err);
 }
 
+/* A run the next daemon takes over (Slurm, at shutdown): its offsets are
+ * saved, the run stays recorded as it is. */
+static void detach_run(srv_run *R) {
+  pthread_mutex_lock(&g_srv.lock);
+  srv_store_set_progress(R->id, R->progress_json, R->prog_off);
+  for (srv_run **pp = &g_srv.runs; *pp; pp = &(*pp)->next)
+    if (*pp == R) {
+      *pp = R->next;
+      break;
+    }
+  g_srv.nslurm--;
+  pthread_cond_broadcast(&g_srv.sched_cv);
+  pthread_mutex_unlock(&g_srv.lock);
+  srv_log("job %s: left to the scheduler (%s); the next start re-attaches to it", R->id, R->handle);
+}
+
 static void *monitor(void *arg) {
   srv_run *R = arg;
-  char dir[4400], errpath[4500];
+  char dir[4400], errpath[4500], progpath[4500];
   srv_job_dir(R->id, dir, sizeof dir);
   snprintf(errpath, sizeof errpath, "%s/stderr.txt", dir);
+  snprintf(progpath, sizeof progpath, "%s/progress.ndjson", dir);
   struct stat st0;
   off_t err_off = stat(errpath, &st0) == 0 ? st0.st_size : 0;
   char last_line[512] = "";
-  size_t cap = 1 << 16, len = 0;
+  size_t cap = 1 << 16;
   char *buf = malloc(cap);
-  int eof = 0, reaped = 0, status = 0;
   double next_quota = srv_now_mono() + g_srv.cfg.quota_check_s;
   double last_persist = 0;
-  while (!reaped) {
-    if (!eof) {
-      struct pollfd pfd = {R->pipe_fd, POLLIN, 0};
-      int pr = poll(&pfd, 1, 200);
-      if (pr > 0) {
-        ssize_t k = read_events(R, buf, &len, cap, &last_persist);
-        if (k == 0 || (k < 0 && errno != EINTR && errno != EAGAIN)) eof = 1;
-      }
-    } else {
-      sleep_s(0.05);
-    }
+  int status = 0, detach = 0;
+  for (;;) {
+    tail_progress(R, progpath, buf, cap, &last_persist);
     tail_stderr(R, errpath, &err_off, last_line, sizeof last_line);
-    pid_t w = waitpid(R->pid, &status, WNOHANG);
-    if (w == R->pid) {
-      reaped = 1;
-      /* drain what is left in the pipe */
-      int fl = fcntl(R->pipe_fd, F_GETFL);
-      fcntl(R->pipe_fd, F_SETFL, fl | O_NONBLOCK);
-      while (!eof && read_events(R, buf, &len, cap, &last_persist) > 0) {
-      }
-      kill(-R->pid, SIGKILL); /* whatever is left of the process group */
-      break;
-    }
     double now = srv_now_mono();
     pthread_mutex_lock(&g_srv.lock);
+    if (R->ended || R->detach) {
+      status = R->status;
+      detach = !R->ended;
+      pthread_mutex_unlock(&g_srv.lock);
+      break;
+    }
     if (g_srv.cfg.disk_quota > 0 && now >= next_quota && !R->quota_exceeded) {
       pthread_mutex_unlock(&g_srv.lock);
       int64_t used = srv_dir_size(dir);
       pthread_mutex_lock(&g_srv.lock);
       next_quota = now + g_srv.cfg.quota_check_s;
-      if (used > g_srv.cfg.disk_quota) {
+      if (used > g_srv.cfg.disk_quota && !R->ended) {
         R->quota_exceeded = 1;
-        kill(-R->pid, SIGTERM);
+        R->be->stop(R);
         if (!R->kill_deadline) R->kill_deadline = now + g_srv.cfg.cancel_grace_s;
         srv_log("job %s: disk quota exceeded (%lld > %lld bytes), stopping", R->id, (long long)used,
                 (long long)g_srv.cfg.disk_quota);
       }
     }
-    if (R->kill_deadline > 0 && now >= R->kill_deadline) {
-      kill(-R->pid, SIGKILL);
+    if (R->kill_deadline > 0 && now >= R->kill_deadline && R->be->kill) {
+      R->be->kill(R);
       R->kill_deadline = -1; /* sent */
     }
     pthread_mutex_unlock(&g_srv.lock);
+    sleep_s(0.05);
   }
+  /* what the engine wrote last */
+  tail_progress(R, progpath, buf, cap, &last_persist);
   tail_stderr(R, errpath, &err_off, last_line, sizeof last_line);
   free(buf);
-  close(R->pipe_fd);
-  finish_run(R, status, last_line);
+  if (detach)
+    detach_run(R);
+  else
+    finish_run(R, status, last_line);
   free(R->progress_json);
   free(R);
   return NULL;
 }
 
-/* ---- starting an engine ------------------------------------------------------ */
+static void start_monitor(srv_run *R) {
+  pthread_attr_t at;
+  pthread_attr_init(&at);
+  pthread_attr_setdetachstate(&at, PTHREAD_CREATE_DETACHED);
+  pthread_attr_setstacksize(&at, 1 << 20);
+  pthread_create(&R->thread, &at, monitor, R);
+  pthread_attr_destroy(&at);
+}
+
+/* ---- starting a run ---------------------------------------------------------- */
+
+/* The job document's resources object (issue 11): what the backend asks
+ * for.  The engine has validated it at submit; absent keys take the
+ * daemon's defaults. */
+static void launch_resources(const srv_job *j, srv_launch *L) {
+  L->ranks = 1;
+  L->threads = g_srv.cfg.threads;
+  L->nodes = 1;
+  L->walltime_s = g_srv.cfg.slurm_walltime_s;
+  snprintf(L->partition, sizeof L->partition, "%s", g_srv.cfg.slurm_partition);
+  cJSON *spec = srv_json_parse(j->spec_raw ? j->spec_raw : "{}");
+  cJSON *res = cJSON_GetObjectItemCaseSensitive(spec, "resources");
+  cJSON *v;
+  if ((v = cJSON_GetObjectItemCaseSensitive(res, "ranks")) && cJSON_IsNumber(v))
+    L->ranks = (int)v->valuedouble;
+  if ((v = cJSON_GetObjectItemCaseSensitive(res, "threads")) && cJSON_IsNumber(v))
+    L->threads = (int)v->valuedouble;
+  if ((v = cJSON_GetObjectItemCaseSensitive(res, "nodes")) && cJSON_IsNumber(v))
+    L->nodes = (int)v->valuedouble;
+  if ((v = cJSON_GetObjectItemCaseSensitive(res, "walltime")) && cJSON_IsNumber(v))
+    L->walltime_s = (int64_t)v->valuedouble;
+  if ((v = cJSON_GetObjectItemCaseSensitive(res, "partition")) && cJSON_IsString(v))
+    snprintf(L->partition, sizeof L->partition, "%s", v->valuestring);
+  cJSON_Delete(spec);
+}
 
 /* Called with the lock held. */
-static int start_job(srv_job *j) {
-  char dir[4400], spec[4500], errpath[4500];
+static int start_job(srv_job *j, const srv_backend *be) {
+  char dir[4400], spec[4500];
   srv_job_dir(j->id, dir, sizeof dir);
   snprintf(spec, sizeof spec, "%s/job.json", dir);
-  snprintf(errpath, sizeof errpath, "%s/stderr.txt", dir);
   srv_mkdirs(dir, 0700);
   struct stat st;
   if (stat(spec, &st) != 0) srv_write_file_atomic(spec, j->spec_raw, strlen(j->spec_raw), 0600);
   int resume = j->resume && srv_job_has_checkpoint(j->id);
 
+  srv_launch L;
+  memset(&L, 0, sizeof L);
+  launch_resources(j, &L);
   char threads[32];
-  snprintf(threads, sizeof threads, "%d", g_srv.cfg.threads);
+  snprintf(threads, sizeof threads, "%d", L.threads);
   const char *argv[16];
   int a = 0;
   argv[a++] = g_srv.cfg.engine;
@@ -580,127 +652,98 @@ static int start_job(srv_job *j) {
   argv[a++] = "--out";
   argv[a++] = ".";
   argv[a++] = "--progress";
-  argv[a++] = "ndjson:3";
+  argv[a++] = "ndjson:@progress.ndjson";
   if (resume) {
     argv[a++] = "--resume";
     argv[a++] = "checkpoint.h5";
   } else {
     argv[a++] = "--force"; /* a restart from step 0 replaces the partial results */
   }
-  if (g_srv.cfg.threads > 0) {
+  if (L.threads > 0) {
     argv[a++] = "--threads";
     argv[a++] = threads;
   }
   argv[a] = NULL;
+  L.dir = dir;
+  L.argv = argv;
 
   /* the quota as a hard limit: no file may grow past what is left of it */
-  rlim_t fsize = RLIM_INFINITY;
+  L.fsize = -1;
   if (g_srv.cfg.disk_quota > 0) {
     int64_t left = g_srv.cfg.disk_quota - srv_dir_size(dir);
-    fsize = left > 0 ? (rlim_t)left : 1;
+    L.fsize = left > 0 ? left : 1;
   }
-  int fds[2];
-  if (pipe(fds) != 0) return -1;
-  fcntl(fds[0], F_SETFD, FD_CLOEXEC);
-  int errfd = open(errpath, O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0600);
-  int nullfd = open("/dev/null", O_RDWR | O_CLOEXEC);
-  pid_t pid = fork();
-  if (pid < 0) {
-    close(fds[0]);
-    close(fds[1]);
-    if (errfd >= 0) close(errfd);
-    if (nullfd >= 0) close(nullfd);
-    return -1;
-  }
-  if (pid == 0) {
-    /* child: own process group, clean signal state, fds 0-3 only */
-    setpgid(0, 0);
-    sigset_t none;
-    sigemptyset(&none);
-    sigprocmask(SIG_SETMASK, &none, NULL);
-    signal(SIGPIPE, SIG_DFL);
-    signal(SIGTERM, SIG_DFL);
-    signal(SIGINT, SIG_DFL);
-    signal(SIGXFSZ, SIG_DFL);
-    struct rlimit fl = {fsize, fsize};
-    setrlimit(RLIMIT_FSIZE, &fl);
-    if (chdir(dir) != 0) _exit(127);
-    int p = fcntl(fds[1], F_DUPFD, 10);
-    int e = errfd >= 0 ? fcntl(errfd, F_DUPFD, 10) : -1;
-    int nu = fcntl(nullfd, F_DUPFD, 10);
-    dup2(nu, 0);
-    dup2(nu, 1);
-    dup2(e >= 0 ? e : nu, 2);
-    dup2(p, 3);
-    struct rlimit rl;
-    int maxfd =
-        getrlimit(RLIMIT_NOFILE, &rl) == 0 && rl.rlim_cur < 65536 ? (int)rl.rlim_cur : 65536;
-    for (int fd = 4; fd < maxfd; fd++)
-      close(fd);
-    if (strchr(argv[0], '/'))
-      execv(argv[0], (char *const *)argv);
-    else
-      execvp(argv[0], (char *const *)argv);
-    const char *base = strrchr(argv[0], '/');
-    dprintf(2, "spflowd: cannot execute the engine %s: %s\n", base ? base + 1 : argv[0],
-            strerror(errno));
-    _exit(127);
-  }
-  setpgid(pid, pid); /* both sides, so a kill(-pid) right away works */
-  close(fds[1]);
-  if (errfd >= 0) close(errfd);
-  if (nullfd >= 0) close(nullfd);
-
+  /* the progress of this run starts where the file ends now */
+  char progpath[4500];
+  snprintf(progpath, sizeof progpath, "%s/progress.ndjson", dir);
   srv_run *R = calloc(1, sizeof *R);
   snprintf(R->id, sizeof R->id, "%s", j->id);
-  R->pid = pid;
-  R->pipe_fd = fds[0];
+  R->be = be;
   R->last_step = -1;
-  R->fsize_limit = (int64_t)(fsize == RLIM_INFINITY ? INT64_MAX : (int64_t)fsize);
+  R->prog_off = stat(progpath, &st) == 0 ? (int64_t)st.st_size : 0;
+  R->fsize_limit = L.fsize < 0 ? INT64_MAX : L.fsize;
+  char err[512] = "";
+  if (be->submit(R, &L, err, sizeof err) != 0) {
+    srv_log("job %s: %s backend: %s", j->id, be->name, err);
+    free(R);
+    return -1;
+  }
   R->next = g_srv.runs;
   g_srv.runs = R;
-  g_srv.nrunning++;
+  if (be == &srv_backend_local)
+    g_srv.nrunning++;
+  else
+    g_srv.nslurm++;
 
-  snprintf(j->state, sizeof j->state, "%s", ST(RUNNING));
+  /* a local engine runs now; a scheduler's job is queued there until it
+   * starts (poll moves it to running) */
+  int now_running = be == &srv_backend_local;
+  snprintf(j->state, sizeof j->state, "%s", now_running ? ST(RUNNING) : ST(QUEUED));
   j->attempt++;
   j->resume = 0;
-  j->pid = pid;
-  j->pid_start = proc_start_time(pid);
+  j->pid = R->pid;
+  j->pid_start = R->pid > 0 ? srv_proc_start_time(R->pid) : 0;
   j->has_exit = 0;
+  snprintf(j->handle, sizeof j->handle, "%s", R->handle);
+  snprintf(j->reason, sizeof j->reason, "%s", R->reason);
+  j->progress_off = R->prog_off;
   free(j->error);
   j->error = NULL;
-  srv_now_iso(j->started_at);
+  if (now_running) srv_now_iso(j->started_at);
   j->finished_at[0] = 0;
   free(j->progress);
   j->progress = NULL;
   srv_store_update(j);
-  srv_log("job %s started (pid %d, attempt %d%s)", j->id, (int)pid, j->attempt,
-          resume ? ", resuming from checkpoint" : "");
-
-  pthread_attr_t at;
-  pthread_attr_init(&at);
-  pthread_attr_setdetachstate(&at, PTHREAD_CREATE_DETACHED);
-  pthread_attr_setstacksize(&at, 1 << 20);
-  pthread_create(&R->thread, &at, monitor, R);
-  pthread_attr_destroy(&at);
-  return 0;
+  srv_log("job %s %s (%s, attempt %d%s)", j->id, now_running ? "started" : "submitted", R->handle,
+          j->attempt, resume ? ", resuming from checkpoint" : "");
+  start_monitor(R);
+  return now_running ? 1 : 0;
 }
 
 static void *scheduler(void *arg) {
   (void)arg;
+  const srv_backend *bes[2] = {&srv_backend_local, &srv_backend_slurm};
   pthread_mutex_lock(&g_srv.lock);
   while (!atomic_load(&g_srv.shutting_down)) {
     srv_reserve_make();
-    while (g_srv.nrunning < g_srv.cfg.max_running && !atomic_load(&g_srv.shutting_down)) {
-      srv_job j;
-      if (srv_store_next_queued(&j) != 0) break;
-      char id[SRV_ID_LEN + 1];
-      snprintf(id, sizeof id, "%s", j.id);
-      int rc = start_job(&j);
-      if (rc != 0) srv_store_set_state(id, ST(FAILED), "could not start the engine");
-      srv_event_state(id, rc == 0 ? ST(RUNNING) : ST(FAILED),
-                      rc == 0 ? NULL : "could not start the engine");
-      srv_job_free(&j);
+    for (int b = 0; b < 2; b++) {
+      const srv_backend *be = bes[b];
+      int *count = be == &srv_backend_local ? &g_srv.nrunning : &g_srv.nslurm;
+      int limit = be == &srv_backend_local ? g_srv.cfg.max_running : g_srv.cfg.slurm_max_jobs;
+      while (*count < limit && !atomic_load(&g_srv.shutting_down)) {
+        srv_job j;
+        if (srv_store_next_queued(be->name, &j) != 0) break;
+        char id[SRV_ID_LEN + 1];
+        snprintf(id, sizeof id, "%s", j.id);
+        int rc = srv_backend_find(be->name) ? start_job(&j, be) : -1;
+        const char *why = srv_backend_find(be->name)
+                              ? "could not start the engine"
+                              : "its backend is not enabled in this daemon (spflowd --backend)";
+        if (rc < 0) srv_store_set_state(id, ST(FAILED), why);
+        if (rc != 0) srv_event_state(id, rc > 0 ? ST(RUNNING) : ST(FAILED), rc > 0 ? NULL : why);
+        if (rc == 0) srv_event_state(id, ST(QUEUED), NULL);
+        srv_job_free(&j);
+      }
     }
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
@@ -711,7 +754,42 @@ static void *scheduler(void *arg) {
   return NULL;
 }
 
+/* Every tick of a backend, one poll call with all of its live runs. */
+static void *poller(void *arg) {
+  (void)arg;
+  const srv_backend *bes[2] = {&srv_backend_local, &srv_backend_slurm};
+  double next[2] = {0, 0};
+  int cap = 16;
+  srv_run **arr = malloc((size_t)cap * sizeof *arr);
+  while (!atomic_load(&g_srv.poller_stop)) {
+    for (int b = 0; b < 2; b++) {
+      double now = srv_now_mono();
+      if (now < next[b]) continue;
+      next[b] = now + (b == 0 ? bes[b]->tick_s : g_srv.cfg.slurm_poll_s);
+      int n = 0;
+      pthread_mutex_lock(&g_srv.lock);
+      for (srv_run *R = g_srv.runs; R; R = R->next) {
+        if (R->be != bes[b] || R->ended || R->detach) continue;
+        if (n == cap) {
+          cap *= 2;
+          arr = realloc(arr, (size_t)cap * sizeof *arr);
+        }
+        arr[n++] = R;
+      }
+      pthread_mutex_unlock(&g_srv.lock);
+      /* a run is freed only by its monitor, after poll set ended or at
+       * detach, which waits for this thread to stop */
+      if (n) bes[b]->poll(arr, n);
+    }
+    sleep_s(0.02);
+  }
+  free(arr);
+  return NULL;
+}
+
 int srv_queue_start(void) {
+  atomic_store(&g_srv.poller_stop, 0);
+  if (pthread_create(&g_srv.poll_thread, NULL, poller, NULL) != 0) return -1;
   return pthread_create(&g_srv.sched_thread, NULL, scheduler, NULL) == 0 ? 0 : -1;
 }
 
@@ -721,19 +799,8 @@ void srv_queue_kick(void) {
   pthread_mutex_unlock(&g_srv.lock);
 }
 
-void srv_queue_stop(void) {
-  pthread_mutex_lock(&g_srv.lock);
-  pthread_cond_broadcast(&g_srv.sched_cv);
-  pthread_mutex_unlock(&g_srv.lock);
-  pthread_join(g_srv.sched_thread, NULL);
-  double now = srv_now_mono();
-  pthread_mutex_lock(&g_srv.lock);
-  for (srv_run *R = g_srv.runs; R; R = R->next) {
-    kill(-R->pid, SIGTERM);
-    if (R->kill_deadline <= 0) R->kill_deadline = now + g_srv.cfg.cancel_grace_s;
-  }
-  double until = now + g_srv.cfg.cancel_grace_s + 5;
-  while (g_srv.nrunning > 0 && srv_now_mono() < until) {
+static void wait_until(int *count, double until) {
+  while (*count > 0 && srv_now_mono() < until) {
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     ts.tv_nsec += 100000000L;
@@ -743,6 +810,30 @@ void srv_queue_stop(void) {
     }
     pthread_cond_timedwait(&g_srv.sched_cv, &g_srv.lock, &ts);
   }
+}
+
+/* Local engines are stopped (they checkpoint and resume at the next start);
+ * jobs handed to a scheduler go on there: the next daemon re-attaches. */
+void srv_queue_stop(void) {
+  pthread_mutex_lock(&g_srv.lock);
+  pthread_cond_broadcast(&g_srv.sched_cv);
+  pthread_mutex_unlock(&g_srv.lock);
+  pthread_join(g_srv.sched_thread, NULL);
+  double now = srv_now_mono();
+  pthread_mutex_lock(&g_srv.lock);
+  for (srv_run *R = g_srv.runs; R; R = R->next) {
+    if (R->be != &srv_backend_local || R->ended) continue;
+    R->be->stop(R);
+    if (R->kill_deadline <= 0) R->kill_deadline = now + g_srv.cfg.cancel_grace_s;
+  }
+  wait_until(&g_srv.nrunning, now + g_srv.cfg.cancel_grace_s + 5);
+  pthread_mutex_unlock(&g_srv.lock);
+  atomic_store(&g_srv.poller_stop, 1);
+  pthread_join(g_srv.poll_thread, NULL);
+  pthread_mutex_lock(&g_srv.lock);
+  for (srv_run *R = g_srv.runs; R; R = R->next)
+    R->detach = 1;
+  wait_until(&g_srv.nslurm, srv_now_mono() + 10);
   pthread_mutex_unlock(&g_srv.lock);
 }
 
@@ -761,7 +852,7 @@ int srv_queue_cancel(const char *id, int *was_running) {
     if (!strcmp(R->id, id)) live = R;
   const char *publish = NULL;
   int orphan = !live && (!strcmp(j.state, ST(RUNNING)) || !strcmp(j.state, ST(CANCELLING)));
-  if (!strcmp(j.state, ST(QUEUED)) || orphan) {
+  if (!live && (!strcmp(j.state, ST(QUEUED)) || orphan)) {
     /* queued, or recorded running with no engine behind it: nothing to stop */
     snprintf(j.state, sizeof j.state, "%s", ST(CANCELLED));
     srv_now_iso(j.finished_at);
@@ -772,10 +863,10 @@ int srv_queue_cancel(const char *id, int *was_running) {
     *was_running = 1;
     if (!live->cancel_requested) {
       live->cancel_requested = 1;
-      kill(-live->pid, SIGTERM);
+      live->be->stop(live);
       if (live->kill_deadline == 0) live->kill_deadline = srv_now_mono() + g_srv.cfg.cancel_grace_s;
     }
-    if (!strcmp(j.state, ST(RUNNING))) {
+    if (!strcmp(j.state, ST(RUNNING)) || !strcmp(j.state, ST(QUEUED))) {
       if (srv_store_set_state(id, ST(CANCELLING), NULL) != 0) rc = -1;
       publish = ST(CANCELLING);
     }
@@ -810,14 +901,42 @@ char *srv_queue_progress(const char *id) {
   return s;
 }
 
-/* Crash recovery, before the scheduler and the HTTP server start: engines
- * of jobs recorded running are stopped (SIGTERM: they checkpoint; SIGKILL
- * after the grace period) since their progress pipe died with the old
- * daemon; the jobs become interrupted and are re-queued, resuming from
- * checkpoint.h5 when there is one and from step 0 otherwise. */
+/* A job the scheduler still has (Slurm): a run and its monitor again, from
+ * the saved progress offset; the poller then sees how it goes on. */
+static void reattach(srv_job *j, const srv_backend *be) {
+  srv_run *R = calloc(1, sizeof *R);
+  snprintf(R->id, sizeof R->id, "%s", j->id);
+  snprintf(R->handle, sizeof R->handle, "%s", j->handle);
+  R->be = be;
+  R->last_step = -1;
+  R->prog_off = j->progress_off;
+  R->fsize_limit = INT64_MAX;
+  R->seen_running = !strcmp(j->state, ST(RUNNING));
+  R->cancel_requested = !strcmp(j->state, ST(CANCELLING));
+  snprintf(R->reason, sizeof R->reason, "%s", j->reason);
+  if (j->progress) R->progress_json = strdup(j->progress);
+  if (be->recover(R) != 1) {
+    /* gone without a trace: the poller records how it ended */
+    srv_log("job %s: %s is not known to the scheduler any more", j->id, j->handle);
+  }
+  pthread_mutex_lock(&g_srv.lock);
+  R->next = g_srv.runs;
+  g_srv.runs = R;
+  g_srv.nslurm++;
+  pthread_mutex_unlock(&g_srv.lock);
+  srv_log("job %s: re-attached to %s (%s)", j->id, j->handle, j->state);
+  start_monitor(R);
+}
+
+/* Crash recovery, before the scheduler and the HTTP server start.  Jobs
+ * handed to Slurm are re-attached (never cancelled).  Local engines of jobs
+ * recorded running are stopped (SIGTERM: they checkpoint; SIGKILL after
+ * the grace period), since no one can wait for them any more; the jobs
+ * become interrupted and are re-queued, resuming from checkpoint.h5 when
+ * there is one and from step 0 otherwise. */
 void srv_queue_recover(void) {
-  const char *states[] = {ST(RUNNING), ST(CANCELLING), ST(INTERRUPTED)};
-  for (int s = 0; s < 3; s++) {
+  const char *states[] = {ST(RUNNING), ST(CANCELLING), ST(INTERRUPTED), ST(QUEUED)};
+  for (int s = 0; s < 4; s++) {
     char(*ids)[SRV_ID_LEN + 1] = NULL;
     int n = 0;
     pthread_mutex_lock(&g_srv.lock);
@@ -829,24 +948,35 @@ void srv_queue_recover(void) {
       int rc = srv_store_get(ids[i], &j);
       pthread_mutex_unlock(&g_srv.lock);
       if (rc != 0) continue;
-      pid_t pid = (pid_t)j.pid;
-      if (pid > 0 && j.pid_start > 0 && proc_start_time(pid) == j.pid_start) {
-        srv_log("job %s: engine pid %d still running from the previous daemon; stopping it", j.id,
-                (int)pid);
-        kill(-pid, SIGTERM);
-        double until = srv_now_mono() + g_srv.cfg.cancel_grace_s;
-        while (proc_start_time(pid) == j.pid_start && srv_now_mono() < until)
-          sleep_s(0.05);
-        if (proc_start_time(pid) == j.pid_start) {
-          kill(-pid, SIGKILL);
-          while (proc_start_time(pid) == j.pid_start && srv_now_mono() < until + 5)
-            sleep_s(0.05);
+      if (strcmp(j.backend, "local") != 0 && j.handle[0]) {
+        const srv_backend *be = srv_backend_find(j.backend);
+        if (be) {
+          reattach(&j, be);
+        } else {
+          srv_log("job %s: handed to %s (%s), but this daemon has no --backend %s; left as it is",
+                  j.id, j.backend, j.handle, j.backend);
         }
+        srv_job_free(&j);
+        continue;
       }
+      if (s == 3) { /* queued, not yet started: stays queued, in order */
+        srv_job_free(&j);
+        continue;
+      }
+      srv_run tmp;
+      memset(&tmp, 0, sizeof tmp);
+      snprintf(tmp.id, sizeof tmp.id, "%s", j.id);
+      if (j.handle[0])
+        snprintf(tmp.handle, sizeof tmp.handle, "%s", j.handle);
+      else /* a database of an older daemon */
+        snprintf(tmp.handle, sizeof tmp.handle, "local:%lld:%lld", (long long)j.pid,
+                 (long long)j.pid_start);
+      srv_backend_local.recover(&tmp);
       srv_manifest_scan(j.id, 1);
       pthread_mutex_lock(&g_srv.lock);
       j.pid = 0;
       j.pid_start = 0;
+      j.handle[0] = 0;
       free(j.error);
       j.error = NULL;
       if (!strcmp(states[s], ST(CANCELLING))) {
@@ -867,4 +997,59 @@ void srv_queue_recover(void) {
     }
     free(ids);
   }
+}
+
+/* A state event that carries the scheduler's reason (queued in Slurm). */
+static void event_state_reason(const char *id, const char *state, const char *reason) {
+  cJSON *o = cJSON_CreateObject();
+  cJSON_AddStringToObject(o, "job", id);
+  cJSON_AddStringToObject(o, "state", state);
+  cJSON_AddNullToObject(o, "error");
+  cJSON_AddStringToObject(o, "reason", reason);
+  char *s = srv_json_print(o);
+  srv_event_publish(id, "state", s);
+  free(s);
+  cJSON_Delete(o);
+}
+
+void srv_queue_sched_update(srv_run *R, int running, const char *reason) {
+  pthread_mutex_lock(&g_srv.lock);
+  snprintf(R->sched_state, sizeof R->sched_state, "%s", running ? "RUNNING" : "PENDING");
+  if (running && !R->seen_running) {
+    R->seen_running = 1;
+    R->reason[0] = 0;
+    srv_job j;
+    if (srv_store_get(R->id, &j) == 0) {
+      int was_queued = !strcmp(j.state, ST(QUEUED));
+      if (was_queued) snprintf(j.state, sizeof j.state, "%s", ST(RUNNING));
+      srv_now_iso(j.started_at);
+      j.reason[0] = 0;
+      srv_store_update(&j);
+      if (was_queued) srv_event_state(R->id, ST(RUNNING), NULL);
+      srv_log("job %s running (%s)", R->id, R->handle);
+      srv_job_free(&j);
+    }
+  } else if (!running && strcmp(R->reason, reason) != 0) {
+    snprintf(R->reason, sizeof R->reason, "%s", reason);
+    srv_store_set_sched(R->id, R->handle, reason);
+    srv_job j;
+    memset(&j, 0, sizeof j);
+    if (srv_store_get(R->id, &j) == 0 && !strcmp(j.state, ST(QUEUED)))
+      event_state_reason(R->id, ST(QUEUED), reason);
+    srv_job_free(&j);
+  }
+  pthread_mutex_unlock(&g_srv.lock);
+}
+
+int srv_queue_sched(const char *id, char state[24], char *reason, size_t n) {
+  int found = 0;
+  pthread_mutex_lock(&g_srv.lock);
+  for (srv_run *R = g_srv.runs; R; R = R->next)
+    if (!strcmp(R->id, id)) {
+      snprintf(state, 24, "%s", R->sched_state);
+      snprintf(reason, n, "%s", R->reason);
+      found = 1;
+    }
+  pthread_mutex_unlock(&g_srv.lock);
+  return found;
 }

@@ -72,7 +72,27 @@ static void usage(FILE *f) {
              "  --quota-check S        seconds between checks of the total (0.5)\n"
              "  --min-free BYTES       free space DATA needs to accept a job, K/M/G/T (100M)\n"
              "  --heartbeat S          SSE heartbeat interval (15)\n"
-             "  --cancel-grace S       SIGTERM -> SIGKILL grace period (10)\n"
+             "  --cancel-grace S       SIGTERM -> SIGKILL grace period (10)\n");
+  fprintf(f, "Execution backends (a job's resources.backend picks one, else the default):\n"
+             "  --backend NAME         local or slurm; repeat for both, the first is the\n"
+             "                         default (local)\n"
+             "  --mpirun CMD           local: launcher of jobs with ranks > 1 (mpirun),\n"
+             "                         run as CMD -np R --bind-to none spflow run ...\n"
+             "  --slurm-partition P    slurm: default partition (the cluster's default)\n"
+             "  --slurm-walltime S     slurm: default time limit in seconds (the partition's)\n"
+             "  --slurm-grace S        slurm: SIGTERM this long before the time limit, so\n"
+             "                         the engine checkpoints (60; Slurm may send it up to\n"
+             "                         60 s early)\n"
+             "  --slurm-poll S         slurm: seconds between two squeue calls (2)\n"
+             "  --slurm-max-jobs N     slurm: jobs handed to the cluster at once (100)\n"
+             "  --max-attempts N       runs of a job stopped by its time limit before it\n"
+             "                         fails; each resumes from the checkpoint (3)\n"
+             "  --max-ranks N          ranks per job (1024)\n"
+             "  --max-rank-memory B    estimated memory per rank a job may need, K/M/G/T,\n"
+             "                         0 = no limit (16G)\n"
+             "  The slurm backend runs sbatch, squeue, scontrol, sacct and scancel from\n"
+             "  PATH (SLURM_CONF from the environment); the data directory must be on a\n"
+             "  file system the compute nodes share.\n"
              "Environment: SPFLOWD_TOKEN sets the token (like --token-file), SPFLOW_DATA\n"
              "the data directory. A bind\n"
              "address other than loopback needs --token-file or SPFLOWD_TOKEN.\n");
@@ -296,6 +316,33 @@ static int parse_args(int argc, char **argv) {
       SEC(c->heartbeat_s);
     } else if (!strcmp(a, "--cancel-grace")) {
       SEC(c->cancel_grace_s);
+    } else if (!strcmp(a, "--backend")) {
+      bad = strcmp(v, "local") != 0 && strcmp(v, "slurm") != 0;
+      if (!bad) {
+        if (!c->use_local && !c->use_slurm) snprintf(c->default_backend, 16, "%s", v);
+        if (!strcmp(v, "local")) c->use_local = 1;
+        if (!strcmp(v, "slurm")) c->use_slurm = 1;
+      }
+    } else if (!strcmp(a, "--mpirun")) {
+      bad = !v[0] || snprintf(c->mpirun, sizeof c->mpirun, "%s", v) >= (int)sizeof c->mpirun;
+    } else if (!strcmp(a, "--slurm-partition")) {
+      bad = snprintf(c->slurm_partition, sizeof c->slurm_partition, "%s", v) >=
+                (int)sizeof c->slurm_partition ||
+            strpbrk(v, " \t\n'\"\\$`;") != NULL;
+    } else if (!strcmp(a, "--slurm-walltime")) {
+      NUM(c->slurm_walltime_s, 0);
+    } else if (!strcmp(a, "--slurm-grace")) {
+      NUM(c->slurm_grace_s, 1);
+    } else if (!strcmp(a, "--slurm-poll")) {
+      SEC(c->slurm_poll_s);
+    } else if (!strcmp(a, "--slurm-max-jobs")) {
+      NUM(c->slurm_max_jobs, 1);
+    } else if (!strcmp(a, "--max-attempts")) {
+      NUM(c->max_attempts, 1);
+    } else if (!strcmp(a, "--max-ranks")) {
+      NUM(c->max_ranks, 1);
+    } else if (!strcmp(a, "--max-rank-memory")) {
+      NUM(c->max_rank_memory, 0);
     } else {
       fprintf(stderr, "spflowd: unknown option %s\n", a);
       usage(stderr);
@@ -314,6 +361,10 @@ static int parse_args(int argc, char **argv) {
 int main(int argc, char **argv) {
   if (parse_args(argc, argv) != 0) return 2;
   srv_config *c = &g_srv.cfg;
+  if (!c->use_local && !c->use_slurm) {
+    c->use_local = 1;
+    snprintf(c->default_backend, sizeof c->default_backend, "local");
+  }
   /* an SSE stream must send something before the idle timeout closes it */
   if (c->heartbeat_s >= (double)c->conn_timeout_s) c->heartbeat_s = c->conn_timeout_s / 2.0;
 

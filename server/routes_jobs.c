@@ -38,6 +38,19 @@ cJSON *srv_job_to_json(const srv_job *j, int full) {
   add_str_or_null(o, "finished_at", j->finished_at);
   add_str_or_null(o, "updated_at", j->updated_at);
   cJSON_AddBoolToObject(o, "has_checkpoint", srv_job_has_checkpoint(j->id));
+  /* where it runs: the backend, the scheduler's id and, while the job
+   * waits there, its reason */
+  cJSON_AddStringToObject(o, "backend", j->backend[0] ? j->backend : "local");
+  char sstate[24] = "", sreason[128] = "";
+  int live_sched = srv_queue_sched(j->id, sstate, sreason, sizeof sreason);
+  const char *reason = live_sched ? sreason : j->reason;
+  long long sid = 0;
+  if (sscanf(j->handle, "slurm:%lld", &sid) == 1)
+    cJSON_AddNumberToObject(o, "scheduler_id", (double)sid);
+  else
+    cJSON_AddNullToObject(o, "scheduler_id");
+  add_str_or_null(o, "scheduler_state", live_sched && sid ? sstate : "");
+  add_str_or_null(o, "reason", reason);
   char *live = srv_queue_progress(j->id);
   cJSON *prog = srv_json_parse(live ? live : (j->progress ? j->progress : "null"));
   free(live);
@@ -128,8 +141,55 @@ static const char *mode_name(int mode) {
                                        : "navier_stokes";
 }
 
+/* Doubles the engine keeps per grid point, by mode (bench/run's
+ * "doubles per point", rounded up; shear runs on a doubled grid). */
+static double doubles_per_point(int mode) {
+  return mode == SP_MODE_SHEAR ? 48 : mode == SP_MODE_ELECTROLYTE ? 44 : 24;
+}
+
+/* The resources object against what this daemon offers (the engine has
+ * checked its types and ranks <= min(nx, ny)): the backend must be enabled,
+ * the ranks within --max-ranks, the memory estimate per rank within
+ * --max-rank-memory.  backend: the one the job runs on. */
+static void check_resources(const char *text, const sp_params *p, cJSON *lim, char backend[16]) {
+  cJSON *doc = srv_json_parse(text);
+  cJSON *res = cJSON_GetObjectItemCaseSensitive(doc, "resources");
+  cJSON *b = cJSON_GetObjectItemCaseSensitive(res, "backend");
+  cJSON *rk = cJSON_GetObjectItemCaseSensitive(res, "ranks");
+  char d[200];
+  snprintf(backend, 16, "%s", g_srv.cfg.default_backend);
+  if (cJSON_IsString(b)) {
+    if (!srv_backend_find(b->valuestring)) {
+      snprintf(d, sizeof d, "backend \"%.20s\" is not enabled in this daemon (it offers %s%s%s)",
+               b->valuestring, g_srv.cfg.use_local ? "\"local\"" : "",
+               g_srv.cfg.use_local && g_srv.cfg.use_slurm ? " and " : "",
+               g_srv.cfg.use_slurm ? "\"slurm\"" : "");
+      add_error(lim, "/resources/backend", "limit", d);
+    } else {
+      snprintf(backend, 16, "%s", b->valuestring);
+    }
+  }
+  int ranks = cJSON_IsNumber(rk) ? (int)rk->valuedouble : 1;
+  if (ranks > g_srv.cfg.max_ranks) {
+    snprintf(d, sizeof d, "%d ranks exceed this daemon's limit of %d (--max-ranks)", ranks,
+             g_srv.cfg.max_ranks);
+    add_error(lim, "/resources/ranks", "limit", d);
+  }
+  double grid = (double)p->mesh.n[0] * p->mesh.n[1] * p->mesh.n[2];
+  double per_rank = grid * doubles_per_point(p->mode) * 8.0 / (ranks > 0 ? ranks : 1);
+  if (g_srv.cfg.max_rank_memory > 0 && per_rank > (double)g_srv.cfg.max_rank_memory) {
+    snprintf(d, sizeof d,
+             "about %.3g GB per rank (%.0f doubles per grid point over %d rank%s) exceed this "
+             "daemon's limit of %.3g GB (--max-rank-memory): use more ranks",
+             per_rank / 1e9, doubles_per_point(p->mode), ranks, ranks == 1 ? "" : "s",
+             (double)g_srv.cfg.max_rank_memory / 1e9);
+    add_error(lim, res ? "/resources/ranks" : "/mesh/n", "limit", d);
+  }
+  cJSON_Delete(doc);
+}
+
 static int validate_spec(srv_req *r, const char *text, size_t len, char **resolved, char *name,
-                         size_t namen, char *mode, enum MHD_Result *ret) {
+                         size_t namen, char *mode, char backend[16], enum MHD_Result *ret) {
   sp_params p;
   sp_spec_errors errs = {0, 0, NULL};
   srv_json_lock();
@@ -174,6 +234,7 @@ static int validate_spec(srv_req *r, const char *text, size_t len, char **resolv
              (long long)g_srv.cfg.max_particles);
     add_error(lim, "/particles/species", "limit", d);
   }
+  check_resources(text, &p, lim, backend);
   if (cJSON_GetArraySize(lim) > 0) {
     sp_params_free(&p);
     *ret = srv_reply_problem_errors(r, MHD_HTTP_UNPROCESSABLE_CONTENT,
@@ -235,8 +296,9 @@ enum MHD_Result srv_h_jobs_post(srv_req *r) {
   if (prio > 100) prio = 100; /* documented range -100..100, clamped */
   if (prio < -100) prio = -100;
   char *resolved = NULL;
-  char name[160], mode[24];
-  if (validate_spec(r, r->body, r->body_len, &resolved, name, sizeof name, mode, &ret) != 0)
+  char name[160], mode[24], backend[16];
+  if (validate_spec(r, r->body, r->body_len, &resolved, name, sizeof name, mode, backend, &ret) !=
+      0)
     return ret;
   const char *dry = srv_arg(r, "dry_run");
   if (dry && strcmp(dry, "0") && strcmp(dry, "false")) {
@@ -294,6 +356,7 @@ enum MHD_Result srv_h_jobs_post(srv_req *r) {
   snprintf(j.state, sizeof j.state, "%s", ST(QUEUED));
   snprintf(j.name, sizeof j.name, "%s", name);
   snprintf(j.mode, sizeof j.mode, "%s", mode);
+  snprintf(j.backend, sizeof j.backend, "%s", backend);
   j.priority = (int)prio;
   srv_now_iso(j.created_at);
   j.spec_raw = strdup(r->body);
@@ -516,9 +579,9 @@ enum MHD_Result srv_h_job_resume(srv_req *r) {
     cJSON_AddNumberToObject(spec, "steps", (double)steps);
     new_raw = srv_json_print(spec);
     cJSON_Delete(spec);
-    char name[160], mode[24];
-    if (validate_spec(r, new_raw, strlen(new_raw), &new_resolved, name, sizeof name, mode, &ret) !=
-        0) {
+    char name[160], mode[24], backend[16];
+    if (validate_spec(r, new_raw, strlen(new_raw), &new_resolved, name, sizeof name, mode, backend,
+                      &ret) != 0) {
       free(new_raw);
       srv_job_free(&j);
       return ret;

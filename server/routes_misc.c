@@ -42,6 +42,13 @@ void srv_config_defaults(srv_config *c) {
   c->quota_check_s = 0.5;
   c->heartbeat_s = 15;
   c->cancel_grace_s = 10;
+  snprintf(c->mpirun, sizeof c->mpirun, "mpirun");
+  c->slurm_grace_s = 60;
+  c->slurm_poll_s = 2;
+  c->slurm_max_jobs = 100;
+  c->max_attempts = 3;
+  c->max_rank_memory = 16LL << 30;
+  c->max_ranks = 1024;
 }
 
 enum MHD_Result srv_h_info(srv_req *r) {
@@ -69,13 +76,36 @@ enum MHD_Result srv_h_info(srv_req *r) {
   cJSON *f = cJSON_AddObjectToObject(o, "features");
   cJSON_AddBoolToObject(f, "hdf5", 1);
   cJSON_AddBoolToObject(f, "vtk", 1);
-  cJSON_AddNumberToObject(f, "mpi_ranks", 1);
+  cJSON_AddNumberToObject(f, "mpi_ranks", c->max_ranks);
+  /* the execution backends this daemon may use (spflowd --backend) */
+  cJSON *bs = cJSON_AddArrayToObject(o, "backends");
+  const char *names[] = {"local", "slurm"};
+  for (int i = 0; i < 2; i++) {
+    if (!srv_backend_find(names[i])) continue;
+    cJSON *b = cJSON_CreateObject();
+    cJSON_AddStringToObject(b, "name", names[i]);
+    cJSON_AddBoolToObject(b, "default", !strcmp(c->default_backend, names[i]));
+    if (i == 0) {
+      cJSON_AddNumberToObject(b, "max_running", c->max_running);
+      cJSON_AddStringToObject(b, "mpirun", c->mpirun);
+    } else {
+      cJSON_AddStringToObject(b, "partition", c->slurm_partition);
+      cJSON_AddNumberToObject(b, "walltime", (double)c->slurm_walltime_s);
+      cJSON_AddNumberToObject(b, "grace_s", c->slurm_grace_s);
+      cJSON_AddNumberToObject(b, "max_jobs", c->slurm_max_jobs);
+    }
+    cJSON_AddItemToArray(bs, b);
+  }
+  cJSON_AddNumberToObject(l, "max_attempts", c->max_attempts);
+  cJSON_AddNumberToObject(l, "max_rank_memory_bytes", (double)c->max_rank_memory);
+  cJSON_AddNumberToObject(l, "max_ranks", c->max_ranks);
   cJSON_AddBoolToObject(f, "sse", 1);
   cJSON_AddBoolToObject(f, "tls", 0);
   cJSON *q = cJSON_AddObjectToObject(o, "queue");
   pthread_mutex_lock(&g_srv.lock);
   cJSON_AddNumberToObject(q, "queued", srv_store_count_state(ST(QUEUED)));
   cJSON_AddNumberToObject(q, "running", g_srv.nrunning);
+  cJSON_AddNumberToObject(q, "slurm", g_srv.nslurm);
   pthread_mutex_unlock(&g_srv.lock);
   int nconn = 0, nstream = 0;
   srv_conn_counts(&nconn, &nstream);

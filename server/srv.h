@@ -4,7 +4,8 @@
  *   http.c        libmicrohttpd, the route table, auth, request bodies
  *   routes_*.c    the handlers
  *   store.c       SQLite job records and file manifests
- *   jobqueue.c    scheduler, engine children, NDJSON progress, quota
+ *   jobqueue.c    scheduler, run monitors, NDJSON progress file, quota
+ *   backend_local.c, backend_slurm.c   where runs execute (srv_backend)
  *   events.c      the numbered event ring and SSE streams
  *   conn.c        the connection and stream budgets, the request deadline
  *   slice.c       HDF5 reads for /slice and /particles
@@ -58,15 +59,41 @@ typedef struct srv_config {
   double cancel_grace_s;
   double quota_check_s;
   int threads; /* --threads passed to the engine; 0 = not passed */
+  /* execution backends (--backend, repeatable; the first is the default) */
+  int use_local, use_slurm;
+  char default_backend[16];
+  char mpirun[256];         /* local runs with ranks > 1 */
+  char slurm_partition[64]; /* default partition; "" = the cluster's default */
+  int64_t slurm_walltime_s; /* default --time; 0 = the partition's */
+  int slurm_grace_s;        /* --signal=TERM@GRACE */
+  double slurm_poll_s;      /* seconds between two squeue calls */
+  int slurm_max_jobs;       /* jobs handed to Slurm at once */
+  int max_attempts;         /* runs of a job stopped by its time limit, then failed */
+  int64_t max_rank_memory;  /* bytes per rank a job may need (estimate); 0 = no limit */
+  int max_ranks;            /* ranks per job */
 } srv_config;
 
 void srv_config_defaults(srv_config *c); /* routes_misc.c */
 
 /* ---- the in-memory view of a running engine ---------------------------- */
+struct srv_backend;
 typedef struct srv_run {
   char id[SRV_ID_LEN + 1];
-  pid_t pid;
-  int pipe_fd;
+  const struct srv_backend *be;
+  char handle[64];  /* "local:<pid>:<start>" | "slurm:<jobid>" (stored: recover reads it) */
+  pid_t pid;        /* local */
+  int64_t sched_id; /* slurm job id */
+  /* what the backend's poll found (under g_srv.lock) */
+  int ended; /* the run is over; status holds how it ended (a wait status) */
+  int status;
+  int walltime;         /* the scheduler stopped it at its time limit */
+  int seen_running;     /* slurm: the job has started (queued -> running) */
+  char sched_state[24]; /* slurm: PENDING, RUNNING, ... */
+  char reason[128];     /* slurm: why it waits (Priority, Resources, ...) */
+  int cancel_pending;   /* slurm: scancel on the next poll tick */
+  int unknown_polls;    /* slurm: ticks since the job ended without a status */
+  int detach;           /* daemon shutdown: leave the run to the next daemon */
+  int64_t prog_off;     /* bytes of DIR/progress.ndjson handled */
   int cancel_requested;
   int quota_exceeded;
   int64_t fsize_limit; /* RLIMIT_FSIZE given to the engine */
@@ -91,7 +118,10 @@ typedef struct srv {
   pthread_mutex_t lock; /* store + runs list */
   pthread_cond_t sched_cv;
   srv_run *runs;
-  int nrunning;
+  int nrunning; /* local engines */
+  int nslurm;   /* jobs handed to Slurm */
+  atomic_int poller_stop;
+  pthread_t poll_thread;
   atomic_int shutting_down;
   struct MHD_Daemon *mhd;
   pthread_t sched_thread;
@@ -154,8 +184,12 @@ typedef struct srv_job {
   char *progress;      /* malloc'ed JSON or NULL */
   char *idem_key;
   char idem_hash[65];
-  char mode[24];   /* spec mode, for lists */
-  char *snapshots; /* JSON array of snapshot steps (malloc) or NULL */
+  char mode[24];        /* spec mode, for lists */
+  char *snapshots;      /* JSON array of snapshot steps (malloc) or NULL */
+  char backend[16];     /* "local" | "slurm" */
+  char handle[64];      /* the backend's handle of the current run; "" = none */
+  char reason[128];     /* the scheduler's reason while queued there */
+  int64_t progress_off; /* bytes of DIR/progress.ndjson the daemon has handled */
 } srv_job;
 
 void srv_job_free(srv_job *j);
@@ -167,13 +201,15 @@ int srv_store_get(const char *id, srv_job *out); /* 0 found, 1 not found, <0 err
 int srv_store_find_idem(const char *key, srv_job *out);
 int srv_store_set_state(const char *id, const char *state, const char *error);
 int srv_store_update(const srv_job *j); /* writes every mutable column */
-int srv_store_set_progress(const char *id, const char *progress_json);
+int srv_store_set_progress(const char *id, const char *progress_json, int64_t offset);
+int srv_store_set_sched(const char *id, const char *handle, const char *reason);
 /* Record a snapshot step (kept sorted, unique). */
 int srv_store_add_snapshot(const char *id, int64_t step);
 int srv_store_delete(const char *id);
 int srv_store_count_state(const char *state);
-/* Next queued job: priority DESC, seq ASC.  0 found, 1 none. */
-int srv_store_next_queued(srv_job *out);
+/* Next queued job of a backend not yet handed to it: priority DESC, seq
+ * ASC.  0 found, 1 none. */
+int srv_store_next_queued(const char *backend, srv_job *out);
 /* List newest first; states: NULL or array of n names; before_seq: 0 = none. */
 int srv_store_list(const char *const *states, int nstates, int64_t before_seq, int limit,
                    srv_job **items, int *count);
@@ -207,9 +243,54 @@ int srv_queue_cancel(const char *id, int *was_running); /* 0 ok, 1 not found, -1
 int srv_queue_final(const char *id, char state[16], char *error, size_t n);
 void srv_reserve_make(void); /* DATA/reserve, deleted to record a job's end on a full disk */
 char *srv_queue_progress(const char *id); /* live progress JSON (malloc) or NULL */
+/* A backend's poll saw the run waiting (running 0, with the scheduler's
+ * reason) or started (1): the job's state and reason follow.  No lock held. */
+void srv_queue_sched_update(srv_run *R, int running, const char *reason);
+/* The live scheduler view of a job (1 found): state and reason. */
+int srv_queue_sched(const char *id, char state[24], char *reason, size_t n);
 void srv_job_dir(const char *id, char *out, size_t n);
 int srv_job_has_checkpoint(const char *id);
 void srv_manifest_scan(const char *id, int final);
+
+/* ---- backends (backend_local.c, backend_slurm.c) ---------------------------
+ * Where a run executes.  The scheduler (jobqueue.c) hands a run to its
+ * backend and a monitor thread per run tails DIR/progress.ndjson and
+ * DIR/stderr.txt the same way for every backend; one poller thread calls
+ * each backend's poll with all of its live runs once per tick. */
+typedef struct srv_launch {
+  const char *dir;   /* the job directory (absolute) */
+  const char **argv; /* ENGINE run job.json --out . --progress ndjson:@progress.ndjson ... */
+  int ranks, threads, nodes;
+  int64_t walltime_s; /* 0 = none / the partition's */
+  char partition[64];
+  int64_t fsize; /* local: RLIMIT_FSIZE; -1 = none */
+} srv_launch;
+
+typedef struct srv_backend {
+  const char *name;
+  double tick_s; /* poll period */
+  /* Start the run (the lock is held): fills R->handle (and pid or
+   * sched_id); 0 ok, else -1 with err. */
+  int (*submit)(srv_run *R, const srv_launch *L, char *err, size_t n);
+  /* Every live run of this backend at once (the lock is not held; the
+   * results are written under it): sets ended/status, sched_state, reason. */
+  void (*poll)(srv_run **runs, int n);
+  /* Ask the run to stop: the engine checkpoints (lock held, must not block). */
+  void (*stop)(srv_run *R);
+  /* The grace period is over (lock held); NULL: the scheduler does it. */
+  void (*kill)(srv_run *R);
+  /* After a daemon restart (no lock): 1 the run goes on and is re-attached,
+   * 0 it was stopped or has gone (the caller re-queues or records it). */
+  int (*recover)(srv_run *R);
+} srv_backend;
+
+extern const srv_backend srv_backend_local, srv_backend_slurm;
+const srv_backend *srv_backend_find(const char *name); /* enabled ones only; NULL if not */
+/* /proc/<pid>/stat start time (clock ticks), 0 if gone */
+int64_t srv_proc_start_time(pid_t pid);
+/* Run a command (argv[0] looked up in PATH) with stdout captured; its exit
+ * status, -1 if it could not run or took more than timeout_s. */
+int srv_run_cmd(const char *const *argv, char *out, size_t n, double timeout_s);
 
 /* ---- events.c ----------------------------------------------------------------- */
 void srv_events_init(void);

@@ -37,7 +37,11 @@ static const char *schema_sql =
     " idem_key TEXT UNIQUE,"
     " idem_hash TEXT NOT NULL DEFAULT '',"
     " mode TEXT NOT NULL DEFAULT '',"
-    " snapshots TEXT);"
+    " snapshots TEXT,"
+    " backend TEXT NOT NULL DEFAULT 'local',"
+    " handle TEXT NOT NULL DEFAULT '',"
+    " reason TEXT NOT NULL DEFAULT '',"
+    " progress_off INTEGER NOT NULL DEFAULT 0);"
     "CREATE INDEX IF NOT EXISTS jobs_state ON jobs(state, priority, seq);"
     "CREATE TABLE IF NOT EXISTS files("
     " job_id TEXT NOT NULL, name TEXT NOT NULL, size INTEGER NOT NULL,"
@@ -66,6 +70,14 @@ int srv_store_open(const char *path) {
    * there already is expected) */
   sqlite3_exec(db, "ALTER TABLE files ADD COLUMN mtime_ns INTEGER NOT NULL DEFAULT 0", NULL, NULL,
                NULL);
+  /* ... and the execution backend's columns (issue 11) */
+  static const char *const added[] = {
+      "ALTER TABLE jobs ADD COLUMN backend TEXT NOT NULL DEFAULT 'local'",
+      "ALTER TABLE jobs ADD COLUMN handle TEXT NOT NULL DEFAULT ''",
+      "ALTER TABLE jobs ADD COLUMN reason TEXT NOT NULL DEFAULT ''",
+      "ALTER TABLE jobs ADD COLUMN progress_off INTEGER NOT NULL DEFAULT 0"};
+  for (size_t i = 0; i < sizeof added / sizeof added[0]; i++)
+    sqlite3_exec(db, added[i], NULL, NULL, NULL);
   return 0;
 }
 
@@ -98,7 +110,7 @@ static void copy_col(sqlite3_stmt *st, int i, char *dst, size_t n) {
 #define JOB_COLS                                                                                   \
   "seq,id,state,priority,attempt,resume,pid,pid_start,exit_code,name,created_at,"                  \
   "started_at,finished_at,updated_at,error,spec_raw,spec_resolved,progress,idem_key,"              \
-  "idem_hash,mode,snapshots"
+  "idem_hash,mode,snapshots,backend,handle,reason,progress_off"
 
 static void row_to_job(sqlite3_stmt *st, srv_job *j, int with_spec) {
   memset(j, 0, sizeof *j);
@@ -127,6 +139,10 @@ static void row_to_job(sqlite3_stmt *st, srv_job *j, int with_spec) {
   copy_col(st, 19, j->idem_hash, sizeof j->idem_hash);
   copy_col(st, 20, j->mode, sizeof j->mode);
   j->snapshots = dup_col(st, 21);
+  copy_col(st, 22, j->backend, sizeof j->backend);
+  copy_col(st, 23, j->handle, sizeof j->handle);
+  copy_col(st, 24, j->reason, sizeof j->reason);
+  j->progress_off = sqlite3_column_int64(st, 25);
 }
 
 static int step_done(sqlite3_stmt *st) {
@@ -150,8 +166,8 @@ int srv_store_insert(const srv_job *j) {
   sqlite3_stmt *st;
   if (sqlite3_prepare_v2(db,
                          "INSERT INTO jobs(id,state,priority,attempt,resume,name,created_at,"
-                         "updated_at,spec_raw,spec_resolved,idem_key,idem_hash,mode)"
-                         " VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?)",
+                         "updated_at,spec_raw,spec_resolved,idem_key,idem_hash,mode,backend)"
+                         " VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?,?)",
                          -1, &st, NULL) != SQLITE_OK)
     return -1;
   sqlite3_bind_text(st, 1, j->id, -1, SQLITE_TRANSIENT);
@@ -167,6 +183,7 @@ int srv_store_insert(const srv_job *j) {
   bind_text_or_null(st, 11, j->idem_key);
   sqlite3_bind_text(st, 12, j->idem_hash, -1, SQLITE_TRANSIENT);
   sqlite3_bind_text(st, 13, j->mode, -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(st, 14, j->backend[0] ? j->backend : "local", -1, SQLITE_TRANSIENT);
   return step_done(st);
 }
 
@@ -192,8 +209,11 @@ int srv_store_get(const char *id, srv_job *out) { return get_where("id=?", id, o
 
 int srv_store_find_idem(const char *key, srv_job *out) { return get_where("idem_key=?", key, out); }
 
-int srv_store_next_queued(srv_job *out) {
-  return get_where("state='queued' ORDER BY priority DESC, seq ASC LIMIT 1", NULL, out);
+int srv_store_next_queued(const char *backend, srv_job *out) {
+  /* a job handed to a scheduler (handle set) waits there, not here */
+  return get_where("state='queued' AND handle='' AND backend=? ORDER BY priority DESC, seq ASC "
+                   "LIMIT 1",
+                   backend, out);
 }
 
 int srv_store_set_state(const char *id, const char *state, const char *error) {
@@ -217,7 +237,8 @@ int srv_store_update(const srv_job *j) {
   if (sqlite3_prepare_v2(db,
                          "UPDATE jobs SET state=?,priority=?,attempt=?,resume=?,pid=?,pid_start=?,"
                          "exit_code=?,started_at=?,finished_at=?,updated_at=?,error=?,"
-                         "spec_raw=?,spec_resolved=?,progress=? WHERE id=?",
+                         "spec_raw=?,spec_resolved=?,progress=?,backend=?,handle=?,reason=?,"
+                         "progress_off=? WHERE id=?",
                          -1, &st, NULL) != SQLITE_OK)
     return -1;
   sqlite3_bind_text(st, 1, j->state, -1, SQLITE_TRANSIENT);
@@ -237,16 +258,33 @@ int srv_store_update(const srv_job *j) {
   sqlite3_bind_text(st, 12, j->spec_raw ? j->spec_raw : "{}", -1, SQLITE_TRANSIENT);
   bind_text_or_null(st, 13, j->spec_resolved);
   bind_text_or_null(st, 14, j->progress);
-  sqlite3_bind_text(st, 15, j->id, -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(st, 15, j->backend[0] ? j->backend : "local", -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(st, 16, j->handle, -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(st, 17, j->reason, -1, SQLITE_TRANSIENT);
+  sqlite3_bind_int64(st, 18, j->progress_off);
+  sqlite3_bind_text(st, 19, j->id, -1, SQLITE_TRANSIENT);
   return step_done(st);
 }
 
-int srv_store_set_progress(const char *id, const char *progress_json) {
+int srv_store_set_progress(const char *id, const char *progress_json, int64_t offset) {
   sqlite3_stmt *st;
-  if (sqlite3_prepare_v2(db, "UPDATE jobs SET progress=? WHERE id=?", -1, &st, NULL) != SQLITE_OK)
+  if (sqlite3_prepare_v2(db, "UPDATE jobs SET progress=?, progress_off=? WHERE id=?", -1, &st,
+                         NULL) != SQLITE_OK)
     return -1;
   bind_text_or_null(st, 1, progress_json);
-  sqlite3_bind_text(st, 2, id, -1, SQLITE_TRANSIENT);
+  sqlite3_bind_int64(st, 2, offset);
+  sqlite3_bind_text(st, 3, id, -1, SQLITE_TRANSIENT);
+  return step_done(st);
+}
+
+int srv_store_set_sched(const char *id, const char *handle, const char *reason) {
+  sqlite3_stmt *st;
+  if (sqlite3_prepare_v2(db, "UPDATE jobs SET handle=?, reason=? WHERE id=?", -1, &st, NULL) !=
+      SQLITE_OK)
+    return -1;
+  sqlite3_bind_text(st, 1, handle, -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(st, 2, reason, -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(st, 3, id, -1, SQLITE_TRANSIENT);
   return step_done(st);
 }
 

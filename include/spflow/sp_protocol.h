@@ -1,8 +1,9 @@
 /* spflow: the contract between `spflow run` and the job daemon spflowd.
  *
  * The daemon starts the engine as
- *   spflow run job.json --out . --progress ndjson:3 [--resume checkpoint.h5]
- * and reads one JSON object per line on fd 3.  Every object has the key
+ *   spflow run job.json --out . --progress ndjson:@progress.ndjson [--resume checkpoint.h5]
+ * (directly, under mpirun or under srun) and tails one JSON object per line
+ * from that file, which the engine appends to and flushes per line.  Every object has the key
  * SP_PK_EVENT naming one of the events below; all but "done" carry the
  * progress keys (step, steps, time, fraction, steps_per_s, eta_s and the
  * object observables); "checkpoint" adds "path"; "done" has "state" and,

@@ -2,6 +2,8 @@
 # spflow run from the command line, as the daemon and users drive it:
 #   ndjson   --progress ndjson:FD gives one JSON object per line (start,
 #            progress, snapshot, checkpoint, done) and the files exist
+#   progress_file  --progress ndjson:@FILE appends the same objects to FILE
+#            (a second run adds its own after the first's, nothing lost)
 #   sigterm  SIGTERM mid-run writes a checkpoint and exits 143; --resume then
 #            completes, and its observables equal an uninterrupted run's
 #   invalid  an invalid spec exits 2 and names the pointer
@@ -106,6 +108,30 @@ PY
     grep -q "/output/average_from" "$tmp/out" || { echo "average_from $bad: pointer not named"; cat "$tmp/out"; exit 1; }
     echo "average_from $bad refused: $(grep average_from "$tmp/out" | head -1)"
   done
+  ;;
+progress_file)
+  sed 's/"steps": 400/"steps": 60/' "$tmp/job.json" > "$tmp/short.json"
+  for i in 1 2; do
+    "$spflow" run "$tmp/short.json" --out "$tmp/a" --force --threads 1 \
+      --progress "ndjson:@$tmp/progress.ndjson" 2> "$tmp/err" || { cat "$tmp/err"; exit 1; }
+  done
+  $py - "$tmp/progress.ndjson" <<'PY'
+import json, sys
+text = open(sys.argv[1]).read()
+assert text.endswith("\n"), "last line not complete"
+ev = [json.loads(l) for l in text.splitlines()]
+kinds = [e["event"] for e in ev]
+assert kinds.count("start") == 2 and kinds.count("done") == 2, kinds
+half = kinds.index("done") + 1
+assert kinds[half] == "start" and kinds[-1] == "done", kinds
+assert all(e["state"] == "completed" for e in ev if e["event"] == "done")
+assert [e for e in ev if e["event"] == "progress"][-1]["step"] == 60
+print("progress file ok:", len(ev), "events from two runs")
+PY
+  if "$spflow" run "$tmp/short.json" --out "$tmp/b" --progress "ndjson:@$tmp/no/such/dir/p" 2> "$tmp/err"; then
+    echo "an unwritable progress file was accepted"; exit 1
+  fi
+  grep -q "cannot append to" "$tmp/err" || { cat "$tmp/err"; exit 1; }
   ;;
 sigterm)
   "$spflow" run "$tmp/job.json" --out "$tmp/whole" --threads 1 --progress none 2> /dev/null

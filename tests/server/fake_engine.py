@@ -1,9 +1,10 @@
 #!/usr/bin/env python3
 """A stand-in for `spflow run` used by the daemon tests (spflowd --engine).
 
-    fake_engine.py run JOB.json --out DIR --progress ndjson:FD [--resume CKPT | --force] [--threads N]
+    fake_engine.py run JOB.json --out DIR --progress ndjson:FD|ndjson:@FILE
+                   [--resume CKPT | --force] [--threads N]
 
-It follows the engine contract: NDJSON events on FD (start, progress,
+It follows the engine contract: NDJSON events on FD or appended to FILE (start, progress,
 snapshot, checkpoint, done), human lines on stderr and in DIR/log.txt, the
 output files (spec.json, observables.csv, summary.json, log.txt, result.h5,
 result.xmf, vtk/ when asked, checkpoint.h5), exit 0 completed, 1 failed,
@@ -40,6 +41,7 @@ def main(argv):
     spec_path = argv[2]
     out = None
     fd = None
+    progress_file = None
     resume = None
     i = 3
     while i < len(argv):
@@ -48,7 +50,9 @@ def main(argv):
             out = argv[i + 1]
         elif a == "--progress":
             p = argv[i + 1]
-            if p.startswith("ndjson:"):
+            if p.startswith("ndjson:@"):
+                progress_file = p[8:]
+            elif p.startswith("ndjson:"):
                 fd = int(p.split(":", 1)[1])
         elif a == "--resume":
             resume = argv[i + 1]
@@ -82,6 +86,8 @@ def main(argv):
     with open(os.path.join(out, "fake.pid"), "w") as f:
         f.write(str(os.getpid()))
     prog = os.fdopen(fd, "w", buffering=1) if fd is not None else None
+    if progress_file is not None:
+        prog = open(progress_file, "a", buffering=1)
     logf = open(os.path.join(out, "log.txt"), "a")
 
     def emit(obj):

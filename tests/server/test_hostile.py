@@ -179,7 +179,7 @@ def t_no_paths(d):
     check(d.data not in err and os.path.realpath(d.data) not in err and "DATA/jobs/" in err,
           "error: %s" % err)
     log = d.req("GET", "/api/v1/jobs/%s/log" % jid).body.decode()
-    check("args: run job.json --out . --progress ndjson:3" in log, "relative arguments: %s" % log)
+    check("args: run job.json --out . --progress ndjson:@progress.ndjson" in log, "relative arguments: %s" % log)
     for path in ("/api/v1/jobs/%s/files/nothing" % jid, "/api/v1/jobs/%s/slice" % jid,
                  "/api/v1/jobs/%s/particles" % jid):
         b = d.req("GET", path).body.decode()
