@@ -124,8 +124,8 @@ static const char run_usage[] =
     "  --resume CHECKPOINT  continue from a checkpoint.h5 (the spec may differ only in\n"
     "                       steps and output); writes into DIR\n"
     "  --force              overwrite the results already in DIR\n"
-    "  --threads N          threads (default: $OMP_NUM_THREADS, else $SLURM_CPUS_PER_TASK,\n"
-    "                       else every core)\n"
+    "  --threads N          threads (default: the job's resources.threads, else\n"
+    "                       $OMP_NUM_THREADS, else $SLURM_CPUS_PER_TASK, else every core)\n"
     "  --progress MODE      bar (default on a terminal), none (default otherwise),\n"
     "                       ndjson[:FD] (one JSON object per line on FD, default 1),\n"
     "                       ndjson:@FILE (appended to FILE, flushed per line)\n"
@@ -339,6 +339,18 @@ static int run_main(int argc, char **argv, const void *mpi_comm) {
               errs.count);
     sp_spec_errors_free(&errs);
     return SP_EXIT_USAGE;
+  }
+  if (p.resources.present) {
+    /* where the job runs is the daemon's business; threads per rank is ours */
+    fprintf(stderr,
+            "spflow run: resources: only threads is used here (backend, ranks, nodes, walltime "
+            "and partition are for the job daemon)\n");
+    /* after --threads, before the environment */
+    int from_flag = threads > 0 && !strcmp(threads_from, "--threads");
+    if (p.resources.threads > 0 && !from_flag) {
+      threads = p.resources.threads;
+      threads_from = "resources.threads";
+    }
   }
   struct sigaction sa;
   memset(&sa, 0, sizeof sa);

@@ -137,13 +137,24 @@ class Client:
         """Version, limits, features and queue counts."""
         return self.request("GET", "/api/v1/info")
 
-    def submit(self, spec, dry_run=False, priority=0):
+    def backends(self):
+        """The execution backends the daemon offers: [{"name": "local",
+        "default": True, ...}, {"name": "slurm", "partition": ...}]."""
+        return self.info().get("backends", [])
+
+    def submit(self, spec, dry_run=False, priority=0, resources=None):
         """Submit a job document (a dict, a JSON text, or a path to one).
+        ``resources`` (a dict: backend, ranks, threads, nodes, walltime,
+        partition) replaces the document's "resources" object, e.g.
+        ``resources={"backend": "slurm", "ranks": 4, "walltime": 3600}``.
         Returns the Job, or with dry_run=True the resolved spec (dict);
         an invalid document raises SpflowError with every error."""
         if isinstance(spec, str) and not spec.lstrip().startswith("{"):
             with open(spec) as f:
                 spec = f.read()
+        if resources is not None:
+            spec = dict(json.loads(spec) if isinstance(spec, str) else spec)
+            spec["resources"] = dict(resources)
         q = "?dry_run=1" if dry_run else ""
         if priority:
             q += ("&" if q else "?") + "priority=%d" % int(priority)
@@ -354,11 +365,22 @@ class Job:
         self.info = self.client.request("POST", self._path("/cancel"))
         return self
 
-    def resume(self, steps=None):
-        """Continue from the checkpoint (to ``steps`` in total when given)."""
-        self.info = self.client.request("POST", self._path("/resume"),
-                                        {"steps": int(steps)} if steps is not None else {})
+    def resume(self, steps=None, resources=None):
+        """Continue from the checkpoint (to ``steps`` in total when given;
+        ``resources`` replaces where and how the next run goes)."""
+        body = {}
+        if steps is not None:
+            body["steps"] = int(steps)
+        if resources is not None:
+            body["resources"] = dict(resources)
+        self.info = self.client.request("POST", self._path("/resume"), body)
         return self
+
+    @property
+    def backend(self):
+        """Where the job runs ("local" or "slurm"); ``scheduler_id`` and
+        ``reason`` are in ``info`` (the Slurm job id, why it waits)."""
+        return self.info.get("backend", "local")
 
     def delete(self):
         self.client.request("DELETE", self._path())

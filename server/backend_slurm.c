@@ -300,7 +300,8 @@ static void slurm_poll(srv_run **runs, int n) {
       line = nl ? nl + 1 : NULL;
     }
     if (found && state_pending(st)) {
-      srv_queue_sched_update(R, 0, reason[0] ? reason : st);
+      /* "None" before the first scheduling pass */
+      srv_queue_sched_update(R, 0, strcmp(reason, "None") ? reason : "");
       continue;
     }
     if (found && state_running(st)) {

@@ -72,7 +72,9 @@ int64_t srv_event_publish(const char *job, const char *type, const char *data) {
   if (!strcmp(type, "state")) {
     cJSON *j = srv_json_parse(data);
     cJSON *s = cJSON_GetObjectItemCaseSensitive(j, "state");
-    e->terminal = cJSON_IsString(s) && srv_is_terminal(s->valuestring);
+    /* "interrupted" with requeued (a time limit: resubmitted) goes on */
+    e->terminal = cJSON_IsString(s) && srv_is_terminal(s->valuestring) &&
+                  !cJSON_IsTrue(cJSON_GetObjectItemCaseSensitive(j, "requeued"));
     cJSON_Delete(j);
   }
   pthread_cond_broadcast(&cv);
@@ -81,6 +83,11 @@ int64_t srv_event_publish(const char *job, const char *type, const char *data) {
 }
 
 void srv_event_state(const char *job, const char *state, const char *error) {
+  srv_event_state_ex(job, state, error, NULL, 0);
+}
+
+void srv_event_state_ex(const char *job, const char *state, const char *error, const char *reason,
+                        int requeued) {
   cJSON *o = cJSON_CreateObject();
   cJSON_AddStringToObject(o, "job", job);
   cJSON_AddStringToObject(o, "state", state);
@@ -88,6 +95,8 @@ void srv_event_state(const char *job, const char *state, const char *error) {
     cJSON_AddStringToObject(o, "error", error);
   else
     cJSON_AddNullToObject(o, "error");
+  if (reason) cJSON_AddStringToObject(o, "reason", reason);
+  if (requeued) cJSON_AddTrueToObject(o, "requeued");
   char *s = srv_json_print(o);
   srv_event_publish(job, "state", s);
   free(s);

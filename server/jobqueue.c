@@ -381,12 +381,14 @@ static int record_final(srv_run *R, const char *state, const char *err, int has_
   j.exit_code = code;
   j.pid = 0;
   j.pid_start = 0;
-  j.handle[0] = 0;
   j.reason[0] = 0;
   j.progress_off = R->prog_off;
-  if (requeue)
+  /* a finished job keeps the handle of its last run (the API shows the
+   * scheduler's id); a re-queued one is handed out again */
+  if (requeue) {
     j.resume = 1;
-  else
+    j.handle[0] = 0;
+  } else
     snprintf(j.finished_at, sizeof j.finished_at, "%s", now);
   if (R->progress_json) {
     free(j.progress);
@@ -513,8 +515,13 @@ static void finish_run(srv_run *R, int status, const char *last_stderr) {
   pthread_cond_broadcast(&g_srv.sched_cv);
   /* published under the lock, so state events keep the order of the
    * store's transitions (lock order: g_srv.lock, then the event ring's) */
-  srv_event_state(R->id, state, err[0] ? err : NULL);
-  if (requeue) srv_event_state(R->id, ST(QUEUED), NULL);
+  if (requeue) {
+    /* not the end of the job: its event streams go on */
+    srv_event_state_ex(R->id, state, err, NULL, 1);
+    srv_event_state(R->id, ST(QUEUED), NULL);
+  } else {
+    srv_event_state(R->id, state, err[0] ? err : NULL);
+  }
   pthread_mutex_unlock(&g_srv.lock);
   srv_log("job %s %s%s%s", R->id, state, err[0] ? ": " : "", err);
 }
@@ -999,19 +1006,6 @@ void srv_queue_recover(void) {
   }
 }
 
-/* A state event that carries the scheduler's reason (queued in Slurm). */
-static void event_state_reason(const char *id, const char *state, const char *reason) {
-  cJSON *o = cJSON_CreateObject();
-  cJSON_AddStringToObject(o, "job", id);
-  cJSON_AddStringToObject(o, "state", state);
-  cJSON_AddNullToObject(o, "error");
-  cJSON_AddStringToObject(o, "reason", reason);
-  char *s = srv_json_print(o);
-  srv_event_publish(id, "state", s);
-  free(s);
-  cJSON_Delete(o);
-}
-
 void srv_queue_sched_update(srv_run *R, int running, const char *reason) {
   pthread_mutex_lock(&g_srv.lock);
   snprintf(R->sched_state, sizeof R->sched_state, "%s", running ? "RUNNING" : "PENDING");
@@ -1035,7 +1029,7 @@ void srv_queue_sched_update(srv_run *R, int running, const char *reason) {
     srv_job j;
     memset(&j, 0, sizeof j);
     if (srv_store_get(R->id, &j) == 0 && !strcmp(j.state, ST(QUEUED)))
-      event_state_reason(R->id, ST(QUEUED), reason);
+      srv_event_state_ex(R->id, ST(QUEUED), NULL, reason, 0);
     srv_job_free(&j);
   }
   pthread_mutex_unlock(&g_srv.lock);

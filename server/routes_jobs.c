@@ -188,6 +188,31 @@ static void check_resources(const char *text, const sp_params *p, cJSON *lim, ch
   cJSON_Delete(doc);
 }
 
+/* The resolved spec's resources with this daemon's defaults filled in
+ * (the engine knows only its own): the backend the job runs on, the
+ * default partition and walltime of Slurm.  Consumes text. */
+static char *echo_resources(char *text, const sp_params *p, const char *backend) {
+  if (!text || !p->resources.present) return text;
+  cJSON *doc = srv_json_parse(text);
+  cJSON *res = cJSON_GetObjectItemCaseSensitive(doc, "resources");
+  if (!cJSON_IsObject(res)) {
+    cJSON_Delete(doc);
+    return text;
+  }
+  cJSON_ReplaceItemInObjectCaseSensitive(res, "backend", cJSON_CreateString(backend));
+  if (!strcmp(backend, "slurm") && !p->resources.partition[0])
+    cJSON_ReplaceItemInObjectCaseSensitive(res, "partition",
+                                           cJSON_CreateString(g_srv.cfg.slurm_partition));
+  if (!strcmp(backend, "slurm") && p->resources.walltime == 0)
+    cJSON_ReplaceItemInObjectCaseSensitive(res, "walltime",
+                                           cJSON_CreateNumber((double)g_srv.cfg.slurm_walltime_s));
+  char *out = cJSON_Print(doc);
+  cJSON_Delete(doc);
+  if (!out) return text;
+  free(text);
+  return out;
+}
+
 static int validate_spec(srv_req *r, const char *text, size_t len, char **resolved, char *name,
                          size_t namen, char *mode, char backend[16], enum MHD_Result *ret) {
   sp_params p;
@@ -244,7 +269,7 @@ static int validate_spec(srv_req *r, const char *text, size_t len, char **resolv
   cJSON_Delete(lim);
   snprintf(name, namen, "%s", p.name);
   snprintf(mode, 24, "%s", mode_name(p.mode));
-  *resolved = sp_spec_to_json(&p);
+  *resolved = echo_resources(sp_spec_to_json(&p), &p, backend);
   sp_params_free(&p);
   return 0;
 }
@@ -519,6 +544,7 @@ enum MHD_Result srv_h_job_resume(srv_req *r) {
   enum MHD_Result ret;
   if (load_job(r, &j, &ret) != 0) return ret;
   int64_t steps = -1;
+  cJSON *new_res = NULL;
   if (r->body_len > 0) {
     cJSON *b = parse_body(r, &ret);
     if (!b) {
@@ -528,10 +554,15 @@ enum MHD_Result srv_h_job_resume(srv_req *r) {
     cJSON *it;
     cJSON *errs = cJSON_CreateArray();
     cJSON_ArrayForEach(it, b) {
-      if (strcmp(it->string, "steps") != 0) {
+      if (!strcmp(it->string, "resources")) {
+        /* where the next run goes may change (checked with the spec below) */
+        cJSON_Delete(new_res);
+        new_res = cJSON_Duplicate(it, 1);
+      } else if (strcmp(it->string, "steps") != 0) {
         char p[160];
         snprintf(p, sizeof p, "/%s", it->string);
-        add_error(errs, p, "unknown", "unknown key (only \"steps\" may be given)");
+        add_error(errs, p, "unknown",
+                  "unknown key (only \"steps\" and \"resources\" may be given)");
       } else if (!cJSON_IsNumber(it) || it->valuedouble != (double)(int64_t)it->valuedouble ||
                  it->valuedouble < 1 || it->valuedouble > 9e15) {
         add_error(errs, "/steps", "type", "must be an integer >= 1");
@@ -542,6 +573,7 @@ enum MHD_Result srv_h_job_resume(srv_req *r) {
     cJSON_Delete(b);
     if (cJSON_GetArraySize(errs) > 0) {
       srv_job_free(&j);
+      cJSON_Delete(new_res);
       return srv_reply_problem_errors(r, MHD_HTTP_UNPROCESSABLE_CONTENT, "bad resume request",
                                       errs);
     }
@@ -552,9 +584,11 @@ enum MHD_Result srv_h_job_resume(srv_req *r) {
     snprintf(d, sizeof d, "%s",
              !srv_is_terminal(j.state) ? "the job has not finished" : "the job has no checkpoint");
     srv_job_free(&j);
+    cJSON_Delete(new_res);
     return srv_reply_problem(r, MHD_HTTP_CONFLICT, "conflict-state", "Cannot resume", d);
   }
   char *new_raw = NULL, *new_resolved = NULL;
+  char new_backend[16] = "";
   srv_file ck;
   pthread_mutex_lock(&g_srv.lock);
   int have_ck = srv_store_get_file(j.id, "checkpoint.h5", &ck) == 0 && ck.step >= 0;
@@ -566,22 +600,30 @@ enum MHD_Result srv_h_job_resume(srv_req *r) {
     cJSON *errs = cJSON_CreateArray();
     add_error(errs, "/steps", "range", d);
     srv_job_free(&j);
+    cJSON_Delete(new_res);
     return srv_reply_problem_errors(r, MHD_HTTP_UNPROCESSABLE_CONTENT, "bad resume request", errs);
   }
-  if (steps > 0) {
+  if (steps > 0 || new_res) {
     cJSON *spec = srv_json_parse(j.spec_raw);
     if (!spec) {
       srv_job_free(&j);
+      cJSON_Delete(new_res);
       return srv_reply_problem(r, MHD_HTTP_INTERNAL_SERVER_ERROR, "internal", "Bad stored spec",
                                NULL);
     }
-    cJSON_DeleteItemFromObjectCaseSensitive(spec, "steps");
-    cJSON_AddNumberToObject(spec, "steps", (double)steps);
+    if (steps > 0) {
+      cJSON_DeleteItemFromObjectCaseSensitive(spec, "steps");
+      cJSON_AddNumberToObject(spec, "steps", (double)steps);
+    }
+    if (new_res) {
+      cJSON_DeleteItemFromObjectCaseSensitive(spec, "resources");
+      cJSON_AddItemToObject(spec, "resources", new_res);
+    }
     new_raw = srv_json_print(spec);
     cJSON_Delete(spec);
-    char name[160], mode[24], backend[16];
-    if (validate_spec(r, new_raw, strlen(new_raw), &new_resolved, name, sizeof name, mode, backend,
-                      &ret) != 0) {
+    char name[160], mode[24];
+    if (validate_spec(r, new_raw, strlen(new_raw), &new_resolved, name, sizeof name, mode,
+                      new_backend, &ret) != 0) {
       free(new_raw);
       srv_job_free(&j);
       return ret;
@@ -608,7 +650,10 @@ enum MHD_Result srv_h_job_resume(srv_req *r) {
       free(cur.spec_resolved);
       cur.spec_resolved = new_resolved;
       new_raw = new_resolved = NULL;
+      snprintf(cur.backend, sizeof cur.backend, "%s", new_backend);
     }
+    cur.handle[0] = 0;
+    cur.reason[0] = 0;
     srv_store_update(&cur);
     srv_event_state(cur.id, ST(QUEUED), NULL);
   }
@@ -621,7 +666,8 @@ enum MHD_Result srv_h_job_resume(srv_req *r) {
     return srv_reply_problem(r, MHD_HTTP_CONFLICT, "conflict-state", "Cannot resume",
                              "the job changed state");
   }
-  srv_log("job %s re-queued to resume%s", cur.id, steps > 0 ? " with new steps" : "");
+  srv_log("job %s re-queued to resume%s%s", cur.id, steps > 0 ? " with new steps" : "",
+          new_res ? " with new resources" : "");
   return reply_queued(r, &cur);
 }
 

@@ -298,6 +298,10 @@ void srv_events_shutdown(void); /* wakes every stream; they end */
 /* Publish an event; data is a JSON object text.  Returns the event id. */
 int64_t srv_event_publish(const char *job, const char *type, const char *data);
 void srv_event_state(const char *job, const char *state, const char *error);
+/* ... with the scheduler's reason (NULL: none), and requeued (an interrupted
+ * job queued again: not the end of its event streams) */
+void srv_event_state_ex(const char *job, const char *state, const char *error, const char *reason,
+                        int requeued);
 /* Id of the latest event (take it before reading the state a stream starts
  * from, so nothing published in between is missed). */
 int64_t srv_events_current(void);

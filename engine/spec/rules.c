@@ -33,6 +33,12 @@
  *                the viscous and ion-diffusion limits (explicit terms).
  *   [window]     output.average_from: in [0, 1) a fraction, else an integer
  *                step below steps (docs/job-spec.md "output").
+ *   [ranks]      resources.ranks <= min(nx, ny): the distributed engine
+ *                cuts x into slabs in real space and y in spectral space
+ *                (docs/scaling.md), every rank holds at least one plane.
+ *   [nodes]      resources.nodes <= resources.ranks.
+ *   [partition]  resources.partition holds only letters, digits, "_", "-"
+ *                and "." (it becomes a batch script's #SBATCH line).
  */
 #include <math.h>
 #include <stdarg.h>
@@ -402,6 +408,27 @@ static void check_window(const sp_params *p, sp__xctx *x) {
          g((double)p->steps, b2));
 }
 
+static void check_resources(const sp_params *p, unsigned skip, sp__xctx *x) {
+  if (!p->resources.present) return;
+  int nmin = p->mesh.n[0] < p->mesh.n[1] ? p->mesh.n[0] : p->mesh.n[1];
+  if (!(skip & SP__SEC_MESH) && p->resources.ranks > nmin)
+    xerr(x, "/resources/ranks", "ranks",
+         "must be at most min(nx, ny) = %d (each rank holds at least one x plane and one y "
+         "plane), got %d",
+         nmin, p->resources.ranks);
+  if (p->resources.nodes > p->resources.ranks)
+    xerr(x, "/resources/nodes", "nodes", "must be at most resources.ranks = %d, got %d",
+         p->resources.ranks, p->resources.nodes);
+  for (const char *c = p->resources.partition; *c; c++)
+    if (!((*c >= 'a' && *c <= 'z') || (*c >= 'A' && *c <= 'Z') || (*c >= '0' && *c <= '9') ||
+          *c == '_' || *c == '-' || *c == '.')) {
+      xerr(x, "/resources/partition", "partition",
+           "may hold only letters, digits, \"_\", \"-\" and \".\" (got \"%s\")",
+           p->resources.partition);
+      break;
+    }
+}
+
 int sp__spec_cross_check(const sp_params *p, unsigned skip, sp_spec_errors *errs, int *nerr) {
   int dummy = 0;
   sp__xctx x = {errs, nerr ? nerr : &dummy, 0};
@@ -425,5 +452,6 @@ int sp__spec_cross_check(const sp_params *p, unsigned skip, sp_spec_errors *errs
          "entries",
          (long long)sp_params_nparticles(p), (long long)p->particles.init.nuser);
   }
+  if (!(skip & SP__SEC_OTHER)) check_resources(p, skip, &x);
   return x.oom ? SP_ENOMEM : SP_OK;
 }

@@ -32,6 +32,8 @@ static const sp__enumval ev_coupling[] = {
     {"relaxation", SP_COUPLING_RELAXATION, 0}, {"kapsel", SP_COUPLING_KAPSEL, 0}, {NULL, 0, 0}};
 static const sp__enumval ev_self_force[] = {
     {"particle", SP_SELF_FORCE_PARTICLE, 0}, {"fluid", SP_SELF_FORCE_FLUID, 0}, {NULL, 0, 0}};
+static const sp__enumval ev_backend[] = {
+    {"local", SP_BACKEND_LOCAL, 0}, {"slurm", SP_BACKEND_SLURM, 0}, {NULL, 0, 0}};
 static const sp__enumval ev_field[] = {
     {"dc", SP_FIELD_DC, 0}, {"ac", SP_FIELD_AC, 0}, {NULL, 0, 0}};
 static const sp__enumval ev_motion[] = {
@@ -535,6 +537,56 @@ static const sp__field t_output[] = {
             "initial one fourth)"},
     {0}};
 
+/* resources (docs/job-spec.md "Additions"): read by the job daemon, not
+ * physics; flagged SP__F_RESUME so a resume may change it. */
+static const sp__field t_resources[] = {
+    {.key = "backend",
+     .type = SP__T_ENUM,
+     .store = SP__S_INT,
+     .off = OFF(resources.backend),
+     .enums = ev_backend,
+     .dflt = {SP_BACKEND_LOCAL},
+     .doc = "where the job daemon runs the job: \"local\" (a child process, mpirun for ranks > "
+            "1) or \"slurm\" (sbatch); absent = the daemon's default (spflowd --backend)"},
+    {.key = "ranks",
+     .type = SP__T_INT,
+     .store = SP__S_INT,
+     .off = OFF(resources.ranks),
+     .b = {{1, 65536, SP__B_LO | SP__B_HI}},
+     .dflt = {1},
+     .doc = "MPI ranks, at most min(nx, ny) (slabs)"},
+    {.key = "threads",
+     .type = SP__T_INT,
+     .store = SP__S_INT,
+     .off = OFF(resources.threads),
+     .b = {{0, 65536, SP__B_LO | SP__B_HI}},
+     .dflt = {0},
+     .doc = "threads per rank (Slurm --cpus-per-task); 0 = the engine's default ($OMP_NUM_THREADS, "
+            "$SLURM_CPUS_PER_TASK, every core); the one key spflow run uses"},
+    {.key = "nodes",
+     .type = SP__T_INT,
+     .store = SP__S_INT,
+     .off = OFF(resources.nodes),
+     .b = {{1, 65536, SP__B_LO | SP__B_HI}},
+     .dflt = {1},
+     .doc = "nodes (Slurm --nodes), at most ranks"},
+    {.key = "walltime",
+     .type = SP__T_INT,
+     .store = SP__S_I64,
+     .off = OFF(resources.walltime),
+     .b = {B_GE0},
+     .dflt = {0},
+     .doc = "time limit of one run [s] (Slurm --time, rounded up to minutes); the engine "
+            "checkpoints before it and the daemon resubmits the job to resume; 0 = the daemon's "
+            "or the partition's"},
+    {.key = "partition",
+     .type = SP__T_STRING,
+     .off = OFF(resources.partition),
+     .n = 63,
+     .doc = "Slurm partition (letters, digits, \"_\", \"-\", \".\"); empty = the daemon's "
+            "default (spflowd --slurm-partition)"},
+    {0}};
+
 const sp__field sp__spec_root[] = {
     {.key = "schema",
      .type = SP__T_CONST,
@@ -600,6 +652,13 @@ const sp__field sp__spec_root[] = {
      .b = {B_GE0},
      .dflt = {1},
      .doc = "seed of every random number the run draws"},
+    {.key = "resources",
+     .type = SP__T_OBJECT,
+     .sub = t_resources,
+     .aux = OFF(resources.present),
+     .flags = SP__F_PRESENCE | SP__F_RESUME,
+     .doc = "where and how the job runs, not physics (a resume may change it); read by the job "
+            "daemon, whose defaults apply to what is absent; spflow run uses only threads"},
     {.key = "derived",
      .type = SP__T_IGNORE,
      .sub = sp__spec_derived,

@@ -60,6 +60,9 @@ typedef enum sp_self_force {
 } sp_self_force;
 
 /* gravity.direction: axis 0..2 and sign */
+/* resources.backend: where the job daemon runs the job */
+typedef enum sp_backend { SP_BACKEND_LOCAL = 0, SP_BACKEND_SLURM = 1 } sp_backend;
+
 typedef enum sp_direction {
   SP_DIR_MX = 0, /* "-x" */
   SP_DIR_MY = 1, /* "-y" (default) */
@@ -179,6 +182,18 @@ typedef struct sp_params {
   } output;
 
   uint64_t seed; /* seed, default 1 */
+
+  /* resources: where and how the job runs, not physics (a resume may change
+   * it).  The job daemon reads it; spflow run uses only threads. */
+  struct {
+    int present;        /* the object was given */
+    int backend;        /* sp_backend, default local (the daemon's default when absent) */
+    int ranks;          /* MPI ranks >= 1, <= min(nx, ny); default 1 */
+    int threads;        /* threads per rank; 0 = the engine's default */
+    int nodes;          /* nodes >= 1, <= ranks; default 1 */
+    int64_t walltime;   /* seconds; 0 = the daemon's or the partition's limit */
+    char partition[64]; /* Slurm partition; "" = the daemon's default */
+  } resources;
 } sp_params;
 
 /* Defaults of every optional field; required fields are zero (mode is

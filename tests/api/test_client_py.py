@@ -64,6 +64,11 @@ def t_workflow(d, tmp):
         check("nothing/token" in str(e), "names the token file: %s" % e)
     resolved = c.submit(ts.spec(steps=4), dry_run=True)
     check(resolved["steps"] == 4 and "derived" in resolved, "dry run returns the resolved spec")
+    resolved = c.submit(ts.spec(steps=4), dry_run=True, resources={"threads": 1})
+    check(resolved["resources"] == {"backend": "local", "ranks": 1, "threads": 1, "nodes": 1,
+                                    "walltime": 0, "partition": ""},
+          "resources= is echoed with the defaults: %s" % resolved.get("resources"))
+    check([b["name"] for b in c.backends()] == ["local"], "backends(): %s" % c.backends())
     try:
         c.submit({"mode": "navier_stokes", "mesh": {"n": [7, 8, 8]}, "steps": 0})
         check(False, "invalid spec accepted")

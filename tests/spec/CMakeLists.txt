@@ -8,7 +8,7 @@ sp_add_tests(EXE test_spec SOURCES test_spec.c LABELS "unit;spec" TIMEOUT 60
   LIBS PkgConfig::SP_SPEC_CJSON
   TESTS example_parses defaults_filled params_default wrong_type non_finite integer_rules
         duplicate_key unknown_key out_of_range missing_required bad_enum schema_and_name
-        mode_sections output_fields_mode user_particles electrolyte_rules impossible_configs
+        mode_sections output_fields_mode user_particles electrolyte_rules resources_rules impossible_configs
         many_errors malformed_json exact_values resume_rule derived_values round_trip derived_key_ignored schema_valid
         schema_jsonschema validate_struct oom_sweep cli_validate cli_schema)
 # The CLI tests run the built program; schema_jsonschema needs python3 jsonschema.

@@ -724,6 +724,47 @@ SP_TEST(electrolyte_rules) {
   return 0;
 }
 
+/* resources (docs/job-spec.md): where the job runs, checked against the
+ * mesh; a resume may change it. */
+SP_TEST(resources_rules) {
+  EXPECT_EDIT_OK(BASE_P, "resources",
+                 "{\"backend\":\"slurm\",\"ranks\":32,\"threads\":4,\"nodes\":2,"
+                 "\"walltime\":3600,\"partition\":\"debug-1.a_b\"}");
+  EXPECT_EDIT_OK(BASE_P, "resources", "{}");
+  EXPECT_EDIT(BASE_P, "resources", "{\"ranks\":33}", "/resources/ranks", "ranks",
+              "must be at most min(nx, ny) = 32");
+  EXPECT_EDIT(BASE_P, "resources", "{\"ranks\":2,\"nodes\":3}", "/resources/nodes", "nodes",
+              "at most resources.ranks = 2");
+  EXPECT_EDIT(BASE_P, "resources", "{\"partition\":\"a b\"}", "/resources/partition", "partition",
+              "letters, digits");
+  EXPECT_EDIT(BASE_P, "resources", "{\"backend\":\"pbs\"}", "/resources/backend", "enum", NULL);
+  EXPECT_EDIT(BASE_P, "resources", "{\"ranks\":0}", "/resources/ranks", "range", NULL);
+  EXPECT_EDIT(BASE_P, "resources", "{\"gpus\":1}", "/resources/gpus", "unknown", NULL);
+  EXPECT_EDIT(BASE_P, "resources", "{\"walltime\":-1}", "/resources/walltime", "range", NULL);
+  /* echoed with its defaults; absent stays absent */
+  sp_params p;
+  char *d = edit(BASE_P, "resources", "{\"ranks\":4}");
+  ASSERT(d);
+  if (expect_ok(d, &p, __LINE__)) return 1;
+  free(d);
+  ASSERT(p.resources.present && p.resources.ranks == 4 && p.resources.nodes == 1 &&
+         p.resources.threads == 0 && p.resources.backend == SP_BACKEND_LOCAL);
+  char *echo = sp_spec_to_json(&p);
+  ASSERT(echo && strstr(echo, "\"resources\"") && strstr(echo, "\"ranks\": 4"));
+  sp_params q;
+  if (expect_ok(BASE_P, &q, __LINE__)) return 1;
+  char *echo0 = sp_spec_to_json(&q);
+  ASSERT(echo0 && !strstr(echo0, "\"resources\""));
+  /* not physics: a resume may change it */
+  char where[256] = "";
+  ASSERT(sp__spec_resume_compatible(&q, &p, where, sizeof where) == 1);
+  free(echo);
+  free(echo0);
+  sp_params_free(&p);
+  sp_params_free(&q);
+  return 0;
+}
+
 SP_TEST(impossible_configs) {
   /* particle larger than L/2 */
   EXPECT_EDIT(BASE_P, "particles/radius", "9", "/particles/radius", "box",
@@ -1622,7 +1663,8 @@ SP_TEST(cli_schema) {
 SP_TEST_MAIN(T(example_parses), T(defaults_filled), T(params_default), T(wrong_type), T(non_finite),
              T(integer_rules), T(duplicate_key), T(unknown_key), T(out_of_range),
              T(missing_required), T(bad_enum), T(schema_and_name), T(mode_sections),
-             T(output_fields_mode), T(user_particles), T(electrolyte_rules), T(impossible_configs),
-             T(many_errors), T(malformed_json), T(exact_values), T(resume_rule), T(derived_values),
-             T(round_trip), T(derived_key_ignored), T(schema_valid), T(schema_jsonschema),
-             T(validate_struct), T(oom_sweep), T(cli_validate), T(cli_schema))
+             T(output_fields_mode), T(user_particles), T(electrolyte_rules), T(resources_rules),
+             T(impossible_configs), T(many_errors), T(malformed_json), T(exact_values),
+             T(resume_rule), T(derived_values), T(round_trip), T(derived_key_ignored),
+             T(schema_valid), T(schema_jsonschema), T(validate_struct), T(oom_sweep),
+             T(cli_validate), T(cli_schema))
