@@ -839,7 +839,7 @@ void srv_queue_stop(void) {
   pthread_join(g_srv.poll_thread, NULL);
   pthread_mutex_lock(&g_srv.lock);
   for (srv_run *R = g_srv.runs; R; R = R->next)
-    R->detach = 1;
+    if (R->be != &srv_backend_local) R->detach = 1;
   wait_until(&g_srv.nslurm, srv_now_mono() + 10);
   pthread_mutex_unlock(&g_srv.lock);
 }

@@ -425,6 +425,20 @@ int main(int argc, char **argv) {
   snprintf(path, sizeof path, "%s/jobs.db", c->data_dir);
   if (srv_store_open(path) != 0) return 1;
   srv_reserve_make();
+  if (c->use_slurm) {
+    /* the backend needs Slurm's client commands; say early when they are missing */
+    const char *argv[] = {"sbatch", "--version", NULL};
+    char out[256];
+    int rc = srv_run_cmd(argv, out, sizeof out, 20);
+    out[strcspn(out, "\n")] = 0;
+    if (rc == 0)
+      srv_log("slurm backend: %s (partition %s)", out,
+              c->slurm_partition[0] ? c->slurm_partition : "the cluster's default");
+    else
+      srv_log("slurm backend: `sbatch --version` failed (%s): jobs for Slurm will fail until "
+              "the Slurm client commands are on PATH",
+              out[0] ? out : "not found");
+  }
   srv_queue_recover();
   if (srv_queue_start() != 0 || srv_conn_start() != 0) return 1;
   if (srv_http_start() != 0) {

@@ -8,7 +8,7 @@ dies (each daemon runs in the foreground as a child with PR_SET_PDEATHSIG).
         env = c.env               # SLURM_CONF for sbatch, squeue, ... and spflowd
         c.run("sinfo")
 
-The commands follow docs/slurm.md (the cluster the Slurm design was tried on).
+The configuration is the one README.md ("Running jobs on a Slurm cluster") describes.
 """
 import ctypes
 import os

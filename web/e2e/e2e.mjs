@@ -317,6 +317,14 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
       delete spec.output.checkpoint_every;
       watchedRows = Math.floor(STEPS / (spec.output.observables_every || 1));
       await setSpec(page, spec);
+      // The resources form edits the spec's "resources" (issue 11): one thread per rank.
+      await waitFor('the backends of the daemon in the form', async () =>
+        (await page.locator('#res-backend option').allTextContents()).includes('local'), { timeout: 10000 });
+      await page.fill('#res-threads', '1');
+      await page.dispatchEvent('#res-threads', 'change');
+      const withRes = JSON.parse(await specText(page));
+      assert.deepEqual(withRes.resources, { threads: 1 }, 'the form wrote resources into the spec');
+      await shot(page, '02a-submit-resources.png', page.locator('#view-submit'));
       await page.click('#validate');
       await page.locator('#submit-status.ok').waitFor({ timeout: 20000 });
       const before = await jobCount(page);
@@ -337,6 +345,8 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
         return v.some((x) => x > 0 && x < 100) || (await page.textContent('#job-state')) === 'completed';
       }, { timeout: 120000, every: 50 });
       await shot(page, '02-job-running.png');
+      const facts = await page.textContent('#job-facts');
+      assert.ok(/Runs on\s*local · 1 rank × 1 thread/.test(facts), `the job page says where it runs: ${facts}`);
       await waitFor('the job to complete', async () => {
         const st = await page.textContent('#job-state');
         if (st === 'failed') throw new Error(`job failed: ${await page.textContent('#job-error')}`);

@@ -22,6 +22,7 @@ import {
 import { labelOf, axisLabel, FIELD_UNITS, isSigned } from './units.js';
 import { paramGroups, groupFiles, archiveNames } from './params.js';
 import { packFrame, frameSpeeds, frameColours, syntheticFrame } from './particles3d.js';
+import { RESOURCE_KEYS, readResources, applyResources, resourcesText, whereText } from './resources.js';
 
 // ---- small DOM helpers -----------------------------------------------------
 
@@ -91,6 +92,7 @@ const app = {
   selected: new Set(),      // job ids ticked in the queue for the compare view
   pendingSpec: null,        // text for the submit form (clone and edit)
   compare: null,            // the open ComparePage, if any
+  backends: null,           // GET /info backends, for the submit form
 };
 
 function updateCompareButton() {
@@ -290,6 +292,7 @@ function upsertRow(job, appendAtEnd = false) {
     const link = h('a', { href: `#/job/${encodeURIComponent(id)}` });
     const idEl = h('span', { class: 'id' }, fmt.shortId(id));
     const stateEl = h('span', { class: 'badge' });
+    const whereEl = h('span', { class: 'job-where' });
     const bar = h('div', { class: 'bar', role: 'progressbar', 'aria-valuemin': 0, 'aria-valuemax': 100 }, h('div', { class: 'fill' }));
     const text = h('div', { class: 'progress-text' });
     const mode = h('td');
@@ -297,8 +300,8 @@ function upsertRow(job, appendAtEnd = false) {
     const pick = h('input', { type: 'checkbox', class: 'pick', 'aria-label': `Compare ${jobName(job)}`, checked: app.selected.has(id),
       onchange: (e) => { if (e.target.checked) app.selected.add(id); else app.selected.delete(id); updateCompareButton(); } });
     const tr = h('tr', { dataset: { job: id } },
-      h('td', { class: 'pick-cell' }, pick), h('td', { class: 'name' }, link, idEl), mode, h('td', {}, stateEl), h('td', {}, bar, text), created);
-    row = { tr, link, stateEl, bar, text, mode, created };
+      h('td', { class: 'pick-cell' }, pick), h('td', { class: 'name' }, link, idEl), mode, h('td', {}, stateEl, whereEl), h('td', {}, bar, text), created);
+    row = { tr, link, stateEl, whereEl, bar, text, mode, created };
     app.rows.set(id, row);
     const body = $('jobs-body');
     if (appendAtEnd) body.append(tr);
@@ -314,6 +317,8 @@ function upsertRow(job, appendAtEnd = false) {
   row.mode.textContent = jobMode(job);
   if (!job.mode && !job.spec) fetchDetail(id);
   badge(row.stateEl, job.state);
+  // a job handed to Slurm: its id and, while it waits there, why
+  row.whereEl.textContent = whereText(job);
   setBar(row.bar, job);
   row.bar.setAttribute('aria-label', `Progress of ${jobName(job)}`);
   row.text.textContent = fmt.progressText(job.progress, job.state);
@@ -323,6 +328,7 @@ function upsertRow(job, appendAtEnd = false) {
 // ---- submit view -------------------------------------------------------------
 
 async function showSubmit() {
+  loadBackends();
   if (!app.examples) {
     try {
       const list = await client.examples();
@@ -363,6 +369,52 @@ function setSpecText(text) {
   editor().value = text;
   setSubmitStatus('');
   renderEditor();
+}
+
+// ---- the submit form's resources: they edit the spec's "resources" object
+
+/** The form shows what the spec in the editor says. */
+function syncResourcesForm() {
+  const v = readResources(editor().value);
+  if (!v) return;
+  for (const [k] of RESOURCE_KEYS) {
+    const el = $(`res-${k}`);
+    if (document.activeElement === el) continue;
+    if (k === 'backend' && v[k] && ![...el.options].some((o) => o.value === v[k])) el.append(h('option', { value: v[k] }, v[k]));
+    el.value = v[k];
+  }
+}
+
+/** A form field changed: the spec's resources follow (the editor keeps the text that is submitted). */
+function applyResourcesForm() {
+  const values = {};
+  for (const [k] of RESOURCE_KEYS) values[k] = $(`res-${k}`).value;
+  const text = applyResources(editor().value, values);
+  if (text === null) {
+    setSubmitStatus('Fix the JSON first: the resources go into the spec.', 'bad');
+    return;
+  }
+  editor().value = text;
+  renderEditor();
+}
+
+/** The backends the daemon offers (GET /info), for the form's select. */
+async function loadBackends() {
+  if (app.backends) return;
+  try {
+    const info = await client.info();
+    app.backends = Array.isArray(info && info.backends) ? info.backends : [];
+  } catch (e) {
+    app.backends = null; // asked again next time
+    return;
+  }
+  const sel = $('res-backend');
+  const cur = sel.value;
+  const def = app.backends.find((b) => b.default);
+  sel.replaceChildren(h('option', { value: '' }, def ? `(default: ${def.name})` : '(default)'),
+    ...app.backends.map((b) => h('option', { value: b.name }, b.name)));
+  sel.value = cur;
+  syncResourcesForm();
 }
 
 function setSubmitStatus(text, kind = '') {
@@ -414,6 +466,7 @@ function renderEditor() {
     h('span', { class: 'detail', id: `err-${i}` }, e.detail))));
   $('errors-none').hidden = placed.length > 0;
   $('errors-none').textContent = 'Validate to check the spec against the daemon\'s schema.';
+  syncResourcesForm();
 }
 
 /**
@@ -769,7 +822,13 @@ class JobPage {
       ['ETA', j.state === 'running' ? fmt.formatDuration(p.eta_s) : '—'],
       ['Priority', j.priority ?? '—'],
       ['Attempt', j.attempt ?? '—'],
+      ['Runs on', resourcesText(j)],
     ];
+    if (j.backend && j.backend !== 'local') {
+      facts.push(['Scheduler id', j.scheduler_id ?? '—']);
+      facts.push(['Scheduler state', j.scheduler_state || '—']);
+      facts.push(['Reason', j.reason || '—']);
+    }
     $('job-facts').replaceChildren(...facts.map(([k, v]) => h('div', {}, h('dt', {}, k), h('dd', {}, String(v)))));
   }
 
@@ -1544,6 +1603,7 @@ function wire() {
   $('login-form').addEventListener('submit', onLoginSubmit);
   $('logout').addEventListener('click', logout);
   $('example').addEventListener('change', (e) => { if (e.target.value !== '') loadExample(Number(e.target.value)); });
+  for (const [k] of RESOURCE_KEYS) $(`res-${k}`).addEventListener('change', applyResourcesForm);
   $('validate').addEventListener('click', () => validate());
   $('submit').addEventListener('click', () => submit());
   window.addEventListener('hashchange', () => route());

@@ -155,6 +155,9 @@ export function applyEvent(job, ev) {
   } else if (ev.type === 'state') {
     if (p.state !== undefined) j.state = p.state;
     if (p.error !== undefined) j.error = p.error;
+    // the scheduler's reason comes with queued states (Slurm); it goes with them
+    if (p.reason !== undefined) j.reason = p.reason;
+    else if (p.state !== undefined && p.state !== 'queued' && j.reason) j.reason = null;
     for (const k of ['started_at', 'finished_at', 'created_at']) if (p[k] !== undefined) j[k] = p[k];
     if (p.state === 'completed' && j.progress && j.progress.steps !== undefined) {
       j.progress = { ...j.progress, fraction: 1, eta_s: 0 };
