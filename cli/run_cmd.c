@@ -134,6 +134,9 @@ static const char run_usage[] =
     "                       a resumed run plans as its checkpoint says\n"
     "  --fft-wisdom FILE    cache of measured FFT plans (default\n"
     "                       $XDG_CACHE_HOME/spflow/fftw-wisdom); none: no cache\n"
+    "  --distributed        MPI build, one rank: run the distributed engine anyway (its\n"
+    "                       results are bitwise those of `mpirun -np N`); without it one\n"
+    "                       rank runs the serial engine\n"
     "  -h, --help           this text\n"
     "\n"
     "environment:\n"
@@ -209,7 +212,7 @@ static int run_main(int argc, char **argv, const void *mpi_comm) {
   }
 #endif
   const char *job = NULL, *out = NULL, *resume = NULL, *prog = NULL, *wisdom = NULL;
-  int threads = 0, force = 0, planning = -2; /* -2: by grid size, below */
+  int threads = 0, force = 0, planning = -2, distributed = 0; /* planning -2: by grid size, below */
   if (sp_cli_wants_help(argc, argv)) {
     fputs(run_usage, stdout);
     return SP_EXIT_OK;
@@ -245,6 +248,8 @@ static int run_main(int argc, char **argv, const void *mpi_comm) {
       }
     } else if (!strcmp(argv[i], "--fft-wisdom") && has_value)
       wisdom = argv[++i];
+    else if (!strcmp(argv[i], "--distributed"))
+      distributed = 1;
     else if (argv[i][0] == '-' && argv[i][1]) {
       fprintf(stderr, "spflow run: unknown option %s (spflow run --help)\n", argv[i]);
       return SP_EXIT_USAGE;
@@ -263,6 +268,22 @@ static int run_main(int argc, char **argv, const void *mpi_comm) {
     return SP_EXIT_USAGE;
   }
   const char *found = resume || force ? NULL : existing_result(out);
+#ifdef SP_HAVE_MPI
+  /* rank 0 looks (the others could already see its new files) */
+  int nranks = 1, any = found != NULL;
+  MPI_Comm_size(*(const MPI_Comm *)mpi_comm, &nranks);
+  MPI_Bcast(&any, 1, MPI_INT, 0, *(const MPI_Comm *)mpi_comm);
+  if (!any) found = NULL;
+  /* one rank is the serial engine unless asked otherwise (bitwise equal
+   * to the SP_MPI=OFF build; the distributed engine differs from it in
+   * the last bits, docs/scaling.md) */
+  if (nranks == 1 && !distributed) mpi_comm = NULL;
+#else
+  if (distributed) {
+    fprintf(stderr, "spflow run: --distributed needs the MPI build (SP_MPI=ON)\n");
+    return SP_EXIT_USAGE;
+  }
+#endif
   if (found) {
     fprintf(stderr,
             "spflow run: %s already holds the results of a run (%s/%s); choose another --out, "

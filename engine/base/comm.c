@@ -145,6 +145,39 @@ int sp__comm_gather_planes(const sp_comm *c, const double *mine, int p0, int np,
   return SP_OK;
 }
 
+int sp__comm_gather_floats(const sp_comm *c, const float *mine, size_t n, float *all,
+                           size_t *counts) {
+#ifdef SP_HAVE_MPI
+  if (c && c->mpi && c->size > 1) {
+    if (n > 0x7fffffff) return SP_EINVAL;
+    const int root = c->rank == 0, P = c->size;
+    int *cnt = root ? sp__malloc(2 * (size_t)P * sizeof(int)) : NULL;
+    int mine_n = (int)n, ok = !root || cnt;
+    /* every rank takes part even when rank 0 is out of memory */
+    int rc = MPI_Gather(&mine_n, 1, MPI_INT, cnt, 1, MPI_INT, 0, c->comm) == MPI_SUCCESS;
+    int64_t tot = 0;
+    if (root && cnt)
+      for (int r = 0; r < P; r++) {
+        cnt[P + r] = (int)tot;
+        tot += cnt[r];
+        counts[r] = (size_t)cnt[r];
+      }
+    if (tot > 0x7fffffff) ok = 0;
+    int flag = ok;
+    MPI_Bcast(&flag, 1, MPI_INT, 0, c->comm);
+    if (flag)
+      rc = rc && MPI_Gatherv(mine, mine_n, MPI_FLOAT, all, cnt, cnt ? cnt + P : NULL, MPI_FLOAT, 0,
+                             c->comm) == MPI_SUCCESS;
+    sp__free(cnt);
+    return !flag ? SP_ENOMEM : rc ? SP_OK : SP_EIO;
+  }
+#endif
+  (void)c;
+  memmove(all, mine, n * sizeof *mine);
+  if (counts) counts[0] = n;
+  return SP_OK;
+}
+
 void sp__comm_barrier(const sp_comm *c) {
 #ifdef SP_HAVE_MPI
   if (c && c->mpi && c->size > 1) MPI_Barrier(c->comm);

@@ -48,6 +48,11 @@ int sp__comm_bcast(const sp_comm *c, void *buf, size_t n, int root);
  * rank's values at their global planes. */
 int sp__comm_gather_planes(const sp_comm *c, const double *mine, int p0, int np, int nglobal,
                            size_t per, double *all);
+/* Gather n floats of every rank to rank 0, in rank order, into `all`
+ * (rank 0 only; the sum of all n, each below 2^31); counts[r] (rank 0,
+ * size ranks) receives rank r's n. */
+int sp__comm_gather_floats(const sp_comm *c, const float *mine, size_t n, float *all,
+                           size_t *counts);
 void sp__comm_barrier(const sp_comm *c);
 
 #ifdef SP_HAVE_MPI

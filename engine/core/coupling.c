@@ -31,7 +31,18 @@
  * M - rho dV sum w_i).  Cost: one exp/log1p per interface node and entry.
  *
  * Determinism: the per-particle loops write disjoint data; the scatters
- * into grid fields run serially in particle order. */
+ * into grid fields run serially in particle order.
+ *
+ * Distributed (issue 10; docs/scaling.md): each rank holds the stencil
+ * entries on its own x-planes only.  F^H and N^H are then summed per
+ * (particle, stencil plane): the entries of one plane are contiguous
+ * (the stencil runs c_x outermost) and belong to one rank, which writes
+ * the plane's partial into a zeroed array; one MPI_Allreduce(SUM) combines
+ * them exactly (every slot has a single nonzero term, x + 0 = x), and the
+ * planes are added in stencil order.  The result is the same on every
+ * rank count; it differs from the serial engine's one running sum over
+ * all entries in the last bits only. */
+#include <math.h>
 #include <string.h>
 
 #include "sim.h"
@@ -56,9 +67,36 @@ static void sp__coupling_cut_walls(sp_sim *s) {
   }
 }
 
+/* Distributed: room for each particle's entries on this rank's x-planes
+ * only, so a rank holds the stencils of the particles that touch its slab
+ * (distributed.md §2) rather than a full stencil per particle.  Serially
+ * every particle keeps its full stencil (sim.c). */
+static int sp__coupling_size_entries(sp_sim *s) {
+  const sp_grid *g = &s->fl.g;
+  int64_t off = 0;
+  for (int64_t i = 0; i < s->np; i++) {
+    const sp_stencil_shape *sh = &s->shape[s->spec[i]];
+    const int xint = (int)floor(s->pos[3 * i] / g->dx);
+    s->ent_off[i] = off;
+    for (int c = -sh->nh; c <= sh->nh; c++) {
+      const int x = ((xint + c) % g->n[0] + g->n[0]) % g->n[0];
+      if (x >= g->x0 && x < g->x0 + g->nxl) off += sh->plane_count[c + sh->nh];
+    }
+  }
+  s->ent_off[s->np] = off;
+  if (off <= s->ent_cap) return SP_OK;
+  const int64_t cap = off + off / 4 + 1;
+  sp_stencil_entry *e = sp__realloc(s->ent, (size_t)cap * sizeof *e);
+  if (!e)
+    return sp__state_fail(s, SP_ENOMEM, "out of memory (stencils of %lld entries)", (long long)cap);
+  s->ent = e;
+  s->ent_cap = cap;
+  return SP_OK;
+}
+
 /* Profiles at the current positions: stencil entries (parallel, disjoint
  * per particle) and phi_sum (serial scatter, fixed order). */
-void sp__coupling_profiles(sp_sim *s) {
+int sp__coupling_profiles(sp_sim *s) {
   const sp_params *p = &s->p;
   /* phi_sum is nonzero only on the previous stencils: clear those nodes
    * rather than the whole grid */
@@ -66,6 +104,10 @@ void sp__coupling_profiles(sp_sim *s) {
     const sp_stencil_entry *e = s->ent + s->ent_off[i];
     for (int m = 0; m < s->ent_n[i]; m++)
       s->phisum[e[m].idx] = 0;
+  }
+  if (s->comm) {
+    const int rc = sp__coupling_size_entries(s);
+    if (rc) return rc;
   }
 #pragma omp parallel for schedule(dynamic, 4)
   for (int64_t i = 0; i < s->np; i++) {
@@ -79,37 +121,76 @@ void sp__coupling_profiles(sp_sim *s) {
     for (int m = 0; m < s->ent_n[i]; m++)
       s->phisum[e[m].idx] += e[m].phi;
   }
+  return SP_OK;
+}
+
+/* Particle i's slip u* - V - W x r at its entry m, weighted by phit:
+ * du (force density) and r x du (torque density). */
+static inline void sp__coupling_slip(const sp_sim *s, int64_t i, const sp_stencil_entry *e,
+                                     double du[3], double rxdu[3]) {
+  const double *V = &s->vel[3 * i], *W = &s->omg[3 * i];
+  const double ps = s->phisum[e->idx];
+  const double w = sp__cw(s, ps, e->phi);
+  double wr[3] = {0, 0, 0};
+  if (s->p.particles.rotation) sp__cross(W, e->r, wr);
+  for (int d = 0; d < 3; d++)
+    du[d] = w * (s->fl.ur[d][e->idx] - V[d] - wr[d]);
+  sp__cross(e->r, du, rxdu);
+}
+
+/* ---- sums over each particle's stencil ------------------------------------
+ * Serially one running sum per particle (slot i); distributed one per
+ * (particle, stencil plane), combined by sp__coupling_sums_end (file comment).  The
+ * callers accumulate in entry order through sp__coupling_sums_at, so the serial sums
+ * are exactly those of a plain loop. */
+double *sp__coupling_sums_begin(sp_sim *s, int nq) {
+  const size_t slots = s->comm ? (size_t)s->hpart_off[s->np] : (size_t)s->np;
+  memset(s->hpart, 0, (size_t)nq * slots * sizeof(double));
+  return s->hpart;
+}
+
+const double *sp__coupling_sums_end(sp_sim *s, int nq) {
+  if (!s->comm) return s->hpart;
+  const size_t n = (size_t)nq * (size_t)s->hpart_off[s->np];
+  /* a failed reduction leaves NaN: every rank then stops at the step's
+   * finiteness check */
+  if (sp__comm_sum(s->comm, s->hpart, n) != SP_OK)
+    for (size_t q = 0; q < n; q++)
+      s->hpart[q] = NAN;
+  for (int64_t i = 0; i < s->np; i++) {
+    double *out = s->hsum + (size_t)nq * (size_t)i;
+    for (int q = 0; q < nq; q++)
+      out[q] = 0;
+    for (int64_t pl = s->hpart_off[i]; pl < s->hpart_off[i + 1]; pl++)
+      for (int q = 0; q < nq; q++)
+        out[q] += s->hpart[(size_t)nq * (size_t)pl + (size_t)q];
+  }
+  return s->hsum;
 }
 
 /* Hydrodynamic force and torque from the fluid velocity ur (u*). */
 void sp__coupling_hydro_force(sp_sim *s) {
   const double c = s->p.fluid.rho * s->fl.g.dV / s->dt;
-  const int rot = s->p.particles.rotation;
+  double *buf = sp__coupling_sums_begin(s, 6);
 #pragma omp parallel for schedule(dynamic, 4)
   for (int64_t i = 0; i < s->np; i++) {
     const sp_stencil_entry *e = s->ent + s->ent_off[i];
-    const double *V = &s->vel[3 * i], *W = &s->omg[3 * i];
-    double F[3] = {0, 0, 0}, N[3] = {0, 0, 0};
     for (int m = 0; m < s->ent_n[i]; m++) {
-      const double ps = s->phisum[e[m].idx];
-      const double w = sp__cw(s, ps, e[m].phi);
-      double wr[3] = {0, 0, 0};
-      if (rot) sp__cross(W, e[m].r, wr);
-      double du[3];
-      for (int d = 0; d < 3; d++)
-        du[d] = w * (s->fl.ur[d][e[m].idx] - V[d] - wr[d]);
-      double rxdu[3];
-      sp__cross(e[m].r, du, rxdu);
+      double du[3], rxdu[3];
+      sp__coupling_slip(s, i, &e[m], du, rxdu);
+      double *FN = sp__coupling_sums_at(s, buf, 6, i, &e[m]);
       for (int d = 0; d < 3; d++) {
-        F[d] += du[d];
-        N[d] += rxdu[d];
+        FN[d] += du[d];
+        FN[3 + d] += rxdu[d];
       }
     }
-    for (int d = 0; d < 3; d++) {
-      s->fh[3 * i + d] = c * F[d];
-      s->th[3 * i + d] = c * N[d];
-    }
   }
+  const double *FN = sp__coupling_sums_end(s, 6);
+  for (int64_t i = 0; i < s->np; i++)
+    for (int d = 0; d < 3; d++) {
+      s->fh[3 * i + d] = c * FN[6 * i + d];
+      s->th[3 * i + d] = c * FN[6 * i + 3 + d];
+    }
 }
 
 /* Rigidity constraint: ur <- ur (1 - alpha) + sum_i w_i (V_i + W_i x r). */

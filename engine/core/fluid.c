@@ -28,14 +28,12 @@
 
 void sp__fluid_project(const sp_grid *g, sp_cplx *u[3], int dealias, double *ke_sum,
                        double *div_sum) {
-  const int np = sp__grid_kplanes(g), nr = sp__grid_krows(g), nzc = g->nzc;
+  const int nzc = g->nzc;
   /* per-plane partial sums, added in plane order afterwards: the result
    * does not depend on the number of threads or their scheduling */
-#pragma omp parallel for schedule(static)
-  for (int pl = 0; pl < np; pl++) {
+  SP__FOR_KPLANES(g, pl) {
     double ke = 0, dv = 0;
-    for (int r = 0; r < nr; r++) {
-      const sp_krow w = sp__grid_krow(g, pl, r);
+    SP__FOR_KROWS(g, pl, w) {
       const double kx = w.kx, ky = w.ky;
       size_t c = w.c;
       for (int k = 0; k < nzc; k++, c++) {
@@ -67,19 +65,18 @@ void sp__fluid_project(const sp_grid *g, sp_cplx *u[3], int dealias, double *ke_
     *sp__grid_part(g, pl, 0) = ke;
     *sp__grid_part(g, pl, 1) = dv;
   }
-  if (ke_sum) *ke_sum = sp__grid_total(g, np, 0);
-  if (div_sum) *div_sum = sp__grid_total(g, np, 1);
+  double t[SP_GRID_NPART];
+  sp__grid_totals(g, 1, t);
+  if (ke_sum) *ke_sum = t[0];
+  if (div_sum) *div_sum = t[1];
 }
 
 void sp__fluid_masked_copy(const sp_grid *g, const sp_cplx *src, sp_cplx *dst, double scale) {
-  const int np = sp__grid_kplanes(g), nr = sp__grid_krows(g), nzc = g->nzc;
-#pragma omp parallel for schedule(static)
-  for (int pl = 0; pl < np; pl++)
-    for (int r = 0; r < nr; r++) {
-      const sp_krow w = sp__grid_krow(g, pl, r);
-      for (int k = 0; k < nzc; k++)
-        dst[w.c + k] = w.keep && g->keep[2][k] ? scale * src[w.c + k] : 0;
-    }
+  const int nzc = g->nzc;
+  SP__FOR_LOCAL_MODES(g, pl, w) {
+    for (int k = 0; k < nzc; k++)
+      dst[w.c + k] = w.keep && g->keep[2][k] ? scale * src[w.c + k] : 0;
+  }
 }
 
 /* The five independent components of the traceless dyad, U_xx - U_zz,
@@ -128,21 +125,17 @@ void sp__fluid_nonlinear(const sp_grid *g, sp_fft *f, double *const ur[3], sp_cp
    * mode, after all five coefficients of that mode were read */
   sp_cplx *w[5] = {nk[0], nk[1], nk[2], work_c, (sp_cplx *)work_r};
   sp__products5(g, f, ur, w);
-  const int np = sp__grid_kplanes(g), nr = sp__grid_krows(g), nzc = g->nzc;
-#pragma omp parallel for schedule(static)
-  for (int pl = 0; pl < np; pl++) {
-    for (int r = 0; r < nr; r++) {
-      const sp_krow row = sp__grid_krow(g, pl, r);
-      const double kx = row.kx, ky = row.ky;
-      size_t c = row.c;
-      for (int k = 0; k < nzc; k++, c++) {
-        const double kz = g->k[2][k], k2 = kx * kx + ky * ky + kz * kz;
-        sp_cplx n[3] = {0, 0, 0};
-        if (k2 > 0 && row.keep && g->keep[2][k]) sp__nonlinear_at(kx, ky, kz, k2, w, c, n);
-        nk[0][c] = n[0];
-        nk[1][c] = n[1];
-        nk[2][c] = n[2];
-      }
+  const int nzc = g->nzc;
+  SP__FOR_LOCAL_MODES(g, pl, row) {
+    const double kx = row.kx, ky = row.ky;
+    size_t c = row.c;
+    for (int k = 0; k < nzc; k++, c++) {
+      const double kz = g->k[2][k], k2 = kx * kx + ky * ky + kz * kz;
+      sp_cplx n[3] = {0, 0, 0};
+      if (k2 > 0 && row.keep && g->keep[2][k]) sp__nonlinear_at(kx, ky, kz, k2, w, c, n);
+      nk[0][c] = n[0];
+      nk[1][c] = n[1];
+      nk[2][c] = n[2];
     }
   }
 }
@@ -165,40 +158,36 @@ void sp__fluid_visc_tables(const sp_grid *g, double nu, double dt, double *tab[3
 
 void sp__fluid_advance(const sp_grid *g, sp_fft *f, sp_cplx *u[3], double *const ur[3],
                        sp_cplx *w[5], double nu, double dt, double *const tab[3], double scale) {
-  const int np = sp__grid_kplanes(g), nr = sp__grid_krows(g), nzc = g->nzc;
+  const int nzc = g->nzc;
   if (ur) sp__products5(g, f, ur, w);
-#pragma omp parallel for schedule(static)
-  for (int pl = 0; pl < np; pl++) {
-    for (int r = 0; r < nr; r++) {
-      const sp_krow row = sp__grid_krow(g, pl, r);
-      const double kx = row.kx, ky = row.ky, exy = tab[0][row.i] * tab[1][row.j];
-      const int kyk = row.keep;
-      size_t c = row.c;
-      for (int k = 0; k < nzc; k++, c++) {
-        const double kz = g->k[2][k];
-        const double k2 = kx * kx + ky * ky + kz * kz;
-        if (k2 == 0) { /* the mean: no nonlinear term, no viscosity */
-          for (int d = 0; d < 3; d++)
-            u[d][c] *= scale;
-          continue;
-        }
-        const double e = exy * tab[2][k] * scale;
-        if (!ur || !(kyk && g->keep[2][k])) {
-          u[0][c] *= e;
-          u[1][c] *= e;
-          u[2][c] *= e;
-          continue;
-        }
-        /* (1 - E)/(nu K^2), with the series where it would cancel */
-        const double x = nu * k2 * dt;
-        const double e1 = e / scale;
-        const double phi1 = scale * (x > 1e-4 ? (1.0 - e1) / (nu * k2) : dt * (1.0 - 0.5 * x));
-        sp_cplx n[3];
-        sp__nonlinear_at(kx, ky, kz, k2, w, c, n);
-        u[0][c] = e * u[0][c] + phi1 * n[0];
-        u[1][c] = e * u[1][c] + phi1 * n[1];
-        u[2][c] = e * u[2][c] + phi1 * n[2];
+  SP__FOR_LOCAL_MODES(g, pl, row) {
+    const double kx = row.kx, ky = row.ky, exy = tab[0][row.i] * tab[1][row.j];
+    const int kyk = row.keep;
+    size_t c = row.c;
+    for (int k = 0; k < nzc; k++, c++) {
+      const double kz = g->k[2][k];
+      const double k2 = kx * kx + ky * ky + kz * kz;
+      if (k2 == 0) { /* the mean: no nonlinear term, no viscosity */
+        for (int d = 0; d < 3; d++)
+          u[d][c] *= scale;
+        continue;
       }
+      const double e = exy * tab[2][k] * scale;
+      if (!ur || !(kyk && g->keep[2][k])) {
+        u[0][c] *= e;
+        u[1][c] *= e;
+        u[2][c] *= e;
+        continue;
+      }
+      /* (1 - E)/(nu K^2), with the series where it would cancel */
+      const double x = nu * k2 * dt;
+      const double e1 = e / scale;
+      const double phi1 = scale * (x > 1e-4 ? (1.0 - e1) / (nu * k2) : dt * (1.0 - 0.5 * x));
+      sp_cplx n[3];
+      sp__nonlinear_at(kx, ky, kz, k2, w, c, n);
+      u[0][c] = e * u[0][c] + phi1 * n[0];
+      u[1][c] = e * u[1][c] + phi1 * n[1];
+      u[2][c] = e * u[2][c] + phi1 * n[2];
     }
   }
 }
@@ -213,38 +202,30 @@ void sp__fluid_advance(const sp_grid *g, sp_fft *f, sp_cplx *u[3], double *const
  *    p_a,k = -rho k.U'_k.k / K^2 - rho U_zz with the traceless U' of the
  *    nonlinear term (the U_zz I part is added back in real space). */
 void sp__fluid_pressure_impulse(const sp_grid *g, sp_cplx *const w[3], sp_cplx *pi) {
-  const int np = sp__grid_kplanes(g), nr = sp__grid_krows(g), nzc = g->nzc;
-#pragma omp parallel for schedule(static)
-  for (int pl = 0; pl < np; pl++) {
-    for (int r = 0; r < nr; r++) {
-      const sp_krow row = sp__grid_krow(g, pl, r);
-      const double kx = row.kx, ky = row.ky;
-      size_t c = row.c;
-      for (int k = 0; k < nzc; k++, c++) {
-        const double kz = g->k[2][k], k2 = kx * kx + ky * ky + kz * kz;
-        pi[c] = k2 > 0 ? -I * (kx * w[0][c] + ky * w[1][c] + kz * w[2][c]) / k2 : 0;
-      }
+  const int nzc = g->nzc;
+  SP__FOR_LOCAL_MODES(g, pl, row) {
+    const double kx = row.kx, ky = row.ky;
+    size_t c = row.c;
+    for (int k = 0; k < nzc; k++, c++) {
+      const double kz = g->k[2][k], k2 = kx * kx + ky * ky + kz * kz;
+      pi[c] = k2 > 0 ? -I * (kx * w[0][c] + ky * w[1][c] + kz * w[2][c]) / k2 : 0;
     }
   }
 }
 
 void sp__fluid_pressure_advective(const sp_grid *g, sp_fft *f, double *const ur[3], sp_cplx *w[5],
                                   double rho, sp_cplx *pk) {
-  const int np = sp__grid_kplanes(g), nr = sp__grid_krows(g), nzc = g->nzc;
+  const int nzc = g->nzc;
   sp__products5(g, f, ur, w);
-#pragma omp parallel for schedule(static)
-  for (int pl = 0; pl < np; pl++) {
-    for (int r = 0; r < nr; r++) {
-      const sp_krow row = sp__grid_krow(g, pl, r);
-      const double kx = row.kx, ky = row.ky;
-      size_t c = row.c;
-      for (int k = 0; k < nzc; k++, c++) {
-        const double kz = g->k[2][k], k2 = kx * kx + ky * ky + kz * kz;
-        if (k2 == 0) continue;
-        const sp_cplx kuk = kx * kx * w[0][c] + ky * ky * w[1][c] + 2 * kx * ky * w[2][c] +
-                            2 * kx * kz * w[3][c] + 2 * ky * kz * w[4][c];
-        pk[c] += -rho * kuk / k2;
-      }
+  SP__FOR_LOCAL_MODES(g, pl, row) {
+    const double kx = row.kx, ky = row.ky;
+    size_t c = row.c;
+    for (int k = 0; k < nzc; k++, c++) {
+      const double kz = g->k[2][k], k2 = kx * kx + ky * ky + kz * kz;
+      if (k2 == 0) continue;
+      const sp_cplx kuk = kx * kx * w[0][c] + ky * ky * w[1][c] + 2 * kx * ky * w[2][c] +
+                          2 * kx * kz * w[3][c] + 2 * ky * kz * w[4][c];
+      pk[c] += -rho * kuk / k2;
     }
   }
 }
@@ -253,7 +234,7 @@ void sp__fluid_pressure_advective(const sp_grid *g, sp_fft *f, double *const ur[
 
 int sp__fluid_create(sp_fluid *f, const int n[3], double dx, double nu, double dt, int advection,
                      const int fix_cell[3], int pressure, int threads, const sp_fft_plan_opts *po,
-                     sp_error *err) {
+                     const sp_comm *comm, sp_error *err) {
   memset(f, 0, sizeof *f);
   f->nu = nu;
   f->dt = dt;
@@ -261,7 +242,7 @@ int sp__fluid_create(sp_fluid *f, const int n[3], double dx, double nu, double d
   f->state_mask = SP_MASK_23;
   for (int d = 0; d < 3; d++)
     f->fix_cell[d] = fix_cell[d];
-  int rc = sp__grid_init(&f->g, n, dx, err);
+  int rc = sp__grid_init_comm(&f->g, n, dx, comm, err);
   if (rc) return rc;
   f->fft = sp__fft_create_planned(&f->g, threads, po, err);
   if (!f->fft) {

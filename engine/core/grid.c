@@ -48,7 +48,10 @@ int sp__grid_init_comm(sp_grid *g, const int n[3], double dx, const sp_comm *c, 
   g->ntot = (int64_t)n[0] * n[1] * n[2];
   g->dV = dx * dx * dx;
   /* one slot pair per plane, real or spectral, whichever has more */
-  g->part = sp__calloc((size_t)(g->nxl > n[1] ? g->nxl : n[1]) * SP_GRID_NPART, sizeof(double));
+  const int maxpl = g->nxl > n[1] ? g->nxl : n[1], allpl = n[0] > n[1] ? n[0] : n[1];
+  g->part = sp__calloc((size_t)maxpl * SP_GRID_NPART, sizeof(double));
+  if (g->transposed && !(g->part_all = sp__calloc((size_t)allpl * SP_GRID_NPART, sizeof(double))))
+    sp__free(g->part), g->part = NULL;
   if (!g->part) return sp__seterr(err, SP_ENOMEM, "", "out of memory (grid)");
   g->k2max = 0;
   for (int d = 0; d < 3; d++) {
@@ -73,12 +76,55 @@ int sp__grid_init_comm(sp_grid *g, const int n[3], double dx, const sp_comm *c, 
 
 void sp__grid_free(sp_grid *g) {
   sp__free(g->part);
-  g->part = NULL;
+  sp__free(g->part_all);
+  g->part = g->part_all = NULL;
   for (int d = 0; d < 3; d++) {
     sp__free(g->k[d]);
     sp__free(g->keep[d]);
     g->k[d] = NULL;
     g->keep[d] = NULL;
+  }
+}
+
+/* The planes of all ranks in global order: part itself serially, else
+ * part_all after the gather (the real planes are the x-slab from x0, the
+ * spectral ones the y-slab from y0 when transposed). */
+static const double *sp__grid_all_parts(const sp_grid *g, int spectral, int *n) {
+  const int np = spectral ? sp__grid_kplanes(g) : sp__grid_rplanes(g);
+  if (!g->part_all) {
+    *n = np;
+    return g->part;
+  }
+  const int t = spectral && g->transposed;
+  *n = t ? g->n[1] : g->n[0];
+  /* a failed gather leaves NaN: the step's finiteness check then stops
+   * every rank alike */
+  if (sp__comm_gather_planes(g->comm, g->part, t ? g->y0 : g->x0, np, *n, SP_GRID_NPART,
+                             g->part_all) != SP_OK)
+    for (int q = 0; q < *n * SP_GRID_NPART; q++)
+      g->part_all[q] = NAN;
+  return g->part_all;
+}
+
+void sp__grid_totals(const sp_grid *g, int spectral, double out[SP_GRID_NPART]) {
+  int n;
+  const double *p = sp__grid_all_parts(g, spectral, &n);
+  for (int q = 0; q < SP_GRID_NPART; q++) {
+    double t = 0;
+    for (int pl = 0; pl < n; pl++)
+      t += p[(size_t)pl * SP_GRID_NPART + (size_t)q];
+    out[q] = t;
+  }
+}
+
+void sp__grid_maxima(const sp_grid *g, int spectral, double out[SP_GRID_NPART]) {
+  int n;
+  const double *p = sp__grid_all_parts(g, spectral, &n);
+  for (int q = 0; q < SP_GRID_NPART; q++) {
+    double t = 0;
+    for (int pl = 0; pl < n; pl++)
+      t = fmax(t, p[(size_t)pl * SP_GRID_NPART + (size_t)q]);
+    out[q] = t;
   }
 }
 

@@ -45,7 +45,8 @@ typedef struct sp_grid {
   double k2max;        /* sum_d (2 pi trn_d / L_d)^2 (KAPSEL's K^2_max) */
   double *k[3];        /* k[d][index]: wavenumber of the index along d (k[2] has nzc entries) */
   unsigned char *keep[3]; /* dealias mask per index along d */
-  double *part;           /* per-plane partial sums, SP_GRID_NPART per plane (sp__grid_total) */
+  double *part;           /* per-plane partial sums, SP_GRID_NPART per plane (sp__grid_totals) */
+  double *part_all;       /* the same for every global plane (distributed grids) */
 } sp_grid;
 
 /* Partial sums per plane that one ordered reduction can carry. */
@@ -84,19 +85,22 @@ static inline double sp__hermitian_weight(const sp_grid *g, int k) {
 }
 
 /* ---- the local spectral modes ----------------------------------------------
- * The local half spectrum is a set of planes (the distributed index: x,
- * the slab [x0, x0 + nxl), here; y in FFTW-MPI's transposed layout
- * [nyl][nx][nzc]), each a set of rows of the nzc modes k = 0 .. nzc - 1
- * stored contiguously.  sp__grid_krow is the one place that maps a (plane,
- * row) to the global indices (i, j) and to the storage index; every loop
- * over the spectrum goes
- *   for (int pl = 0; pl < sp__grid_kplanes(g); pl++)       (omp parallel)
- *     for (int r = 0; r < sp__grid_krows(g); r++) {
- *       const sp_krow w = sp__grid_krow(g, pl, r);
- *       for (int k = 0; k < g->nzc; k++) ... w.c + k ...
- *     }
- * and a reduction over it sums per plane into sp__grid_part(g, pl) and then
- * sp__grid_total (plane order: the result does not depend on the threads). */
+ * The local half spectrum is a set of planes of the distributed index (x
+ * serially, one plane per x index; y in FFTW-MPI's transposed layout
+ * [nyl][nx][nzc], the y-slab [y0, y0 + nyl)), each a set of rows of the
+ * nzc modes k = 0 .. nzc - 1 stored contiguously.  sp__grid_krow is the
+ * one place that maps a (plane, row) to the global indices (i, j) and to
+ * the storage index; every loop over the spectrum goes
+ *   SP__FOR_LOCAL_MODES(g, pl, w)                 (omp parallel over planes)
+ *     for (int k = 0; k < g->nzc; k++) ... w.c + k ...
+ * and a reduction over it sums per plane,
+ *   SP__FOR_KPLANES(g, pl) {
+ *     double acc = 0;
+ *     SP__FOR_KROWS(g, pl, w) ...
+ *     *sp__grid_part(g, pl, 0) = acc;
+ *   }
+ * and then sp__grid_totals (global plane order: the result depends neither
+ * on the threads nor on the ranks). */
 typedef struct sp_krow {
   int i, j;      /* global indices along x and y */
   double kx, ky; /* their wavenumbers */
@@ -104,13 +108,22 @@ typedef struct sp_krow {
   size_t c;      /* storage index of the row's mode k = 0 */
 } sp_krow;
 
-static inline int sp__grid_kplanes(const sp_grid *g) { return g->nxl; }
-static inline int sp__grid_krows(const sp_grid *g) { return g->n[1]; }
+static inline int sp__grid_kplanes(const sp_grid *g) { return g->transposed ? g->nyl : g->nxl; }
+static inline int sp__grid_krows(const sp_grid *g) { return g->transposed ? g->n[0] : g->n[1]; }
 static inline sp_krow sp__grid_krow(const sp_grid *g, int pl, int r) {
-  const int i = pl + g->x0, j = r;
-  sp_krow w = {i, j, g->k[0][i], g->k[1][j], g->keep[0][i] && g->keep[1][j], sp__cidx(g, pl, j, 0)};
+  const int i = g->transposed ? r : pl + g->x0, j = g->transposed ? pl + g->y0 : r;
+  sp_krow w = {i, j, g->k[0][i], g->k[1][j], g->keep[0][i] && g->keep[1][j], sp__sidx(g, i, j, 0)};
   return w;
 }
+/* The loops of the comment above: planes (OpenMP, static), the rows of
+ * plane pl as the sp_krow w, and both. */
+#define SP__FOR_KPLANES(g, pl)                                                                     \
+  _Pragma("omp parallel for schedule(static)") for (int pl = 0; pl < sp__grid_kplanes(g); pl++)
+#define SP__FOR_KROWS(g, pl, w)                                                                    \
+  for (int w##_r = 0; w##_r < sp__grid_krows(g); w##_r++)                                          \
+    for (const sp_krow w = sp__grid_krow(g, pl, w##_r), *w##_1 = &w; w##_1; w##_1 = NULL)
+#define SP__FOR_LOCAL_MODES(g, pl, w) SP__FOR_KPLANES(g, pl) SP__FOR_KROWS(g, pl, w)
+
 /* |k|^2 of mode k of a row */
 static inline double sp__grid_k2(const sp_grid *g, const sp_krow *w, int k) {
   const double kz = g->k[2][k];
@@ -120,25 +133,29 @@ static inline double sp__grid_k2(const sp_grid *g, const sp_krow *w, int k) {
 /* Storage index of the global mode (i, j, k), which must be local
  * (serial: always). */
 static inline size_t sp__grid_kat(const sp_grid *g, int i, int j, int k) {
-  return sp__cidx(g, i - g->x0, j, k);
+  return sp__sidx(g, i, j, k);
+}
+/* Whether the global mode row (i, j) is local. */
+static inline int sp__grid_has_krow(const sp_grid *g, int i, int j) {
+  return g->transposed ? (j >= g->y0 && j < g->y0 + g->nyl) : (i >= g->x0 && i < g->x0 + g->nxl);
 }
 
 /* Whether the mode k = 0 is local (the mean velocity, FIX_CELL). */
-static inline int sp__grid_has_k0(const sp_grid *g) { return g->x0 == 0; }
+static inline int sp__grid_has_k0(const sp_grid *g) { return sp__grid_has_krow(g, 0, 0); }
 
 /* Planes of the local real field (x-slab, also with FFTW-MPI). */
 static inline int sp__grid_rplanes(const sp_grid *g) { return g->nxl; }
 
-/* Slot q (< SP_GRID_NPART) of plane pl's partial sum, and the ordered total
- * of slot q over n planes (n = sp__grid_kplanes or sp__grid_rplanes). */
+/* Slot q (< SP_GRID_NPART) of plane pl's partial sum. */
 static inline double *sp__grid_part(const sp_grid *g, int pl, int q) {
   return &g->part[(size_t)pl * SP_GRID_NPART + (size_t)q];
 }
-static inline double sp__grid_total(const sp_grid *g, int n, int q) {
-  double t = 0;
-  for (int pl = 0; pl < n; pl++)
-    t += g->part[(size_t)pl * SP_GRID_NPART + (size_t)q];
-  return t;
-}
+/* The totals of every slot over all planes of the grid, in global plane
+ * order: spectral (1, sp__grid_kplanes) or real (0, sp__grid_rplanes)
+ * planes.  Distributed, the planes of all ranks are gathered first
+ * (collective); the sums are those of one rank holding every plane. */
+void sp__grid_totals(const sp_grid *g, int spectral, double out[SP_GRID_NPART]);
+/* The same for maxima (exact in any order: one reduction). */
+void sp__grid_maxima(const sp_grid *g, int spectral, double out[SP_GRID_NPART]);
 
 #endif

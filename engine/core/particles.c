@@ -138,9 +138,11 @@ int sp__particles_step(sp_sim *s, int first) {
         return sp__state_fail(s, SP_ENUMERIC,
                               "step %lld: particle %lld crossed a wall (y = %g, L_y = %g)",
                               (long long)s->step, (long long)i, s->pos[3 * i + 1], s->fl.g.L[1]);
-  sp__coupling_profiles(s);
+  /* an allocation on this rank's slab can fail here alone */
+  int rc = sp__state_agree(s, sp__coupling_profiles(s));
+  if (rc) return rc;
   sp__coupling_hydro_force(s);
-  int rc = sp__particles_forces(s);
+  rc = sp__particles_forces(s);
   if (!rc && s->mode_ops->additional_forces) rc = s->mode_ops->additional_forces(s);
   if (rc) return rc;
   sp__particles_advance_velocities(s, first);

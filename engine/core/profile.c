@@ -49,12 +49,19 @@ int sp__stencil_shape_init(sp_stencil_shape *s, double a, double xi, double dx, 
     }
   }
   s->count = count;
+  s->nh = nh;
+  if (!(s->plane_count = sp__calloc(2 * (size_t)nh + 1, sizeof *s->plane_count)))
+    return sp__seterr(err, SP_ENOMEM, "", "out of memory (stencil)");
+  for (int e = 0; e < count; e++)
+    s->plane_count[s->c[e][0] + nh]++;
   return SP_OK;
 }
 
 void sp__stencil_shape_free(sp_stencil_shape *s) {
   sp__free(s->c);
+  sp__free(s->plane_count);
   s->c = NULL;
+  s->plane_count = NULL;
   s->count = 0;
 }
 
@@ -91,7 +98,7 @@ int sp__stencil_build(const sp_grid *g, const sp_stencil_shape *shape, const dou
     const int j = sp__wrap(xint[1] + c[1], g->n[1]);
     const int k = sp__wrap(xint[2] + c[2], g->n[2]);
     out[n].idx = (int32_t)sp__ridx(g, i - g->x0, j, k);
-    out[n].pad_ = 0;
+    out[n].plane = c[0] + shape->nh;
     out[n].phi = phi;
     out[n].r[0] = r[0];
     out[n].r[1] = r[1];

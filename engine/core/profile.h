@@ -11,16 +11,18 @@ double sp__profile(double r, double a, double xi, double dx);
 /* One particle's stencil entries: node index, phi_i, and the vector r from
  * the particle centre to the node (minimum image through the stencil). */
 typedef struct sp_stencil_entry {
-  int32_t idx; /* real-field index of the node */
-  float pad_;
-  double phi;  /* phi_i(node) */
-  double r[3]; /* node - R_i */
+  int32_t idx;   /* real-field index of the node */
+  int32_t plane; /* the node's x-plane in the stencil, c_x + nh (0 .. 2 nh) */
+  double phi;    /* phi_i(node) */
+  double r[3];   /* node - R_i */
 } sp_stencil_entry;
 
 /* The offsets of a stencil of support radius a + xi/2 (in dx units) plus the
  * sqrt(3) dx anchoring margin. */
 typedef struct sp_stencil_shape {
   int count;
+  int nh;           /* |c_x| <= nh: the stencil spans at most 2 nh + 1 x-planes */
+  int *plane_count; /* offsets with c_x = q - nh, q = 0 .. 2 nh */
   int (*c)[3];
 } sp_stencil_shape;
 int sp__stencil_shape_init(sp_stencil_shape *s, double a, double xi, double dx, sp_error *err);

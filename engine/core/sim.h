@@ -18,6 +18,15 @@
 typedef int (*sp_field_sink)(void *ud, const char *name, int ncomp, const double *const comp[3],
                              int clip01);
 
+/* How a checkpoint item lies over the ranks (run/sim.c): the same on every
+ * rank (g NULL), a spectral field of grid g in its storage layout (written
+ * in the file's order [nx][ny][nzc][2]), or a real field of g
+ * ([nx][ny][nzp], the x-slab of each rank). */
+typedef struct sp_ck_layout {
+  const sp_grid *g;
+  int real;
+} sp_ck_layout;
+
 /* Every mode (modes/navier_stokes.c, shear.c, electrolyte.c) plugs in
  * through this table; only `step` is required.  Each hook returns SP_OK or
  * an error (with sp__state_fail for a message). */
@@ -32,8 +41,9 @@ typedef struct sp_mode_ops {
    * after the common ones */
   int (*obs_setup)(sp_sim *s);
   int (*observe)(sp_sim *s, double *v);
-  /* extra checkpoint items (at most 8) appended to it[]; returns how many */
-  int (*ck_items)(sp_sim *s, sp_ck_item *it);
+  /* extra checkpoint items (at most 8) appended to it[], each with its
+   * layout in lay[] (replicated unless set); returns how many */
+  int (*ck_items)(sp_sim *s, sp_ck_item *it, sp_ck_layout *lay);
   /* after a checkpoint was loaded (rebuild derived state) */
   int (*after_load)(sp_sim *s);
   /* in the particle step, after the common forces at R^{n+1}: add the
@@ -59,6 +69,10 @@ struct sp_sim {
   sp_params p;      /* copy of the caller's parameters (owned) */
   char errmsg[512]; /* message of the last failure */
   int threads;
+  /* the ranks of a distributed run (issue 10, docs/scaling.md): NULL is
+   * the serial engine; otherwise the grid is spread over comm (even one
+   * rank) and every rank keeps every particle (replicated state) */
+  sp_comm *comm;
 
   /* the fluid on the particles' grid (fl.g): in mode shear the physical
    * half of the doubled-grid fluid the mode owns */
@@ -89,6 +103,12 @@ struct sp_sim {
   double epot;                          /* pair energy at the current positions */
   sp_stencil_shape shape[SP_MAX_SPECIES];
   sp_stencil_entry *ent; /* stencil entries, particle i at ent + ent_off[i] */
+  int64_t ent_cap;       /* entries allocated (distributed: re-sized by sp__coupling_profiles) */
+  /* sums over stencils (coupling.c, sp__coupling_sums_*): SP_SUMS_MAX doubles per
+   * particle serially; distributed per (particle, stencil plane), particle
+   * i's planes hpart_off[i] .. hpart_off[i + 1] - 1, and their totals */
+  double *hpart, *hsum;
+  int64_t *hpart_off;
   int64_t *ent_off;
   int *ent_n;
   sp_celllist *cl;
@@ -124,8 +144,27 @@ static inline double sp__ckeep(const sp_sim *s, double ps) {
 
 /* ---- building blocks of a step, for the modes ----------------------------- */
 
+/* coupling.c: sums over each particle's stencil entries, of nq <=
+ * SP_SUMS_MAX values, that do not depend on the rank count: begin (zeroed
+ * accumulators), add entry e of particle i into sp__coupling_sums_at (in entry
+ * order), end: the totals, nq per particle (collective when distributed:
+ * one MPI_Allreduce; every slot has one nonzero term, then the planes are
+ * added in stencil order).  Serially the sums are plain running sums. */
+#define SP_SUMS_MAX 8
+double *sp__coupling_sums_begin(sp_sim *s, int nq);
+static inline double *sp__coupling_sums_at(const sp_sim *s, double *buf, int nq, int64_t i,
+                                           const sp_stencil_entry *e) {
+  return buf + (size_t)nq * (s->comm ? (size_t)(s->hpart_off[i] + e->plane) : (size_t)i);
+}
+const double *sp__coupling_sums_end(sp_sim *s, int nq);
+
 /* state.c: a failure with its message in s->errmsg; returns code */
 int sp__state_fail(sp_sim *s, int code, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+/* Distributed: after a part of the step that can fail on one rank only
+ * (before the next collective call), every rank gets the failure of the
+ * lowest failing rank (its code; its message, prefixed "rank R: " when R
+ * is not 0).  Collective; serially rc. */
+int sp__state_agree(sp_sim *s, int rc);
 /* an error if the kinetic energy or a particle is not finite, or a particle
  * moves more than a box length per step */
 int sp__state_check_finite(sp_sim *s);
@@ -137,8 +176,10 @@ int sp__state_add_obs(sp_sim *s, const char *name, const char *suffix);
 int sp__state_fields(sp_sim *s, int want, sp_field_sink sink, void *ud);
 
 /* coupling.c: the SP coupling.  Profiles phi_i at the current positions
- * and phisum (with walls: entries on or behind a wall dropped) */
-void sp__coupling_profiles(sp_sim *s);
+ * and phisum (with walls: entries on or behind a wall dropped); SP_OK or
+ * SP_ENOMEM (distributed: the entry array grows as particles move onto
+ * the rank's slab) */
+int sp__coupling_profiles(sp_sim *s);
 /* F^H, N^H into s->fh, s->th from the velocity in s->ur (u*) */
 void sp__coupling_hydro_force(sp_sim *s);
 /* ur <- ur (1 - phi) + sum_i phit_i (V_i + W_i x r) */

@@ -15,7 +15,7 @@ int sp__state_fluid_create(sp_sim *s, sp_fluid *fl, const int n[3], int pressure
   const sp_fft_plan_opts po = {s->fft_planning, s->fft_wisdom};
   const sp_params *p = &s->p;
   int rc = sp__fluid_create(fl, n, p->mesh.dx, s->nu, s->dt, p->fluid.advection, p->fluid.fix_cell,
-                            pressure, s->threads, &po, err);
+                            pressure, s->threads, &po, s->comm, err);
   if (rc) return rc;
   const sp_fft *f = fl->fft;
   /* distributed plans are estimate ones whatever was asked (fft.c): the
@@ -42,6 +42,25 @@ int sp__state_fail(sp_sim *s, int code, const char *fmt, ...) {
   va_start(ap, fmt);
   vsnprintf(s->errmsg, sizeof s->errmsg, fmt, ap);
   va_end(ap);
+  return code;
+}
+
+int sp__state_agree(sp_sim *s, int rc) {
+  const int P = sp__comm_size(s->comm);
+  if (P < 2) return rc;
+  int64_t v = rc ? P - sp__comm_rank(s->comm) : 0;
+  if (sp__comm_max_i64(s->comm, &v, 1) != SP_OK)
+    return sp__state_fail(s, SP_EIO, "MPI: the ranks could not agree on a failure");
+  if (v == 0) return SP_OK;
+  const int root = P - (int)v;
+  int code = rc;
+  sp__comm_bcast(s->comm, &code, sizeof code, root);
+  sp__comm_bcast(s->comm, s->errmsg, sizeof s->errmsg, root);
+  if (sp__comm_rank(s->comm) != root && root != 0) {
+    char m[sizeof s->errmsg];
+    memcpy(m, s->errmsg, sizeof m);
+    sp__state_fail(s, code, "rank %d: %.480s", root, m);
+  }
   return code;
 }
 

@@ -56,6 +56,15 @@ sp_h5_result *sp__h5_result_open(const char *dir, const sp_io_grid *g, int64_t n
 int sp__h5_result_write(sp_h5_result *r, int64_t step, double time, const sp_io_field *fields,
                         int nfields, const sp_io_particles *parts, sp_error *err);
 int sp__h5_result_close(sp_h5_result *r, sp_error *err); /* NULL ok */
+/* MPI builds: the frame of a simulation spread over the ranks of c, written
+ * collectively (io_hdf5.c); r is rank 0's open result (NULL elsewhere), the
+ * fields are each rank's x-slab [nz][ny][nxl](,3) of the global grid n from
+ * x0.  Collective; every rank gets the same return code. */
+struct sp_comm;
+int sp__h5_result_write_dist(sp_h5_result *r, const char *dir, int64_t step, double time,
+                             const sp_io_field *fields, int nfields, const sp_io_particles *parts,
+                             const int n[3], int x0, int nxl, const struct sp_comm *c,
+                             sp_error *err);
 
 /* VTK: dir/vtk/fields_<step>.vti (ImageData, appended raw, TimeValue) and
  * dir/vtk/particles_<step>.vtp (PolyData vertices with radius, velocity,
@@ -106,7 +115,6 @@ typedef struct sp_ck_slab {
   int local;
   uint64_t start[4], count[4];
 } sp_ck_slab;
-struct sp_comm;
 int sp__ckpt_write_dist(const char *path, const sp_ck_item *items, const sp_ck_slab *slabs,
                         int nitems, const char *spec_json, const struct sp_comm *c, sp_error *err);
 int sp__ckpt_read_dist(const char *path, sp_ck_item *items, const sp_ck_slab *slabs, int nitems,

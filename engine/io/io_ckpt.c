@@ -365,8 +365,12 @@ static int ck_select(hid_t fs, hid_t *ms, const sp_ck_item *it, const sp_ck_slab
     n *= count[k];
   }
   if (n == 0 || (!sl && !rank0)) {
-    *ms = H5Screate(H5S_NULL);
-    return H5Sselect_none(fs) < 0 || *ms < 0 ? -1 : 0;
+    /* nothing from this rank: an empty selection in a real memory space
+     * (an H5S_NULL one let HDF5 1.10's collective write put a stray zero
+     * at the start of the dataset when the rank's block was empty) */
+    const hsize_t one = 1;
+    *ms = H5Screate_simple(1, &one, NULL);
+    return *ms < 0 || H5Sselect_none(*ms) < 0 || H5Sselect_none(fs) < 0 ? -1 : 0;
   }
   *ms = H5Screate_simple(it->rank, count, NULL);
   if (*ms < 0) return -1;

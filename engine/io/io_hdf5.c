@@ -1112,8 +1112,8 @@ sp_h5_result *sp__h5_result_open(const char *dir, const sp_io_grid *g, int64_t n
 /* One field frame: the step group (replacing a half-written one left by
  * an earlier failure), its datasets, then the index entry. */
 static int sp__h5_write_fields(sp_h5_result *r, int64_t step, double time,
-                               const sp_io_field *fields, int nfields, sp_error *err) {
-  hid_t fg = -1, sg = -1, s = -1, d = -1, gcpl = -1;
+                               const sp_io_field *fields, int nfields, int nodata, sp_error *err) {
+  hid_t fg = -1, sg = -1, s = -1, d = -1, gcpl = -1, dcpl = -1;
   int rc = SP_EHDF5;
   char gname[40];
   sp__fmeta *meta = sp__calloc((size_t)nfields, sizeof *meta);
@@ -1134,14 +1134,22 @@ static int sp__h5_write_fields(sp_h5_result *r, int64_t step, double time,
     rc = sp__h5_fail(err, SP_EHDF5, "cannot create /fields/%s in %s", gname, r->h5path);
     goto done;
   }
+  /* nodata: the ranks write the values afterwards (sp__h5_result_write_dist):
+   * the space is allocated now, and never filled */
+  if (nodata && ((dcpl = H5Pcreate(H5P_DATASET_CREATE)) < 0 ||
+                 H5Pset_alloc_time(dcpl, H5D_ALLOC_TIME_EARLY) < 0 ||
+                 H5Pset_fill_time(dcpl, H5D_FILL_TIME_NEVER) < 0)) {
+    rc = sp__h5_fail(err, SP_EHDF5, "cannot set up the fields of %s", r->h5path);
+    goto done;
+  }
   for (int i = 0; i < nfields; i++) {
     const sp_io_field *f = &fields[i];
     hsize_t dims[4] = {(hsize_t)r->g.n[2], (hsize_t)r->g.n[1], (hsize_t)r->g.n[0], 3};
     int rank = f->ncomp == 3 ? 4 : 3;
     if ((s = H5Screate_simple(rank, dims, NULL)) < 0 ||
-        (d = H5Dcreate2(sg, f->name, H5T_IEEE_F32LE, s, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT)) <
-            0 ||
-        H5Dwrite(d, H5T_NATIVE_FLOAT, H5S_ALL, H5S_ALL, H5P_DEFAULT, f->data) < 0 ||
+        (d = H5Dcreate2(sg, f->name, H5T_IEEE_F32LE, s, H5P_DEFAULT, nodata ? dcpl : H5P_DEFAULT,
+                        H5P_DEFAULT)) < 0 ||
+        (!nodata && H5Dwrite(d, H5T_NATIVE_FLOAT, H5S_ALL, H5S_ALL, H5P_DEFAULT, f->data) < 0) ||
         sp__h5_attr_str(d, "axes", rank == 4 ? "z,y,x,component" : "z,y,x") < 0) {
       rc =
           sp__h5_fail(err, SP_EHDF5, "cannot write /fields/%s/%s in %s", gname, f->name, r->h5path);
@@ -1163,6 +1171,7 @@ static int sp__h5_write_fields(sp_h5_result *r, int64_t step, double time,
   rc = SP_OK;
 done:
   sp__free(meta);
+  sp__h5_close(&dcpl);
   sp__h5_close(&gcpl);
   sp__h5_close(&d);
   sp__h5_close(&s);
@@ -1226,8 +1235,9 @@ done:
   return rc;
 }
 
-int sp__h5_result_write(sp_h5_result *r, int64_t step, double time, const sp_io_field *fields,
-                        int nfields, const sp_io_particles *parts, sp_error *err) {
+static int sp__h5_result_write_impl(sp_h5_result *r, int64_t step, double time,
+                                    const sp_io_field *fields, int nfields,
+                                    const sp_io_particles *parts, int nodata, sp_error *err) {
   if (!r) return sp__seterr(err, SP_ESTATE, "", "sp__h5_result_write: result file is not open");
   if (nfields < 0 || (nfields > 0 && !fields) || step < 0)
     return sp__seterr(err, SP_EINVAL, "", "sp__h5_result_write: bad arguments");
@@ -1256,13 +1266,86 @@ int sp__h5_result_write(sp_h5_result *r, int64_t step, double time, const sp_io_
   if (rc == SP_OK &&
       ((r->nff && step <= r->ff[r->nff - 1].step) || (r->npf && step <= r->pf[r->npf - 1].step)))
     rc = sp__h5_truncate(r, step - 1, err);
-  if (rc == SP_OK && nfields > 0) rc = sp__h5_write_fields(r, step, time, fields, nfields, err);
+  if (rc == SP_OK && nfields > 0)
+    rc = sp__h5_write_fields(r, step, time, fields, nfields, nodata, err);
   if (rc == SP_OK && with_parts) rc = sp__h5_write_particles(r, step, time, parts, err);
   rc = sp__h5_file_close(r, rc, err);
   sp__h5_unlock(&gd);
   if (rc == SP_OK) rc = sp__xmf_write(r, err);
   return rc;
 }
+
+int sp__h5_result_write(sp_h5_result *r, int64_t step, double time, const sp_io_field *fields,
+                        int nfields, const sp_io_particles *parts, sp_error *err) {
+  return sp__h5_result_write_impl(r, step, time, fields, nfields, parts, 0, err);
+}
+
+#ifdef SP_HAVE_MPI
+#include "comm.h"
+
+/* The same frame from the ranks of c: rank 0 writes the structure, the
+ * index and the particles exactly as sp__h5_result_write, with the field
+ * datasets allocated but empty, and closes the file; then every rank opens
+ * it through MPI-IO and writes its x-slab of every field in one collective
+ * transfer per field (distributed.md §3).  The file is never open serially
+ * and in parallel at once. */
+int sp__h5_result_write_dist(sp_h5_result *r, const char *dir, int64_t step, double time,
+                             const sp_io_field *fields, int nfields, const sp_io_particles *parts,
+                             const int n[3], int x0, int nxl, const struct sp_comm *c,
+                             sp_error *err) {
+  const int rank0 = sp__comm_rank(c) == 0;
+  int rc = rank0 ? sp__h5_result_write_impl(r, step, time, fields, nfields, parts, 1, err) : SP_OK;
+  int64_t v = -(int64_t)rc;
+  sp__comm_max_i64(c, &v, 1);
+  if (v) return rc ? rc : sp__seterr(err, (int)-v, "", "result.h5: rank 0 failed");
+  char *path = sp__path2(dir, "result.h5");
+  char gname[40];
+  snprintf(gname, sizeof gname, "fields/step_%08lld", (long long)step);
+  sp__h5_guard gd;
+  sp__h5_lock(&gd);
+  hid_t fapl = sp__h5_fapl(), f = -1, g = -1, dxpl = H5Pcreate(H5P_DATASET_XFER);
+  rc = SP_OK;
+  if (!path || fapl < 0 || dxpl < 0 || H5Pset_fapl_mpio(fapl, sp__comm_mpi(c), MPI_INFO_NULL) < 0 ||
+      H5Pset_dxpl_mpio(dxpl, H5FD_MPIO_COLLECTIVE) < 0 ||
+      (f = H5Fopen(path, H5F_ACC_RDWR, fapl)) < 0 || (g = H5Gopen2(f, gname, H5P_DEFAULT)) < 0)
+    rc = sp__h5_fail(err, SP_EHDF5, "cannot open %s/result.h5 on every rank", dir);
+  /* every rank makes every call, even after a local failure (collective) */
+  for (int i = 0; i < nfields && g >= 0; i++) {
+    const hsize_t start[4] = {0, 0, (hsize_t)x0, 0};
+    const hsize_t count[4] = {(hsize_t)n[2], (hsize_t)n[1], (hsize_t)nxl, 3};
+    const int rk = fields[i].ncomp == 3 ? 4 : 3;
+    hid_t d = H5Dopen2(g, fields[i].name, H5P_DEFAULT), fs = d < 0 ? -1 : H5Dget_space(d), ms = -1;
+    const hsize_t one = 1;
+    int bad = fs < 0;
+    if (!bad && nxl > 0) {
+      ms = H5Screate_simple(rk, count, NULL);
+      bad = ms < 0 || H5Sselect_hyperslab(fs, H5S_SELECT_SET, start, NULL, count, NULL) < 0;
+    } else if (!bad) {
+      /* no planes: an empty selection in a real memory space (io_ckpt.c) */
+      ms = H5Screate_simple(1, &one, NULL);
+      bad = ms < 0 || H5Sselect_none(ms) < 0 || H5Sselect_none(fs) < 0;
+    }
+    if (!bad && H5Dwrite(d, H5T_NATIVE_FLOAT, ms, fs, dxpl, fields[i].data) < 0) bad = 1;
+    if (bad && rc == SP_OK)
+      rc = sp__h5_fail(err, SP_EHDF5, "cannot write /%s/%s in %s/result.h5", gname, fields[i].name,
+                       dir);
+    sp__h5_close(&ms);
+    sp__h5_close(&fs);
+    sp__h5_close(&d);
+  }
+  sp__h5_close(&g);
+  if (f >= 0 && H5Fclose(f) < 0 && rc == SP_OK)
+    rc = sp__h5_fail(err, SP_EHDF5, "cannot write %s/result.h5", dir);
+  sp__h5_close(&dxpl);
+  sp__h5_close(&fapl);
+  sp__h5_unlock(&gd);
+  sp__free(path);
+  v = -(int64_t)rc;
+  sp__comm_max_i64(c, &v, 1);
+  if (v && rc == SP_OK) rc = sp__seterr(err, (int)-v, "", "result.h5: another rank failed");
+  return rc;
+}
+#endif
 
 int sp__h5_result_close(sp_h5_result *r, sp_error *err) {
   (void)err; /* every operation closed the file already: nothing can fail */

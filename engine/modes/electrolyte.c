@@ -186,23 +186,21 @@ static double sp__integrate(const sp_sim *s, const double *f, int fluid) {
     }
     *sp__grid_part(g, il, 0) = acc;
   }
-  return sp__grid_total(g, sp__grid_rplanes(g), 0) * g->dV;
+  double t[SP_GRID_NPART];
+  sp__grid_totals(g, 0, t);
+  return t[0] * g->dV;
 }
 
 /* out_k = i k_d in_k (kept modes; others 0). */
 static void sp__ik(const sp_grid *g, const sp_cplx *in, sp_cplx *out, int d) {
   const int nzc = g->nzc;
-#pragma omp parallel for schedule(static)
-  for (int pl = 0; pl < sp__grid_kplanes(g); pl++) {
-    for (int r = 0; r < sp__grid_krows(g); r++) {
-      const sp_krow row = sp__grid_krow(g, pl, r);
-      const int i = row.i, j = row.j;
-      size_t c = row.c;
-      for (int k = 0; k < nzc; k++, c++) {
-        const int keep = sp__kept(g, i, j, k);
-        const double kd = d == 0 ? g->k[0][i] : d == 1 ? g->k[1][j] : g->k[2][k];
-        out[c] = keep ? I * kd * in[c] : 0;
-      }
+  SP__FOR_LOCAL_MODES(g, pl, row) {
+    const int i = row.i, j = row.j;
+    size_t c = row.c;
+    for (int k = 0; k < nzc; k++, c++) {
+      const int keep = sp__kept(g, i, j, k);
+      const double kd = d == 0 ? g->k[0][i] : d == 1 ? g->k[1][j] : g->k[2][k];
+      out[c] = keep ? I * kd * in[c] : 0;
     }
   }
 }
@@ -210,15 +208,11 @@ static void sp__ik(const sp_grid *g, const sp_cplx *in, sp_cplx *out, int d) {
 /* Zero the modes outside the 2/3 mask. */
 static void sp__mask(const sp_grid *g, sp_cplx *f) {
   const int nzc = g->nzc;
-#pragma omp parallel for schedule(static)
-  for (int pl = 0; pl < sp__grid_kplanes(g); pl++) {
-    for (int r = 0; r < sp__grid_krows(g); r++) {
-      const sp_krow row = sp__grid_krow(g, pl, r);
-      const int i = row.i, j = row.j;
-      size_t c = row.c;
-      for (int k = 0; k < nzc; k++, c++)
-        if (!sp__kept(g, i, j, k)) f[c] = 0;
-    }
+  SP__FOR_LOCAL_MODES(g, pl, row) {
+    const int i = row.i, j = row.j;
+    size_t c = row.c;
+    for (int k = 0; k < nzc; k++, c++)
+      if (!sp__kept(g, i, j, k)) f[c] = 0;
   }
 }
 
@@ -241,14 +235,23 @@ static void sp__elec_shell(sp_sim *s) {
   memset(e->qs, 0, g->nreal * sizeof(double));
   for (int d = 0; d < 3; d++)
     memset(e->nrm[d], 0, g->nreal * sizeof(double));
+  /* the shell weights of each particle (sp__coupling_sums_*: the same sums on every
+   * rank count) */
+  double *buf = sp__coupling_sums_begin(s, 1);
+  for (int64_t i = 0; i < s->np; i++) {
+    const sp_stencil_entry *en = s->ent + s->ent_off[i];
+    double r;
+    for (int m = 0; m < s->ent_n[i]; m++) {
+      const double w = sp__shell_w(&en[m], s->rad[i], xi, &r);
+      if (w >= 0) *sp__coupling_sums_at(s, buf, 1, i, &en[m]) += w;
+    }
+  }
+  const double *ws = sp__coupling_sums_end(s, 1);
   for (int64_t i = 0; i < s->np; i++) {
     const sp_stencil_entry *en = s->ent + s->ent_off[i];
     const double a = s->rad[i], Z = s->p.particles.species[s->spec[i]].charge;
-    double wsum = 0, r;
-    for (int m = 0; m < s->ent_n[i]; m++) {
-      const double w = sp__shell_w(&en[m], a, xi, &r);
-      if (w >= 0) wsum += w;
-    }
+    const double wsum = ws[i];
+    double r;
     /* per particle: dV sum s_i = 1, so the particle carries exactly Z e */
     const double c = wsum > 0 ? Z / (g->dV * wsum) : 0;
     for (int m = 0; m < s->ent_n[i]; m++) {
@@ -285,16 +288,12 @@ static void sp__elec_poisson(sp_sim *s) {
   const sp_grid *g = &s->fl.g;
   const double eps = s->p.electrolyte.dielectric;
   const int nzc = g->nzc;
-#pragma omp parallel for schedule(static)
-  for (int pl = 0; pl < sp__grid_kplanes(g); pl++) {
-    for (int r = 0; r < sp__grid_krows(g); r++) {
-      const sp_krow row = sp__grid_krow(g, pl, r);
-      const int i = row.i, j = row.j;
-      size_t c = row.c;
-      for (int k = 0; k < nzc; k++, c++) {
-        const double k2 = sp__k2(g, i, j, k);
-        e->psik[c] = k2 > 0 ? e->psik[c] / (eps * k2) : 0;
-      }
+  SP__FOR_LOCAL_MODES(g, pl, row) {
+    const int i = row.i, j = row.j;
+    size_t c = row.c;
+    for (int k = 0; k < nzc; k++, c++) {
+      const double k2 = sp__k2(g, i, j, k);
+      e->psik[c] = k2 > 0 ? e->psik[c] / (eps * k2) : 0;
     }
   }
 }
@@ -378,26 +377,21 @@ static int sp__elec_pb(sp_sim *s, sp_error *err) {
       }
       *sp__grid_part(g, il, 0) = mx;
     }
-    double k2p = 0;
-    for (int il = 0; il < sp__grid_rplanes(g); il++)
-      k2p = fmax(k2p, *sp__grid_part(g, il, 0));
-    k2p /= eps * kT;
+    double mx[SP_GRID_NPART];
+    sp__grid_maxima(g, 0, mx);
+    const double k2p = mx[0] / (eps * kT);
     sp__fft_r2c(s->fl.fft, e->rho, e->wc);
-#pragma omp parallel for schedule(static)
-    for (int pl = 0; pl < sp__grid_kplanes(g); pl++) {
-      for (int r = 0; r < sp__grid_krows(g); r++) {
-        const sp_krow row = sp__grid_krow(g, pl, r);
-        const int i = row.i, j = row.j;
-        size_t c = row.c;
-        for (int k = 0; k < nzc; k++, c++) {
-          const double k2 = sp__k2(g, i, j, k);
-          const int keep = sp__kept(g, i, j, k);
-          if (!keep || k2 == 0) {
-            e->psik[c] = 0;
-            continue;
-          }
-          e->psik[c] += (e->wc[c] - eps * k2 * e->psik[c]) / (eps * (k2 + k2p));
+    SP__FOR_LOCAL_MODES(g, pl, row) {
+      const int i = row.i, j = row.j;
+      size_t c = row.c;
+      for (int k = 0; k < nzc; k++, c++) {
+        const double k2 = sp__k2(g, i, j, k);
+        const int keep = sp__kept(g, i, j, k);
+        if (!keep || k2 == 0) {
+          e->psik[c] = 0;
+          continue;
         }
+        e->psik[c] += (e->wc[c] - eps * k2 * e->psik[c]) / (eps * (k2 + k2p));
       }
     }
     memcpy(old, psi, g->nreal * sizeof(double));
@@ -415,11 +409,9 @@ static int sp__elec_pb(sp_sim *s, sp_error *err) {
       *sp__grid_part(g, il, 0) = md;
       *sp__grid_part(g, il, 1) = mp;
     }
-    double md = 0, mp = 0;
-    for (int il = 0; il < sp__grid_rplanes(g); il++) {
-      md = fmax(md, *sp__grid_part(g, il, 0));
-      mp = fmax(mp, *sp__grid_part(g, il, 1));
-    }
+    double mm[SP_GRID_NPART];
+    sp__grid_maxima(g, 0, mm);
+    const double md = mm[0], mp = mm[1];
     if (!isfinite(md))
       return sp__seterr(err, SP_ENUMERIC, "/electrolyte/init_profile",
                         "Poisson-Boltzmann initialisation diverged at iteration %d", it);
@@ -530,22 +522,19 @@ static int sp__elec_init(sp_sim *s, sp_error *err) {
     e->ifac[a] = sp__malloc(2 * g->ncplx * sizeof(double));
     if (!e->ifac[a]) goto oom;
     double *ef = e->ifac[a], *gf = e->ifac[a] + g->ncplx;
-    for (int pl = 0; pl < sp__grid_kplanes(g); pl++) {
-      for (int r = 0; r < sp__grid_krows(g); r++) {
-        const sp_krow row = sp__grid_krow(g, pl, r);
-        const int i = row.i, j = row.j;
-        for (int k = 0; k < g->nzc; k++) {
-          const size_t c = row.c + (size_t)k;
-          const double k2 = sp__k2(g, i, j, k), x = e->D[a] * k2 * s->dt;
-          if (!sp__kept(g, i, j, k)) {
-            ef[c] = gf[c] = 0;
-          } else if (k2 == 0) {
-            ef[c] = 1, gf[c] = 0;
-          } else {
-            /* (1 - e^{-x})/(D K^2) with -expm1 for accuracy at small x */
-            ef[c] = exp(-x);
-            gf[c] = -expm1(-x) / (e->D[a] * k2);
-          }
+    SP__FOR_LOCAL_MODES(g, pl, row) {
+      const int i = row.i, j = row.j;
+      for (int k = 0; k < g->nzc; k++) {
+        const size_t c = row.c + (size_t)k;
+        const double k2 = sp__k2(g, i, j, k), x = e->D[a] * k2 * s->dt;
+        if (!sp__kept(g, i, j, k)) {
+          ef[c] = gf[c] = 0;
+        } else if (k2 == 0) {
+          ef[c] = 1, gf[c] = 0;
+        } else {
+          /* (1 - e^{-x})/(D K^2) with -expm1 for accuracy at small x */
+          ef[c] = exp(-x);
+          gf[c] = -expm1(-x) / (e->D[a] * k2);
         }
       }
     }
@@ -647,19 +636,15 @@ static void sp__elec_ions_step(sp_sim *s, int a, const double E[3]) {
   sp_cplx *ck = e->ck[a];
   const double *ef = e->ifac[a], *gf = e->ifac[a] + g->ncplx;
   const sp_cplx *jx = e->fk[0], *jy = e->fk[1], *jz = e->fk[2];
-#pragma omp parallel for schedule(static)
-  for (int pl = 0; pl < sp__grid_kplanes(g); pl++) {
-    for (int r = 0; r < sp__grid_krows(g); r++) {
-      const sp_krow row = sp__grid_krow(g, pl, r);
-      const double kx = row.kx;
-      const double ky = row.ky;
-      size_t cc = row.c;
-      for (int k = 0; k < nzc; k++, cc++) {
-        /* masked modes have ef = gf = 0; k = 0 has ef = 1, gf = 0 (i k.J'
-         * vanishes there: the total of C* is conserved) */
-        const sp_cplx div = I * (kx * jx[cc] + ky * jy[cc] + g->k[2][k] * jz[cc]);
-        ck[cc] = ef[cc] * ck[cc] + gf[cc] * div;
-      }
+  SP__FOR_LOCAL_MODES(g, pl, row) {
+    const double kx = row.kx;
+    const double ky = row.ky;
+    size_t cc = row.c;
+    for (int k = 0; k < nzc; k++, cc++) {
+      /* masked modes have ef = gf = 0; k = 0 has ef = 1, gf = 0 (i k.J'
+       * vanishes there: the total of C* is conserved) */
+      const sp_cplx div = I * (kx * jx[cc] + ky * jy[cc] + g->k[2][k] * jz[cc]);
+      ck[cc] = ef[cc] * ck[cc] + gf[cc] * div;
     }
   }
 }
@@ -670,14 +655,18 @@ static void sp__elec_ions_step(sp_sim *s, int a, const double E[3]) {
 static void sp__elec_coulomb(sp_sim *s, const double E[3]) {
   sp_elec *e = E_(s);
   const double xi = s->p.particles.xi;
+  /* per particle: wsum, F[3], N[3] (sp__coupling_sums_*: the same sums on every
+   * rank count) */
+  double *buf = sp__coupling_sums_begin(s, 7);
   for (int64_t i = 0; i < s->np; i++) {
     const sp_stencil_entry *en = s->ent + s->ent_off[i];
-    const double a = s->rad[i], Z = s->p.particles.species[s->spec[i]].charge;
-    double wsum = 0, F[3] = {0, 0, 0}, N[3] = {0, 0, 0}, r;
+    const double a = s->rad[i];
+    double r;
     for (int m = 0; m < s->ent_n[i]; m++) {
       const double w = sp__shell_w(&en[m], a, xi, &r);
       if (w < 0) continue;
-      wsum += w;
+      double *acc = sp__coupling_sums_at(s, buf, 7, i, &en[m]), *F = acc + 1, *N = acc + 4;
+      acc[0] += w;
       double f[3];
       for (int d = 0; d < 3; d++)
         f[d] = w * (E[d] - e->gpsi[d][en[m].idx]);
@@ -687,6 +676,11 @@ static void sp__elec_coulomb(sp_sim *s, const double E[3]) {
       N[1] += en[m].r[2] * f[0] - en[m].r[0] * f[2];
       N[2] += en[m].r[0] * f[1] - en[m].r[1] * f[0];
     }
+  }
+  const double *acc = sp__coupling_sums_end(s, 7);
+  for (int64_t i = 0; i < s->np; i++) {
+    const double Z = s->p.particles.species[s->spec[i]].charge, wsum = acc[7 * i];
+    const double *F = acc + 7 * i + 1, *N = acc + 7 * i + 4;
     const double c = wsum > 0 ? Z / wsum : 0; /* dV q_s,i = Z w / wsum */
     for (int d = 0; d < 3; d++) {
       e->fc[3 * i + d] = c * F[d];
@@ -765,15 +759,17 @@ static int sp__elec_after_load(sp_sim *s) {
   return SP_OK;
 }
 
-static int sp__elec_ck_items(sp_sim *s, sp_ck_item *it) {
+static int sp__elec_ck_items(sp_sim *s, sp_ck_item *it, sp_ck_layout *lay) {
   sp_elec *e = E_(s);
   const sp_grid *g = &s->fl.g;
   static const char *const kn[2] = {"electrolyte/ions_k_0", "electrolyte/ions_k_1"};
   static const char *const xn[2] = {"electrolyte/ions_x_0", "electrolyte/ions_x_1"};
   int n = 0;
   for (int a = 0; a < e->ns; a++) {
+    lay[n] = (sp_ck_layout){g, 0};
     it[n++] = (sp_ck_item){
         kn[a], SP_CK_F64, 4, {(uint64_t)g->n[0], (uint64_t)g->n[1], (uint64_t)g->nzc, 2}, e->ck[a]};
+    lay[n] = (sp_ck_layout){g, 1};
     it[n++] = (sp_ck_item){
         xn[a], SP_CK_F64, 3, {(uint64_t)g->n[0], (uint64_t)g->n[1], (uint64_t)g->nzp, 0}, e->cr[a]};
   }
@@ -813,11 +809,9 @@ static double sp__elec_fel(sp_sim *s, const double E[3]) {
   const sp_grid *g = &s->fl.g;
   const double eps = s->p.electrolyte.dielectric;
   const int ny = g->n[1], nz = g->n[2], nzc = g->nzc;
-#pragma omp parallel for schedule(static)
-  for (int pl = 0; pl < sp__grid_kplanes(g); pl++) {
+  SP__FOR_KPLANES(g, pl) {
     double acc = 0;
-    for (int r = 0; r < sp__grid_krows(g); r++) {
-      const sp_krow row = sp__grid_krow(g, pl, r);
+    SP__FOR_KROWS(g, pl, row) {
       size_t c = row.c;
       for (int k = 0; k < nzc; k++, c++) {
         const double k2 = sp__k2(g, row.i, row.j, k);
@@ -827,8 +821,9 @@ static double sp__elec_fel(sp_sim *s, const double E[3]) {
     }
     *sp__grid_part(g, pl, 0) = acc;
   }
-  const double sk = sp__grid_total(g, sp__grid_kplanes(g), 0);
-  const double fpsi = 0.5 * g->dV * sk / (double)g->ntot;
+  double sk[SP_GRID_NPART];
+  sp__grid_totals(g, 1, sk);
+  const double fpsi = 0.5 * g->dV * sk[0] / (double)g->ntot;
   double fex = 0;
   if (E[0] != 0 || E[1] != 0 || E[2] != 0) {
 #pragma omp parallel for schedule(static)
@@ -843,7 +838,9 @@ static double sp__elec_fel(sp_sim *s, const double E[3]) {
       }
       *sp__grid_part(g, il, 0) = acc;
     }
-    fex = sp__grid_total(g, sp__grid_rplanes(g), 0) * g->dV;
+    double t[SP_GRID_NPART];
+    sp__grid_totals(g, 0, t);
+    fex = t[0] * g->dV;
   }
   return fpsi - fex;
 }

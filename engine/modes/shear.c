@@ -132,6 +132,7 @@ typedef struct sp_shear {
    * (nmodes); one block, so one checkpoint item */
   double *st;
   double phi_nominal;
+  double *col; /* work: Re, Im of u_x at (k_x, k_y, k_z) = (0, k_j, 0), j < 2 n_y (sh_column) */
 } sp_shear;
 
 /* highest forced mode: the six lowest odd modes, as KAPSEL v1 */
@@ -180,29 +181,50 @@ static void sh_from_phys(const sp_sim *s, sp_shear *m) {
 
 /* ---- forcing, rate, stress ------------------------------------------------ */
 
+/* The k_x = k_z = 0 column of the doubled u_x, every j, on every rank
+ * (distributed, each mode lives on one rank: the others add exact zeros):
+ * re[j] = m->col[j], im[j] = m->col[ny2 + j]. */
+static const double *sh_column(const sp_sim *s, const sp_shear *m) {
+  const sp_grid *g2 = &m->fl2.g;
+  const int ny2 = g2->n[1];
+  for (int j = 0; j < ny2; j++) {
+    const int here = sp__grid_has_krow(g2, 0, j);
+    const sp_cplx c = here ? m->fl2.uk[0][sp__grid_kat(g2, 0, j, 0)] : 0;
+    m->col[j] = creal(c);
+    m->col[ny2 + j] = cimag(c);
+  }
+  if (sp__comm_sum(s->comm, m->col, 2 * (size_t)ny2) != SP_OK)
+    for (int j = 0; j < 2 * ny2; j++)
+      m->col[j] = NAN;
+  return m->col;
+}
+
 /* Overwrite the forced modes of u_x with their targets; store the force
  * amplitudes f_j. */
 static void sh_feedback(sp_sim *s, sp_shear *m) {
   const sp_grid *g2 = &m->fl2.g;
   const double N = (double)g2->ntot;
   const int ny2 = g2->n[1];
+  const double *re = sh_column(s, m);
   for (int q = 0; q < m->nmodes; q++) {
     const int j = m->jm[q];
-    const size_t c1 = sp__grid_kat(g2, 0, j, 0), c2 = sp__grid_kat(g2, 0, ny2 - j, 0);
-    const double old = (creal(m->fl2.uk[0][c1]) + creal(m->fl2.uk[0][c2])) / N;
+    const double old = (re[j] + re[ny2 - j]) / N;
     const double delta = m->amp[q] - old;
-    m->fl2.uk[0][c1] = m->fl2.uk[0][c2] = 0.5 * N * m->amp[q];
+    if (sp__grid_has_krow(g2, 0, j)) m->fl2.uk[0][sp__grid_kat(g2, 0, j, 0)] = 0.5 * N * m->amp[q];
+    if (sp__grid_has_krow(g2, 0, ny2 - j))
+      m->fl2.uk[0][sp__grid_kat(g2, 0, ny2 - j, 0)] = 0.5 * N * m->amp[q];
     const double k = g2->k[1][j], nuk2 = s->nu * k * k;
     m->st[ST_F + q] = delta * nuk2 / -expm1(-nuk2 * s->dt);
   }
 }
 
 /* shear_rate_obs = (ubar_x(0) - ubar_x(L_y)) / L_y = (2/(N L_y)) sum_{j odd} Re c_j */
-static double sh_rate(const sp_shear *m, double Ly) {
+static double sh_rate(const sp_sim *s, const sp_shear *m, double Ly) {
   const sp_grid *g2 = &m->fl2.g;
+  const double *re = sh_column(s, m);
   double sum = 0;
   for (int j = 1; j < g2->n[1]; j += 2)
-    sum += creal(m->fl2.uk[0][sp__grid_kat(g2, 0, j, 0)]);
+    sum += re[j];
   return 2.0 * sum / ((double)g2->ntot * Ly);
 }
 
@@ -213,27 +235,31 @@ static double sh_rate(const sp_shear *m, double Ly) {
 static double sh_momentum_moment(const sp_sim *s, const sp_shear *m) {
   const sp_grid *g = &s->fl.g, *g2 = &m->fl2.g;
   const int ny2 = g2->n[1];
+  const double *re = sh_column(s, m);
   double q = 0;
   for (int j = 1; j < ny2 / 2; j += 2) {
-    const double b = (creal(m->fl2.uk[0][sp__grid_kat(g2, 0, j, 0)]) +
-                      creal(m->fl2.uk[0][sp__grid_kat(g2, 0, ny2 - j, 0)])) /
-                     (double)g2->ntot;
+    const double b = (re[j] + re[ny2 - j]) / (double)g2->ntot;
     const double k = g2->k[1][j];
     q += b * (-2.0 / (k * k));
   }
   q *= s->p.fluid.rho * g->L[0] * g->L[2];
   const int ny = g->n[1], nzp = g->nzp;
+  /* the stencil sums are the same on every rank count (sp__coupling_sums_*) */
+  double *buf = sp__coupling_sums_begin((sp_sim *)s, 1);
+  for (int64_t i = 0; i < s->np; i++) {
+    const sp_stencil_entry *e = s->ent + s->ent_off[i];
+    for (int c = 0; c < s->ent_n[i]; c++) {
+      const int jn = (int)(((size_t)e[c].idx / (size_t)nzp) % (size_t)ny);
+      *sp__coupling_sums_at(s, buf, 1, i, &e[c]) +=
+          e[c].phi * s->fl.ur[0][e[c].idx] * (jn * g->dx - 0.5 * g->L[1]);
+    }
+  }
+  const double *qi = sp__coupling_sums_end((sp_sim *)s, 1);
   for (int64_t i = 0; i < s->np; i++) {
     const double dr =
         (s->p.particles.species[s->spec[i]].mass_ratio - 1.0) * s->p.fluid.rho * g->dV;
     if (dr == 0) continue;
-    const sp_stencil_entry *e = s->ent + s->ent_off[i];
-    double qi = 0;
-    for (int c = 0; c < s->ent_n[i]; c++) {
-      const int jn = (int)(((size_t)e[c].idx / (size_t)nzp) % (size_t)ny);
-      qi += e[c].phi * s->fl.ur[0][e[c].idx] * (jn * g->dx - 0.5 * g->L[1]);
-    }
-    q += dr * qi;
+    q += dr * qi[i];
   }
   return q;
 }
@@ -265,23 +291,29 @@ void sp__shear_stress(const sp_sim *s, const double x0[3], int subtract_mean, do
         f += F[q] * cos(M_PI * m->jm[q] * j * g->dx / Ly);
       fy[j] = f;
     }
+    /* per particle: the moments pi[3] and gi (sp__coupling_sums_*: the same on
+     * every rank count) */
+    double *buf = sp__coupling_sums_begin((sp_sim *)s, 4);
     for (int64_t i = 0; i < s->np; i++) {
-      const double dr = (s->p.particles.species[s->spec[i]].mass_ratio - 1.0) * rho * g->dV;
-      if (dr == 0) continue;
       const sp_stencil_entry *e = s->ent + s->ent_off[i];
       const double *R = &s->pos[3 * i];
-      double pi[3] = {0, 0, 0}, gi = 0;
       for (int q = 0; q < s->ent_n[i]; q++) {
         const int jn = (int)(((size_t)e[q].idx / (size_t)nzp) % (size_t)ny);
         const double w = e[q].phi * fy[jn];
         const double X[3] = {R[0] + e[q].r[0], jn * g->dx, R[2] + e[q].r[2]};
+        double *pg = sp__coupling_sums_at(s, buf, 4, i, &e[q]);
         for (int d = 0; d < 3; d++)
-          pi[d] += w * (X[d] - x0[d]);
-        gi += w;
+          pg[d] += w * (X[d] - x0[d]);
+        pg[3] += w;
       }
+    }
+    const double *pg = sp__coupling_sums_end((sp_sim *)s, 4);
+    for (int64_t i = 0; i < s->np; i++) {
+      const double dr = (s->p.particles.species[s->spec[i]].mass_ratio - 1.0) * rho * g->dV;
+      if (dr == 0) continue;
       for (int d = 0; d < 3; d++)
-        P[d] += dr * pi[d];
-      G += dr * gi;
+        P[d] += dr * pg[4 * i + d];
+      G += dr * pg[4 * i + 3];
     }
   }
   double sig[3];
@@ -299,13 +331,13 @@ void sp__shear_stress(const sp_sim *s, const double x0[3], int subtract_mean, do
 void sp__shear_mean_profile(const sp_sim *s, double *ux, int n) {
   const sp_shear *m = s->mode_data;
   const sp_grid *g2 = &m->fl2.g;
+  const double *re = sh_column(s, m), *im = re + g2->n[1];
   for (int jy = 0; jy < n; jy++) {
     const double y = jy * g2->dx;
     double u = 0;
     for (int j = 0; j < g2->n[1]; j++) {
-      const sp_cplx c = m->fl2.uk[0][sp__grid_kat(g2, 0, j, 0)];
       const double ph = g2->k[1][j] * y;
-      u += creal(c) * cos(ph) - cimag(c) * sin(ph);
+      u += re[j] * cos(ph) - im[j] * sin(ph);
     }
     ux[jy] = u / (double)g2->ntot;
   }
@@ -325,6 +357,7 @@ double sp__shear_unforced_max(const sp_sim *s) {
   const sp_shear *m = s->mode_data;
   const sp_grid *g2 = &m->fl2.g;
   const int ny2 = g2->n[1];
+  const double *re = sh_column(s, m), *im = re + ny2;
   double mx = 0;
   for (int j = 1; j < ny2 / 2; j++) {
     int forced = 0;
@@ -332,8 +365,7 @@ double sp__shear_unforced_max(const sp_sim *s) {
       forced |= m->jm[q] == j;
     if (forced) continue;
     /* amplitude of cos: (c_j + c_-j)/N; of sin: i (c_j - c_-j)/N */
-    const sp_cplx a = m->fl2.uk[0][sp__grid_kat(g2, 0, j, 0)],
-                  b = m->fl2.uk[0][sp__grid_kat(g2, 0, ny2 - j, 0)];
+    const sp_cplx a = re[j] + I * im[j], b = re[ny2 - j] + I * im[ny2 - j];
     mx = fmax(mx, cabs(a + b) / (double)g2->ntot);
     mx = fmax(mx, cabs(a - b) / (double)g2->ntot);
   }
@@ -373,7 +405,7 @@ static int sh_step(sp_sim *s) {
   sh_from_phys(s, m);
   sp__fluid_from_real(&m->fl2);
   sh_sync_phys(s, m);
-  m->st[ST_RATE] = sh_rate(m, s->fl.g.L[1]);
+  m->st[ST_RATE] = sh_rate(s, m, s->fl.g.L[1]);
   m->st[ST_STRAIN] += m->st[ST_RATE] * s->dt;
   {
     /* seed eq. 15: the instantaneous stress is the forcing moment minus
@@ -399,6 +431,7 @@ static void sh_destroy(sp_sim *s) {
   sp__free(m->amp);
   sp__free(m->fy);
   sp__free(m->st);
+  sp__free(m->col);
   sp__free(m);
   s->mode_data = NULL;
 }
@@ -416,6 +449,10 @@ static int sh_init(sp_sim *s, sp_error *err) {
   s->fl.pik = NULL;
   int rc = sp__state_fluid_create(s, &m->fl2, n2, pressure, err);
   if (rc) return rc;
+  /* the mirror maps copy x-planes between the grids: their x-slabs must
+   * coincide (FFTW-MPI splits x by n_x and the rank count alone) */
+  if (m->fl2.g.x0 != s->fl.g.x0 || m->fl2.g.nxl != s->fl.g.nxl)
+    return sp__seterr(err, SP_ESTATE, "", "shear: the doubled grid's x-slab differs");
   /* forced modes: odd j <= SH_JMAX inside the 2/3 band of the doubled grid */
   const int ny2 = m->fl2.g.n[1];
   for (int j = 1; j <= SH_JMAX && j < ny2 / 2; j += 2)
@@ -424,7 +461,8 @@ static int sh_init(sp_sim *s, sp_error *err) {
   m->amp = sp__calloc((size_t)m->nmodes + 1, sizeof *m->amp);
   m->fy = sp__calloc((size_t)p->mesh.n[1], sizeof *m->fy);
   m->st = sp__calloc((size_t)(ST_F + m->nmodes), sizeof *m->st);
-  if (!m->jm || !m->amp || !m->fy || !m->st) goto oom;
+  m->col = sp__calloc(2 * (size_t)ny2, sizeof *m->col);
+  if (!m->jm || !m->amp || !m->fy || !m->st || !m->col) goto oom;
   const double S = p->shear.rate, Ly = s->fl.g.L[1];
   for (int j = 1, q = 0; j <= SH_JMAX && j < ny2 / 2; j += 2) {
     if (!m->fl2.g.keep[1][j]) continue;
@@ -446,7 +484,7 @@ static int sh_init(sp_sim *s, sp_error *err) {
   sp__fluid_fix_cell(&m->fl2);
   sp__fluid_project(&m->fl2.g, m->fl2.uk, 1, &m->fl2.ke_sum, &m->fl2.div_sum);
   sh_sync_phys(s, m);
-  m->st[ST_RATE] = sh_rate(m, Ly);
+  m->st[ST_RATE] = sh_rate(s, m, Ly);
   m->st[ST_Q] = sh_momentum_moment(s, m);
   return SP_OK;
 oom:
@@ -499,17 +537,19 @@ static int sh_fields(sp_sim *s, int want, sp_field_sink sink, void *ud) {
   return sink(ud, "pressure", 1, f, 0);
 }
 
-static int sh_ck_items(sp_sim *s, sp_ck_item *it) {
+static int sh_ck_items(sp_sim *s, sp_ck_item *it, sp_ck_layout *lay) {
   sp_shear *m = s->mode_data;
   static const char *const un[3] = {"shear/u2_x", "shear/u2_y", "shear/u2_z"};
   int n = 0;
-  for (int d = 0; d < 3; d++)
+  for (int d = 0; d < 3; d++) {
+    lay[n] = (sp_ck_layout){&m->fl2.g, 0};
     it[n++] =
         (sp_ck_item){un[d],
                      SP_CK_F64,
                      4,
                      {(uint64_t)m->fl2.g.n[0], (uint64_t)m->fl2.g.n[1], (uint64_t)m->fl2.g.nzc, 2},
                      m->fl2.uk[d]};
+  }
   it[n++] = (sp_ck_item){"shear/state", SP_CK_F64, 1, {(uint64_t)(ST_F + m->nmodes)}, m->st};
   return n;
 }

@@ -16,6 +16,16 @@
  * Resume: the checkpoint restores the state at step S; rows and frames
  * after S are dropped and rewritten, so the files of a resumed run equal
  * those of an uninterrupted one.
+ *
+ * On MPI ranks (issue 10, docs/scaling.md) every rank runs this driver:
+ * rank 0 alone writes log.txt, observables.csv, summary.json, spec.json,
+ * result.xmf and VTK (their fields gathered from the ranks' x-slabs) and
+ * reports progress; result.h5 (every rank writes its x-slab of each field,
+ * parallel HDF5) and the checkpoint are written by all ranks together.  The ranks
+ * agree once per step on a stop request (a signal reaches one rank, or
+ * reaches them milliseconds apart) and on failures (the message of the
+ * lowest failing rank is the one logged), so they always take the same
+ * branch and no rank is left waiting in a collective call.
  */
 #include <errno.h>
 #include <math.h>
@@ -31,6 +41,8 @@
 
 typedef struct sp_runner {
   const sp_run_opts *o;
+  sp_comm *comm; /* the driver's own copy of the ranks (NULL: one process) */
+  int rank0;     /* this process writes the files */
   sp_sim *sim;
   FILE *log;
   FILE *csv;
@@ -38,8 +50,12 @@ typedef struct sp_runner {
   char *spec_json;
   sp_h5_result *h5;
   sp_vtk_series *vtk;
-  float *fbuf; /* transposed field buffer, [nz][ny][nx][3] */
-  double *obs; /* current observables row */
+  float *fbuf; /* transposed field buffer, [nz][ny][nx][3] (rank 0; distributed: VTK only) */
+  float *lbuf; /* distributed: the local x-slabs of the fields, [nz][ny][nxl][3] */
+  int want_h5, want_vtk; /* the output formats (every rank knows them) */
+  float *slab;           /* distributed: one component of the local x-slab, [nz][ny][nxl] */
+  float *gath;           /* distributed, rank 0: one gathered component, the ranks' slabs in turn */
+  double *obs;           /* current observables row */
   const char **obs_names;
 } sp_runner;
 
@@ -66,7 +82,7 @@ static void sp__rlog(sp_runner *r, int level, const char *fmt, ...) {
     fprintf(r->log, "%s %s\n", ts, line);
     fflush(r->log);
   }
-  if (r->o->log) r->o->log(level, line, r->o->log_ud);
+  if (r->o->log && r->rank0) r->o->log(level, line, r->o->log_ud);
 }
 
 static char *sp__path(const sp_runner *r, const char *name) {
@@ -135,6 +151,7 @@ static int sp__csv_open(sp_runner *r, int64_t keep_step, sp_error *err) {
 }
 
 static int sp__csv_row(sp_runner *r) {
+  if (!r->csv) return SP_OK; /* not rank 0 */
   const int nobs = sp_sim_observable_count(r->sim);
   for (int i = 0; i < nobs; i++) {
     if (i == 0)
@@ -149,10 +166,11 @@ static int sp__csv_row(sp_runner *r) {
 /* ---- snapshots ------------------------------------------------------------- */
 
 /* Transpose a real field (component stride ncomp) from the engine's
- * [x][y][z] padded layout into VTK order [z][y][x][ncomp]. */
+ * [x][y][z] padded layout into VTK order [z][y][x][ncomp] (the local
+ * x-slab: nx = nxl). */
 static void sp__transpose(const sp_grid *g, const double *src, int comp, int ncomp, float *dst,
                           int clip01) {
-  const int nx = g->n[0], ny = g->n[1], nz = g->n[2];
+  const int nx = g->nxl, ny = g->n[1], nz = g->n[2];
 #pragma omp parallel for schedule(static)
   for (int k = 0; k < nz; k++)
     for (int j = 0; j < ny; j++)
@@ -167,26 +185,61 @@ static void sp__transpose(const sp_grid *g, const double *src, int comp, int nco
  * of the float buffer. */
 typedef struct sp_snap {
   const sp_grid *g;
-  float *buf;
-  sp_io_field f[8];
+  sp_runner *r;
+  float *buf, *lbuf;       /* whole fields (rank 0), local slabs (distributed) */
+  sp_io_field f[8], lf[8]; /* the same fields, whole and local */
   int n;
 } sp_snap;
+
+/* Distributed: component c of the ranks' x-slabs, gathered on rank 0 in
+ * rank order (= x order: FFTW-MPI gives rank r the r-th slab), into dst at
+ * stride ncomp. */
+static int sp__snap_gather(sp_snap *sn, const double *src, int c, int ncomp, int clip01) {
+  sp_runner *r = sn->r;
+  const sp_grid *g = sn->g;
+  const int nx = g->n[0], ny = g->n[1], nz = g->n[2];
+  sp__transpose(g, src, 0, 1, r->slab, clip01);
+  const int P = sp__comm_size(r->comm);
+  size_t cnt[P];
+  int rc = sp__comm_gather_floats(r->comm, r->slab, (size_t)g->nxl * ny * nz, r->gath, cnt);
+  if (rc || !r->rank0) return rc;
+  const float *q = r->gath;
+  for (int rk = 0, x0 = 0; rk < P; rk++) {
+    const int nxl = (int)(cnt[rk] / ((size_t)ny * nz));
+    for (int k = 0; k < nz; k++)
+      for (int j = 0; j < ny; j++, q += nxl)
+        for (int i = 0; i < nxl; i++)
+          sn->buf[(((size_t)k * ny + j) * nx + x0 + i) * ncomp + c] = q[i];
+    x0 += nxl;
+  }
+  return SP_OK;
+}
 
 static int sp__snap_field(void *ud, const char *name, int ncomp, const double *const comp[3],
                           int clip01) {
   sp_snap *sn = ud;
   if (sn->n >= (int)(sizeof sn->f / sizeof *sn->f)) return SP_EINVAL;
-  for (int c = 0; c < ncomp; c++)
-    sp__transpose(sn->g, comp[c], c, ncomp, sn->buf, clip01);
+  const sp_grid *g = sn->g;
+  for (int c = 0; c < ncomp; c++) {
+    if (!sn->r->comm) {
+      sp__transpose(g, comp[c], c, ncomp, sn->buf, clip01);
+      continue;
+    }
+    sp__transpose(g, comp[c], c, ncomp, sn->lbuf, clip01);
+    int rc = sn->r->want_vtk ? sp__snap_gather(sn, comp[c], c, ncomp, clip01) : SP_OK;
+    if (rc) return rc;
+  }
+  sn->lf[sn->n] = (sp_io_field){name, ncomp, sn->lbuf};
   sn->f[sn->n++] = (sp_io_field){name, ncomp, sn->buf};
-  sn->buf += (size_t)ncomp * (size_t)sn->g->ntot;
+  if (sn->buf) sn->buf += (size_t)ncomp * (size_t)g->ntot;
+  if (sn->lbuf) sn->lbuf += (size_t)ncomp * (size_t)g->nxl * g->n[1] * g->n[2];
   return SP_OK;
 }
 
 static int sp__snapshot(sp_runner *r, sp_error *err) {
   sp_sim *s = r->sim;
   const sp_grid *g = &s->fl.g;
-  sp_snap sn = {g, r->fbuf, {{0}}, 0};
+  sp_snap sn = {g, r, r->fbuf, r->lbuf, {{0}}, {{0}}, 0};
   int rc = sp__state_fields(s, s->p.output.fields, sp__snap_field, &sn);
   if (rc)
     return sp__seterr(err, rc, "", "snapshot at step %lld: the fields failed", (long long)s->step);
@@ -195,7 +248,14 @@ static int sp__snapshot(sp_runner *r, sp_error *err) {
   sp_io_grid iog = {{g->n[0], g->n[1], g->n[2]}, g->dx, {0, 0, 0}, s->walls};
   sp_io_particles parts = {s->np, s->pos, s->img, s->vel,  s->omg,
                            s->q,  s->fh,  s->th,  s->spec, s->rad};
-  if (r->h5) rc = sp__h5_result_write(r->h5, s->step, s->time, fields, nf, &parts, err);
+#ifdef SP_HAVE_MPI
+  if (r->comm && r->want_h5)
+    rc = sp__h5_result_write_dist(r->h5, r->dir, s->step, s->time, sn.lf, nf, &parts, g->n, g->x0,
+                                  g->nxl, r->comm, err);
+  else
+#endif
+      if (r->h5)
+    rc = sp__h5_result_write(r->h5, s->step, s->time, fields, nf, &parts, err);
   if (!rc && r->vtk) rc = sp__vtk_write(r->vtk, &iog, s->step, s->time, fields, nf, &parts, err);
   return rc;
 }
@@ -325,6 +385,38 @@ static int sp__write_summary(sp_runner *r, double wall_s, const char *state, sp_
   return rc;
 }
 
+/* The ranks agree on rc (SP_OK when every rank succeeded); the failure of
+ * the lowest failing rank, code and message, is everyone's.  Serially rc
+ * itself. */
+static int sp__agree(sp_runner *r, int rc, sp_error *err) {
+  const int P = sp__comm_size(r->comm);
+  if (P < 2) return rc;
+  int64_t v = rc ? P - sp__comm_rank(r->comm) : 0;
+  if (sp__comm_max_i64(r->comm, &v, 1) != SP_OK)
+    return sp__seterr(err, SP_EIO, "", "MPI: the ranks could not agree on the step's outcome");
+  if (v == 0) return SP_OK;
+  const int root = P - (int)v;
+  int code = rc;
+  sp__comm_bcast(r->comm, &code, sizeof code, root);
+  if (sp__comm_rank(r->comm) == root) err->code = rc;
+  sp__comm_bcast(r->comm, err, sizeof *err, root);
+  if (root != 0) {
+    /* "rank R: " in front, the message cut to fit */
+    char m[sizeof err->msg];
+    const int k = snprintf(m, sizeof m, "rank %d: ", root);
+    memcpy(m + k, err->msg, sizeof m - (size_t)k - 1);
+    m[sizeof m - 1] = 0;
+    memcpy(err->msg, m, sizeof m);
+  }
+  return code;
+}
+
+/* Max over the ranks of a flag (stop requested, progress due). */
+static int64_t sp__agree_flag(sp_runner *r, int64_t v) {
+  if (sp__comm_max_i64(r->comm, &v, 1) != SP_OK) return 1;
+  return v;
+}
+
 static int sp__checkpoint(sp_runner *r, sp_error *err) {
   char *path = sp__path(r, "checkpoint.h5");
   if (!path) return sp__seterr(err, SP_ENOMEM, "", "out of memory");
@@ -336,7 +428,7 @@ static int sp__checkpoint(sp_runner *r, sp_error *err) {
 }
 
 static void sp__progress(sp_runner *r, const char *event, int64_t step0, double t0) {
-  if (!r->o->progress) return;
+  if (!r->o->progress || !r->rank0) return;
   const sp_sim *s = r->sim;
   const double el = sp__now() - t0;
   const int64_t done = s->step - step0, left = s->p.steps - s->step;
@@ -376,6 +468,10 @@ static void sp__runner_free(sp_runner *r) {
   if (r->vtk) sp__vtk_series_close(r->vtk);
   if (r->log) fclose(r->log);
   sp_sim_destroy(r->sim);
+  sp__comm_destroy(r->comm);
+  sp__free(r->slab);
+  sp__free(r->gath);
+  sp__free(r->lbuf);
   free(r->spec_json);
   sp__free(r->dir);
   sp__free(r->fbuf);
@@ -480,24 +576,34 @@ int sp_run(const sp_params *p, const sp_run_opts *o, sp_error *err) {
   if (sp__mkdir_p(o->out_dir) != 0)
     return sp__seterr(err, SP_EIO, "out", "cannot create output directory %s: %s", o->out_dir,
                       strerror(errno));
+  if (o->sim.mpi_comm && !(r.comm = sp__comm_create(o->sim.mpi_comm, err))) return err->code;
+  r.rank0 = sp__comm_rank(r.comm) == 0;
   r.dir = sp__strdup(o->out_dir);
   char *lp = r.dir ? sp__path(&r, "log.txt") : NULL;
-  if (!lp) return sp__seterr(err, SP_ENOMEM, "", "out of memory");
-  r.log = fopen(lp, o->resume ? "a" : "w");
+  if (!lp) {
+    sp__runner_free(&r);
+    return sp__seterr(err, SP_ENOMEM, "", "out of memory");
+  }
+  if (r.rank0) r.log = fopen(lp, o->resume ? "a" : "w");
   sp__free(lp);
-  if (!r.log) {
-    rc = sp__seterr(err, SP_EIO, "out", "cannot write %s/log.txt: %s", o->out_dir, strerror(errno));
+  rc = sp__agree(&r, r.rank0 && !r.log ? SP_EIO : SP_OK, err);
+  if (rc) {
+    sp__seterr(err, SP_EIO, "out", "cannot write %s/log.txt: %s", o->out_dir, strerror(errno));
     goto done;
   }
   sp__rlog(&r, 1, "spflow %s: %s run of \"%s\" into %s", SP_VERSION_STRING,
            o->resume ? "resumed" : "new", p->name, o->out_dir);
   r.sim = sp__run_create(&r, p, err);
-  if (!r.sim) {
+  rc = sp__agree(&r, r.sim ? SP_OK : err->code ? err->code : SP_EINVAL, err);
+  if (rc) {
     rc = err->code ? err->code : SP_EINVAL;
     sp__rlog(&r, 3, "error: %s", err->msg);
     goto done;
   }
   sp_sim *s = r.sim;
+  if (sp__comm_size(r.comm) > 1)
+    sp__rlog(&r, 1, "%d MPI ranks: x-slabs of %d planes at most", sp__comm_size(r.comm),
+             (s->fl.g.n[0] + sp__comm_size(r.comm) - 1) / sp__comm_size(r.comm));
   if (o->resume) {
     rc = sp_sim_load_checkpoint(s, o->resume);
     if (rc) {
@@ -528,10 +634,11 @@ int sp_run(const sp_params *p, const sp_run_opts *o, sp_error *err) {
   r.spec_json = sp_spec_to_json(&s->p);
   {
     char *sp = sp__path(&r, "spec.json");
-    rc = (r.spec_json && sp) ? sp__write_file_atomic(sp, r.spec_json, strlen(r.spec_json), err)
-                             : sp__seterr(err, SP_ENOMEM, "", "out of memory");
+    rc = (r.spec_json && sp)
+             ? (r.rank0 ? sp__write_file_atomic(sp, r.spec_json, strlen(r.spec_json), err) : SP_OK)
+             : sp__seterr(err, SP_ENOMEM, "", "out of memory");
     sp__free(sp);
-    if (rc) goto fail_log;
+    if ((rc = sp__agree(&r, rc, err))) goto fail_log;
   }
   const int nobs = sp_sim_observable_count(s);
   r.obs = sp__calloc((size_t)nobs, sizeof(double));
@@ -544,8 +651,23 @@ int sp_run(const sp_params *p, const sp_run_opts *o, sp_error *err) {
     /* velocity 3, pressure, phi, charge, potential, 2 ion species: 9 float
      * components per point at most */
     size_t nfl = (size_t)s->fl.g.ntot * 9;
-    r.fbuf = sp__malloc(nfl * sizeof(float));
-    if (!r.fbuf) {
+    const sp_grid *g = &s->fl.g;
+    int ok = 1;
+    r.want_h5 = (s->p.output.formats & SP_FMT_HDF5) != 0;
+    r.want_vtk = (s->p.output.formats & SP_FMT_VTK) != 0;
+    /* distributed: the local slabs; whole fields on rank 0 for VTK only
+     * (result.h5 is written from the slabs) */
+    if (r.rank0 && (!r.comm || r.want_vtk)) ok = (r.fbuf = sp__malloc(nfl * sizeof(float))) != NULL;
+    if (r.comm) {
+      const size_t loc = (size_t)g->nxl * g->n[1] * g->n[2];
+      ok = ok && (r.lbuf = sp__malloc((loc * 9 + 1) * sizeof(float)));
+      if (r.want_vtk) {
+        ok = ok && (r.slab = sp__malloc((loc + 1) * sizeof(float)));
+        if (r.rank0) ok = ok && (r.gath = sp__malloc((size_t)g->ntot * sizeof(float)));
+      }
+    }
+    rc = sp__agree(&r, ok ? SP_OK : SP_ENOMEM, err);
+    if (rc) {
       rc = sp__seterr(err, SP_ENOMEM, "", "out of memory (snapshot buffer)");
       goto fail_log;
     }
@@ -554,23 +676,17 @@ int sp_run(const sp_params *p, const sp_run_opts *o, sp_error *err) {
     r.obs_names[i] = sp_sim_observable_name(s, i);
   const int64_t step0 = s->step;
   const int64_t resume_step = o->resume ? step0 : -1;
-  rc = sp__csv_open(&r, resume_step, err);
-  if (rc) goto fail_log;
-  if (s->p.output.formats & SP_FMT_HDF5) {
+  rc = r.rank0 ? sp__csv_open(&r, resume_step, err) : SP_OK;
+  if (r.rank0 && !rc && (s->p.output.formats & SP_FMT_HDF5)) {
     sp_io_grid iog = {{s->fl.g.n[0], s->fl.g.n[1], s->fl.g.n[2]}, s->fl.g.dx, {0, 0, 0}, s->walls};
     r.h5 = sp__h5_result_open(r.dir, &iog, s->np, r.spec_json, resume_step, err);
-    if (!r.h5) {
-      rc = err->code ? err->code : SP_EHDF5;
-      goto fail_log;
-    }
+    if (!r.h5) rc = err->code ? err->code : SP_EHDF5;
   }
-  if (s->p.output.formats & SP_FMT_VTK) {
+  if (r.rank0 && !rc && (s->p.output.formats & SP_FMT_VTK)) {
     r.vtk = sp__vtk_series_open(r.dir, resume_step, err);
-    if (!r.vtk) {
-      rc = err->code ? err->code : SP_EIO;
-      goto fail_log;
-    }
+    if (!r.vtk) rc = err->code ? err->code : SP_EIO;
   }
+  if ((rc = sp__agree(&r, rc, err))) goto fail_log;
   const int64_t every =
       s->p.output.every > 0 ? s->p.output.every : (s->p.steps / 100 > 1 ? s->p.steps / 100 : 1);
   const int64_t ck_every =
@@ -580,15 +696,15 @@ int sp_run(const sp_params *p, const sp_run_opts *o, sp_error *err) {
   double last_progress = -1e300;
   sp_sim_observe(s, r.obs);
   if (!o->resume) {
-    if ((rc = sp__csv_row(&r))) goto io_fail;
-    if ((rc = sp__snapshot(&r, err))) goto fail_log;
+    if ((rc = sp__agree(&r, sp__csv_row(&r), err))) goto io_fail;
+    if ((rc = sp__agree(&r, sp__snapshot(&r, err), err))) goto fail_log;
   }
   sp__progress(&r, "start", step0, t0);
   if (!o->resume) sp__progress(&r, "snapshot", step0, t0); /* the initial state was written */
   while (s->step < s->p.steps) {
-    if (o->stop && atomic_load(o->stop)) {
+    if (sp__agree_flag(&r, o->stop && atomic_load(o->stop))) {
       sp__rlog(&r, 2, "stop requested at step %lld: writing a checkpoint", (long long)s->step);
-      fflush(r.csv);
+      if (r.csv) fflush(r.csv);
       rc = sp__checkpoint(&r, err);
       if (rc) goto fail_log;
       sp__progress(&r, "checkpoint", step0, t0);
@@ -598,31 +714,30 @@ int sp_run(const sp_params *p, const sp_run_opts *o, sp_error *err) {
       goto done_summary;
     }
     rc = sp_sim_step(s, 1);
-    if (rc) {
-      sp__seterr(err, rc, "", "%s", sp_sim_errmsg(s));
-      goto fail_log;
-    }
+    if (rc) sp__seterr(err, rc, "", "%s", sp_sim_errmsg(s));
+    if ((rc = sp__agree(&r, rc, err))) goto fail_log;
     const int64_t st = s->step;
     const int last = st == s->p.steps;
     if (st % obs_every == 0 || last) {
       sp_sim_observe(s, r.obs);
-      if ((rc = sp__csv_row(&r))) goto io_fail;
+      if ((rc = sp__agree(&r, sp__csv_row(&r), err))) goto io_fail;
     }
     if (st % every == 0 || last) {
-      if ((rc = sp__snapshot(&r, err))) goto fail_log;
-      fflush(r.csv);
+      if ((rc = sp__agree(&r, sp__snapshot(&r, err), err))) goto fail_log;
+      if (r.csv) fflush(r.csv);
       sp__progress(&r, "snapshot", step0, t0);
     }
     if ((ck_every > 0 && st % ck_every == 0) || last) {
-      fflush(r.csv);
+      if (r.csv) fflush(r.csv);
       if ((rc = sp__checkpoint(&r, err))) goto fail_log;
       sp__progress(&r, "checkpoint", step0, t0);
     }
     const double now = sp__now();
-    if (now - last_progress >= o->progress_interval_s || last) {
+    /* rank 0's clock decides: the observables below are collective */
+    if (sp__agree_flag(&r, r.rank0 && now - last_progress >= o->progress_interval_s) || last) {
       last_progress = now;
       if (st % obs_every) sp_sim_observe(s, r.obs);
-      fflush(r.csv);
+      if (r.csv) fflush(r.csv);
       sp__progress(&r, "progress", step0, t0);
     }
   }
@@ -632,8 +747,8 @@ int sp_run(const sp_params *p, const sp_run_opts *o, sp_error *err) {
            sp__now() - t0,
            1e3 * (sp__now() - t0) / (double)(s->step > step0 ? s->step - step0 : 1));
 done_summary:
-  fflush(r.csv);
-  {
+  if (r.csv) fflush(r.csv);
+  if (r.rank0) {
     sp_error e2 = {0};
     if (sp__write_summary(&r, sp__now() - t0, state, &e2) && rc == SP_OK) {
       *err = e2;
@@ -646,7 +761,7 @@ io_fail:
 fail_log:
   sp__rlog(&r, 3, "error: %s", err->msg);
   if (r.csv) {
-    fflush(r.csv);
+    if (r.csv) fflush(r.csv);
     sp_error e2 = {0};
     sp__write_summary(&r, 0, "failed", &e2);
   }

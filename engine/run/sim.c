@@ -114,8 +114,16 @@ int sp_sim_observe(sp_sim *s, double *v) {
   /* |div u(x)| <= (1/N) sum_k w |k.u_k| for every x: a rigorous bound on
    * the maximum divergence, without an extra inverse FFT. */
   v[n++] = s->fl.div_sum / (double)g->ntot;
+  /* the mean velocity is the k = 0 mode, on one rank only (the others add
+   * exact zeros) */
+  double um[3] = {0, 0, 0};
+  if (sp__grid_has_k0(g))
+    for (int d = 0; d < 3; d++)
+      um[d] = creal(s->fl.uk[d][0]);
+  if (sp__comm_sum(s->comm, um, 3) != SP_OK)
+    return sp__state_fail(s, SP_EIO, "step %lld: an MPI reduction failed", (long long)s->step);
   for (int d = 0; d < 3; d++)
-    v[n++] = creal(s->fl.uk[d][0]) / (double)g->ntot;
+    v[n++] = um[d] / (double)g->ntot;
   double m[12];
   sp__particle_means(s, -1, m);
   for (int c = 0; c < 12; c++)
@@ -144,10 +152,10 @@ void sp_sim_destroy(sp_sim *s) {
   sp__fluid_destroy(&s->fl);
   sp__free(s->fft_wisdom);
   sp__field_free(s->phisum);
-  void *parr[] = {s->spec,     s->img, s->rad,     s->mass,   s->inertia, s->fixed,
-                  s->pos,      s->vel, s->omg,     s->q,      s->vel_old, s->omg_old,
-                  s->qdot_old, s->fr,  s->tr,      s->fr_old, s->tr_old,  s->fh,
-                  s->th,       s->ent, s->ent_off, s->ent_n};
+  void *parr[] = {s->spec,  s->img,    s->rad,    s->mass,     s->inertia, s->fixed,    s->pos,
+                  s->vel,   s->omg,    s->q,      s->vel_old,  s->omg_old, s->qdot_old, s->fr,
+                  s->tr,    s->fr_old, s->tr_old, s->fh,       s->th,      s->ent,      s->ent_off,
+                  s->ent_n, s->hpart,  s->hsum,   s->hpart_off};
   for (size_t i = 0; i < sizeof parr / sizeof *parr; i++)
     sp__free(parr[i]);
   for (int i = 0; i < SP_MAX_SPECIES; i++)
@@ -155,6 +163,7 @@ void sp_sim_destroy(sp_sim *s) {
   if (s->cl) sp__celllist_destroy(s->cl);
   for (int i = 0; i < s->nobs; i++)
     sp__free(s->obs_names[i]);
+  sp__comm_destroy(s->comm);
   sp_params_free(&s->p);
   sp__free(s);
 }
@@ -181,18 +190,10 @@ sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err
   s->threads = (opts && opts->threads > 0) ? opts->threads : omp_get_num_procs();
   omp_set_num_threads(s->threads);
   if (opts && opts->mpi_comm) {
-    /* The time step does not know the transposed layout of FFTW-MPI yet:
-     * one rank runs the serial engine, more ranks are refused (issue 10,
-     * docs/scaling.md). */
-    sp_comm *c = sp__comm_create(opts->mpi_comm, err);
-    if (!c) goto fail;
-    const int nranks = sp__comm_size(c);
-    sp__comm_destroy(c);
-    if (nranks > 1) {
-      sp__seterr(err, SP_ENOTSUP, "",
-                 "running on %d MPI ranks is not implemented yet: run on one rank", nranks);
-      goto fail;
-    }
+    /* The distributed engine (issue 10): every rank runs this function
+     * with the same parameters; the grid is spread over the ranks, the
+     * particles are replicated. */
+    if (!(s->comm = sp__comm_create(opts->mpi_comm, err))) goto fail;
   }
   s->nu = p->fluid.eta / p->fluid.rho;
   s->dt = sp_params_derived(p).dt; /* auto: factor x the limits (params_check.c) */
@@ -244,6 +245,8 @@ sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err
   SP__ALLOC(s->th, 3 * np);
   SP__ALLOC(s->ent_off, np + 1);
   SP__ALLOC(s->ent_n, np);
+  SP__ALLOC(s->hpart_off, np + 1);
+  SP__ALLOC(s->hsum, SP_SUMS_MAX * np);
 #undef SP__ALLOC
   if (s->np > 0) {
     double rmax = 0;
@@ -270,8 +273,16 @@ sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err
       }
     }
     s->ent_off[s->np] = (int64_t)off;
-    s->ent = sp__malloc(off * sizeof *s->ent);
+    /* distributed: sized for this rank's slab by sp__coupling_profiles */
+    s->ent_cap = s->comm ? 0 : (int64_t)off;
+    s->ent = sp__malloc((size_t)(s->ent_cap + 1) * sizeof *s->ent);
     if (!s->ent) goto oom;
+    int64_t slots = 0;
+    for (int64_t k = 0; k < s->np; k++) {
+      s->hpart_off[k] = slots;
+      slots += s->comm ? 2 * s->shape[s->spec[k]].nh + 1 : 1;
+    }
+    s->hpart_off[s->np] = slots;
     rc = sp__init_positions(p, s->pos, s->vel, s->omg, err);
     if (rc) goto fail;
     if (!p->particles.rotation) memset(s->omg, 0, 3 * np * sizeof(double));
@@ -283,14 +294,16 @@ sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err
       if (!s->cl) goto fail;
     }
   }
+  if (!(s->hpart = sp__malloc(SP_SUMS_MAX * ((size_t)s->hpart_off[s->np] + 1) * sizeof(double))))
+    goto oom;
   sp__rng_seed(&s->rng, p->seed);
 
   /* Initial state (KAPSEL): fluid at rest, the particles' rigid motion
    * imposed once through the constraint. */
   sp__particles_start(s);
   if (s->np > 0) {
-    sp__coupling_profiles(s);
-    rc = sp__particles_forces(s);
+    rc = sp__state_agree(s, sp__coupling_profiles(s));
+    if (!rc) rc = sp__particles_forces(s);
     if (rc) {
       sp__seterr(err, rc, "", "%s", s->errmsg);
       goto fail;
@@ -323,21 +336,24 @@ fail:
  * trapezoidal rule need them), image counters, step, time and the RNG.
  * F^H and N^H are stored too, so the particle state is complete. */
 #define SP__CK_MAX 48
-static int sp__ck_items(sp_sim *s, sp_ck_item *it, int64_t *meta_i, double *meta_d, int64_t *img64,
-                        uint64_t *rngw) {
+static int sp__ck_items(sp_sim *s, sp_ck_item *it, sp_ck_layout *lay, int64_t *meta_i,
+                        double *meta_d, int64_t *img64, uint64_t *rngw) {
   int n = 0;
   const uint64_t np = (uint64_t)s->np;
+  memset(lay, 0, SP__CK_MAX * sizeof *lay);
   it[n++] = (sp_ck_item){"meta/step", SP_CK_I64, 1, {1}, meta_i};
   it[n++] = (sp_ck_item){"meta/time_dt_sums", SP_CK_F64, 1, {4}, meta_d};
   it[n++] = (sp_ck_item){"meta/rng", SP_CK_U64, 1, {4}, rngw};
   static const char *const un[3] = {"fluid/u_x", "fluid/u_y", "fluid/u_z"};
-  for (int d = 0; d < 3; d++)
+  for (int d = 0; d < 3; d++) {
+    lay[n].g = &s->fl.g;
     it[n++] =
         (sp_ck_item){un[d],
                      SP_CK_F64,
                      4,
                      {(uint64_t)s->fl.g.n[0], (uint64_t)s->fl.g.n[1], (uint64_t)s->fl.g.nzc, 2},
                      s->fl.uk[d]};
+  }
   if (np) {
     struct {
       const char *name;
@@ -358,12 +374,50 @@ static int sp__ck_items(sp_sim *s, sp_ck_item *it, int64_t *meta_i, double *meta
       it[n++] = (sp_ck_item){pa[i].name, SP_CK_F64, 2, {np, (uint64_t)pa[i].w}, pa[i].p};
     it[n++] = (sp_ck_item){"particles/image", SP_CK_I64, 2, {np, 3}, img64};
   }
-  if (s->mode_ops->ck_items) n += s->mode_ops->ck_items(s, it + n);
+  if (s->mode_ops->ck_items) n += s->mode_ops->ck_items(s, it + n, lay + n);
   return n;
+}
+
+/* Distributed checkpoints: each rank's part of every field item.  A real
+ * field's x-slab is contiguous and is written in place; a spectral field
+ * goes through a block in the file's order (blk[i], allocated here; on
+ * save filled from the field, on load copied to it by sp__ck_dist_done).
+ * Serially nothing (sl stays NULL: every item is whole). */
+static int sp__ck_dist(sp_sim *s, sp_ck_item *it, const sp_ck_layout *lay, int n, sp_ck_slab *sl,
+                       sp_cplx **blk) {
+  memset(sl, 0, (size_t)n * sizeof *sl);
+  memset(blk, 0, (size_t)n * sizeof *blk);
+  if (!s->comm) return SP_OK;
+  for (int i = 0; i < n; i++) {
+    const sp_grid *g = lay[i].g;
+    if (!g) continue;
+    if (lay[i].real) {
+      sl[i] = (sp_ck_slab){.local = 1,
+                           .start = {(uint64_t)g->x0, 0, 0, 0},
+                           .count = {(uint64_t)g->nxl, (uint64_t)g->n[1], (uint64_t)g->nzp, 0}};
+      continue;
+    }
+    if (!(blk[i] = sp__cfield_alloc(g))) return SP_ENOMEM;
+    sp__grid_spec_to_file(g, it[i].data, blk[i], &sl[i]);
+    it[i].data = blk[i];
+  }
+  return SP_OK;
+}
+
+/* After a distributed load: the blocks back into the fields (field[i] the
+ * item's field), then free them. */
+static void sp__ck_dist_done(const sp_ck_layout *lay, int n, sp_cplx **blk, void *const *field) {
+  for (int i = 0; i < n; i++) {
+    if (blk[i] && field) sp__grid_spec_from_file(lay[i].g, blk[i], field[i]);
+    sp__field_free(blk[i]);
+  }
 }
 
 int sp_sim_save_checkpoint(sp_sim *s, const char *path) {
   sp_ck_item it[SP__CK_MAX];
+  sp_ck_layout lay[SP__CK_MAX];
+  sp_ck_slab sl[SP__CK_MAX];
+  sp_cplx *blk[SP__CK_MAX];
   int64_t meta_i[1] = {s->step};
   double meta_d[4] = {s->time, s->dt, s->fl.ke_sum, s->fl.div_sum};
   uint64_t rngw[4];
@@ -372,8 +426,9 @@ int sp_sim_save_checkpoint(sp_sim *s, const char *path) {
   if (!img64) return sp__state_fail(s, SP_ENOMEM, "out of memory writing a checkpoint");
   for (int64_t i = 0; i < 3 * s->np; i++)
     img64[i] = s->img[i];
-  int n = sp__ck_items(s, it, meta_i, meta_d, img64, rngw);
-  char *spec = sp_spec_to_json(&s->p);
+  const int n = sp__ck_items(s, it, lay, meta_i, meta_d, img64, rngw);
+  int rc = sp__ck_dist(s, it, lay, n, sl, blk);
+  char *spec = rc ? NULL : sp_spec_to_json(&s->p);
   sp_error err = {0};
   /* the plans' wisdom, so that a resumed run rebuilds the same plans
    * (nothing with estimate: a checkpoint without is an estimate one) */
@@ -381,10 +436,16 @@ int sp_sim_save_checkpoint(sp_sim *s, const char *path) {
                                                  ? NULL
                                                  : sp__state_planning_names[s->fft_planning]},
                             {"fft_wisdom", sp_sim_fft_wisdom(s)}};
-  int rc = spec ? sp__ckpt_write_texts(path, it, n, spec, tx, 2, &err) : SP_ENOMEM;
+  /* distributed: estimate plans always (fft.c), so no texts */
+  if (!rc)
+    rc = !spec     ? SP_ENOMEM
+         : s->comm ? sp__ckpt_write_dist(path, it, sl, n, spec, s->comm, &err)
+                   : sp__ckpt_write_texts(path, it, n, spec, tx, 2, &err);
   free(spec);
   sp__free(img64);
-  if (rc) return sp__state_fail(s, rc, "checkpoint %s: %s", path, err.msg);
+  sp__ck_dist_done(lay, n, blk, NULL);
+  if (rc)
+    return sp__state_fail(s, rc, "checkpoint %s: %s", path, err.msg[0] ? err.msg : "out of memory");
   return SP_OK;
 }
 
@@ -410,6 +471,10 @@ int sp_checkpoint_fft_planning(const char *path, int *planning, char **wisdom, s
 
 int sp_sim_load_checkpoint(sp_sim *s, const char *path) {
   sp_ck_item it[SP__CK_MAX];
+  sp_ck_layout lay[SP__CK_MAX];
+  sp_ck_slab sl[SP__CK_MAX];
+  sp_cplx *blk[SP__CK_MAX];
+  void *field[SP__CK_MAX];
   int64_t meta_i[1];
   double meta_d[4];
   uint64_t rngw[4];
@@ -417,12 +482,21 @@ int sp_sim_load_checkpoint(sp_sim *s, const char *path) {
   if (!img64) return sp__state_fail(s, SP_ENOMEM, "out of memory reading a checkpoint");
   /* The spec is checked before any state is read; a failure after that
    * leaves the simulation half-restored, and the caller must destroy it. */
-  int n = sp__ck_items(s, it, meta_i, meta_d, img64, rngw);
+  const int n = sp__ck_items(s, it, lay, meta_i, meta_d, img64, rngw);
+  for (int i = 0; i < n; i++)
+    field[i] = it[i].data;
   char *spec = NULL;
   sp_error err = {0};
-  int rc = sp__ckpt_read(path, it, 0, &spec, &err);
+  int rc = sp__ck_dist(s, it, lay, n, sl, blk);
   if (rc) {
     sp__free(img64);
+    sp__ck_dist_done(lay, n, blk, NULL);
+    return sp__state_fail(s, rc, "out of memory reading a checkpoint");
+  }
+  rc = sp__ckpt_read_dist(path, it, NULL, 0, &spec, s->comm, &err);
+  if (rc) {
+    sp__free(img64);
+    sp__ck_dist_done(lay, n, blk, NULL);
     return sp__state_fail(s, rc, "checkpoint %s: %s", path, err.msg);
   }
   sp_params old;
@@ -432,6 +506,7 @@ int sp_sim_load_checkpoint(sp_sim *s, const char *path) {
   sp_spec_errors_free(&errs);
   if (rc) {
     sp__free(img64);
+    sp__ck_dist_done(lay, n, blk, NULL);
     return sp__state_fail(s, SP_EINVAL, "checkpoint %s: its stored spec does not parse", path);
   }
   char mm[320];
@@ -439,12 +514,14 @@ int sp_sim_load_checkpoint(sp_sim *s, const char *path) {
   sp_params_free(&old);
   if (!same) {
     sp__free(img64);
+    sp__ck_dist_done(lay, n, blk, NULL);
     return sp__state_fail(s, SP_EINVAL,
                           "checkpoint %s was written for a different %s; a resumed spec may differ "
                           "only in name, steps and output",
                           path, mm);
   }
-  rc = sp__ckpt_read(path, it, n, NULL, &err);
+  rc = sp__ckpt_read_dist(path, it, s->comm ? sl : NULL, n, NULL, s->comm, &err);
+  sp__ck_dist_done(lay, n, blk, rc == SP_OK ? field : NULL);
   if (rc == SP_OK) {
     for (int64_t i = 0; i < 3 * s->np; i++)
       s->img[i] = (int32_t)img64[i];
@@ -462,7 +539,7 @@ int sp_sim_load_checkpoint(sp_sim *s, const char *path) {
   if (rc) return sp__state_fail(s, rc, "checkpoint %s: %s", path, err.msg);
   /* derived state: the profiles at the restored positions (u_k is used as
    * stored: re-projecting it would change its last bits) */
-  if (s->np > 0) sp__coupling_profiles(s);
+  if (s->np > 0 && (rc = sp__state_agree(s, sp__coupling_profiles(s)))) return rc;
   if (s->mode_ops->after_load) return s->mode_ops->after_load(s);
   return SP_OK;
 }

@@ -31,13 +31,13 @@ function(sp_add_mpi_test)
   endforeach()
 endfunction()
 
-foreach(exe test_mpi_fft test_mpi_ckpt)
+foreach(exe test_mpi_fft test_mpi_ckpt test_mpi_sim)
   add_executable(${exe} ${exe}.c)
   target_include_directories(${exe} PRIVATE ${PROJECT_SOURCE_DIR}/tests ${SP_ENGINE_INTERNAL_INCLUDES})
   target_link_libraries(${exe} PRIVATE spflow_engine MPI::MPI_C)
   target_compile_definitions(${exe} PRIVATE SP_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}")
 endforeach()
-foreach(t fft_32 fft_48 fft_100 comm_gather)
+foreach(t fft_32 fft_48 fft_100 fft_16 fft_16_32_16 fft_32_64_32 fft_24 fft_24_48_24 comm_gather)
   sp_add_mpi_test(EXE test_mpi_fft TEST ${t} RANKS 1 2 3 4)
 endforeach()
 sp_add_mpi_test(EXE test_mpi_fft TEST fft_zero_planes RANKS 3)
@@ -45,3 +45,56 @@ sp_add_mpi_test(EXE test_mpi_fft TEST measure_is_estimate RANKS 1 2)
 sp_add_mpi_test(EXE test_mpi_fft TEST too_many_ranks RANKS 3)
 sp_add_mpi_test(EXE test_mpi_ckpt TEST restart_across_ranks RANKS 1 2 3 4)
 sp_add_mpi_test(EXE test_mpi_ckpt TEST read_errors_agree RANKS 3)
+sp_add_mpi_test(EXE test_mpi_sim TEST nan_on_one_rank RANKS 1 3 TIMEOUT 60)
+
+# Whole runs of the distributed engine (cross_p.sh): `spflow run` under
+# mpirun on every rank count bitwise equal (observables.csv, checkpoint.h5
+# and result.h5 digests), restarts across rank counts, and the serial
+# engine against the distributed one (1e-12 relative over 100 steps).
+# Stencils across ranks: the single sphere (a = 5, x = 16 on 32 planes)
+# spans ranks 0, 1, 2 on 3 ranks (slabs 11, 11, 10); zero_planes has ranks
+# without planes (8 planes on 5 and 6 ranks: 2, 2, 2, 2, 0(, 0)) and
+# stencils over 4 ranks.
+function(sp_add_cross_p name spec what)
+  list(LENGTH ARGN n)
+  list(GET ARGN -1 procs)
+  add_test(NAME mpi.${name}
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cross_p.sh $<TARGET_FILE:spflow> $<TARGET_FILE:h5digest>
+            ${SP_MPIEXEC} "${SP_MPIEXEC_FLAGS}" ${spec} ${CMAKE_CURRENT_BINARY_DIR}/${name} ${what}
+            ${ARGN})
+  set_tests_properties(mpi.${name} PROPERTIES TIMEOUT 400 LABELS "mpi"
+    ENVIRONMENT "${SP_MPI_TEST_ENV}" PROCESSORS 2)
+endfunction()
+set(SP_MPI_SPECS ${CMAKE_CURRENT_SOURCE_DIR}/specs)
+sp_add_cross_p(ranks.single_sphere ${PROJECT_SOURCE_DIR}/examples/single_sphere/spec.json ranks:20
+               1 2 3 4)
+sp_add_cross_p(ranks.sedimentation ${SP_MPI_SPECS}/sedimentation_32.json ranks 1 2 3 4)
+sp_add_cross_p(ranks.stokes ${SP_MPI_SPECS}/stokes_32.json ranks 1 2 3 4)
+sp_add_cross_p(ranks.zero_planes ${SP_MPI_SPECS}/zero_planes.json ranks 1 5 6)
+sp_add_cross_p(ranks.shear ${SP_MPI_SPECS}/shear_16.json ranks 1 2 3 4)
+sp_add_cross_p(ranks.electrolyte ${SP_MPI_SPECS}/electrophoresis_16.json ranks 1 2 3 4)
+sp_add_cross_p(restart.shear ${SP_MPI_SPECS}/shear_16.json restart 3 2 1)
+sp_add_cross_p(restart.electrolyte ${SP_MPI_SPECS}/electrophoresis_16.json restart 2 3 1)
+sp_add_cross_p(serial.shear ${SP_MPI_SPECS}/shear_16.json serial:100 2)
+sp_add_cross_p(serial.electrolyte ${SP_MPI_SPECS}/electrophoresis_16.json serial:100 2)
+# 24^3 (and shear's doubled 24x48x24): FFTW-MPI's c2r differs in the last
+# bits between rank counts (test_mpi_fft fft_24*), so these agree to 1e-12
+sp_add_cross_p(close.shear_24 ${SP_MPI_SPECS}/shear_24.json close 1 2 3 4)
+sp_add_cross_p(close.electrolyte_24 ${SP_MPI_SPECS}/electrophoresis_24.json close 1 2 3)
+sp_add_cross_p(restart.sedimentation ${SP_MPI_SPECS}/sedimentation_32.json restart 2 3 1 4 2)
+sp_add_cross_p(serial.sedimentation ${SP_MPI_SPECS}/sedimentation_32.json serial:100 2)
+sp_add_cross_p(serial.stokes ${SP_MPI_SPECS}/stokes_32.json serial:100 3)
+
+# SIGTERM to one rank only (the second of 3, the last of 4): every rank
+# checkpoints at the same step and exits 143; the timeout proves no hang.
+foreach(c 3:1 4:3)
+  string(REPLACE ":" ";" cs ${c})
+  list(GET cs 0 np)
+  list(GET cs 1 which)
+  add_test(NAME mpi.sigterm_one_rank.np${np}
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/signal.sh $<TARGET_FILE:spflow> ${SP_MPIEXEC}
+            "${SP_MPIEXEC_FLAGS}" ${SP_MPI_SPECS}/sedimentation_32.json
+            ${CMAKE_CURRENT_BINARY_DIR}/sigterm_np${np} ${np} ${which})
+  set_tests_properties(mpi.sigterm_one_rank.np${np} PROPERTIES TIMEOUT 180 LABELS "mpi"
+    ENVIRONMENT "${SP_MPI_TEST_ENV}" PROCESSORS 2)
+endforeach()

@@ -72,7 +72,9 @@ static int all_fail(int bad) {
   return any;
 }
 
-static int check_size(int nx, int ny, int nz) {
+/* c2r_tol 0: the inverse transform bitwise equal to one rank's; else its
+ * largest difference at most c2r_tol times the field's largest value. */
+static int check_size_tol(int nx, int ny, int nz, double c2r_tol) {
   const int n[3] = {nx, ny, nz};
   int rank;
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);
@@ -115,7 +117,7 @@ static int check_size(int nx, int ny, int nz) {
   sp__fft_c2r(w.f, w.s, w.r2);
   sp__fft_r2c(one.f, one.r, one.s);
   sp__fft_c2r(one.f, one.s, one.r2);
-  double rt = 0;
+  double rt = 0, c2r_max = 0, vmax = 0;
   long c2r_diff = 0;
   for (int il = 0; il < w.g.nxl; il++)
     for (int j = 0; j < ny; j++)
@@ -124,6 +126,8 @@ static int check_size(int nx, int ny, int nz) {
         rt = fmax(rt, fabs(a - w.r[sp__ridx(&w.g, il, j, k)]));
         const double b = one.r2[sp__ridx(&one.g, il + w.g.x0, j, k)];
         c2r_diff += memcmp(&a, &b, sizeof a) != 0;
+        c2r_max = fmax(c2r_max, fabs(a - b));
+        vmax = fmax(vmax, fabs(b));
       }
 
   /* in-place r2c: bitwise equal to one MPI rank's in-place transform (not
@@ -151,6 +155,8 @@ static int check_size(int nx, int ny, int nz) {
   long cnt[4] = {r2c_diff, c2r_diff, input_changed, ip_diff};
   MPI_Allreduce(MPI_IN_PLACE, cnt, 4, MPI_LONG, MPI_SUM, MPI_COMM_WORLD);
   MPI_Allreduce(MPI_IN_PLACE, &rt, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
+  double mx[2] = {c2r_max, vmax};
+  MPI_Allreduce(MPI_IN_PLACE, mx, 2, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
   /* every mode is on exactly one rank */
   long modes = (long)w.g.nyl * nx * w.g.nzc, planes = w.g.nxl;
   MPI_Allreduce(MPI_IN_PLACE, &modes, 1, MPI_LONG, MPI_SUM, MPI_COMM_WORLD);
@@ -158,8 +164,8 @@ static int check_size(int nx, int ny, int nz) {
   if (rank == 0)
     fprintf(stderr,
             "%dx%dx%d on %d ranks: r2c modes differing from serial %ld, c2r nodes "
-            "differing from 1 rank %ld, round trip %.3g\n",
-            nx, ny, nz, sp__comm_size(w.c), cnt[0], cnt[1], rt);
+            "differing from 1 rank %ld (by %.3g relative at most), round trip %.3g\n",
+            nx, ny, nz, sp__comm_size(w.c), cnt[0], cnt[1], mx[0] / mx[1], rt);
   sp__field_free(rs);
   sp__field_free(ss);
   sp__fft_destroy(fs);
@@ -170,15 +176,28 @@ static int check_size(int nx, int ny, int nz) {
   ASSERT_EQ_INT(planes, nx);
   ASSERT_EQ_INT(cnt[2], 0);
   ASSERT_EQ_INT(cnt[0], 0);
-  ASSERT_EQ_INT(cnt[1], 0);
+  if (c2r_tol == 0)
+    ASSERT_EQ_INT(cnt[1], 0);
+  else
+    ASSERT(mx[0] <= c2r_tol * mx[1]);
   ASSERT_EQ_INT(cnt[3], 0);
   ASSERT(rt < 1e-14 * 8);
   return 0;
 }
 
+static int check_size(int nx, int ny, int nz) { return check_size_tol(nx, ny, nz, 0); }
+
 SP_TEST(fft_32) { return check_size(32, 32, 32); }
 SP_TEST(fft_48) { return check_size(48, 48, 48); }
 SP_TEST(fft_100) { return check_size(100, 100, 100); }
+SP_TEST(fft_16) { return check_size(16, 16, 16); }
+SP_TEST(fft_16_32_16) { return check_size(16, 32, 16); }
+SP_TEST(fft_32_64_32) { return check_size(32, 64, 32); }
+/* Not bitwise across rank counts (FFTW 3.3.10, ESTIMATE): the c2r of 24^3
+ * on 2-4 ranks and of 24x48x24 on 2 ranks differ from one rank's in the
+ * last bits (found by mode shear's doubled grid); pinned to round-off. */
+SP_TEST(fft_24) { return check_size_tol(24, 24, 24, 1e-15); }
+SP_TEST(fft_24_48_24) { return check_size_tol(24, 48, 24, 1e-15); }
 /* uneven box; with 3 ranks one rank holds no x-planes (blocks of 2, 2, 0) */
 SP_TEST(fft_zero_planes) { return check_size(4, 4, 12); }
 
@@ -263,5 +282,6 @@ SP_TEST(comm_gather) {
   return 0;
 }
 
-SP_MPI_TEST_MAIN(T(fft_32), T(fft_48), T(fft_100), T(fft_zero_planes), T(measure_is_estimate),
+SP_MPI_TEST_MAIN(T(fft_32), T(fft_48), T(fft_100), T(fft_16), T(fft_16_32_16), T(fft_32_64_32),
+                 T(fft_24), T(fft_24_48_24), T(fft_zero_planes), T(measure_is_estimate),
                  T(too_many_ranks), T(comm_gather))

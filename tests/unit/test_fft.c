@@ -14,31 +14,27 @@ typedef struct {
  * tabulated factors, kept here as its reference. */
 static void ref_viscous(const sp_grid *g, sp_cplx *u[3], sp_cplx *const nk[3], double nu,
                         double dt) {
-  const int np = sp__grid_kplanes(g), nr = sp__grid_krows(g), nzc = g->nzc;
-#pragma omp parallel for schedule(static)
-  for (int pl = 0; pl < np; pl++) {
-    for (int r = 0; r < nr; r++) {
-      const sp_krow row = sp__grid_krow(g, pl, r);
-      const double kx = row.kx, ky = row.ky;
-      size_t c = row.c;
-      for (int k = 0; k < nzc; k++, c++) {
-        const double kz = g->k[2][k];
-        const double k2 = kx * kx + ky * ky + kz * kz;
-        if (k2 == 0) {
-          if (nk)
-            for (int d = 0; d < 3; d++)
-              u[d][c] += dt * nk[d][c];
-          continue;
-        }
-        const double nuk2 = nu * k2;
-        const double e = exp(-nuk2 * dt);
-        /* (1 - E)/(nu K^2) without cancellation for small nu K^2 dt */
-        const double phi1 = -expm1(-nuk2 * dt) / nuk2;
-        for (int d = 0; d < 3; d++) {
-          sp_cplx v = e * u[d][c];
-          if (nk) v += phi1 * nk[d][c];
-          u[d][c] = v;
-        }
+  const int nzc = g->nzc;
+  SP__FOR_LOCAL_MODES(g, pl, row) {
+    const double kx = row.kx, ky = row.ky;
+    size_t c = row.c;
+    for (int k = 0; k < nzc; k++, c++) {
+      const double kz = g->k[2][k];
+      const double k2 = kx * kx + ky * ky + kz * kz;
+      if (k2 == 0) {
+        if (nk)
+          for (int d = 0; d < 3; d++)
+            u[d][c] += dt * nk[d][c];
+        continue;
+      }
+      const double nuk2 = nu * k2;
+      const double e = exp(-nuk2 * dt);
+      /* (1 - E)/(nu K^2) without cancellation for small nu K^2 dt */
+      const double phi1 = -expm1(-nuk2 * dt) / nuk2;
+      for (int d = 0; d < 3; d++) {
+        sp_cplx v = e * u[d][c];
+        if (nk) v += phi1 * nk[d][c];
+        u[d][c] = v;
       }
     }
   }
