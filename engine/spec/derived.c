@@ -43,7 +43,11 @@ double sp__spec_dt_diffusion(const sp_params *p) {
  * 32^3 limit K^2_max = 3 (2 pi 11/32)^2, f = 1, 0.5, 0.25), which also
  * checks it.  Between the tabulated points a_h/dx is interpolated linearly
  * in a/dx, xi/dx and nu dt/dx^2 (extrapolated up to 10 % beyond the longest
- * step); outside them it is not defined (NaN). */
+ * step).  Beyond a/dx = 8 the offset a_h - a of a/dx = 8 is kept: the
+ * interface is then locally flat, and from a/dx = 4 to 8 the offset varies
+ * by <= 0.0014 dx (relaxation, xi = 2), <= 0.008 dx (kapsel, xi = 2) and
+ * <= 0.1 dx (xi = 1); tests/physics/test_zick_homsy.c uses it up to
+ * a/dx = 17.4.  Outside these ranges a_h is not defined (NaN). */
 #define NA 3
 #define NX 2
 #define NT 3
@@ -82,6 +86,8 @@ static double sp__hydro_radius(int coupling, double a, double xi, double nu, dou
   if (coupling < 0 || coupling > 1 || dx <= 0) return NAN;
   const double t[NT] = {tab_t(0), tab_t(1), tab_t(2)};
   double wa, wx, wt;
+  const double a_big = a / dx - tab_a[NA - 1]; /* > 0: beyond the table, the offset of a = 8 */
+  if (a_big > 0) a = tab_a[NA - 1] * dx;
   /* the auto step at other grid sizes is up to 6 % longer than on 32^3 */
   const int ia = bracket(tab_a, NA, a / dx, 0, &wa), ix = bracket(tab_xi, NX, xi / dx, 0, &wx),
             it = bracket(t, NT, nu * dt / (dx * dx), 0.1, &wt);
@@ -92,7 +98,7 @@ static double sp__hydro_radius(int coupling, double a, double xi, double nu, dou
       for (int s = 0; s < 2; s++)
         r += (p ? wa : 1 - wa) * (q ? wx : 1 - wx) * (s ? wt : 1 - wt) *
              tab_ah[coupling][ia + p][ix + q][it + s];
-  return r * dx;
+  return (r + fmax(a_big, 0.0)) * dx;
 }
 
 sp_derived sp_params_derived(const sp_params *p0) {

@@ -628,7 +628,9 @@ char *sp_spec_schema(void) {
   jw_key(&w, "description");
   jw_string(&w, "One simulation. Lattice units (length in mesh.dx, time in rho dx^2/eta, e = 1). "
                 "Cross-field rules checked by the engine and not expressed here: particle "
-                "radius >= 2 dx and diameter <= L/2 on every axis; xi >= 2 dx in mode "
+                "radius >= 2 dx and diameter < L on every axis (no overlap with its own periodic "
+                "image); with two particles or more the repulsive cut-off 2^(1/p) 2 a_max <= L/2; "
+                "xi >= 2 dx in mode "
                 "electrolyte; salt.debye_length >= dx; init.particles has one entry per particle, "
                 "inside the box and without overlaps; fcc/random_walk lattice constant "
                 "(4V/N)^(1/3) >= sqrt(2) sigma, bcc nearest-neighbour distance >= sigma, random "

@@ -8,9 +8,15 @@
  * had a per-field error, so one mistake is not reported twice):
  *   [resolution] every species radius a >= 2 dx; xi >= 2 dx in mode
  *                electrolyte; salt.debye_length >= dx.
- *   [box]        particle diameter 2a <= L_d / 2 on every axis (minimum
- *                image pair forces; KAPSEL requires the same); user
- *                positions inside [0, L_d).
+ *   [box]        a sphere does not overlap its own periodic image:
+ *                2a < L_d on every axis (one sphere in a small cell is the
+ *                simple-cubic array of Zick & Homsy 1982, up to phi = 0.52);
+ *                user positions inside [0, L_d).
+ *   [cutoff]     with two particles or more, the repulsive pair cut-off
+ *                r_c = 2^(1/p) (a_i + a_j) of the largest pair is at most
+ *                L_min / 2, so each pair has one nearest image (core/forces.c;
+ *                the attractive cut-off is clamped to L_min / 2 there).
+ *                KAPSEL's 2a <= L/2 mixed the two and refused the arrays.
  *   [channel]    mode shear: a particle with its interface fits between the
  *                walls, 2 a + 2 xi <= L_y; user positions keep a <= y <= L_y - a.
  *   [count]      init.particles has one entry per particle.
@@ -148,13 +154,41 @@ static void check_sizes(const sp_params *p, sp__xctx *x) {
     }
     for (int d = 0; d < 3; d++) {
       const double L = p->mesh.n[d] * dx;
-      if (2 * a > L / 2 && !(is_base && base_done_box)) {
-        xerr(x, ptr, "box", "particle larger than L/2: diameter %s > L_%c/2 = %s", g(2 * a, b1),
-             "xyz"[d], g(L / 2, b3));
+      if (2 * a >= L && !(is_base && base_done_box)) {
+        xerr(x, ptr, "box",
+             "the sphere overlaps its own periodic image: diameter %s >= L_%c = %s (needs 2a < L)",
+             g(2 * a, b1), "xyz"[d], g(L, b3));
         base_done_box |= is_base;
         break;
       }
     }
+  }
+  /* distinct pairs: one nearest image within the repulsive cut-off */
+  const double amax = max_radius(p);
+  if (sp_params_nparticles(p) >= 2 && amax > 0 && p->particles.lj.truncate == SP_LJ_REPULSIVE &&
+      !base_done_box) {
+    /* the potential minimum 2^(1/p) sigma of the 2p:p potential (core/forces.c;
+     * the spec layer sits below core, so the ratio is restated here) */
+    const int pw = p->particles.lj.powers == SP_LJ_24_12   ? 12
+                   : p->particles.lj.powers == SP_LJ_36_18 ? 18
+                                                           : 6;
+    const double rc = pow(2.0, 1.0 / pw) * 2 * amax;
+    double lmin = HUGE_VAL;
+    int dmin = 0;
+    for (int d = 0; d < 3; d++)
+      if (p->mesh.n[d] * dx < lmin) lmin = p->mesh.n[d] * dx, dmin = d;
+    int smax = 0;
+    for (int s2 = 0; s2 < nspecies(p); s2++)
+      if (p->particles.species[s2].count > 0 && species_radius(p, s2) == amax) {
+        smax = s2;
+        break;
+      }
+    radius_ptr(p, smax, ptr, sizeof ptr);
+    if (rc > lmin / 2)
+      xerr(x, ptr, "cutoff",
+           "with %lld particles the pair cut-off r_c = %s (2^(1/p) x 2 a_max) must be at most "
+           "L_%c/2 = %s, so each pair interacts through one nearest image",
+           (long long)sp_params_nparticles(p), g(rc, b1), "xyz"[dmin], g(lmin / 2, b2));
   }
   if (p->mode == SP_MODE_ELECTROLYTE && nspecies(p) > 0 && p->particles.xi < 2 * dx)
     xerr(x, "/particles/xi", "resolution", "must be >= 2 dx = %s in mode electrolyte (got %s)",
@@ -232,7 +266,8 @@ static double centre_volume(const sp_params *p, double L[3]) {
 static void check_packing(const sp_params *p, sp__xctx *x) {
   char b1[32], b2[32], b3[32];
   const int64_t N = sp_params_nparticles(p);
-  if (N <= 0 || p->particles.init.type == SP_INIT_USER) return;
+  /* one sphere always has a place (the box rule keeps 2a < L) */
+  if (N <= 1 || p->particles.init.type == SP_INIT_USER) return;
   double L[3];
   const double V = centre_volume(p, L);
   if (V <= 0) return; /* reported by the channel rule */

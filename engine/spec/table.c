@@ -727,6 +727,7 @@ const sp__field sp__spec_derived[] = {
      .n = SP_MAX_SPECIES,
      .doc = "calibrated hydrodynamic radius a_h of each species index for the run's a/dx, xi/dx, "
             "nu dt/dx^2 and particles.coupling, from the drag of one sphere (docs/method.md) "
-            "[length]; 0 outside the measured range (a/dx 4..8, xi/dx 1..2, nu dt/dx^2 "
-            "0.018..0.079), outside mode navier_stokes and beyond the species count"},
+            "[length]; beyond a/dx = 8 with the offset a_h - a of a/dx = 8; 0 outside the measured "
+            "range (a/dx >= 4, xi/dx 1..2, nu dt/dx^2 0.018..0.079), outside mode navier_stokes "
+            "and beyond the species count"},
     {0}};

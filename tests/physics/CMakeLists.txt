@@ -16,3 +16,8 @@ sp_add_tests(EXE test_inertia SOURCES test_inertia.c LABELS "physics" TIMEOUT 60
   TESTS oseen_modes)
 sp_add_tests(EXE test_inertia_slow SOURCES test_inertia.c LABELS "physics;slow" TIMEOUT 3000
   TESTS drag_re01_stokes drag_re01_ns drag_re1_stokes drag_re1_ns)
+# Simple-cubic arrays at high phi against Zick & Homsy (tests/data/zick_homsy_sc.csv).
+sp_add_tests(EXE test_zick_homsy SOURCES test_zick_homsy.c LABELS "physics" TIMEOUT 900
+  TESTS phi_0216 phi_0343 kapsel_phi_0216 kapsel_phi_0343)
+sp_add_tests(EXE test_zick_homsy_slow SOURCES test_zick_homsy.c LABELS "physics;slow" TIMEOUT 1800
+  TESTS phi_0450)

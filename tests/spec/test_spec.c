@@ -704,7 +704,17 @@ SP_TEST(user_particles) {
 SP_TEST(electrolyte_rules) {
   EXPECT_EDIT(BASE_EL, "particles/xi", "1", "/particles/xi", "resolution",
               "must be >= 2 dx = 2 in mode electrolyte (got 1)");
-  EXPECT_EDIT2_OK(BASE_EL, "mesh/dx", "0.5", "particles/xi", "1");
+  {
+    /* xi = 2 dx with dx = 0.5; a = 3 keeps the 2-particle cut-off 6.7 <= L/2 = 8 */
+    char *d = edit(BASE_EL, "mesh/dx", "0.5");
+    char *d2 = edit(d, "particles/xi", "1");
+    char *d3 = edit(d2, "particles/radius", "3");
+    free(d);
+    free(d2);
+    int r = expect_ok(d3, NULL, __LINE__);
+    free(d3);
+    if (r) return 1;
+  }
   EXPECT_EDIT_OK(BASE_P, "particles/xi", "1"); /* only in mode electrolyte */
   /* salt-free needs one sign */
   EXPECT_EDIT2(BASE_EL, "electrolyte/salt", "null", "particles/species",
@@ -766,17 +776,28 @@ SP_TEST(resources_rules) {
 }
 
 SP_TEST(impossible_configs) {
-  /* particle larger than L/2 */
-  EXPECT_EDIT(BASE_P, "particles/radius", "9", "/particles/radius", "box",
-              "particle larger than L/2");
+  /* a sphere may not overlap its own image (2a < L); two particles or more: the
+   * repulsive cut-off 2^(1/6) 2a <= L/2 (BASE_P has 2 particles of a = 4 in 32^3) */
+  EXPECT_EDIT(BASE_P, "particles/radius", "16", "/particles/radius", "box",
+              "overlaps its own periodic image: diameter 32 >= L_x = 32");
+  EXPECT_EDIT(BASE_P, "particles/radius", "9", "/particles/radius", "cutoff",
+              "with 2 particles the pair cut-off");
   {
     char *d = edit(BASE_P, "mesh/n", "[32,14,32]");
-    int r = expect_err(d, "/particles/radius", "box", "diameter 8 > L_y/2 = 7", __LINE__);
+    int r = expect_err(d, "/particles/radius", "cutoff", "must be at most L_y/2 = 7", __LINE__);
     free(d);
     if (r) return 1;
   }
-  EXPECT_EDIT(BASE_P, "particles/species/0/radius", "10", "/particles/species/0/radius", "box",
+  EXPECT_EDIT(BASE_P, "particles/species/0/radius", "10", "/particles/species/0/radius", "cutoff",
               NULL);
+  EXPECT_EDIT(BASE_P, "particles/species/0/radius", "17", "/particles/species/0/radius", "box",
+              NULL);
+  /* one sphere in a small cell (a simple-cubic array) is valid up to 2a < L */
+  EXPECT_EDIT_OK(BASE_P, "particles/species/0/count", "1");
+  /* (phi = 0.49) */
+  EXPECT_EDIT2_OK(BASE_P, "particles/species/0/count", "1", "particles/radius", "15.5");
+  /* the attractive cut-off is clamped to L/2 by the engine: no cutoff error */
+  EXPECT_EDIT2_OK(BASE_P, "particles/lj", "{\"truncate\":\"attractive\"}", "particles/radius", "9");
   /* resolution: radius >= 2 dx */
   EXPECT_EDIT(BASE_P, "particles/radius", "1.5", "/particles/radius", "resolution",
               "2 grid spacings");
