@@ -13,7 +13,7 @@ sp_add_tests(EXE test_convergence SOURCES test_convergence.c LABELS "physics" TI
 sp_add_tests(EXE test_convergence_slow SOURCES test_convergence.c LABELS "physics;slow" TIMEOUT 7200
   TESTS relaxation_drag_table kapsel_drag_table relaxation_torque)
 sp_add_tests(EXE test_inertia SOURCES test_inertia.c LABELS "physics" TIMEOUT 600
-  TESTS oseen_modes)
+  TESTS oseen_modes drag_re1_stokes_l8)
 sp_add_tests(EXE test_inertia_slow SOURCES test_inertia.c LABELS "physics;slow" TIMEOUT 3000
   TESTS drag_re01_stokes drag_re01_ns drag_re1_stokes drag_re1_ns)
 # Simple-cubic arrays at high phi against Zick & Homsy (tests/data/zick_homsy_sc.csv).

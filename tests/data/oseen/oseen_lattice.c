@@ -27,10 +27,11 @@
  * (Stokes), its Fourier transform is F j0(k a), and its velocity is the
  * surface average of the field, another j0(k a).  The column K_ratio_sphere
  * weighs each mode with j0(k a)^2 (the leading finite-size correction; the
- * O(Re) non-uniformity of the traction is neglected).  Check: as L -> infinity the sum becomes the
- * integral, Delta -> -rho U/(16 pi eta^2), the Oseen (1910) drag
- * 1 + 3 Re/16; the program prints that approach on stderr.  Build and run:  cc -O2 oseen_lattice.c
- * -lm && ./a.out > oseen_lattice.csv */
+ * O(Re) non-uniformity of the traction is neglected; oseen_galerkin.c
+ * solves for it: it lowers the increase by a quarter at L/a = 12, Re = 1).  Check: as L -> infinity
+ * the sum becomes the integral, Delta -> -rho U/(16 pi eta^2), the Oseen (1910) drag 1 + 3 Re/16;
+ * the program prints that approach on stderr.  Build and run:  cc -O2 oseen_lattice.c -lm &&
+ * ./a.out > oseen_lattice.csv */
 #include <math.h>
 #include <stdio.h>
 
