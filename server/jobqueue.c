@@ -441,6 +441,14 @@ static void finish_run(srv_run *R, int status, const char *last_stderr) {
              (long long)g_srv.cfg.disk_quota);
   } else if (R->cancel_requested) {
     snprintf(state, sizeof state, "%s", ST(CANCELLED));
+  } else if (WIFEXITED(status) && code == SP_EXIT_OK && !R->done_seen &&
+             R->be != &srv_backend_local) {
+    /* srun (or the batch script) said 0, but the engine never said it
+     * ended: it did not run (a step that failed to launch) */
+    snprintf(err, sizeof err,
+             "the batch job ended (status 0) but the engine never reported its end: see "
+             "slurm.out and stderr.txt%s%s",
+             last_stderr[0] ? ": " : "", last_stderr);
   } else if (WIFEXITED(status) && code == SP_EXIT_OK) {
     snprintf(state, sizeof state, "%s", ST(COMPLETED));
   } else if (shutting && (stopped || WIFSIGNALED(status))) {

@@ -12,6 +12,7 @@ The configuration is the one README.md ("Running jobs on a Slurm cluster") descr
 """
 import ctypes
 import os
+import random
 import shutil
 import signal
 import socket
@@ -94,11 +95,16 @@ InactiveLimit=0
 SlurmctldTimeout=30
 SlurmdTimeout=30
 SchedulerParameters=sched_interval=2
+TmpFS={d}/tmp
+FirstJobId={first}
 NodeName={host} NodeAddr=127.0.0.1 {fields} RealMemory=1000 State=UNKNOWN
 PartitionName=debug Nodes=ALL Default=YES MaxTime=INFINITE State=UP
 """.format(host=self.host, cport=self.ctld_port, dport=self.slurmd_port, d=d, age=min_job_age,
-           kw=kill_wait, fields=" ".join(fields))
-        for sub in ("state", "spool"):
+           kw=kill_wait, fields=" ".join(fields), first=random.randint(1000, 900000))
+        # TmpFS: the PMIx plugin's per-step directories stay in here, and
+        # job ids start anywhere: a step of an earlier cluster that left its
+        # /tmp/spmix_appdir_<uid>_<job>.<step> behind cannot collide
+        for sub in ("state", "spool", "tmp"):
             os.makedirs(os.path.join(d, sub))
         with open(os.path.join(d, "slurm.conf"), "w") as f:
             f.write(conf)

@@ -11,7 +11,8 @@ submit, e.g.  queued(0.0) queued:Priority(0.6) running(2.1) completed(6.3).
             completed, observables.csv equal to an uninterrupted run's
   walltime  walltime 60 s, --slurm-grace 59: Slurm's SIGTERM -> interrupted ->
             resubmitted with --resume -> completed (Slurm checks time limits
-            every 30 s, so this one takes about a minute)
+            every 30 s, so this one takes about a minute; it runs the fake
+            engine, whose steps take 0.1 s on any machine)
   kill9     kill -9 of the daemon while the Slurm job runs; restart -> the job
             is re-attached (same Slurm id, never cancelled), its progress goes
             on from the saved offset, completed
@@ -207,7 +208,7 @@ def uninterrupted(tmp, spec):
 
 
 def t_cancel(d, c):
-    s = job_spec(6000, backend="slurm", threads=1)
+    s = job_spec(30000, backend="slurm", threads=1)  # ~10 s: the cancel comes well before the end
     jid = d.submit(s)
     st = States(d, jid)
     d.wait_step(jid, 1, timeout=90)
@@ -222,7 +223,7 @@ def t_cancel(d, c):
     check(j["state"] == "cancelled", "state %s: %s" % (j["state"], j["error"]))
     check(j["has_checkpoint"] and "checkpoint.h5" in manifest(d, jid), "no checkpoint")
     stopped = d.job(jid)["progress"]["step"]
-    check(stopped < 6000, "the run finished before the cancel reached it")
+    check(stopped < 30000, "the run finished before the cancel reached it")
     sid = j["scheduler_id"]
     out = c.run("scontrol", "-o", "show", "job", str(sid))
     check("JobState=CANCELLED" in out, "Slurm state: %s" % out)
@@ -247,9 +248,11 @@ def t_cancel(d, c):
 
 
 def t_walltime(d, c):
-    # more work than one Slurm time-limit check period (30 s) on one thread:
-    # about 50 s on an idle 2-core machine (0.7 ms per step)
-    jid = d.submit(job_spec(70000, backend="slurm", threads=1, walltime=60))
+    # Slurm checks time limits every 30 s: a run must outlast that whatever
+    # the machine's speed, so this one is the fake engine (the engine's
+    # contract: SIGTERM -> checkpoint, exit 143; --resume), 0.1 s per step,
+    # 45 s in all
+    jid = d.submit(job_spec(450, name="fake:delay=0.1", backend="slurm", threads=1, walltime=60))
     st = States(d, jid)
     events = []
     th = sse_progress(d, jid, events, timeout=420)
@@ -272,7 +275,7 @@ def t_walltime(d, c):
 
 
 def t_kill9(d, c):
-    jid = d.submit(job_spec(6000, backend="slurm", threads=1))
+    jid = d.submit(job_spec(20000, backend="slurm", threads=1))  # still running after the kill
     st = States(d, jid)
     j = d.wait_step(jid, 1, timeout=90)
     sid, step0 = j["scheduler_id"], j["progress"]["step"]
@@ -290,7 +293,7 @@ def t_kill9(d, c):
     check(j["scheduler_id"] == sid and j["attempt"] == 1, "re-attached to the same job: %s" % j)
     check("re-attached to slurm:%d" % sid in d.daemon_log(), "log:\n%s" % d.daemon_log())
     later = [s for s in st.steps if s > step0]
-    check(later and later[-1] == 6000, "progress after the restart: %s" % st.steps)
+    check(later and later[-1] == 20000, "progress after the restart: %s" % st.steps)
     print("kill9: killed at step %d; completed %.1f s later, progress went on to %d" % (
         step0, time.time() - t_kill, later[-1]))
     return 0
@@ -390,7 +393,8 @@ def main():
         env = dict(c.env) if c else dict(os.environ)
         env.update(OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
                    OMP_NUM_THREADS="1")
-        d = Daemon(args=args, engine="", env=env)
+        d = Daemon(args=args, engine=os.environ["FAKE_ENGINE"] if name == "walltime" else "",
+                   env=env)
         d.start()
         rc = fn(d, c)
         d.stop()
