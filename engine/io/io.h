@@ -47,6 +47,9 @@ typedef struct sp_io_particles {
  * metadata; /parameters@job_spec.  After each write, result.xmf (XDMF2
  * sidecar) is rewritten (temp + rename). */
 typedef struct sp_h5_result sp_h5_result;
+/* Field datasets written from now on: 0 contiguous, 1-9 chunked, shuffled
+ * and deflated at that level (output.compression). */
+void sp__h5_result_set_compression(sp_h5_result *r, int level);
 /* Open dir/result.h5.  resume_step < 0: create anew (truncating).
  * resume_step >= 0: open the existing file and drop every frame with
  * step > resume_step (so a resumed run rewrites them identically); creates

@@ -18,7 +18,11 @@
  *     index/time           float64[NT] (chunked, extendible)
  *     step_<%08lld>/       @step int64  @time float64
  *       <name>             float32 [nz][ny][nx] or [nz][ny][nx][3]
- *                          (contiguous; @axes "z,y,x" or "z,y,x,component")
+ *                          (@axes "z,y,x" or "z,y,x,component", @units;
+ *                          output.compression > 0: chunked by z-slabs of
+ *                          about 1 MiB, shuffle + deflate at that level --
+ *                          smooth float fields shrink 2-4x, and any HDF5
+ *                          reader decompresses transparently; 0: contiguous)
  *   /h5md                  @version int32[2] = {1,1}
  *     author               @name "spflow"
  *     creator              @name "spflow"  @version SP_VERSION_STRING
@@ -30,6 +34,7 @@
  *                          value float64[NT][N][3] (wrapped into the box)
  *     image                value int32[NT][N][3]
  *     velocity, omega, force, torque   value float64[NT][N][3]
+ *                          (every value has the H5MD @unit attribute)
  *     orientation          value float64[NT][N][4] (quaternion w,x,y,z)
  *     id int64[N], species int32[N], radius float64[N]
  *   /parameters            @job_spec (the resolved job document, JSON)
@@ -416,6 +421,30 @@ static const struct {
                       {"orientation", 4, 0}, {"omega", 3, 0}, {"force", 3, 0},
                       {"torque", 3, 0}};
 
+/* Units of the stored quantities in lattice units: length dx, time
+ * tau = rho dx^2 / eta, mass rho dx^3, charge e, energy kT (electrolyte). */
+static const char *sp__units(const char *name) {
+  static const struct {
+    const char *name, *units;
+  } t[] = {{"u", "dx/tau"},
+           {"phi", "1"},
+           {"pressure", "eta/tau"},
+           {"potential", "kT/e"},
+           {"charge", "e/dx^3"},
+           {"ion_0", "1/dx^3"},
+           {"ion_1", "1/dx^3"},
+           {"position", "dx"},
+           {"image", "1"},
+           {"velocity", "dx/tau"},
+           {"orientation", "1"},
+           {"omega", "1/tau"},
+           {"force", "rho dx^4/tau^2"},
+           {"torque", "rho dx^5/tau^2"}};
+  for (size_t i = 0; i < sizeof t / sizeof t[0]; i++)
+    if (!strcmp(t[i].name, name)) return t[i].units;
+  return "1";
+}
+
 typedef struct sp__fmeta {
   char name[64];
   int ncomp;
@@ -445,6 +474,7 @@ struct sp_h5_result {
   sp__pframe *pf; /* particle frames, ascending steps */
   size_t npf, cpf;
   double *zeros; /* [np][4] zeros for members the caller left NULL */
+  int deflate;   /* field datasets: 0 contiguous, 1-9 chunked + shuffle + deflate level */
 };
 
 static int sp__grow(void **p, size_t *cap, size_t need, size_t elem) {
@@ -691,7 +721,7 @@ static int sp__h5_structure(sp_h5_result *r, const char *spec_json, sp_error *er
         hsize_t rest[2] = {(hsize_t)r->np, (hsize_t)sp__els[e].ncomp};
         d = sp__h5_series_create(el, "value", sp__els[e].is_int ? H5T_STD_I32LE : H5T_IEEE_F64LE, 3,
                                  rest);
-        ok = d >= 0;
+        ok = d >= 0 && sp__h5_attr_str(d, "unit", sp__units(sp__els[e].name)) >= 0; /* H5MD */
         sp__h5_close(&d);
       }
       if (ok && H5Lexists(el, "step", H5P_DEFAULT) <= 0) {
@@ -1111,6 +1141,32 @@ sp_h5_result *sp__h5_result_open(const char *dir, const sp_io_grid *g, int64_t n
 
 /* One field frame: the step group (replacing a half-written one left by
  * an earlier failure), its datasets, then the index entry. */
+void sp__h5_result_set_compression(sp_h5_result *r, int level) {
+  r->deflate = level < 0 ? 0 : level > 9 ? 9 : level;
+}
+
+/* Creation properties of a field dataset: chunks of whole z-planes, about
+ * 1 MiB, shuffled and deflated (H5P_DEFAULT when compression is off or the
+ * filter is missing from the HDF5 build).  The fields of a run spread
+ * over MPI ranks (nodata, sp__h5_result_write_dist) stay contiguous:
+ * parallel HDF5 writes filtered datasets only collectively into chunks the
+ * ranks create together (HDF5 >= 1.10.2; Debian 12 has 1.10.8), not into
+ * datasets rank 0 created alone. */
+static hid_t sp__field_dcpl(const sp_h5_result *r, int rank, const hsize_t *dims) {
+  if (r->deflate <= 0 || H5Zfilter_avail(H5Z_FILTER_DEFLATE) <= 0) return H5P_DEFAULT;
+  hsize_t plane = dims[1] * dims[2] * (rank == 4 ? dims[3] : 1) * sizeof(float);
+  hsize_t chunk[4] = {dims[0], dims[1], dims[2], rank == 4 ? dims[3] : 1};
+  hsize_t kz = plane > 0 ? (1u << 20) / plane : 1;
+  chunk[0] = kz < 1 ? 1 : kz > dims[0] ? dims[0] : kz;
+  hid_t p = H5Pcreate(H5P_DATASET_CREATE);
+  if (p < 0 || H5Pset_chunk(p, rank, chunk) < 0 || H5Pset_shuffle(p) < 0 ||
+      H5Pset_deflate(p, (unsigned)r->deflate) < 0) {
+    if (p >= 0) H5Pclose(p);
+    return -1;
+  }
+  return p;
+}
+
 static int sp__h5_write_fields(sp_h5_result *r, int64_t step, double time,
                                const sp_io_field *fields, int nfields, int nodata, sp_error *err) {
   hid_t fg = -1, sg = -1, s = -1, d = -1, gcpl = -1, dcpl = -1;
@@ -1146,11 +1202,16 @@ static int sp__h5_write_fields(sp_h5_result *r, int64_t step, double time,
     const sp_io_field *f = &fields[i];
     hsize_t dims[4] = {(hsize_t)r->g.n[2], (hsize_t)r->g.n[1], (hsize_t)r->g.n[0], 3};
     int rank = f->ncomp == 3 ? 4 : 3;
-    if ((s = H5Screate_simple(rank, dims, NULL)) < 0 ||
-        (d = H5Dcreate2(sg, f->name, H5T_IEEE_F32LE, s, H5P_DEFAULT, nodata ? dcpl : H5P_DEFAULT,
-                        H5P_DEFAULT)) < 0 ||
+    /* compressed only when this process writes the values here: the
+     * ranks' collective writes (nodata) go to contiguous datasets */
+    hid_t fp = nodata ? dcpl : sp__field_dcpl(r, rank, dims);
+    if (fp >= 0 && (s = H5Screate_simple(rank, dims, NULL)) >= 0)
+      d = H5Dcreate2(sg, f->name, H5T_IEEE_F32LE, s, H5P_DEFAULT, fp, H5P_DEFAULT);
+    if (!nodata && fp > 0) H5Pclose(fp); /* not H5P_DEFAULT (0) */
+    if (d < 0 ||
         (!nodata && H5Dwrite(d, H5T_NATIVE_FLOAT, H5S_ALL, H5S_ALL, H5P_DEFAULT, f->data) < 0) ||
-        sp__h5_attr_str(d, "axes", rank == 4 ? "z,y,x,component" : "z,y,x") < 0) {
+        sp__h5_attr_str(d, "axes", rank == 4 ? "z,y,x,component" : "z,y,x") < 0 ||
+        sp__h5_attr_str(d, "units", sp__units(f->name)) < 0) {
       rc =
           sp__h5_fail(err, SP_EHDF5, "cannot write /fields/%s/%s in %s", gname, f->name, r->h5path);
       goto done;

@@ -15,7 +15,8 @@
  *                                TimeValue.
  *   particles_<%08lld step>.vtp  PolyData: one vertex cell per particle;
  *                                Float64 points; point data radius,
- *                                velocity, omega, force, torque (Float64),
+ *                                velocity, omega, orientation (quaternion
+ *                                w, x, y, z), force, torque (Float64),
  *                                species (Int32), id (Int64).
  *   fields.pvd, particles.pvd    Collections listing every snapshot with
  *                                its time, rewritten (temp + rename) on
@@ -344,11 +345,14 @@ static int sp__vtp_write(const char *path, double time, const sp_io_particles *p
   }
   /* point data (optional members skipped when NULL), then Points, then
    * Verts: the order of the XML and of the appended blocks */
-  sp__varr a[10];
+  sp__varr a[11];
   int na = 0;
   if (p->radius) a[na++] = (sp__varr){"radius", "Float64", 1, p->radius, n * sizeof(double), 0};
   if (p->vel) a[na++] = (sp__varr){"velocity", "Float64", 3, p->vel, v3, 0};
   if (p->omega) a[na++] = (sp__varr){"omega", "Float64", 3, p->omega, v3, 0};
+  /* the orientation quaternion (w, x, y, z), as in result.h5 */
+  if (p->quat)
+    a[na++] = (sp__varr){"orientation", "Float64", 4, p->quat, 4 * n * sizeof(double), 0};
   if (p->force) a[na++] = (sp__varr){"force", "Float64", 3, p->force, v3, 0};
   if (p->torque) a[na++] = (sp__varr){"torque", "Float64", 3, p->torque, v3, 0};
   if (p->species) a[na++] = (sp__varr){"species", "Int32", 1, p->species, n * sizeof(int32_t), 0};

@@ -680,7 +680,10 @@ int sp_run(const sp_params *p, const sp_run_opts *o, sp_error *err) {
   if (r.rank0 && !rc && (s->p.output.formats & SP_FMT_HDF5)) {
     sp_io_grid iog = {{s->fl.g.n[0], s->fl.g.n[1], s->fl.g.n[2]}, s->fl.g.dx, {0, 0, 0}, s->walls};
     r.h5 = sp__h5_result_open(r.dir, &iog, s->np, r.spec_json, resume_step, err);
-    if (!r.h5) rc = err->code ? err->code : SP_EHDF5;
+    if (!r.h5)
+      rc = err->code ? err->code : SP_EHDF5;
+    else
+      sp__h5_result_set_compression(r.h5, s->p.output.compression);
   }
   if (r.rank0 && !rc && (s->p.output.formats & SP_FMT_VTK)) {
     r.vtk = sp__vtk_series_open(r.dir, resume_step, err);

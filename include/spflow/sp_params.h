@@ -179,6 +179,7 @@ typedef struct sp_params {
     int64_t checkpoint_every;  /* -1 = default 10*every; 0 = only at the end */
     int64_t observables_every; /* default 1 */
     double average_from;       /* summary window: [0, 1) fraction of steps, >= 1 step; 0.25 */
+    int compression;           /* HDF5 deflate level 0-9 (with shuffle), 0 = off; default 4 */
   } output;
 
   uint64_t seed; /* seed, default 1 */

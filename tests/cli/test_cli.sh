@@ -18,6 +18,10 @@
 #            the 10-block one recomputed here, the block length is stated;
 #            a non-integer step or one at or past steps is refused
 #   nonode   SP_WITH_NODE=0 scripts/deps never runs npm
+#   h5       result.h5 field snapshots chunked + shuffle + deflate at
+#            output.compression (default 4; 0 = contiguous) with the same
+#            numbers, units attributes; particle frames and the VTK particle
+#            file carry the orientation quaternion (a torqued sphere turns)
 #   udf      spflow import-udf: KAPSEL input UDFs (tests/cli/udf/, written from
 #            the seed paper's input definition) become the expected job
 #            documents; unmappable options are named; chains and CONTINUE fail
@@ -306,6 +310,51 @@ nonode)
   PATH="$tmp/bin:$PATH" "$tmp/repo/scripts/deps" >> "$tmp/out" 2>&1
   set -e
   grep -q "npm ci" "$tmp/ran" || { echo "control: npm ci did not run"; cat "$tmp/out"; exit 1; }
+  ;;
+h5)
+  for c in default 0; do
+    extra=''
+    [ $c = 0 ] && extra=', "compression": 0'
+    cat > "$tmp/h$c.json" <<JSON
+{"mode": "navier_stokes", "mesh": {"n": [16, 16, 16]}, "fluid": {"fix_cell": [true, true, true]},
+ "particles": {"radius": 3, "xi": 2, "species": [{"count": 1, "torque": [0, 0, 0.5]}],
+               "init": {"type": "user", "particles": [{"r": [8, 8, 8]}]}},
+ "steps": 40, "output": {"every": 20, "formats": ["hdf5", "vtk"], "fields": ["velocity", "phi", "pressure"]$extra}}
+JSON
+    "$spflow" run "$tmp/h$c.json" --out "$tmp/h$c" --threads 1 --progress none 2> "$tmp/err" || { cat "$tmp/err"; exit 1; }
+  done
+  $py - "$tmp" <<'PY'
+import sys, re, h5py, numpy as np
+tmp = sys.argv[1]
+a = h5py.File(tmp + "/hdefault/result.h5", "r")
+b = h5py.File(tmp + "/h0/result.h5", "r")
+units = {"u": b"dx/tau", "phi": b"1", "pressure": b"eta/tau"}
+for k, un in units.items():
+    x, y = a["fields/step_00000040/" + k], b["fields/step_00000040/" + k]
+    assert x.compression == "gzip" and x.compression_opts == 4 and x.shuffle and x.chunks, (k, x.compression, x.chunks)
+    assert y.compression is None and y.chunks is None, (k, y.compression, y.chunks)
+    assert np.array_equal(x[:], y[:]), k + ": compressed numbers differ"
+    assert x.attrs["units"] == un and y.attrs["units"] == un, (k, x.attrs["units"])
+pc = a["particles/colloids"]
+assert pc["velocity/value"].attrs["unit"] == b"dx/tau" and pc["position/value"].attrs["unit"] == b"dx"
+q = pc["orientation/value"][:]
+assert q.shape == (3, 1, 4), q.shape
+assert abs(np.linalg.norm(q[-1, 0]) - 1) < 1e-12 and q[-1, 0, 3] > 1e-4, q[-1, 0]  # turned about +z
+assert np.array_equal(q[0, 0], [1, 0, 0, 0]), q[0, 0]
+x = open(tmp + "/hdefault/vtk/particles_00000040.vtp", "rb").read()
+m = re.search(rb'<DataArray type="Float64" Name="orientation" NumberOfComponents="4"', x)
+assert m, "no orientation array in the VTK particle file"
+import os
+sa, sb = os.path.getsize(tmp + "/hdefault/result.h5"), os.path.getsize(tmp + "/h0/result.h5")
+assert sa < 0.8 * sb, ("compressed result.h5 not smaller", sa, sb)
+print("h5 ok: quaternion at step 40", q[-1, 0], "; result.h5 %d -> %d bytes (%.2fx)" % (sb, sa, sb / sa))
+PY
+  sed 's/"every": 20,/"every": 20, "compression": 10,/' "$tmp/h0.json" > "$tmp/bad.json"
+  set +e
+  "$spflow" validate "$tmp/bad.json" 2> "$tmp/err"
+  rc=$?
+  set -e
+  [ $rc -eq 2 ] && grep -q "/output/compression" "$tmp/err" || { echo "compression 10: $rc"; cat "$tmp/err"; exit 1; }
   ;;
 udf)
   udf=$(cd "$(dirname "$0")" && pwd)/udf
