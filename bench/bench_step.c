@@ -1,19 +1,21 @@
 /* Benchmark of one SP time step against the FFT it is built on.
  *
- *   bench_step CASE [steps] [threads[,threads2]] [planning]
- *   CASE: ns1 (64^3, one particle, a = 4, xi = 2), ns288 (64^3, 288
- *   particles, fcc), stokes1 (ns1 in the Stokes approximation),
- *   shear288 (the seed paper's shear tutorial: 64^3, S = 0.01, a = 4,
- *   xi = 1, 288 particles fcc), elec1 (electrolyte 64^3, one particle
- *   a = 5, xi = 2, Z = -100, salt with Debye length 10, E_x = 0.1),
- *   ns500 (128^3, 500 particles a = 4, xi = 2, random: KAPSEL's Ex. 03
- *   size), ns1_256 (256^3, one particle a = 4, xi = 2), ex02 (KAPSEL's
- *   Ex. 02 size: 256x256x512, 3204 particles a = 5, xi = 2, mass ratio 5,
- *   random, WCA).
+ *   bench_step CASE [steps] [threads[,threads2]] [planning[,planning2]]
+ *   CASE: ns1 (64^3, one particle, a = 4, xi = 2), ns100 and ns300
+ *   (64^3, 100 or 300 particles, random), ns288 (64^3, 288 particles,
+ *   fcc), stokes1 (ns1 in the Stokes approximation), shear288 (the seed
+ *   paper's shear tutorial: 64^3, S = 0.01, a = 4, xi = 1, 288 particles
+ *   fcc), elec1 (electrolyte 64^3, one particle a = 5, xi = 2, Z = -100,
+ *   salt with Debye length 10, E_x = 0.1), ns500 (128^3, 500 particles
+ *   a = 4, xi = 2, random: KAPSEL's Ex. 03 size), ns1_256 (256^3, one
+ *   particle a = 4, xi = 2), ex02 (KAPSEL's Ex. 02 size: 256x256x512,
+ *   3204 particles a = 5, xi = 2, mass ratio 5, random, WCA).
  *   threads: one count, or two ("1,2"): then one simulation per count
  *   lives in the process and their rounds alternate, so that the ratio
  *   of the two is measured under the same load.
- *   planning: estimate (default), measure or patient (the engine's plans).
+ *   planning: estimate (default), measure or patient (the engine's
+ *   plans), or two ("estimate,measure"): one simulation per planning and
+ *   thread count, all alternating, and the gain of the second planning.
  *
  * Per thread count it prints ms per step, FFTs per step, the time of one
  * r2c of the same grid measured in the same process with the engine's own
@@ -91,6 +93,9 @@ static int case_params(const char *cs, int steps, sp_params *p) {
   } else if (!strcmp(cs, "ns288")) {
     p->particles.species[0].count = 288;
     p->particles.init.type = SP_INIT_FCC;
+  } else if (!strcmp(cs, "ns100") || !strcmp(cs, "ns300")) {
+    p->particles.species[0].count = cs[3] == '1' ? 100 : 300;
+    p->particles.init.type = SP_INIT_RANDOM;
   } else if (!strcmp(cs, "ns500")) {
     p->mesh.n[0] = p->mesh.n[1] = p->mesh.n[2] = 128;
     p->particles.species[0].count = 500;
@@ -118,8 +123,12 @@ static int case_params(const char *cs, int steps, sp_params *p) {
 
 typedef struct run {
   int threads;
+  const char *planning;
   sp_sim *s;
-  fftw_plan meas, est; /* r2c of the grid planned by FFTW_MEASURE / ESTIMATE */
+  /* r2c of the grid planned by FFTW_MEASURE / ESTIMATE, once per thread
+   * count (own: this run made them) */
+  fftw_plan meas, est;
+  int own;
   double t_step, c_step, t_fft, t_meas, t_est, t_plan, mem;
   int64_t nff, nst;
 } run;
@@ -138,15 +147,29 @@ int main(int argc, char **argv) {
   if (kap) *kap = 0;
   const int steps = argc > 2 ? atoi(argv[2]) : 50;
   const char *tl = argc > 3 ? argv[3] : "0";
-  const char *planning = argc > 4 ? argv[4] : "estimate";
+  const char *pl = argc > 4 ? argv[4] : "estimate";
   /* "noref": no reference plans (for profiling the step alone) */
   const int ref = !(argc > 5 && !strcmp(argv[5], "noref"));
-  run rr[2] = {{0}};
-  int nrun = 0;
-  for (const char *q = tl; q && nrun < 2; q = strchr(q, ',')) {
+  static const char *const plan_names[3] = {"estimate", "measure", "patient"};
+  int tn[2], pn[2], ntn = 0, npn = 0;
+  for (const char *q = tl; q && ntn < 2; q = strchr(q, ',')) {
     if (*q == ',') q++;
-    rr[nrun++].threads = atoi(q);
+    tn[ntn++] = atoi(q);
   }
+  for (const char *q = pl; q && npn < 2; q = strchr(q, ',')) {
+    if (*q == ',') q++;
+    int k = 2;
+    while (k > 0 && strncmp(q, plan_names[k], strlen(plan_names[k])))
+      k--;
+    pn[npn++] = k;
+  }
+  run rr[4] = {{0}};
+  int nrun = 0;
+  for (int j = 0; j < npn; j++)
+    for (int i = 0; i < ntn; i++) {
+      rr[nrun].threads = tn[i];
+      rr[nrun++].planning = plan_names[pn[j]];
+    }
   sp_params p;
   if (!case_params(cs, steps, &p)) {
     fprintf(stderr, "bench_step: unknown case %s\n", cs);
@@ -154,15 +177,14 @@ int main(int argc, char **argv) {
   }
   if (kap) p.particles.coupling = SP_COUPLING_KAPSEL; /* "<case>_kapsel" */
   sp_sim_opts o = {0};
-  if (!strcmp(planning, "measure"))
-    o.fft_planning = SP_FFT_MEASURE;
-  else if (!strcmp(planning, "patient"))
-    o.fft_planning = SP_FFT_PATIENT;
   const double npts = (double)p.mesh.n[0] * p.mesh.n[1] * p.mesh.n[2];
   for (int k = 0; k < nrun; k++) {
     const long rss0 = bench_rss_kb("VmRSS:"), hwm0 = bench_rss_kb("VmHWM:");
     sp_error err;
     o.threads = rr[k].threads;
+    o.fft_planning = !strcmp(rr[k].planning, "patient")   ? SP_FFT_PATIENT
+                     : !strcmp(rr[k].planning, "measure") ? SP_FFT_MEASURE
+                                                          : SP_FFT_ESTIMATE;
     rr[k].s = sp_sim_create(&p, &o, &err);
     if (!rr[k].s) {
       fprintf(stderr, "create: %s\n", err.msg);
@@ -189,6 +211,13 @@ int main(int argc, char **argv) {
   int rembed[3] = {g->n[0], g->n[1], g->nzp}, cembed[3] = {g->n[0], g->n[1], g->nzc};
   fftw_init_threads();
   for (int k = 0; k < nrun; k++) {
+    rr[k].t_step = rr[k].c_step = rr[k].t_fft = rr[k].t_meas = rr[k].t_est = 1e300;
+    if (k >= ntn) { /* the same thread count as run k - ntn: its plans */
+      rr[k].meas = rr[k - ntn].meas;
+      rr[k].est = rr[k - ntn].est;
+      continue;
+    }
+    rr[k].own = 1;
     fftw_plan_with_nthreads(rr[k].threads);
     /* FFTW_MEASURE overwrites the arrays: plan on a copy's buffers first */
     double *b = sp__field_alloc(g);
@@ -201,7 +230,6 @@ int main(int argc, char **argv) {
     }
     sp__field_free(b);
     sp__field_free(cb);
-    rr[k].t_step = rr[k].c_step = rr[k].t_fft = rr[k].t_meas = rr[k].t_est = 1e300;
   }
   /* Rounds of FFTs and of steps alternate, and the fastest round of each is
    * kept: the least disturbed by whatever else the machine runs. */
@@ -250,17 +278,21 @@ int main(int argc, char **argv) {
     snprintf(fbuf, sizeof fbuf, p.mode == SP_MODE_SHEAR ? "%.0f+doubled" : "%.0f", ffts);
     printf("%-12s %dx%dx%d particles=%-4lld threads=%d plan=%s  step %.2f ms (cpu %.2f)  "
            "FFTs/step %s  ",
-           argc > 1 ? argv[1] : "ns1", n[0], n[1], n[2], (long long)x->s->np, x->threads, planning,
-           1e3 * x->t_step, 1e3 * x->c_step, fbuf);
+           argc > 1 ? argv[1] : "ns1", n[0], n[1], n[2], (long long)x->s->np, x->threads,
+           x->planning, 1e3 * x->t_step, 1e3 * x->c_step, fbuf);
     if (ref)
       printf("r2c engine %.3f MEASURE %.3f ESTIMATE %.3f ms  step/r2c(MEASURE) %.1f  ",
              1e3 * x->t_fft, 1e3 * x->t_meas, 1e3 * x->t_est, x->t_step / x->t_meas);
     printf("planning %.2f s  memory %.1f doubles/point", x->t_plan, x->mem);
-    if (k > 0) printf("  speedup %.2f vs threads=%d", rr[0].t_step / x->t_step, rr[0].threads);
+    const run *t1 = &rr[k - k % ntn], *e1 = &rr[k % ntn];
+    if (x != t1) printf("  speedup %.2f vs threads=%d", t1->t_step / x->t_step, t1->threads);
+    if (x != e1)
+      printf("  gain %.2f vs plan=%s (r2c %.2f)", e1->t_step / x->t_step, e1->planning,
+             e1->t_fft / x->t_fft);
     printf("\n");
   }
   for (int k = 0; k < nrun; k++) {
-    if (ref) {
+    if (ref && rr[k].own) {
       fftw_destroy_plan(rr[k].meas);
       fftw_destroy_plan(rr[k].est);
     }
