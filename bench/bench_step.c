@@ -94,7 +94,7 @@ static int case_params(const char *cs, int steps, sp_params *p) {
     p->particles.species[0].count = 288;
     p->particles.init.type = SP_INIT_FCC;
   } else if (!strcmp(cs, "ns100") || !strcmp(cs, "ns300")) {
-    p->particles.species[0].count = cs[3] == '1' ? 100 : 300;
+    p->particles.species[0].count = cs[2] == '1' ? 100 : 300;
     p->particles.init.type = SP_INIT_RANDOM;
   } else if (!strcmp(cs, "ns500")) {
     p->mesh.n[0] = p->mesh.n[1] = p->mesh.n[2] = 128;
@@ -223,10 +223,12 @@ int main(int argc, char **argv) {
     double *b = sp__field_alloc(g);
     sp_cplx *cb = sp__cfield_alloc(g);
     if (ref) {
-      rr[k].meas = fftw_plan_many_dft_r2c(3, n, 1, b, rembed, 1, 0, (fftw_complex *)cb, cembed, 1,
-                                          0, FFTW_MEASURE);
+      /* ESTIMATE takes any plan the wisdom holds: plan it first, from none */
+      fftw_forget_wisdom();
       rr[k].est = fftw_plan_many_dft_r2c(3, n, 1, b, rembed, 1, 0, (fftw_complex *)cb, cembed, 1, 0,
                                          FFTW_ESTIMATE);
+      rr[k].meas = fftw_plan_many_dft_r2c(3, n, 1, b, rembed, 1, 0, (fftw_complex *)cb, cembed, 1,
+                                          0, FFTW_MEASURE);
     }
     sp__field_free(b);
     sp__field_free(cb);
