@@ -184,3 +184,27 @@ void sp__comm_barrier(const sp_comm *c) {
 #endif
   (void)c;
 }
+
+/* Agreement on an outcome (run.c's steps, the initial state, collective
+ * files): max over ranks of (rc ? P - rank : 0) names the lowest failing
+ * rank, whose code and error (field, message) every rank then receives;
+ * the others' message starts with "rank R: " when R is not 0.  The same
+ * collectives run on every rank, failed or not. */
+int sp__comm_agree(const sp_comm *c, int rc, sp_error *err) {
+  const int P = sp__comm_size(c), rank = sp__comm_rank(c);
+  if (P < 2) return rc;
+  int64_t v = rc ? P - rank : 0;
+  if (sp__comm_max_i64(c, &v, 1) != SP_OK)
+    return sp__seterr(err, SP_EIO, "", "MPI: the ranks could not agree on an outcome");
+  if (v == 0) return SP_OK;
+  const int root = P - (int)v;
+  sp_error e = {0};
+  if (rank == root && err) e = *err;
+  if (rank == root) e.code = rc;
+  if (sp__comm_bcast(c, &e, sizeof e, root) != SP_OK) e.code = SP_EIO;
+  if (rank != root && root != 0)
+    sp__seterr(err, e.code, e.field, "rank %d: %.480s", root, e.msg);
+  else if (rank != root && err)
+    *err = e;
+  return e.code;
+}

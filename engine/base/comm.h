@@ -54,6 +54,10 @@ int sp__comm_gather_planes(const sp_comm *c, const double *mine, int p0, int np,
 int sp__comm_gather_floats(const sp_comm *c, const float *mine, size_t n, float *all,
                            size_t *counts);
 void sp__comm_barrier(const sp_comm *c);
+/* Every rank passes its own outcome rc; returns SP_OK on every rank, or on
+ * every rank the lowest failing rank's code, with its error in *err
+ * ("rank R: " in front elsewhere).  Serially rc itself. */
+int sp__comm_agree(const sp_comm *c, int rc, sp_error *err);
 
 #ifdef SP_HAVE_MPI
 #include <mpi.h>

@@ -46,21 +46,11 @@ int sp__state_fail(sp_sim *s, int code, const char *fmt, ...) {
 }
 
 int sp__state_agree(sp_sim *s, int rc) {
-  const int P = sp__comm_size(s->comm);
-  if (P < 2) return rc;
-  int64_t v = rc ? P - sp__comm_rank(s->comm) : 0;
-  if (sp__comm_max_i64(s->comm, &v, 1) != SP_OK)
-    return sp__state_fail(s, SP_EIO, "MPI: the ranks could not agree on a failure");
-  if (v == 0) return SP_OK;
-  const int root = P - (int)v;
-  int code = rc;
-  sp__comm_bcast(s->comm, &code, sizeof code, root);
-  sp__comm_bcast(s->comm, s->errmsg, sizeof s->errmsg, root);
-  if (sp__comm_rank(s->comm) != root && root != 0) {
-    char m[sizeof s->errmsg];
-    memcpy(m, s->errmsg, sizeof m);
-    sp__state_fail(s, code, "rank %d: %.480s", root, m);
-  }
+  if (sp__comm_size(s->comm) < 2) return rc;
+  sp_error e = {0};
+  snprintf(e.msg, sizeof e.msg, "%s", s->errmsg);
+  const int code = sp__comm_agree(s->comm, rc, &e);
+  if (code) snprintf(s->errmsg, sizeof s->errmsg, "%s", e.msg);
   return code;
 }
 

@@ -383,17 +383,6 @@ static hid_t ck_fapl_mpi(const sp_comm *c) {
   return fapl;
 }
 
-/* Agree on the first (most negative) error code over the ranks; the
- * message stays the local one when this rank failed. */
-static int ck_agree(const sp_comm *c, int rc, sp_error *err) {
-  int64_t v = -(int64_t)rc;
-  sp__comm_max_i64(c, &v, 1);
-  if (v != 0 && rc == SP_OK)
-    return sp__seterr(err, (int)-v, "", "checkpoint: another rank failed (%s)",
-                      sp_strerror((int)-v));
-  return rc;
-}
-
 int sp__ckpt_write_dist(const char *path, const sp_ck_item *items, const sp_ck_slab *slabs,
                         int nitems, const char *spec_json, const sp_comm *c, sp_error *err) {
   if (!sp__comm_is_mpi(c)) {
@@ -402,7 +391,7 @@ int sp__ckpt_write_dist(const char *path, const sp_ck_item *items, const sp_ck_s
   }
   if (!path || !path[0]) return sp__seterr(err, SP_EINVAL, "", "checkpoint: no path");
   int rc = sp__ck_check_items(items, nitems, err);
-  rc = ck_agree(c, rc, err);
+  rc = sp__comm_agree(c, rc, err);
   if (rc != SP_OK) return rc;
   const int rank0 = sp__comm_rank(c) == 0;
   char tmp[4096], dir[4096];
@@ -452,7 +441,7 @@ int sp__ckpt_write_dist(const char *path, const sp_ck_item *items, const sp_ck_s
   sp__h5_close(&lcpl);
   sp__h5_close(&fapl);
   sp__h5_unlock(&gd);
-  rc = ck_agree(c, rc, err);
+  rc = sp__comm_agree(c, rc, err);
   /* the file is complete and closed on every rank: rank 0 makes it durable
    * and renames it, then tells the others */
   if (rank0) {
@@ -463,7 +452,7 @@ int sp__ckpt_write_dist(const char *path, const sp_ck_item *items, const sp_ck_s
     if (rc == SP_OK) (void)sp__fsync_path(dir, 1);
     if (rc != SP_OK) unlink(tmp);
   }
-  return ck_agree(c, rc, err);
+  return sp__comm_agree(c, rc, err);
 }
 
 int sp__ckpt_read_dist(const char *path, sp_ck_item *items, const sp_ck_slab *slabs, int nitems,
@@ -477,7 +466,7 @@ int sp__ckpt_read_dist(const char *path, sp_ck_item *items, const sp_ck_slab *sl
   struct stat sb;
   if (rc == SP_OK && stat(path, &sb) != 0)
     rc = sp__seterr(err, SP_EIO, "", "cannot read checkpoint %s: %s", path, strerror(errno));
-  rc = ck_agree(c, rc, err);
+  rc = sp__comm_agree(c, rc, err);
   if (rc != SP_OK) return rc;
   char *fmt = NULL, *spec = NULL;
   sp__h5_guard gd;
@@ -522,7 +511,7 @@ int sp__ckpt_read_dist(const char *path, sp_ck_item *items, const sp_ck_slab *sl
   sp__h5_close(&fapl);
   sp__h5_unlock(&gd);
   sp__free(fmt);
-  rc = ck_agree(c, rc, err);
+  rc = sp__comm_agree(c, rc, err);
   if (rc == SP_OK && spec_json) {
     *spec_json = spec;
     spec = NULL;

@@ -1356,9 +1356,7 @@ int sp__h5_result_write_dist(sp_h5_result *r, const char *dir, int64_t step, dou
                              sp_error *err) {
   const int rank0 = sp__comm_rank(c) == 0;
   int rc = rank0 ? sp__h5_result_write_impl(r, step, time, fields, nfields, parts, 1, err) : SP_OK;
-  int64_t v = -(int64_t)rc;
-  sp__comm_max_i64(c, &v, 1);
-  if (v) return rc ? rc : sp__seterr(err, (int)-v, "", "result.h5: rank 0 failed");
+  if ((rc = sp__comm_agree(c, rc, err))) return rc;
   char *path = sp__path2(dir, "result.h5");
   char gname[40];
   snprintf(gname, sizeof gname, "fields/step_%08lld", (long long)step);
@@ -1401,10 +1399,7 @@ int sp__h5_result_write_dist(sp_h5_result *r, const char *dir, int64_t step, dou
   sp__h5_close(&fapl);
   sp__h5_unlock(&gd);
   sp__free(path);
-  v = -(int64_t)rc;
-  sp__comm_max_i64(c, &v, 1);
-  if (v && rc == SP_OK) rc = sp__seterr(err, (int)-v, "", "result.h5: another rank failed");
-  return rc;
+  return sp__comm_agree(c, rc, err);
 }
 #endif
 

@@ -385,30 +385,9 @@ static int sp__write_summary(sp_runner *r, double wall_s, const char *state, sp_
   return rc;
 }
 
-/* The ranks agree on rc (SP_OK when every rank succeeded); the failure of
- * the lowest failing rank, code and message, is everyone's.  Serially rc
- * itself. */
+/* The ranks agree on rc (base/comm.c); serially rc itself. */
 static int sp__agree(sp_runner *r, int rc, sp_error *err) {
-  const int P = sp__comm_size(r->comm);
-  if (P < 2) return rc;
-  int64_t v = rc ? P - sp__comm_rank(r->comm) : 0;
-  if (sp__comm_max_i64(r->comm, &v, 1) != SP_OK)
-    return sp__seterr(err, SP_EIO, "", "MPI: the ranks could not agree on the step's outcome");
-  if (v == 0) return SP_OK;
-  const int root = P - (int)v;
-  int code = rc;
-  sp__comm_bcast(r->comm, &code, sizeof code, root);
-  if (sp__comm_rank(r->comm) == root) err->code = rc;
-  sp__comm_bcast(r->comm, err, sizeof *err, root);
-  if (root != 0) {
-    /* "rank R: " in front, the message cut to fit */
-    char m[sizeof err->msg];
-    const int k = snprintf(m, sizeof m, "rank %d: ", root);
-    memcpy(m + k, err->msg, sizeof m - (size_t)k - 1);
-    m[sizeof m - 1] = 0;
-    memcpy(err->msg, m, sizeof m);
-  }
-  return code;
+  return sp__comm_agree(r->comm, rc, err);
 }
 
 /* Max over the ranks of a flag (stop requested, progress due). */
