@@ -28,7 +28,9 @@
  * backward-Euler form alpha = q phi/(1 - phi + q phi) was tried: twice
  * the dt dependence.  F^H uses the same w_i, so the exchanged momentum is
  * the correction's (total momentum conserved with the excess mass
- * M - rho dV sum w_i).  Cost: one exp/log1p per interface node and entry.
+ * M - rho dV sum w_i).  Cost: one exp/log1p per interface node and one
+ * per entry, when the profiles are built (the force and the constraint read
+ * the stored w_i).
  *
  * Determinism: the per-particle loops write disjoint data; the scatters
  * into grid fields run serially in particle order.
@@ -121,6 +123,14 @@ int sp__coupling_profiles(sp_sim *s) {
     for (int m = 0; m < s->ent_n[i]; m++)
       s->phisum[e[m].idx] += e[m].phi;
   }
+  /* each entry's weight once per profile: the force and the constraint
+   * both read it (the relaxation weight costs an expm1 and a log1p) */
+#pragma omp parallel for schedule(dynamic, 4)
+  for (int64_t i = 0; i < s->np; i++) {
+    sp_stencil_entry *e = s->ent + s->ent_off[i];
+    for (int m = 0; m < s->ent_n[i]; m++)
+      e[m].w = sp__cw(s, s->phisum[e[m].idx], e[m].phi);
+  }
   return SP_OK;
 }
 
@@ -129,8 +139,7 @@ int sp__coupling_profiles(sp_sim *s) {
 static inline void sp__coupling_slip(const sp_sim *s, int64_t i, const sp_stencil_entry *e,
                                      double du[3], double rxdu[3]) {
   const double *V = &s->vel[3 * i], *W = &s->omg[3 * i];
-  const double ps = s->phisum[e->idx];
-  const double w = sp__cw(s, ps, e->phi);
+  const double w = e->w;
   double wr[3] = {0, 0, 0};
   if (s->p.particles.rotation) sp__cross(W, e->r, wr);
   for (int d = 0; d < 3; d++)
@@ -215,8 +224,7 @@ void sp__coupling_constraint(sp_sim *s) {
     const sp_stencil_entry *e = s->ent + s->ent_off[i];
     const double *V = &s->vel[3 * i], *W = &s->omg[3 * i];
     for (int m = 0; m < s->ent_n[i]; m++) {
-      const double ps = s->phisum[e[m].idx];
-      const double w = sp__cw(s, ps, e[m].phi);
+      const double w = e[m].w;
       double wr[3] = {0, 0, 0};
       if (rot) sp__cross(W, e[m].r, wr);
       for (int d = 0; d < 3; d++)

@@ -15,6 +15,7 @@ typedef struct sp_stencil_entry {
   int32_t plane; /* the node's x-plane in the stencil, c_x + nh (0 .. 2 nh) */
   double phi;    /* phi_i(node) */
   double r[3];   /* node - R_i */
+  double w;      /* correction weight w_i (sp__cw), set with phi_sum (coupling.c) */
 } sp_stencil_entry;
 
 /* The offsets of a stencil of support radius a + xi/2 (in dx units) plus the
