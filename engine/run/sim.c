@@ -40,6 +40,13 @@ int sp_sim_get_particles(const sp_sim *s, double *pos, double *vel, double *omeg
   return SP_OK;
 }
 
+int sp_sim_get_images(const sp_sim *s, int64_t *image) {
+  if (!s || (!image && s->np > 0)) return SP_EINVAL;
+  for (int64_t i = 0; i < 3 * s->np; i++)
+    image[i] = s->img[i];
+  return SP_OK;
+}
+
 int sp_sim_step(sp_sim *s, int64_t n) {
   if (!s) return SP_EINVAL;
   /* the thread count is a per-thread OpenMP setting: set it for the caller's

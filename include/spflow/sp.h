@@ -101,6 +101,12 @@ SP_API int sp_sim_observe(sp_sim *sim, double *vals);
 SP_API int64_t sp_sim_nparticles(const sp_sim *sim);
 SP_API int sp_sim_get_particles(const sp_sim *sim, double *pos, double *vel, double *omega,
                                 double *force_h, double *torque_h);
+/* Periodic image counters (3*N): how many times each particle has been
+ * wrapped into the box along each axis since the start (+1 per crossing of
+ * the upper face).  The unwrapped position is pos + image * L per axis
+ * (L = n dx), continuous in time: what a mean-square displacement needs.
+ * Kept in checkpoints, so a resumed run continues them. */
+SP_API int sp_sim_get_images(const sp_sim *sim, int64_t *image);
 
 /* Checkpoint: the complete state (fields, particles with their history,
  * step, time, RNG) in an HDF5 file, so that a resumed run continues bit for

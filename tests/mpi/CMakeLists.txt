@@ -84,6 +84,12 @@ sp_add_cross_p(close.electrolyte_24 ${SP_MPI_SPECS}/electrophoresis_24.json clos
 sp_add_cross_p(restart.sedimentation ${SP_MPI_SPECS}/sedimentation_32.json restart 2 3 1 4 2)
 sp_add_cross_p(serial.sedimentation ${SP_MPI_SPECS}/sedimentation_32.json serial:100 2)
 sp_add_cross_p(serial.stokes ${SP_MPI_SPECS}/stokes_32.json serial:100 3)
+# Image counters (the spheres of test_sim image_counters: fixed velocities
+# across x = 0 and x = L, the slab boundaries, and y, z faces) on every rank
+# count, across a restart and against the serial engine.
+sp_add_cross_p(ranks.crossing ${SP_MPI_SPECS}/crossing_16.json ranks 1 2 3)
+sp_add_cross_p(restart.crossing ${SP_MPI_SPECS}/crossing_16.json restart 2 3 1)
+sp_add_cross_p(serial.crossing ${SP_MPI_SPECS}/crossing_16.json serial 2)
 
 # SIGTERM to one rank only (the second of 3, the last of 4): every rank
 # checkpoints at the same step and exits 143; the timeout proves no hang.

@@ -6,7 +6,7 @@ sp_add_tests(EXE test_stokes SOURCES test_stokes.c LABELS "physics" TIMEOUT 900
 sp_add_tests(EXE test_stokes_slow SOURCES test_stokes.c LABELS "physics;slow" TIMEOUT 3000
   TESTS drag_a4_phi_0049)
 sp_add_tests(EXE test_sim SOURCES test_sim.c LABELS "physics;unit" TIMEOUT 300
-  TESTS momentum_conservation resume_bitwise resume_measured_plans two_sims_deterministic threads_deterministic blowup_reported
+  TESTS momentum_conservation resume_bitwise resume_measured_plans image_counters two_sims_deterministic threads_deterministic blowup_reported
         refuses_unknown_mode)
 sp_add_tests(EXE test_convergence SOURCES test_convergence.c LABELS "physics" TIMEOUT 600
   TESTS relaxation_ah_phi_0085 relaxation_dt_a4_xi2 kapsel_dt_a4_xi2)

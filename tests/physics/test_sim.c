@@ -103,13 +103,14 @@ static int same_state(const sp_sim *a, const sp_sim *b) {
   const size_t n3 = (size_t)a->np * 3 * sizeof(double);
   if (memcmp(a->pos, b->pos, n3) || memcmp(a->vel, b->vel, n3) || memcmp(a->omg, b->omg, n3) ||
       memcmp(a->q, b->q, n3 / 3 * 4) || memcmp(a->fh, b->fh, n3) || memcmp(a->th, b->th, n3) ||
-      memcmp(a->vel_old, b->vel_old, n3) || memcmp(a->fr_old, b->fr_old, n3))
+      memcmp(a->vel_old, b->vel_old, n3) || memcmp(a->fr_old, b->fr_old, n3) ||
+      memcmp(a->img, b->img, (size_t)a->np * 3 * sizeof *a->img))
     return 0;
   return 1;
 }
 
-static sp_sim *load(const char *dir, int64_t steps) {
-  sp_params p = small_suspension(steps);
+static sp_sim *load_spec(sp_params (*mk)(int64_t), const char *dir, int64_t steps) {
+  sp_params p = mk(steps);
   sp_error err;
   sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){.threads = test_threads()}, &err);
   sp_params_free(&p);
@@ -121,6 +122,103 @@ static sp_sim *load(const char *dir, int64_t steps) {
     return NULL;
   }
   return s;
+}
+
+static sp_sim *load(const char *dir, int64_t steps) {
+  return load_spec(small_suspension, dir, steps);
+}
+
+/* Two spheres with prescribed velocities that cross faces of a 16^3 box
+ * in both directions within a few steps (sphere 0 starts 0.6 below x = L
+ * moving +x and 0.5 above y = 0 moving -y; sphere 1 0.5 below z = L moving
+ * +z and 1.5 above x = 0 moving -x).  A fixed particle moves by exactly dt V per step
+ * (AB2 of a constant velocity), so its unwrapped position is R0 + V t. */
+static const double cross_r0[2][3] = {{15.4, 0.5, 8.0}, {1.5, 9.0, 15.5}};
+static const double cross_v[2][3] = {{0.8, -0.6, 0.1}, {-0.7, 0.05, 0.9}};
+
+static sp_params crossing_spheres(int64_t steps) {
+  sp_params p = sp_params_default();
+  p.mode = SP_MODE_NAVIER_STOKES;
+  p.mesh.n[0] = p.mesh.n[1] = p.mesh.n[2] = 16;
+  p.particles.nspecies = 2;
+  p.particles.radius = 3;
+  p.particles.xi = 2;
+  for (int k = 0; k < 2; k++) {
+    p.particles.species[k].count = 1;
+    p.particles.species[k].mass_ratio = 1;
+    p.particles.species[k].motion = SP_MOTION_FIXED;
+    memcpy(p.particles.species[k].velocity, cross_v[k], sizeof cross_v[k]);
+  }
+  p.particles.init.type = SP_INIT_USER;
+  p.particles.init.nuser = 2;
+  p.particles.init.user = calloc(2, sizeof(sp_user_particle));
+  for (int k = 0; k < 2; k++) {
+    memcpy(p.particles.init.user[k].r, cross_r0[k], sizeof cross_r0[k]);
+    memcpy(p.particles.init.user[k].v, cross_v[k], sizeof cross_v[k]);
+  }
+  p.steps = steps;
+  p.output.every = 10;
+  p.output.checkpoint_every = 0;
+  return p;
+}
+
+/* Image counters: each wrap into the box counts +1 or -1 on its axis, so
+ * pos + image L is the unwrapped (continuous) trajectory R0 + V t, read
+ * through the public accessor; a run resumed from a checkpoint in the
+ * middle, with crossings before and after it, ends with the same counters
+ * and positions bit for bit as the uninterrupted run. */
+SP_TEST(image_counters) {
+  sp_params p = crossing_spheres(60);
+  sp_error err;
+  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){.threads = test_threads()}, &err);
+  ASSERT_MSG(s, "create: %s", err.msg);
+  const double L = 16, dt = sp_sim_dt(s);
+  int crossings = 0;
+  for (int it = 1; it <= 60; it++) {
+    ASSERT(sp_sim_step(s, 1) == 0);
+    double pos[6];
+    int64_t img[6];
+    ASSERT(sp_sim_get_particles(s, pos, NULL, NULL, NULL, NULL) == SP_OK);
+    ASSERT(sp_sim_get_images(s, img) == SP_OK);
+    for (int i = 0; i < 6; i++) {
+      ASSERT(pos[i] >= 0 && pos[i] < L);
+      const double want = cross_r0[i / 3][i % 3] + cross_v[i / 3][i % 3] * dt * it;
+      ASSERT_MSG(fabs(pos[i] + (double)img[i] * L - want) < 1e-9,
+                 "step %d, coordinate %d: unwrapped %.12g, want %.12g (image %lld)", it, i,
+                 pos[i] + (double)img[i] * L, want, (long long)img[i]);
+      crossings += it == 60 ? (int)llabs(img[i]) : 0;
+    }
+  }
+  int64_t img[6];
+  ASSERT(sp_sim_get_images(s, img) == SP_OK);
+  fprintf(stderr, "dt %.4g, images after 60 steps: %lld %lld %lld / %lld %lld %lld\n", dt,
+          (long long)img[0], (long long)img[1], (long long)img[2], (long long)img[3],
+          (long long)img[4], (long long)img[5]);
+  /* +x and -y for sphere 0, +z and -x for sphere 1 */
+  ASSERT(img[0] >= 1 && img[1] <= -1 && img[5] >= 1 && img[3] <= -1 && crossings >= 4);
+  ASSERT(sp_sim_get_images(s, NULL) == SP_EINVAL);
+  sp_sim_destroy(s);
+  sp_params_free(&p);
+
+  char base[] = "/tmp/spflow_images_XXXXXX";
+  ASSERT(mkdtemp(base));
+  char d1[600], d2[600];
+  snprintf(d1, sizeof d1, "%s/split", base);
+  snprintf(d2, sizeof d2, "%s/whole", base);
+  ASSERT_MSG(split_and_whole_runs(crossing_spheres, 30, 60, base, &err) == SP_OK, "run: %s",
+             err.msg);
+  sp_sim *a = load_spec(crossing_spheres, d1, 60), *b = load_spec(crossing_spheres, d2, 60);
+  ASSERT(a && b);
+  int64_t ia[6], ib[6];
+  ASSERT(sp_sim_get_images(a, ia) == SP_OK && sp_sim_get_images(b, ib) == SP_OK);
+  ASSERT(memcmp(ia, img, sizeof ia) == 0 && memcmp(ib, img, sizeof ib) == 0);
+  ASSERT_MSG(same_state(a, b), "resumed state differs from the uninterrupted run");
+  sp_sim_destroy(a);
+  sp_sim_destroy(b);
+  char cmd[800];
+  snprintf(cmd, sizeof cmd, "rm -rf %s", base);
+  ASSERT(system(cmd) == 0);
+  return 0;
 }
 
 /* N steps, then a resumed run to N + M, equals one run of N + M steps bit
@@ -293,5 +391,5 @@ SP_TEST(refuses_unknown_mode) {
 }
 
 SP_TEST_MAIN(T(momentum_conservation), T(resume_bitwise), T(resume_measured_plans),
-             T(two_sims_deterministic), T(threads_deterministic), T(blowup_reported),
-             T(refuses_unknown_mode))
+             T(image_counters), T(two_sims_deterministic), T(threads_deterministic),
+             T(blowup_reported), T(refuses_unknown_mode))
