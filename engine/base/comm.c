@@ -14,20 +14,20 @@
 struct sp_comm {
   int rank, size;
   int mpi;
+  int agreed_failure; /* the last sp__comm_agree returned a failure (on every rank) */
 #ifdef SP_HAVE_MPI
   MPI_Comm comm;
+  /* 4 x size ints for sp__comm_gather_planes, allocated with the
+   * communicator: a gather that could fail to allocate on one rank would
+   * skip a collective the others are in */
+  int *counts;
 #endif
 };
 
 sp_comm *sp__comm_create(const void *mpi_comm, sp_error *err) {
   sp_comm *c = sp__calloc(1, sizeof *c);
-  if (!c) {
-    sp__seterr(err, SP_ENOMEM, "", "out of memory (communicator)");
-    return NULL;
-  }
-  c->size = 1;
+  int rc = c ? SP_OK : sp__seterr(err, SP_ENOMEM, "", "out of memory (communicator)");
 #ifdef SP_HAVE_MPI
-  c->comm = MPI_COMM_NULL;
   if (mpi_comm) {
     int init = 0;
     MPI_Initialized(&init);
@@ -36,7 +36,26 @@ sp_comm *sp__comm_create(const void *mpi_comm, sp_error *err) {
       sp__seterr(err, SP_EINVAL, "", "an MPI communicator was given but MPI is not initialised");
       return NULL;
     }
+    /* MPI_Comm_dup is collective over the caller's ranks: every rank goes
+     * on to it, or none does (a rank without memory here must not leave
+     * the others waiting in it) */
+    sp_comm parent = {0, 1, 1, 0, *(const MPI_Comm *)mpi_comm, NULL};
+    MPI_Comm_rank(parent.comm, &parent.rank);
+    MPI_Comm_size(parent.comm, &parent.size);
+    if (c && !(c->counts = sp__malloc(4 * (size_t)parent.size * sizeof(int))))
+      rc = sp__seterr(err, SP_ENOMEM, "", "out of memory (communicator)");
+    if ((rc = sp__comm_agree(&parent, rc, err))) {
+      if (c) sp__free(c->counts);
+      sp__free(c);
+      return NULL;
+    }
+  }
+  if (rc) return NULL;
+  c->size = 1;
+  c->comm = MPI_COMM_NULL;
+  if (mpi_comm) {
     if (MPI_Comm_dup(*(const MPI_Comm *)mpi_comm, &c->comm) != MPI_SUCCESS) {
+      sp__free(c->counts);
       sp__free(c);
       sp__seterr(err, SP_EIO, "", "MPI_Comm_dup failed");
       return NULL;
@@ -46,6 +65,8 @@ sp_comm *sp__comm_create(const void *mpi_comm, sp_error *err) {
     c->mpi = 1;
   }
 #else
+  if (rc) return NULL;
+  c->size = 1;
   if (mpi_comm) {
     sp__free(c);
     sp__seterr(err, SP_ENOTSUP, "", "this spflow was built without MPI (SP_MPI=OFF)");
@@ -59,6 +80,7 @@ void sp__comm_destroy(sp_comm *c) {
   if (!c) return;
 #ifdef SP_HAVE_MPI
   if (c->mpi) MPI_Comm_free(&c->comm);
+  sp__free(c->counts);
 #endif
   sp__free(c);
 }
@@ -118,26 +140,17 @@ int sp__comm_gather_planes(const sp_comm *c, const double *mine, int p0, int np,
 #ifdef SP_HAVE_MPI
   if (c && c->mpi && c->size > 1) {
     if ((size_t)nglobal * per > 0x7fffffff) return SP_EINVAL;
-    int *cnt = sp__malloc(2 * (size_t)c->size * sizeof(int));
-    if (!cnt) return SP_ENOMEM;
-    int *disp = cnt + c->size;
+    int *cnt = c->counts, *disp = cnt + c->size, *both = cnt + 2 * c->size;
     int me[2] = {p0, np};
-    int rc = SP_EIO;
-    int *both = sp__malloc(2 * (size_t)c->size * sizeof(int));
-    if (both && MPI_Allgather(me, 2, MPI_INT, both, 2, MPI_INT, c->comm) == MPI_SUCCESS) {
-      for (int r = 0; r < c->size; r++) {
-        disp[r] = both[2 * r] * (int)per;
-        cnt[r] = both[2 * r + 1] * (int)per;
-      }
-      if (MPI_Allgatherv(mine, np * (int)per, MPI_DOUBLE, all, cnt, disp, MPI_DOUBLE, c->comm) ==
-          MPI_SUCCESS)
-        rc = SP_OK;
-    } else if (!both) {
-      rc = SP_ENOMEM;
+    if (MPI_Allgather(me, 2, MPI_INT, both, 2, MPI_INT, c->comm) != MPI_SUCCESS) return SP_EIO;
+    for (int r = 0; r < c->size; r++) {
+      disp[r] = both[2 * r] * (int)per;
+      cnt[r] = both[2 * r + 1] * (int)per;
     }
-    sp__free(both);
-    sp__free(cnt);
-    return rc;
+    return MPI_Allgatherv(mine, np * (int)per, MPI_DOUBLE, all, cnt, disp, MPI_DOUBLE, c->comm) ==
+                   MPI_SUCCESS
+               ? SP_OK
+               : SP_EIO;
   }
 #endif
   (void)c, (void)nglobal;
@@ -190,13 +203,17 @@ void sp__comm_barrier(const sp_comm *c) {
  * rank, whose code and error (field, message) every rank then receives;
  * the others' message starts with "rank R: " when R is not 0.  The same
  * collectives run on every rank, failed or not. */
-int sp__comm_agree(const sp_comm *c, int rc, sp_error *err) {
+int sp__comm_agree(sp_comm *c, int rc, sp_error *err) {
   const int P = sp__comm_size(c), rank = sp__comm_rank(c);
   if (P < 2) return rc;
+  c->agreed_failure = 1; /* until the ranks have agreed on success */
   int64_t v = rc ? P - rank : 0;
   if (sp__comm_max_i64(c, &v, 1) != SP_OK)
     return sp__seterr(err, SP_EIO, "", "MPI: the ranks could not agree on an outcome");
-  if (v == 0) return SP_OK;
+  if (v == 0) {
+    c->agreed_failure = 0;
+    return SP_OK;
+  }
   const int root = P - (int)v;
   sp_error e = {0};
   if (rank == root && err) e = *err;
@@ -208,3 +225,5 @@ int sp__comm_agree(const sp_comm *c, int rc, sp_error *err) {
     *err = e;
   return e.code;
 }
+
+int sp__comm_agreed_failure(const sp_comm *c) { return c && c->agreed_failure; }

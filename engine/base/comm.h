@@ -25,7 +25,9 @@
 typedef struct sp_comm sp_comm;
 
 /* mpi_comm: address of an MPI_Comm (MPI builds), or NULL for one process
- * without MPI.  In a build without MPI a non-NULL mpi_comm is an error. */
+ * without MPI.  In a build without MPI a non-NULL mpi_comm is an error.
+ * Collective over mpi_comm: the ranks agree on their own allocation before
+ * they duplicate the communicator (sp__comm_agree), so all fail or none. */
 sp_comm *sp__comm_create(const void *mpi_comm, sp_error *err);
 void sp__comm_destroy(sp_comm *c); /* NULL ok; collective when MPI */
 
@@ -56,8 +58,18 @@ int sp__comm_gather_floats(const sp_comm *c, const float *mine, size_t n, float 
 void sp__comm_barrier(const sp_comm *c);
 /* Every rank passes its own outcome rc; returns SP_OK on every rank, or on
  * every rank the lowest failing rank's code, with its error in *err
- * ("rank R: " in front elsewhere).  Serially rc itself. */
-int sp__comm_agree(const sp_comm *c, int rc, sp_error *err);
+ * ("rank R: " in front elsewhere).  Serially rc itself.
+ *
+ * Collectives match by their order on a communicator, not by the line that
+ * calls them.  So a rank that fails on its own between two agreement points
+ * (an allocation) may leave at once if it calls this once on its way out:
+ * it meets the others at their next agreement point, and every rank then
+ * fails alike, provided no other collective lies between the two points.
+ * sp__comm_agreed_failure tells such a rank's exit path whether the ranks
+ * have agreed on its failure already (1: the last agreement failed; 0:
+ * serially, or the failure is this rank's alone so far). */
+int sp__comm_agree(sp_comm *c, int rc, sp_error *err);
+int sp__comm_agreed_failure(const sp_comm *c);
 
 #ifdef SP_HAVE_MPI
 #include <mpi.h>

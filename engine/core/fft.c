@@ -77,7 +77,7 @@ static void sp__fftw_mpi_init(void) {
 }
 #endif
 
-int sp__fft_layout(sp_grid *g, const sp_comm *c, sp_error *err) {
+int sp__fft_layout(sp_grid *g, sp_comm *c, sp_error *err) {
   g->comm = c;
   g->x0 = 0;
   g->nxl = g->n[0];
@@ -182,15 +182,18 @@ sp_fft *sp__fft_create(const sp_grid *g, int threads, sp_error *err) {
 sp_fft *sp__fft_create_planned(const sp_grid *g, int threads, const sp_fft_plan_opts *po,
                                sp_error *err) {
   sp_fft *f = sp__calloc(1, sizeof *f);
-  if (!f) return NULL;
-  f->g = g;
-  f->inv_n = 1.0 / (double)g->ntot;
-  f->scratch = sp__cfield_alloc(g);
-  double *rtmp = sp__field_alloc(g);
-  if (!f->scratch || !rtmp) {
+  double *rtmp = f ? sp__field_alloc(g) : NULL;
+  if (f) {
+    f->g = g;
+    f->inv_n = 1.0 / (double)g->ntot;
+    f->scratch = sp__cfield_alloc(g);
+  }
+  int rc = f && f->scratch && rtmp ? SP_OK
+                                   : sp__seterr(err, SP_ENOMEM, "", "out of memory (FFT buffers)");
+  /* distributed planning is collective: every rank has its buffers first */
+  if ((rc = sp__comm_agree(g->comm, rc, err))) {
     sp__field_free(rtmp);
     sp__fft_destroy(f);
-    sp__seterr(err, SP_ENOMEM, "", "out of memory (FFT buffers)");
     return NULL;
   }
   int n[3] = {g->n[0], g->n[1], g->n[2]};

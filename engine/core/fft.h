@@ -8,7 +8,7 @@
 typedef struct sp_fft sp_fft;
 /* Fill g's slabs (x0, nxl, y0, nyl, transposed, nreal, ncplx, alloc_cplx)
  * for the ranks of c (NULL or serial: one slab); called by grid init. */
-int sp__fft_layout(sp_grid *g, const sp_comm *c, sp_error *err);
+int sp__fft_layout(sp_grid *g, sp_comm *c, sp_error *err);
 /* How plans are made (fft.c): planning is an sp_fft_planning value
  * (include/spflow/sp.h); wisdom (measure/patient only) is FFTW wisdom to
  * rebuild the plans from, e.g. a checkpoint's, or NULL. */

@@ -234,7 +234,7 @@ void sp__fluid_pressure_advective(const sp_grid *g, sp_fft *f, double *const ur[
 
 int sp__fluid_create(sp_fluid *f, const int n[3], double dx, double nu, double dt, int advection,
                      const int fix_cell[3], int pressure, int threads, const sp_fft_plan_opts *po,
-                     const sp_comm *comm, sp_error *err) {
+                     sp_comm *comm, sp_error *err) {
   memset(f, 0, sizeof *f);
   f->nu = nu;
   f->dt = dt;

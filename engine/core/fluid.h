@@ -70,7 +70,7 @@ typedef struct sp_fluid {
  * serial; it must outlive the fluid).  On failure *f is released. */
 int sp__fluid_create(sp_fluid *f, const int n[3], double dx, double nu, double dt, int advection,
                      const int fix_cell[3], int pressure, int threads, const sp_fft_plan_opts *po,
-                     const sp_comm *comm, sp_error *err);
+                     sp_comm *comm, sp_error *err);
 void sp__fluid_destroy(sp_fluid *f);
 /* u_k <- u*_k: the fused update (advection from u(x) = IFFT u_k, made
  * here, of the 2/3-masked u_k), times scale, then FIX_CELL. */

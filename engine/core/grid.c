@@ -22,7 +22,7 @@ int sp__grid_init(sp_grid *g, const int n[3], double dx, sp_error *err) {
   return sp__grid_init_comm(g, n, dx, NULL, err);
 }
 
-int sp__grid_init_comm(sp_grid *g, const int n[3], double dx, const sp_comm *c, sp_error *err) {
+int sp__grid_init_comm(sp_grid *g, const int n[3], double dx, sp_comm *c, sp_error *err) {
   memset(g, 0, sizeof *g);
   for (int d = 0; d < 3; d++) {
     if (n[d] < 2 || n[d] % 2)

@@ -27,23 +27,23 @@ typedef double complex sp_cplx;
  * above and spectral fields the transposed y-slab [j - y0][i][k]: index
  * them with sp__sidx. */
 typedef struct sp_grid {
-  int n[3];            /* nx, ny, nz */
-  double dx;           /* spacing */
-  double L[3];         /* box lengths n dx */
-  int nzp;             /* padded real row length 2 (nz/2 + 1) */
-  int nzc;             /* complex row length nz/2 + 1 */
-  int x0, nxl;         /* local real x-slab [x0, x0 + nxl) (serial: 0, nx) */
-  int y0, nyl;         /* local spectral y-slab [y0, y0 + nyl) (serial: 0, ny) */
-  int transposed;      /* 1: spectrum stored [nyl][nx][nzc] (FFTW-MPI), 0: [nx][ny][nzc] */
-  const sp_comm *comm; /* the ranks the grid is spread over (NULL: serial) */
-  size_t nreal;        /* doubles in a local real field: nxl ny nzp */
-  size_t ncplx;        /* complex values in a local spectral field: nyl nx nzc (serial nx ny nzc) */
-  size_t alloc_cplx;   /* complex values allocated per field (>= ncplx: FFTW-MPI scratch) */
-  int64_t ntot;        /* nx ny nz */
-  double dV;           /* dx^3 */
-  int trn[3];          /* 2/3-rule cut: keep |n_d| < trn[d] = floor((N_d + 2) / 3) */
-  double k2max;        /* sum_d (2 pi trn_d / L_d)^2 (KAPSEL's K^2_max) */
-  double *k[3];        /* k[d][index]: wavenumber of the index along d (k[2] has nzc entries) */
+  int n[3];          /* nx, ny, nz */
+  double dx;         /* spacing */
+  double L[3];       /* box lengths n dx */
+  int nzp;           /* padded real row length 2 (nz/2 + 1) */
+  int nzc;           /* complex row length nz/2 + 1 */
+  int x0, nxl;       /* local real x-slab [x0, x0 + nxl) (serial: 0, nx) */
+  int y0, nyl;       /* local spectral y-slab [y0, y0 + nyl) (serial: 0, ny) */
+  int transposed;    /* 1: spectrum stored [nyl][nx][nzc] (FFTW-MPI), 0: [nx][ny][nzc] */
+  sp_comm *comm;     /* the ranks the grid is spread over (NULL: serial) */
+  size_t nreal;      /* doubles in a local real field: nxl ny nzp */
+  size_t ncplx;      /* complex values in a local spectral field: nyl nx nzc (serial nx ny nzc) */
+  size_t alloc_cplx; /* complex values allocated per field (>= ncplx: FFTW-MPI scratch) */
+  int64_t ntot;      /* nx ny nz */
+  double dV;         /* dx^3 */
+  int trn[3];        /* 2/3-rule cut: keep |n_d| < trn[d] = floor((N_d + 2) / 3) */
+  double k2max;      /* sum_d (2 pi trn_d / L_d)^2 (KAPSEL's K^2_max) */
+  double *k[3];      /* k[d][index]: wavenumber of the index along d (k[2] has nzc entries) */
   unsigned char *keep[3]; /* dealias mask per index along d */
   double *part;           /* per-plane partial sums, SP_GRID_NPART per plane (sp__grid_totals) */
   double *part_all;       /* the same for every global plane (distributed grids) */
@@ -56,7 +56,7 @@ int sp__grid_init(sp_grid *g, const int n[3], double dx, sp_error *err);
 /* The same, spread over the ranks of c (NULL: serial, as sp__grid_init).
  * More ranks than min(nx, ny) is an SP_EINVAL naming mesh.n and the limit.
  * The grid keeps the pointer c; c must outlive it. */
-int sp__grid_init_comm(sp_grid *g, const int n[3], double dx, const sp_comm *c, sp_error *err);
+int sp__grid_init_comm(sp_grid *g, const int n[3], double dx, sp_comm *c, sp_error *err);
 void sp__grid_free(sp_grid *g);
 /* A spectral field in the global canonical shape [nx][ny][nzc] of files
  * (checkpoints): this rank's block is i in [0, nx), j in [y0, y0 + nyl);

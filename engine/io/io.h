@@ -66,8 +66,7 @@ int sp__h5_result_close(sp_h5_result *r, sp_error *err); /* NULL ok */
 struct sp_comm;
 int sp__h5_result_write_dist(sp_h5_result *r, const char *dir, int64_t step, double time,
                              const sp_io_field *fields, int nfields, const sp_io_particles *parts,
-                             const int n[3], int x0, int nxl, const struct sp_comm *c,
-                             sp_error *err);
+                             const int n[3], int x0, int nxl, struct sp_comm *c, sp_error *err);
 
 /* VTK: dir/vtk/fields_<step>.vti (ImageData, appended raw, TimeValue) and
  * dir/vtk/particles_<step>.vtp (PolyData vertices with radius, velocity,
@@ -119,8 +118,8 @@ typedef struct sp_ck_slab {
   uint64_t start[4], count[4];
 } sp_ck_slab;
 int sp__ckpt_write_dist(const char *path, const sp_ck_item *items, const sp_ck_slab *slabs,
-                        int nitems, const char *spec_json, const struct sp_comm *c, sp_error *err);
+                        int nitems, const char *spec_json, struct sp_comm *c, sp_error *err);
 int sp__ckpt_read_dist(const char *path, sp_ck_item *items, const sp_ck_slab *slabs, int nitems,
-                       char **spec_json, const struct sp_comm *c, sp_error *err);
+                       char **spec_json, struct sp_comm *c, sp_error *err);
 
 #endif

@@ -384,7 +384,7 @@ static hid_t ck_fapl_mpi(const sp_comm *c) {
 }
 
 int sp__ckpt_write_dist(const char *path, const sp_ck_item *items, const sp_ck_slab *slabs,
-                        int nitems, const char *spec_json, const sp_comm *c, sp_error *err) {
+                        int nitems, const char *spec_json, sp_comm *c, sp_error *err) {
   if (!sp__comm_is_mpi(c)) {
     if (ck_slabs_serial(slabs, nitems, err)) return SP_EINVAL;
     return sp__ckpt_write(path, items, nitems, spec_json, err);
@@ -456,7 +456,7 @@ int sp__ckpt_write_dist(const char *path, const sp_ck_item *items, const sp_ck_s
 }
 
 int sp__ckpt_read_dist(const char *path, sp_ck_item *items, const sp_ck_slab *slabs, int nitems,
-                       char **spec_json, const sp_comm *c, sp_error *err) {
+                       char **spec_json, sp_comm *c, sp_error *err) {
   if (!sp__comm_is_mpi(c)) {
     if (ck_slabs_serial(slabs, nitems, err)) return SP_EINVAL;
     return sp__ckpt_read(path, items, nitems, spec_json, err);
@@ -476,7 +476,7 @@ int sp__ckpt_read_dist(const char *path, sp_ck_item *items, const sp_ck_slab *sl
       (f = H5Fopen(path, H5F_ACC_RDONLY, fapl)) < 0) {
     rc = sp__h5_fail(err, SP_EIO, "cannot open checkpoint %s (not an HDF5 file?)", path);
   } else {
-    /* the checks read metadata only: the same answer on every rank */
+    /* the checks read metadata only */
     int e = sp__h5_attr_read_str(f, "format", &fmt);
     if (e == -2)
       rc = sp__seterr(err, SP_ENOMEM, "", "out of memory reading %s", path);
@@ -487,6 +487,9 @@ int sp__ckpt_read_dist(const char *path, sp_ck_item *items, const sp_ck_slab *sl
       rc = sp__ck_check_one(f, path, &items[i], err);
     if (rc == SP_OK && spec_json && sp__h5_attr_read_str(f, "spec_json", &spec) < 0)
       rc = sp__h5_fail(err, SP_EINVAL, "checkpoint %s has no @spec_json", path);
+    /* the same answer on every rank, except where one rank alone ran out
+     * of memory: agree before the collective reads */
+    rc = sp__comm_agree(c, rc, err);
     if (rc == SP_OK) {
       for (int i = 0; i < nitems; i++) {
         sp_ck_item *it = &items[i];
@@ -522,13 +525,13 @@ int sp__ckpt_read_dist(const char *path, sp_ck_item *items, const sp_ck_slab *sl
 #else
 /* the serial engine has no slabs: every item is whole */
 int sp__ckpt_write_dist(const char *path, const sp_ck_item *items, const sp_ck_slab *slabs,
-                        int nitems, const char *spec_json, const struct sp_comm *c, sp_error *err) {
+                        int nitems, const char *spec_json, struct sp_comm *c, sp_error *err) {
   (void)c;
   if (ck_slabs_serial(slabs, nitems, err)) return SP_EINVAL;
   return sp__ckpt_write(path, items, nitems, spec_json, err);
 }
 int sp__ckpt_read_dist(const char *path, sp_ck_item *items, const sp_ck_slab *slabs, int nitems,
-                       char **spec_json, const struct sp_comm *c, sp_error *err) {
+                       char **spec_json, struct sp_comm *c, sp_error *err) {
   (void)c;
   if (ck_slabs_serial(slabs, nitems, err)) return SP_EINVAL;
   return sp__ckpt_read(path, items, nitems, spec_json, err);

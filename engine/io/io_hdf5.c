@@ -1352,8 +1352,7 @@ int sp__h5_result_write(sp_h5_result *r, int64_t step, double time, const sp_io_
  * and in parallel at once. */
 int sp__h5_result_write_dist(sp_h5_result *r, const char *dir, int64_t step, double time,
                              const sp_io_field *fields, int nfields, const sp_io_particles *parts,
-                             const int n[3], int x0, int nxl, const struct sp_comm *c,
-                             sp_error *err) {
+                             const int n[3], int x0, int nxl, struct sp_comm *c, sp_error *err) {
   const int rank0 = sp__comm_rank(c) == 0;
   int rc = rank0 ? sp__h5_result_write_impl(r, step, time, fields, nfields, parts, 1, err) : SP_OK;
   if ((rc = sp__comm_agree(c, rc, err))) return rc;

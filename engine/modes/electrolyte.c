@@ -540,6 +540,10 @@ static int sp__elec_init(sp_sim *s, sp_error *err) {
     }
   }
 
+  /* the sums and transforms below are collective (run/sim.c, base/comm.h) */
+  int arc = sp__comm_agree(s->comm, SP_OK, err);
+  if (arc) return arc;
+
   /* totals: salt from the Debye length plus the counter-ions (docs/method.md §5.3) */
   for (size_t r = 0; r < g->nreal; r++)
     e->wr[r] = 1.0;

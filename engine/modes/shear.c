@@ -463,6 +463,8 @@ static int sh_init(sp_sim *s, sp_error *err) {
   m->st = sp__calloc((size_t)(ST_F + m->nmodes), sizeof *m->st);
   m->col = sp__calloc(2 * (size_t)ny2, sizeof *m->col);
   if (!m->jm || !m->amp || !m->fy || !m->st || !m->col) goto oom;
+  /* the transforms below are collective (run/sim.c, base/comm.h) */
+  if ((rc = sp__comm_agree(s->comm, SP_OK, err))) return rc;
   const double S = p->shear.rate, Ly = s->fl.g.L[1];
   for (int j = 1, q = 0; j <= SH_JMAX && j < ny2 / 2; j += 2) {
     if (!m->fl2.g.keep[1][j]) continue;

@@ -496,7 +496,12 @@ static sp_sim *sp__run_create(sp_runner *r, const sp_params *p, sp_error *err) {
   const char *from = "";
   if (o->resume) {
     int pl;
-    if (sp_checkpoint_fft_planning(o->resume, &pl, &wis, err)) return NULL;
+    /* each rank reads the file: a rank that cannot (a node without the
+     * file) must not leave the others in sp_sim_create's collectives */
+    if (sp__agree(r, sp_checkpoint_fft_planning(o->resume, &pl, &wis, err), err)) {
+      free(wis);
+      return NULL;
+    }
     if (pl != so.fft_planning)
       sp__rlog(r, 1, "FFT planning %s, as in the checkpoint (not %s)", sp__state_planning_names[pl],
                sp__state_planning_names[so.fft_planning]);

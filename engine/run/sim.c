@@ -181,27 +181,30 @@ sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err
     sp__seterr(err, SP_EINVAL, "mode", "mode: %d is not a mode (sp_mode)", p->mode);
     return NULL;
   }
+  /* The distributed engine (issue 10): every rank runs this function with
+   * the same parameters; the grid is spread over the ranks, the particles
+   * are replicated.  Creation is collective: before each collective step
+   * (the communicator, FFT planning, the initial state, the mode's
+   * transforms, the caller's first step) the ranks agree on every failure
+   * so far, and a rank that fails on its own in between meets the others
+   * at their next agreement point on its way out (`fail`, base/comm.h), so
+   * all fail alike and none waits for a rank that left. */
+  sp_comm *comm = NULL;
+  if (opts && opts->mpi_comm && !(comm = sp__comm_create(opts->mpi_comm, err))) return NULL;
   sp_sim *s = sp__calloc(1, sizeof *s);
-  if (!s) {
-    sp__seterr(err, SP_ENOMEM, "", "out of memory");
-    return NULL;
-  }
-  if (sp_params_copy(&s->p, p) != SP_OK) {
+  const int copied = s && sp_params_copy(&s->p, p) == SP_OK;
+  if (sp__comm_agree(comm, copied ? SP_OK : sp__seterr(err, SP_ENOMEM, "", "out of memory"), err)) {
+    if (copied) sp_params_free(&s->p);
     sp__free(s);
-    sp__seterr(err, SP_ENOMEM, "", "out of memory");
+    sp__comm_destroy(comm);
     return NULL;
   }
+  s->comm = comm;
   p = &s->p;
   s->mode_ops = ops;
   s->walls = ops->walls;
   s->threads = (opts && opts->threads > 0) ? opts->threads : omp_get_num_procs();
   omp_set_num_threads(s->threads);
-  if (opts && opts->mpi_comm) {
-    /* The distributed engine (issue 10): every rank runs this function
-     * with the same parameters; the grid is spread over the ranks, the
-     * particles are replicated. */
-    if (!(s->comm = sp__comm_create(opts->mpi_comm, err))) goto fail;
-  }
   s->nu = p->fluid.eta / p->fluid.rho;
   s->dt = sp_params_derived(p).dt; /* auto: factor x the limits (params_check.c) */
   s->fft_planning = opts ? opts->fft_planning : SP_FFT_ESTIMATE;
@@ -304,6 +307,7 @@ sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err
   if (!(s->hpart = sp__malloc(SP_SUMS_MAX * ((size_t)s->hpart_off[s->np] + 1) * sizeof(double))))
     goto oom;
   sp__rng_seed(&s->rng, p->seed);
+  if ((rc = sp__comm_agree(s->comm, SP_OK, err))) goto fail;
 
   /* Initial state (KAPSEL): fluid at rest, the particles' rigid motion
    * imposed once through the constraint. */
@@ -329,10 +333,13 @@ sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err
   rc = sp__setup_observables(s);
   if (!rc && s->mode_ops->obs_setup) rc = s->mode_ops->obs_setup(s);
   if (rc) goto oom;
+  if ((rc = sp__comm_agree(s->comm, SP_OK, err))) goto fail;
   return s;
 oom:
   sp__seterr(err, SP_ENOMEM, "", "out of memory creating the simulation");
 fail:
+  if (!sp__comm_agreed_failure(s->comm))
+    sp__comm_agree(s->comm, err && err->code ? err->code : SP_ENOMEM, err);
   sp_sim_destroy(s);
   return NULL;
 }
@@ -430,13 +437,20 @@ int sp_sim_save_checkpoint(sp_sim *s, const char *path) {
   uint64_t rngw[4];
   memcpy(rngw, s->rng.s, sizeof rngw);
   int64_t *img64 = sp__malloc(((size_t)s->np * 3 + 1) * sizeof(int64_t));
-  if (!img64) return sp__state_fail(s, SP_ENOMEM, "out of memory writing a checkpoint");
-  for (int64_t i = 0; i < 3 * s->np; i++)
-    img64[i] = s->img[i];
-  const int n = sp__ck_items(s, it, lay, meta_i, meta_d, img64, rngw);
-  int rc = sp__ck_dist(s, it, lay, n, sl, blk);
+  int n = 0, rc = img64 ? SP_OK : SP_ENOMEM;
+  if (img64) {
+    for (int64_t i = 0; i < 3 * s->np; i++)
+      img64[i] = s->img[i];
+    n = sp__ck_items(s, it, lay, meta_i, meta_d, img64, rngw);
+    rc = sp__ck_dist(s, it, lay, n, sl, blk);
+  }
   char *spec = rc ? NULL : sp_spec_to_json(&s->p);
   sp_error err = {0};
+  /* the distributed write is collective: every rank has its buffers first
+   * (base/comm.h) */
+  if (!rc && !spec) rc = SP_ENOMEM;
+  if (rc) snprintf(err.msg, sizeof err.msg, "out of memory");
+  if (s->comm) rc = sp__comm_agree(s->comm, rc, &err);
   /* the plans' wisdom, so that a resumed run rebuilds the same plans
    * (nothing with estimate: a checkpoint without is an estimate one) */
   const sp_ck_text tx[2] = {{"fft_planning", s->fft_planning == SP_FFT_ESTIMATE
@@ -445,9 +459,8 @@ int sp_sim_save_checkpoint(sp_sim *s, const char *path) {
                             {"fft_wisdom", sp_sim_fft_wisdom(s)}};
   /* distributed: estimate plans always (fft.c), so no texts */
   if (!rc)
-    rc = !spec     ? SP_ENOMEM
-         : s->comm ? sp__ckpt_write_dist(path, it, sl, n, spec, s->comm, &err)
-                   : sp__ckpt_write_texts(path, it, n, spec, tx, 2, &err);
+    rc = s->comm ? sp__ckpt_write_dist(path, it, sl, n, spec, s->comm, &err)
+                 : sp__ckpt_write_texts(path, it, n, spec, tx, 2, &err);
   free(spec);
   sp__free(img64);
   sp__ck_dist_done(lay, n, blk, NULL);
@@ -485,47 +498,50 @@ int sp_sim_load_checkpoint(sp_sim *s, const char *path) {
   int64_t meta_i[1];
   double meta_d[4];
   uint64_t rngw[4];
+  /* The reads are collective: before each, the ranks agree on what each
+   * did alone (allocations, the spec check), so a rank that fails there
+   * does not leave the others waiting in the read (base/comm.h). */
   int64_t *img64 = sp__malloc(((size_t)s->np * 3 + 1) * sizeof(int64_t));
-  if (!img64) return sp__state_fail(s, SP_ENOMEM, "out of memory reading a checkpoint");
+  int n = 0, rc = img64 ? SP_OK : SP_ENOMEM;
   /* The spec is checked before any state is read; a failure after that
    * leaves the simulation half-restored, and the caller must destroy it. */
-  const int n = sp__ck_items(s, it, lay, meta_i, meta_d, img64, rngw);
-  for (int i = 0; i < n; i++)
-    field[i] = it[i].data;
+  if (img64) {
+    n = sp__ck_items(s, it, lay, meta_i, meta_d, img64, rngw);
+    for (int i = 0; i < n; i++)
+      field[i] = it[i].data;
+    rc = sp__ck_dist(s, it, lay, n, sl, blk);
+  }
   char *spec = NULL;
   sp_error err = {0};
-  int rc = sp__ck_dist(s, it, lay, n, sl, blk);
-  if (rc) {
-    sp__free(img64);
-    sp__ck_dist_done(lay, n, blk, NULL);
-    return sp__state_fail(s, rc, "out of memory reading a checkpoint");
+  if (rc) rc = sp__state_fail(s, rc, "out of memory reading a checkpoint");
+  if (!(rc = sp__state_agree(s, rc))) {
+    rc = sp__ckpt_read_dist(path, it, NULL, 0, &spec, s->comm, &err);
+    if (rc) rc = sp__state_fail(s, rc, "checkpoint %s: %s", path, err.msg);
   }
-  rc = sp__ckpt_read_dist(path, it, NULL, 0, &spec, s->comm, &err);
   if (rc) {
     sp__free(img64);
     sp__ck_dist_done(lay, n, blk, NULL);
-    return sp__state_fail(s, rc, "checkpoint %s: %s", path, err.msg);
+    return rc;
   }
   sp_params old;
   sp_spec_errors errs = {0};
   rc = spec ? sp_spec_parse(spec, strlen(spec), &old, &errs) : SP_EINVAL;
+  const int parsed = rc == SP_OK;
   sp__free(spec);
   sp_spec_errors_free(&errs);
-  if (rc) {
-    sp__free(img64);
-    sp__ck_dist_done(lay, n, blk, NULL);
-    return sp__state_fail(s, SP_EINVAL, "checkpoint %s: its stored spec does not parse", path);
-  }
   char mm[320];
-  const int same = sp__spec_resume_compatible(&old, &s->p, mm, sizeof mm);
-  sp_params_free(&old);
-  if (!same) {
+  if (!parsed)
+    rc = sp__state_fail(s, SP_EINVAL, "checkpoint %s: its stored spec does not parse", path);
+  else if (!sp__spec_resume_compatible(&old, &s->p, mm, sizeof mm))
+    rc = sp__state_fail(s, SP_EINVAL,
+                        "checkpoint %s was written for a different %s; a resumed spec may differ "
+                        "only in name, steps and output",
+                        path, mm);
+  if (parsed) sp_params_free(&old);
+  if ((rc = sp__state_agree(s, rc))) {
     sp__free(img64);
     sp__ck_dist_done(lay, n, blk, NULL);
-    return sp__state_fail(s, SP_EINVAL,
-                          "checkpoint %s was written for a different %s; a resumed spec may differ "
-                          "only in name, steps and output",
-                          path, mm);
+    return rc;
   }
   rc = sp__ckpt_read_dist(path, it, s->comm ? sl : NULL, n, NULL, s->comm, &err);
   sp__ck_dist_done(lay, n, blk, rc == SP_OK ? field : NULL);

@@ -46,6 +46,10 @@ sp_add_mpi_test(EXE test_mpi_fft TEST too_many_ranks RANKS 3)
 sp_add_mpi_test(EXE test_mpi_ckpt TEST restart_across_ranks RANKS 1 2 3 4)
 sp_add_mpi_test(EXE test_mpi_ckpt TEST read_errors_agree RANKS 3)
 sp_add_mpi_test(EXE test_mpi_sim TEST nan_on_one_rank RANKS 1 3 TIMEOUT 60)
+foreach(m ns shear electrolyte)
+  sp_add_mpi_test(EXE test_mpi_sim TEST create_fail_one_rank_${m} RANKS 2 3 TIMEOUT 120)
+endforeach()
+sp_add_mpi_test(EXE test_mpi_sim TEST checkpoint_fail_one_rank RANKS 2 3 TIMEOUT 120)
 
 # Whole runs of the distributed engine (cross_p.sh): `spflow run` under
 # mpirun on every rank count bitwise equal (observables.csv, checkpoint.h5

@@ -13,6 +13,10 @@ static const char *const spec_ns =
     " \"particles\": {\"radius\": 3, \"xi\": 2, \"species\": [{\"count\": 2}]},"
     " \"gravity\": {\"g\": 0.01}, \"steps\": 10, \"seed\": 5}";
 
+static const char *const spec_shear =
+    "{\"mode\": \"shear\", \"mesh\": {\"n\": [16, 16, 16]}, \"shear\": {\"rate\": 0.01},"
+    " \"particles\": {\"radius\": 3, \"xi\": 2, \"species\": [{\"count\": 1}]}, \"steps\": 4}";
+
 static sp_sim *make(const char *doc, sp_error *err) {
   sp_params p;
   sp_spec_errors e = {0};
@@ -59,4 +63,107 @@ SP_TEST(nan_on_one_rank) {
   return 0;
 }
 
-SP_MPI_TEST_MAIN(T(nan_on_one_rank))
+/* An allocation that fails on one rank only while the simulation is
+ * created (every allocation of the last rank in turn): every rank returns
+ * the same failure, the others name the failing rank, and nobody waits in
+ * a collective the failed rank never reaches (the test's timeout). */
+static int create_fail_sweep(const char *doc, const char *what) {
+  int rank, size;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  MPI_Comm_size(MPI_COMM_WORLD, &size);
+  sp_params p;
+  sp_spec_errors e = {0};
+  ASSERT(sp_spec_parse(doc, strlen(doc), &p, &e) == SP_OK);
+  MPI_Comm world = MPI_COMM_WORLD;
+  sp_sim_opts o = {.threads = 1, .mpi_comm = &world};
+  int failures = 0, done = 0;
+  for (long k = 1; k < 100000 && !done; k++) {
+    sp_error err = {0};
+    if (getenv("SP_DEBUG_SWEEP")) fprintf(stderr, "rank %d k %ld\n", rank, k);
+    if (rank == size - 1) sp__alloc_fail_after(k);
+    sp_sim *s = sp_sim_create(&p, &o, &err);
+    sp__alloc_fail_after(0);
+    int ok = s != NULL, named = s != NULL || rank == size - 1 || strstr(err.msg, "rank ") != NULL;
+    int v[2] = {ok, named}, mn[2], mx[2];
+    MPI_Allreduce(v, mn, 2, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
+    MPI_Allreduce(v, mx, 2, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+    if (s && mn[0]) ASSERT_EQ_INT(sp_sim_step(s, 1), SP_OK); /* the ranks still talk */
+    sp_sim_destroy(s);
+    ASSERT_EQ_INT(mn[0], mx[0]); /* all created, or none */
+    ASSERT_EQ_INT(mn[1], 1);     /* the others say which rank failed */
+    if (mn[0])
+      done = 1; /* k is past the last allocation of creation */
+    else
+      failures++;
+  }
+  sp_params_free(&p);
+  if (rank == 0)
+    fprintf(stderr, "%s: %d allocations failed in turn on rank %d of %d, every rank agreed\n", what,
+            failures, size - 1, size);
+  ASSERT(done && failures > 10);
+  return 0;
+}
+
+SP_TEST(create_fail_one_rank_ns) { return create_fail_sweep(spec_ns, "navier_stokes"); }
+
+SP_TEST(create_fail_one_rank_shear) { return create_fail_sweep(spec_shear, "shear"); }
+
+SP_TEST(create_fail_one_rank_electrolyte) {
+  return create_fail_sweep(
+      "{\"mode\": \"electrolyte\", \"mesh\": {\"n\": [16, 16, 16]},"
+      " \"particles\": {\"radius\": 3, \"xi\": 2, \"species\": [{\"count\": 1, \"charge\": -10}]},"
+      " \"electrolyte\": {\"salt\": {\"debye_length\": 4}}, \"steps\": 4}",
+      "electrolyte");
+}
+
+/* The same for writing and reading a checkpoint (collective files): each
+ * allocation of the last rank fails in turn, in sp_sim_save_checkpoint and
+ * then in sp_sim_load_checkpoint of a fresh simulation; every rank returns
+ * the same outcome and the ranks still talk afterwards. */
+static int ckpt_fail_sweep(const char *doc, const char *what, int load) {
+  int rank, size;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  MPI_Comm_size(MPI_COMM_WORLD, &size);
+  char path[256];
+  snprintf(path, sizeof path, "%s/mpi_ckfail_%s_np%d.h5", SP_BINARY_DIR, what, size);
+  sp_error err = {0};
+  sp_sim *s = make(doc, &err);
+  ASSERT(s != NULL);
+  ASSERT_EQ_INT(sp_sim_step(s, 2), SP_OK);
+  ASSERT_EQ_INT(sp_sim_save_checkpoint(s, path), SP_OK);
+  int failures = 0, done = 0;
+  for (long k = 1; k < 100000 && !done; k++) {
+    sp_sim *t = load ? make(doc, &err) : s;
+    ASSERT(t != NULL);
+    if (rank == size - 1) sp__alloc_fail_after(k);
+    const int rc = load ? sp_sim_load_checkpoint(t, path) : sp_sim_save_checkpoint(t, path);
+    sp__alloc_fail_after(0);
+    int v = rc, mn, mx;
+    MPI_Allreduce(&v, &mn, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
+    MPI_Allreduce(&v, &mx, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+    ASSERT_EQ_INT(mn, mx); /* the same outcome on every rank */
+    if (rc == SP_OK) {
+      ASSERT_EQ_INT(sp_sim_step(t, 1), SP_OK); /* the ranks still talk */
+      done = 1;
+    } else {
+      failures++;
+    }
+    if (load) sp_sim_destroy(t);
+  }
+  sp_sim_destroy(s);
+  if (rank == 0)
+    fprintf(stderr, "%s %s: %d allocations failed in turn on rank %d of %d, every rank agreed\n",
+            what, load ? "load" : "save", failures, size - 1, size);
+  ASSERT(done && failures >= 2);
+  return 0;
+}
+
+SP_TEST(checkpoint_fail_one_rank) {
+  int rc = ckpt_fail_sweep(spec_ns, "navier_stokes", 0);
+  if (!rc) rc = ckpt_fail_sweep(spec_ns, "navier_stokes", 1);
+  if (!rc) rc = ckpt_fail_sweep(spec_shear, "shear", 1);
+  return rc;
+}
+
+SP_MPI_TEST_MAIN(T(nan_on_one_rank), T(create_fail_one_rank_ns), T(create_fail_one_rank_shear),
+                 T(create_fail_one_rank_electrolyte), T(checkpoint_fail_one_rank))
