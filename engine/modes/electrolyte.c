@@ -131,17 +131,21 @@ typedef struct sp_elec {
   double scale[2];  /* last rescale factor */
   sp_cplx *ck[2];   /* state: C*_a in Fourier space (2/3 mask) */
   double *cr[2];    /* state: C*_a(x), the transform of the rescaled ck */
-  double *qs, *rho; /* surface charge, total charge density */
-  sp_cplx *psik;    /* Psi_k (all modes) */
+  double *qs;       /* surface charge */
   double *gpsi[3];  /* grad Psi (x) */
   double *nrm[3];   /* shell normals (sum of r_hat) */
-  sp_cplx *fk[3];   /* fluid right-hand side */
-  double *jr[3];    /* real work (fluxes, forces) */
-  sp_cplx *wc;      /* complex work */
-  double *wr;       /* real work */
-  double *fc, *tc;  /* Coulomb force/torque on the particles' own charge */
-  double *ifac[2];  /* per species: E_D = exp(-D K^2 dt) and
-                       (1 - E_D)/(D K^2) per mode (0 outside the mask) */
+  double fpsi;      /* dV sum rho Psi/2 of the current state (sp__elec_derive) */
+  /* Work fields: the fluid's advection work w[0..4] and wr, free outside
+   * sp__fluid_advance (or the mode's own when the fluid has none).  rho_e,
+   * Psi_k and every flux and force live there only while they are used: rho_e
+   * is recomputed from q_s and C* (a few operations per node), Psi_k from
+   * rho_e when the potential is an output (two FFTs per snapshot). */
+  sp_cplx *w[5];
+  double *wr;
+  int own_work;
+  double *fc, *tc; /* Coulomb force/torque on the particles' own charge */
+  double *ifac[2]; /* per species: E_D = exp(-D K^2 dt) and
+                      (1 - E_D)/(D K^2) per mode (0 outside the mask) */
   int pb_iter;
 } sp_elec;
 
@@ -264,51 +268,73 @@ static void sp__elec_shell(sp_sim *s) {
   }
 }
 
-/* rho_e(x) from q_s and cr. */
-static void sp__elec_rho(sp_sim *s) {
-  sp_elec *e = E_(s);
+/* rho_e at node r from q_s and cr. */
+static inline double sp__elec_rho_at(const sp_sim *s, const sp_elec *e, size_t r) {
+  double q = 0;
+  for (int a = 0; a < e->ns; a++)
+    q += e->z[a] * e->cr[a][r];
+  return e->qs[r] + (1.0 - sp__phic(s, r)) * q;
+}
+
+/* rho_e(x) into out (nodes only). */
+static void sp__elec_rho(const sp_sim *s, double *out) {
+  const sp_elec *e = E_(s);
   const sp_grid *g = &s->fl.g;
   const int ny = g->n[1], nz = g->n[2];
 #pragma omp parallel for schedule(static)
   for (int il = 0; il < g->nxl; il++)
     for (int j = 0; j < ny; j++) {
       size_t r = sp__ridx(g, il, j, 0);
-      for (int k = 0; k < nz; k++, r++) {
-        double q = 0;
-        for (int a = 0; a < e->ns; a++)
-          q += e->z[a] * e->cr[a][r];
-        e->rho[r] = e->qs[r] + (1.0 - sp__phic(s, r)) * q;
-      }
+      for (int k = 0; k < nz; k++, r++)
+        out[r] = sp__elec_rho_at(s, e, r);
     }
 }
 
-/* Psi_k = rho_k / (eps K^2) on every mode (rho_k in e->psik on entry). */
-static void sp__elec_poisson(sp_sim *s) {
-  sp_elec *e = E_(s);
+/* Psi_k = rho_k / (eps K^2) on every mode, in place (rho_k on entry); with
+ * fpsi, also dV sum rho Psi/2 by Parseval, dV/(2N) sum_k w eps K^2 |Psi_k|^2
+ * (per plane, in plane order: collective on a distributed grid). */
+static void sp__elec_poisson(sp_sim *s, sp_cplx *psik, double *fpsi) {
   const sp_grid *g = &s->fl.g;
   const double eps = s->p.electrolyte.dielectric;
   const int nzc = g->nzc;
-  SP__FOR_LOCAL_MODES(g, pl, row) {
-    const int i = row.i, j = row.j;
-    size_t c = row.c;
-    for (int k = 0; k < nzc; k++, c++) {
-      const double k2 = sp__k2(g, i, j, k);
-      e->psik[c] = k2 > 0 ? e->psik[c] / (eps * k2) : 0;
+  SP__FOR_KPLANES(g, pl) {
+    double acc = 0;
+    SP__FOR_KROWS(g, pl, row) {
+      const int i = row.i, j = row.j;
+      size_t c = row.c;
+      for (int k = 0; k < nzc; k++, c++) {
+        const double k2 = sp__k2(g, i, j, k);
+        const sp_cplx v = k2 > 0 ? psik[c] / (eps * k2) : 0;
+        psik[c] = v;
+        acc += sp__hermitian_weight(g, k) * eps * k2 * (creal(v) * creal(v) + cimag(v) * cimag(v));
+      }
     }
+    *sp__grid_part(g, pl, 0) = acc;
   }
+  if (!fpsi) return;
+  double sk[SP_GRID_NPART];
+  sp__grid_totals(g, 1, sk);
+  *fpsi = 0.5 * g->dV * sk[0] / (double)g->ntot;
 }
 
-/* Everything derived from (cr, positions): q_s, n, rho_e, Psi_k, grad Psi.
- * Used after each step and after a checkpoint load (bit-identical). */
+/* Psi_k of the current state into w[0] (rho_e passes through wr). */
+static void sp__elec_psik(sp_sim *s, double *fpsi) {
+  sp_elec *e = E_(s);
+  sp__elec_rho(s, e->wr);
+  sp__fft_r2c(s->fl.fft, e->wr, e->w[0]);
+  sp__elec_poisson(s, e->w[0], fpsi);
+}
+
+/* Everything derived from (cr, positions): q_s, n, grad Psi and the Psi
+ * part of F_el.  Used after each step and after a checkpoint load
+ * (bit-identical). */
 static void sp__elec_derive(sp_sim *s) {
   sp_elec *e = E_(s);
   sp__elec_shell(s);
-  sp__elec_rho(s);
-  sp__fft_r2c(s->fl.fft, e->rho, e->psik);
-  sp__elec_poisson(s);
+  sp__elec_psik(s, &e->fpsi);
   for (int d = 0; d < 3; d++) {
-    sp__ik(&s->fl.g, e->psik, e->wc, d);
-    sp__fft_c2r(s->fl.fft, e->wc, e->gpsi[d]);
+    sp__ik(&s->fl.g, e->w[0], e->w[1], d);
+    sp__fft_c2r(s->fl.fft, e->w[1], e->gpsi[d]);
   }
 }
 
@@ -341,9 +367,11 @@ static int sp__elec_pb(sp_sim *s, sp_error *err) {
   const sp_grid *g = &s->fl.g;
   const double kT = s->p.electrolyte.kT, eps = s->p.electrolyte.dielectric;
   const int ny = g->n[1], nz = g->n[2], nzc = g->nzc;
-  double *psi = e->wr, *old = e->gpsi[0];
+  /* the iterate Psi_k in w[0], rho_k in w[1], rho_e(x) in w[2] */
+  double *psi = e->wr, *old = e->gpsi[0], *rho = (double *)e->w[2];
+  sp_cplx *psik = e->w[0], *rk = e->w[1];
   memset(psi, 0, g->nreal * sizeof(double));
-  memset(e->psik, 0, g->ncplx * sizeof(sp_cplx));
+  memset(psik, 0, g->ncplx * sizeof(sp_cplx));
   const int maxit = 20000;
   const double tol = 1e-10;
   for (int it = 1; it <= maxit; it++) {
@@ -360,7 +388,7 @@ static int sp__elec_pb(sp_sim *s, sp_error *err) {
       for (size_t r = 0; r < g->nreal; r++)
         c[r] *= f;
     }
-    sp__elec_rho(s);
+    sp__elec_rho(s, rho);
     /* local screening bound kappa_max^2 (per plane, deterministic) */
 #pragma omp parallel for schedule(static)
     for (int il = 0; il < g->nxl; il++) {
@@ -380,7 +408,7 @@ static int sp__elec_pb(sp_sim *s, sp_error *err) {
     double mx[SP_GRID_NPART];
     sp__grid_maxima(g, 0, mx);
     const double k2p = mx[0] / (eps * kT);
-    sp__fft_r2c(s->fl.fft, e->rho, e->wc);
+    sp__fft_r2c(s->fl.fft, rho, rk);
     SP__FOR_LOCAL_MODES(g, pl, row) {
       const int i = row.i, j = row.j;
       size_t c = row.c;
@@ -388,14 +416,14 @@ static int sp__elec_pb(sp_sim *s, sp_error *err) {
         const double k2 = sp__k2(g, i, j, k);
         const int keep = sp__kept(g, i, j, k);
         if (!keep || k2 == 0) {
-          e->psik[c] = 0;
+          psik[c] = 0;
           continue;
         }
-        e->psik[c] += (e->wc[c] - eps * k2 * e->psik[c]) / (eps * (k2 + k2p));
+        psik[c] += (rk[c] - eps * k2 * psik[c]) / (eps * (k2 + k2p));
       }
     }
     memcpy(old, psi, g->nreal * sizeof(double));
-    sp__fft_c2r(s->fl.fft, e->psik, psi);
+    sp__fft_c2r(s->fl.fft, psik, psi);
 #pragma omp parallel for schedule(static)
     for (int il = 0; il < g->nxl; il++) {
       double md = 0, mp = 0;
@@ -447,16 +475,15 @@ static void sp__elec_destroy(sp_sim *s) {
     sp__field_free(e->cr[a]);
   }
   sp__field_free(e->qs);
-  sp__field_free(e->rho);
-  sp__field_free(e->psik);
   for (int d = 0; d < 3; d++) {
     sp__field_free(e->gpsi[d]);
     sp__field_free(e->nrm[d]);
-    sp__field_free(e->fk[d]);
-    sp__field_free(e->jr[d]);
   }
-  sp__field_free(e->wc);
-  sp__field_free(e->wr);
+  if (e->own_work) {
+    for (int q = 0; q < 5; q++)
+      sp__field_free(e->w[q]);
+    sp__field_free(e->wr);
+  }
   sp__free(e->fc);
   sp__free(e->tc);
   sp__free(e->ifac[0]);
@@ -503,20 +530,19 @@ static int sp__elec_init(sp_sim *s, sp_error *err) {
     e->cr[a] = sp__field_alloc(g);
     if (!e->ck[a] || !e->cr[a]) goto oom;
   }
+  /* the work fields: the fluid's advection work, or the mode's own */
+  e->own_work = !s->fl.wr;
+  for (int q = 0; q < 5; q++)
+    if (!(e->w[q] = e->own_work ? sp__cfield_alloc(g) : s->fl.w[q])) goto oom;
+  if (!(e->wr = e->own_work ? sp__field_alloc(g) : s->fl.wr)) goto oom;
   e->qs = sp__field_alloc(g);
-  e->rho = sp__field_alloc(g);
-  e->psik = sp__cfield_alloc(g);
-  e->wc = sp__cfield_alloc(g);
-  e->wr = sp__field_alloc(g);
   e->fc = sp__calloc(3 * (size_t)s->np + 1, sizeof(double));
   e->tc = sp__calloc(3 * (size_t)s->np + 1, sizeof(double));
-  if (!e->qs || !e->rho || !e->psik || !e->wc || !e->wr || !e->fc || !e->tc) goto oom;
+  if (!e->qs || !e->fc || !e->tc) goto oom;
   for (int d = 0; d < 3; d++) {
     e->gpsi[d] = sp__field_alloc(g);
     e->nrm[d] = sp__field_alloc(g);
-    e->fk[d] = sp__cfield_alloc(g);
-    e->jr[d] = sp__field_alloc(g);
-    if (!e->gpsi[d] || !e->nrm[d] || !e->fk[d] || !e->jr[d]) goto oom;
+    if (!e->gpsi[d] || !e->nrm[d]) goto oom;
   }
   for (int a = 0; a < e->ns; a++) {
     e->ifac[a] = sp__malloc(2 * g->ncplx * sizeof(double));
@@ -581,24 +607,37 @@ oom:
 }
 
 /* Electric body force on the fluid, the ions' part (rho_e - q_s)
- * (-grad Psi + E) / rho, into fk (projected, masked); the particles' own
- * charge is pushed directly (sp__elec_coulomb). */
+ * (-grad Psi + E) / rho, into w[0..2] (projected, masked); the particles'
+ * own charge is pushed directly (sp__elec_coulomb).  The charge factor
+ * passes through w[3], each component through wr. */
 static void sp__elec_force(sp_sim *s, const double E[3]) {
   sp_elec *e = E_(s);
   const sp_grid *g = &s->fl.g;
   const double irho = 1.0 / s->p.fluid.rho;
+  const int ny = g->n[1], nz = g->n[2];
   /* self_force fluid (KAPSEL): the shell charge's force acts on the fluid */
   const double own = s->p.electrolyte.self_force == SP_SELF_FORCE_FLUID ? 0.0 : 1.0;
+  double *q = (double *)e->w[3], *f = e->wr;
+#pragma omp parallel for schedule(static)
+  for (int il = 0; il < g->nxl; il++)
+    for (int j = 0; j < ny; j++) {
+      size_t r = sp__ridx(g, il, j, 0);
+      for (int k = 0; k < nz; k++, r++)
+        q[r] = sp__elec_rho_at(s, e, r) - own * e->qs[r];
+    }
   for (int d = 0; d < 3; d++) {
-    double *f = e->jr[d];
     const double *gp = e->gpsi[d];
     const double Ed = E[d];
 #pragma omp parallel for schedule(static)
-    for (size_t r = 0; r < g->nreal; r++)
-      f[r] = (e->rho[r] - own * e->qs[r]) * (Ed - gp[r]) * irho;
-    sp__fft_r2c(s->fl.fft, f, e->fk[d]);
+    for (int il = 0; il < g->nxl; il++)
+      for (int j = 0; j < ny; j++) {
+        size_t r = sp__ridx(g, il, j, 0);
+        for (int k = 0; k < nz; k++, r++)
+          f[r] = q[r] * (Ed - gp[r]) * irho;
+      }
+    sp__fft_r2c(s->fl.fft, f, e->w[d]);
   }
-  sp__fluid_project(g, e->fk, 1, NULL, NULL);
+  sp__fluid_project(g, e->w, 1, NULL, NULL);
 }
 
 /* One species: C*_k <- E_D C*_k + (1 - E_D) (i k.J'_k) / (D K^2). */
@@ -607,9 +646,12 @@ static void sp__elec_ions_step(sp_sim *s, int a, const double E[3]) {
   const sp_grid *g = &s->fl.g;
   const double D = e->D[a], zg = e->z[a] * e->G[a];
   const int ny = g->n[1], nz = g->n[2], nzc = g->nzc;
+  /* grad C*, then the flux J' in place, in wr, w[3], w[4] (i k C*_k passes
+   * through w[0]); J'_k into w[0..2] */
+  double *jr[3] = {e->wr, (double *)e->w[3], (double *)e->w[4]};
   for (int d = 0; d < 3; d++) {
-    sp__ik(g, e->ck[a], e->wc, d);
-    sp__fft_c2r(s->fl.fft, e->wc, e->jr[d]);
+    sp__ik(g, e->ck[a], e->w[0], d);
+    sp__fft_c2r(s->fl.fft, e->w[0], jr[d]);
   }
   const double *c = e->cr[a];
 #pragma omp parallel for schedule(static)
@@ -619,7 +661,7 @@ static void sp__elec_ions_step(sp_sim *s, int a, const double E[3]) {
       for (int k = 0; k < nz; k++, r++) {
         double dif[3], J[3];
         for (int d = 0; d < 3; d++) {
-          dif[d] = D * e->jr[d][r];
+          dif[d] = D * jr[d][r];
           J[d] = dif[d] + zg * c[r] * (e->gpsi[d][r] - E[d]);
         }
         const double n2 =
@@ -630,16 +672,16 @@ static void sp__elec_ions_step(sp_sim *s, int a, const double E[3]) {
             J[d] -= jn * e->nrm[d][r];
         }
         for (int d = 0; d < 3; d++)
-          e->jr[d][r] = J[d] - dif[d] - c[r] * s->fl.ur[d][r];
+          jr[d][r] = J[d] - dif[d] - c[r] * s->fl.ur[d][r];
       }
     }
-  /* J'_k (into the force arrays, free at this point), then in one pass
-   * C*_k <- E_D C*_k + G_D i k.J'_k with the factors tabulated at init */
+  /* J'_k, then in one pass C*_k <- E_D C*_k + G_D i k.J'_k with the factors
+   * tabulated at init */
   for (int d = 0; d < 3; d++)
-    sp__fft_r2c(s->fl.fft, e->jr[d], e->fk[d]);
+    sp__fft_r2c(s->fl.fft, jr[d], e->w[d]);
   sp_cplx *ck = e->ck[a];
   const double *ef = e->ifac[a], *gf = e->ifac[a] + g->ncplx;
-  const sp_cplx *jx = e->fk[0], *jy = e->fk[1], *jz = e->fk[2];
+  const sp_cplx *jx = e->w[0], *jy = e->w[1], *jz = e->w[2];
   SP__FOR_LOCAL_MODES(g, pl, row) {
     const double kx = row.kx;
     const double ky = row.ky;
@@ -716,17 +758,18 @@ static int sp__elec_step(sp_sim *s) {
   /* 1. fluid */
   for (int d = 0; d < 3; d++)
     sp__fft_c2r(s->fl.fft, s->fl.uk[d], s->fl.ur[d]);
-  sp__elec_force(s, E);
   /* the fluid's one update (fluid.c): advection and the exact viscous
-   * factor, fused */
+   * factor, fused; then the force (its inputs are those of time n; it
+   * reuses the advection's work fields) */
   sp__fluid_advance(&s->fl.g, s->fl.fft, s->fl.uk, adv ? s->fl.ur : NULL, s->fl.w, s->nu, s->dt,
                     s->fl.visc, 1.0);
+  sp__elec_force(s, E);
   /* the electric force as an impulse, not through the viscous factor: the
    * part acting inside a particle must reach it in full (docs/method.md §7.2);
    * through the factor its high-k part is damped within the step
    * (E_m -1.6 % at a = 3, L = 16) */
   for (int d = 0; d < 3; d++) {
-    sp_cplx *fk = e->fk[d], *uk = s->fl.uk[d];
+    sp_cplx *fk = e->w[d], *uk = s->fl.uk[d];
     const double dt = s->dt;
 #pragma omp parallel for schedule(static)
     for (size_t c = 0; c < s->fl.g.ncplx; c++)
@@ -811,23 +854,9 @@ static int sp__elec_obs_setup(sp_sim *s) {
 static double sp__elec_fel(sp_sim *s, const double E[3]) {
   sp_elec *e = E_(s);
   const sp_grid *g = &s->fl.g;
-  const double eps = s->p.electrolyte.dielectric;
-  const int ny = g->n[1], nz = g->n[2], nzc = g->nzc;
-  SP__FOR_KPLANES(g, pl) {
-    double acc = 0;
-    SP__FOR_KROWS(g, pl, row) {
-      size_t c = row.c;
-      for (int k = 0; k < nzc; k++, c++) {
-        const double k2 = sp__k2(g, row.i, row.j, k);
-        const sp_cplx v = e->psik[c];
-        acc += sp__hermitian_weight(g, k) * eps * k2 * (creal(v) * creal(v) + cimag(v) * cimag(v));
-      }
-    }
-    *sp__grid_part(g, pl, 0) = acc;
-  }
-  double sk[SP_GRID_NPART];
-  sp__grid_totals(g, 1, sk);
-  const double fpsi = 0.5 * g->dV * sk[0] / (double)g->ntot;
+  const int ny = g->n[1], nz = g->n[2];
+  /* the Psi part was summed when Psi_k was made (sp__elec_poisson) */
+  const double fpsi = e->fpsi;
   double fex = 0;
   if (E[0] != 0 || E[1] != 0 || E[2] != 0) {
 #pragma omp parallel for schedule(static)
@@ -838,7 +867,7 @@ static double sp__elec_fel(sp_sim *s, const double E[3]) {
         size_t r = sp__ridx(g, il, j, 0);
         const double y = j * g->dx;
         for (int k = 0; k < nz; k++, r++)
-          acc += e->rho[r] * (E[0] * x + E[1] * y + E[2] * k * g->dx);
+          acc += sp__elec_rho_at(s, e, r) * (E[0] * x + E[1] * y + E[2] * k * g->dx);
       }
       *sp__grid_part(g, il, 0) = acc;
     }
@@ -860,19 +889,20 @@ static int sp__elec_observe(sp_sim *s, double *v) {
     qion += e->z[a] * tot[a];
   }
   const double qs = sp__integrate(s, e->qs, 0);
-  /* F_ideal: c ln c - c per species, on the fluid part */
+  /* F_ideal: c ln c - c per species, on the fluid part (summed in w[1]) */
+  double *fsum = (double *)e->w[1];
   for (int a = 0; a < e->ns; a++) {
     const double *c = e->cr[a];
 #pragma omp parallel for schedule(static)
     for (size_t r = 0; r < g->nreal; r++)
       e->wr[r] = c[r] > 0 ? c[r] * (log(c[r]) - 1.0) : 0.0;
     if (a == 0)
-      memcpy(e->jr[1], e->wr, g->nreal * sizeof(double));
+      memcpy(fsum, e->wr, g->nreal * sizeof(double));
     else
       for (size_t r = 0; r < g->nreal; r++)
-        e->jr[1][r] += e->wr[r];
+        fsum[r] += e->wr[r];
   }
-  const double fid = kT * sp__integrate(s, e->jr[1], 1);
+  const double fid = kT * sp__integrate(s, fsum, 1);
   double E[3];
   sp__efield(s, s->time, E);
   v[n++] = qs + qion;
@@ -904,12 +934,14 @@ static int sp__elec_fields(sp_sim *s, int want, sp_field_sink sink, void *ud) {
   const sp_grid *g = &s->fl.g;
   int rc = SP_OK;
   if (want & SP_OUT_CHARGE) {
-    const double *f[3] = {e->rho, NULL, NULL};
+    sp__elec_rho(s, e->wr);
+    const double *f[3] = {e->wr, NULL, NULL};
     rc = sink(ud, "charge", 1, f, 0);
     if (rc) return rc;
   }
   if (want & SP_OUT_POTENTIAL) {
-    sp__fft_c2r(s->fl.fft, e->psik, s->fl.ur[0]);
+    sp__elec_psik(s, NULL);
+    sp__fft_c2r(s->fl.fft, e->w[0], s->fl.ur[0]);
     const double *f[3] = {s->fl.ur[0], NULL, NULL};
     rc = sink(ud, "potential", 1, f, 0);
     if (rc) return rc;
@@ -962,14 +994,16 @@ const double *sp__elec_surface_charge(const sp_sim *s) {
   sp_elec *e = sp__elec_of(s);
   return e ? e->qs : NULL;
 }
-const double *sp__elec_charge_density(const sp_sim *s) {
-  sp_elec *e = sp__elec_of(s);
-  return e ? e->rho : NULL;
+int sp__elec_charge_density(const sp_sim *s, double *out) {
+  if (!sp__elec_of(s)) return SP_EINVAL;
+  sp__elec_rho(s, out);
+  return SP_OK;
 }
 int sp__elec_potential(sp_sim *s, double *out) {
   sp_elec *e = sp__elec_of(s);
   if (!e) return SP_EINVAL;
-  sp__fft_c2r(s->fl.fft, e->psik, out);
+  sp__elec_psik(s, NULL);
+  sp__fft_c2r(s->fl.fft, e->w[0], out);
   return SP_OK;
 }
 double sp__elec_total(const sp_sim *s, int a) {

@@ -13,12 +13,13 @@ double sp__elec_valence(const sp_sim *s, int a);
 /* Auxiliary concentration C*_a(x) of the current state (real field,
  * g.nreal doubles; the physical concentration is (1 - phi) C*). */
 const double *sp__elec_ions(const sp_sim *s, int a);
-/* Surface charge density q_s(x) and total charge density rho_e(x) of the
- * current state. */
+/* Surface charge density q_s(x) of the current state. */
 const double *sp__elec_surface_charge(const sp_sim *s);
-const double *sp__elec_charge_density(const sp_sim *s);
+/* Total charge density rho_e(x) of the current state into out (g.nreal
+ * doubles, nodes only; recomputed from q_s and C*, not stored). */
+int sp__elec_charge_density(const sp_sim *s, double *out);
 /* Potential Psi(x) of the current state into out (g.nreal doubles); one
- * inverse FFT. */
+ * forward and one inverse FFT (Psi_k is not kept). */
 int sp__elec_potential(sp_sim *s, double *out);
 /* dV sum (1 - phi) C*_a: the number of ions of species a now, and the
  * number fixed at the start. */

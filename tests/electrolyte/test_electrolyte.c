@@ -383,10 +383,13 @@ static int same_elec_state(sp_sim *a, sp_sim *b) {
   for (int al = 0; al < sp__elec_nspecies(a); al++)
     if (memcmp(sp__elec_ions(a, al), sp__elec_ions(b, al), a->fl.g.nreal * sizeof(double)))
       return 0;
-  if (memcmp(sp__elec_charge_density(a), sp__elec_charge_density(b),
-             a->fl.g.nreal * sizeof(double)))
-    return 0;
-  return 1;
+  double *ra = sp__field_alloc(&a->fl.g), *rb = sp__field_alloc(&b->fl.g);
+  int same = ra && rb && sp__elec_charge_density(a, ra) == SP_OK &&
+             sp__elec_charge_density(b, rb) == SP_OK &&
+             !memcmp(ra, rb, a->fl.g.nreal * sizeof(double));
+  sp__field_free(ra);
+  sp__field_free(rb);
+  return same;
 }
 
 SP_TEST(resume_bitwise) {
@@ -477,15 +480,16 @@ static double mobility(int n, double a, double xi, double Z, double lD, double E
   *Em_last = 1.5 * q2 / Ex;
   if (getenv("SPX_DUMP")) {
     const sp_grid *g = &s->fl.g;
-    double *psi = sp__field_alloc(g);
+    double *psi = sp__field_alloc(g), *rho = sp__field_alloc(g);
     sp__elec_potential(s, psi);
+    sp__elec_charge_density(s, rho);
     for (int i = 0; i < n; i++) {
       const size_t r = sp__ridx(g, i, n / 2, n / 2);
       fprintf(stderr, "x=%2d phi=%.3f C+=%.6e C-=%.6e psi=%.4e rho=%.3e\n", i, s->phisum[r],
-              sp__elec_ions(s, 0)[r], sp__elec_ions(s, 1)[r], psi[r],
-              sp__elec_charge_density(s)[r]);
+              sp__elec_ions(s, 0)[r], sp__elec_ions(s, 1)[r], psi[r], rho[r]);
     }
     sp__field_free(psi);
+    sp__field_free(rho);
   }
   fprintf(stderr,
           "  mobility run: L=%d a=%g lD=%g Z=%g E=%g: V %.6e (last %.6e, at t1 %.6e), %lld steps\n",
