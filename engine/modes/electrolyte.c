@@ -45,10 +45,10 @@
  * E sin(2 pi f t) (ac).
  *
  * One step (all right-hand sides at time n, positions R^n):
- *   1. Q_i from the cached grad Psi; u^n(x) (3 inverse FFTs); the ions'
- *      electric force (3 forward, projected, 2/3 mask); advection term N_k
+ *   1. Q_i from the cached grad Psi; u^n(x) (3 inverse FFTs); advection term N_k
  *      (5 forward) as in navier_stokes; u*_k = E_nu u_k + (1 - E_nu) N_k /
- *      (nu K^2) (the fluid's exact viscous factor, fluid.c), then the
+ *      (nu K^2) (the fluid's exact viscous factor, fluid.c); the ions'
+ *      electric force (3 forward, projected, 2/3 mask), then the
  *      electric force as an impulse u*_k += dt f_k (as KAPSEL, docs/method.md §7.2; through
  *      the viscous factor its high-k part would be damped within the step:
  *      E_m -1.6 % at a = 3, L = 16); FIX_CELL.
@@ -69,13 +69,36 @@
  *      projection), so each species is multiplied by one factor that
  *      restores its initial total (as KAPSEL, docs/method.md §7.2).  Then C*(x) (N_s
  *      inverse, needed for the rescale anyway), q_s, n, rho_e (1 forward),
- *      Psi_k and grad Psi (3 inverse) at the new positions, cached for the
- *      next step and for the observables.
- *   FFTs per step: 9 + 4 N_s inverse, 12 + 3 N_s forward (no advection: 5
- *   fewer): 28 salt-free, 35 with salt (KAPSEL: 44 / 54; it computes
- *   rho_e and Psi twice per step, docs/method.md §7.2).
+ *      Psi_k and grad Psi (3 inverse) at the new positions; grad Psi is
+ *      cached for the next step, Psi_k only summed for F_el.
+ *   FFTs per step (r2c or c2r of the grid), per stage, and why each is needed:
+ *     1. fluid      3 inverse (u^n: advection, ion advection) + 5 forward
+ *                   (advection products) + 3 forward (the ions' force)   = 11
+ *     2. ions       per species 3 inverse (grad C*: the shell projection
+ *                   needs the diffusive flux's normal part in real space) +
+ *                   3 forward (J')                                       = 6 N_s
+ *     3. particles  3 inverse (u*) + 3 forward (u_k = P[FFT u])          = 6
+ *     4. new state  N_s inverse (C*(x): the totals of (1 - phi) C*) + 1
+ *                   forward (rho_k) + 3 inverse (grad Psi)               = 4 + N_s
+ *   21 + 7 N_s: 28 salt-free, 35 with salt (no advection: 5 fewer; KAPSEL:
+ *   44 / 54, it computes rho_e and Psi twice per step, docs/method.md
+ *   §7.2).  This is the floor of the scheme: every transform feeds a
+ *   product with a real field (flux, force, advection, the shell
+ *   projection, the (1 - phi) weight) or the constraint, and none of the
+ *   transformed fields is a linear combination of others.  Fewer would
+ *   change the scheme, not its arithmetic: grad C* by finite differences
+ *   at the shell nodes (-3 N_s), or the force added to u*(x) unprojected
+ *   before the constraint (-3; the particles would see its gradient part).
+ *   Memory (doubles per grid point, one spectral field = one padded real
+ *   field = ~1): the fluid's 14 (u_k 3, u(x) 3, advection work 6, the FFT
+ *   scratch, phi) + C*_k, C*(x) and the integrating factors (2 per species:
+ *   6 with salt) + grad Psi 3 + the shell slot map 0.5 = 23.5 with salt,
+ *   20.5 salt-free; elec1 (64^3, salt) measures 25.9 with the stencils and
+ *   FFTW's plans (bench/).  Fluxes, forces, rho_e and Psi_k pass through
+ *   the advection work, which is free outside sp__fluid_advance; q_s and n
+ *   are kept on the shell nodes only.
  *   C*_k, u_k, grad Psi and the forces are kept in the 2/3 mask, so the
- *   products C* grad Psi and C* u are alias-free.  Psi_k itself is stored
+ *   products C* grad Psi and C* u are alias-free.  Psi_k itself is made
  *   on all modes (the potential output and F_el): truncated, it rings
  *   around the sharp shell charge (3-grid-period ripples; the
  *   Debye-Hueckel profile test deviates by 4.7 % instead of 1.2 %).  Using
@@ -131,10 +154,17 @@ typedef struct sp_elec {
   double scale[2];  /* last rescale factor */
   sp_cplx *ck[2];   /* state: C*_a in Fourier space (2/3 mask) */
   double *cr[2];    /* state: C*_a(x), the transform of the rescaled ck */
-  double *qs;       /* surface charge */
   double *gpsi[3];  /* grad Psi (x) */
-  double *nrm[3];   /* shell normals (sum of r_hat) */
-  double fpsi;      /* dV sum rho Psi/2 of the current state (sp__elec_derive) */
+  /* The shell nodes (some particle's |r - a| < xi/2) in the order they are
+   * first reached, with q_s and the shell normal n (sum of r_hat) there;
+   * slot[r] is node r's place in that list, -1 off the shell (q_s = n = 0):
+   * 4 B per node instead of four fields. */
+  int32_t *slot;
+  size_t nsh, capsh;
+  int32_t *sh_idx; /* node index */
+  double *sh_q;    /* q_s */
+  double *sh_n;    /* n, 3 per shell node */
+  double fpsi;     /* dV sum rho Psi/2 of the current state (sp__elec_derive) */
   /* Work fields: the fluid's advection work w[0..4] and wr, free outside
    * sp__fluid_advance (or the mode's own when the fluid has none).  rho_e,
    * Psi_k and every flux and force live there only while they are used: rho_e
@@ -231,26 +261,48 @@ static inline double sp__shell_w(const sp_stencil_entry *en, double a, double xi
   return fabs(r - a) < 0.5 * xi ? cos(M_PI * (a - r) / xi) : -1.0;
 }
 
-/* q_s and the shell normals from the stencils at the current positions. */
-static void sp__elec_shell(sp_sim *s) {
+/* q_s at node r */
+static inline double sp__elec_qs_at(const sp_elec *e, size_t r) {
+  const int32_t q = e->slot[r];
+  return q >= 0 ? e->sh_q[q] : 0.0;
+}
+
+/* q_s and the shell normals from the stencils at the current positions
+ * (the shell list, in particle and entry order: each node's sums are added
+ * in the order a field would receive them). */
+static int sp__elec_shell(sp_sim *s) {
   sp_elec *e = E_(s);
   const sp_grid *g = &s->fl.g;
   const double xi = s->p.particles.xi;
-  memset(e->qs, 0, g->nreal * sizeof(double));
-  for (int d = 0; d < 3; d++)
-    memset(e->nrm[d], 0, g->nreal * sizeof(double));
+  for (size_t q = 0; q < e->nsh; q++)
+    e->slot[e->sh_idx[q]] = -1;
+  e->nsh = 0;
   /* the shell weights of each particle (sp__coupling_sums_*: the same sums on every
    * rank count) */
   double *buf = sp__coupling_sums_begin(s, 1);
+  size_t nent = 0; /* shell entries: at least as many as shell nodes */
   for (int64_t i = 0; i < s->np; i++) {
     const sp_stencil_entry *en = s->ent + s->ent_off[i];
     double r;
     for (int m = 0; m < s->ent_n[i]; m++) {
       const double w = sp__shell_w(&en[m], s->rad[i], xi, &r);
-      if (w >= 0) *sp__coupling_sums_at(s, buf, 1, i, &en[m]) += w;
+      if (w >= 0) {
+        *sp__coupling_sums_at(s, buf, 1, i, &en[m]) += w;
+        nent++;
+      }
     }
   }
   const double *ws = sp__coupling_sums_end(s, 1);
+  if (nent > e->capsh) {
+    int32_t *ni = sp__realloc(e->sh_idx, nent * sizeof *ni);
+    if (ni) e->sh_idx = ni;
+    double *nq = sp__realloc(e->sh_q, nent * sizeof *nq);
+    if (nq) e->sh_q = nq;
+    double *nn = sp__realloc(e->sh_n, 3 * nent * sizeof *nn);
+    if (nn) e->sh_n = nn;
+    if (!ni || !nq || !nn) return SP_ENOMEM;
+    e->capsh = nent;
+  }
   for (int64_t i = 0; i < s->np; i++) {
     const sp_stencil_entry *en = s->ent + s->ent_off[i];
     const double a = s->rad[i], Z = s->p.particles.species[s->spec[i]].charge;
@@ -261,11 +313,20 @@ static void sp__elec_shell(sp_sim *s) {
     for (int m = 0; m < s->ent_n[i]; m++) {
       const double w = sp__shell_w(&en[m], a, xi, &r);
       if (w < 0) continue;
-      e->qs[en[m].idx] += c * w;
+      int32_t q = e->slot[en[m].idx];
+      if (q < 0) {
+        q = (int32_t)e->nsh++;
+        e->slot[en[m].idx] = q;
+        e->sh_idx[q] = en[m].idx;
+        e->sh_q[q] = 0;
+        e->sh_n[3 * q] = e->sh_n[3 * q + 1] = e->sh_n[3 * q + 2] = 0;
+      }
+      e->sh_q[q] += c * w;
       for (int d = 0; d < 3; d++)
-        e->nrm[d][en[m].idx] += en[m].r[d] / r;
+        e->sh_n[3 * q + d] += en[m].r[d] / r;
     }
   }
+  return SP_OK;
 }
 
 /* rho_e at node r from q_s and cr. */
@@ -273,11 +334,11 @@ static inline double sp__elec_rho_at(const sp_sim *s, const sp_elec *e, size_t r
   double q = 0;
   for (int a = 0; a < e->ns; a++)
     q += e->z[a] * e->cr[a][r];
-  return e->qs[r] + (1.0 - sp__phic(s, r)) * q;
+  return sp__elec_qs_at(e, r) + (1.0 - sp__phic(s, r)) * q;
 }
 
-/* rho_e(x) into out (nodes only). */
-static void sp__elec_rho(const sp_sim *s, double *out) {
+/* rho_e(x) (total 1) or q_s(x) (total 0) into out (nodes only). */
+static void sp__elec_charge(const sp_sim *s, double *out, int total) {
   const sp_elec *e = E_(s);
   const sp_grid *g = &s->fl.g;
   const int ny = g->n[1], nz = g->n[2];
@@ -286,9 +347,10 @@ static void sp__elec_rho(const sp_sim *s, double *out) {
     for (int j = 0; j < ny; j++) {
       size_t r = sp__ridx(g, il, j, 0);
       for (int k = 0; k < nz; k++, r++)
-        out[r] = sp__elec_rho_at(s, e, r);
+        out[r] = total ? sp__elec_rho_at(s, e, r) : sp__elec_qs_at(e, r);
     }
 }
+static void sp__elec_rho(const sp_sim *s, double *out) { sp__elec_charge(s, out, 1); }
 
 /* Psi_k = rho_k / (eps K^2) on every mode, in place (rho_k on entry); with
  * fpsi, also dV sum rho Psi/2 by Parseval, dV/(2N) sum_k w eps K^2 |Psi_k|^2
@@ -328,14 +390,21 @@ static void sp__elec_psik(sp_sim *s, double *fpsi) {
 /* Everything derived from (cr, positions): q_s, n, grad Psi and the Psi
  * part of F_el.  Used after each step and after a checkpoint load
  * (bit-identical). */
-static void sp__elec_derive(sp_sim *s) {
+static int sp__elec_derive(sp_sim *s) {
   sp_elec *e = E_(s);
-  sp__elec_shell(s);
+  /* the shell list can fail to grow on one rank only */
+  int rc = sp__elec_shell(s);
+  if (rc)
+    rc = sp__state_fail(s, rc, "step %lld: out of memory (electrolyte shell list)",
+                        (long long)s->step);
+  rc = sp__state_agree(s, rc);
+  if (rc) return rc;
   sp__elec_psik(s, &e->fpsi);
   for (int d = 0; d < 3; d++) {
     sp__ik(&s->fl.g, e->w[0], e->w[1], d);
     sp__fft_c2r(s->fl.fft, e->w[1], e->gpsi[d]);
   }
+  return SP_OK;
 }
 
 /* cr = IFFT ck, then one factor per species restores its total. */
@@ -474,11 +543,12 @@ static void sp__elec_destroy(sp_sim *s) {
     sp__field_free(e->ck[a]);
     sp__field_free(e->cr[a]);
   }
-  sp__field_free(e->qs);
-  for (int d = 0; d < 3; d++) {
+  sp__free(e->slot);
+  sp__free(e->sh_idx);
+  sp__free(e->sh_q);
+  sp__free(e->sh_n);
+  for (int d = 0; d < 3; d++)
     sp__field_free(e->gpsi[d]);
-    sp__field_free(e->nrm[d]);
-  }
   if (e->own_work) {
     for (int q = 0; q < 5; q++)
       sp__field_free(e->w[q]);
@@ -535,15 +605,14 @@ static int sp__elec_init(sp_sim *s, sp_error *err) {
   for (int q = 0; q < 5; q++)
     if (!(e->w[q] = e->own_work ? sp__cfield_alloc(g) : s->fl.w[q])) goto oom;
   if (!(e->wr = e->own_work ? sp__field_alloc(g) : s->fl.wr)) goto oom;
-  e->qs = sp__field_alloc(g);
+  e->slot = sp__malloc(g->nreal * sizeof *e->slot);
   e->fc = sp__calloc(3 * (size_t)s->np + 1, sizeof(double));
   e->tc = sp__calloc(3 * (size_t)s->np + 1, sizeof(double));
-  if (!e->qs || !e->fc || !e->tc) goto oom;
-  for (int d = 0; d < 3; d++) {
-    e->gpsi[d] = sp__field_alloc(g);
-    e->nrm[d] = sp__field_alloc(g);
-    if (!e->gpsi[d] || !e->nrm[d]) goto oom;
-  }
+  if (!e->slot || !e->fc || !e->tc) goto oom;
+  for (size_t r = 0; r < g->nreal; r++)
+    e->slot[r] = -1;
+  for (int d = 0; d < 3; d++)
+    if (!(e->gpsi[d] = sp__field_alloc(g))) goto oom;
   for (int a = 0; a < e->ns; a++) {
     e->ifac[a] = sp__malloc(2 * g->ncplx * sizeof(double));
     if (!e->ifac[a]) goto oom;
@@ -586,7 +655,7 @@ static int sp__elec_init(sp_sim *s, sp_error *err) {
     e->target[0] = fabs(qpos - qneg) / fabs(e->z[0]);
   }
 
-  sp__elec_shell(s);
+  if (sp__state_agree(s, sp__elec_shell(s))) goto oom;
   if (p->electrolyte.init_profile == SP_PROFILE_PB && (qpos > 0 || qneg > 0)) {
     int rc = sp__elec_pb(s, err);
     if (rc) return rc;
@@ -600,7 +669,7 @@ static int sp__elec_init(sp_sim *s, sp_error *err) {
     sp__mask(g, e->ck[a]);
   }
   sp__elec_rescale(s);
-  sp__elec_derive(s);
+  if (sp__elec_derive(s)) goto oom;
   return SP_OK;
 oom:
   return sp__seterr(err, SP_ENOMEM, "", "out of memory (electrolyte fields)");
@@ -623,7 +692,7 @@ static void sp__elec_force(sp_sim *s, const double E[3]) {
     for (int j = 0; j < ny; j++) {
       size_t r = sp__ridx(g, il, j, 0);
       for (int k = 0; k < nz; k++, r++)
-        q[r] = sp__elec_rho_at(s, e, r) - own * e->qs[r];
+        q[r] = sp__elec_rho_at(s, e, r) - own * sp__elec_qs_at(e, r);
     }
   for (int d = 0; d < 3; d++) {
     const double *gp = e->gpsi[d];
@@ -664,12 +733,13 @@ static void sp__elec_ions_step(sp_sim *s, int a, const double E[3]) {
           dif[d] = D * jr[d][r];
           J[d] = dif[d] + zg * c[r] * (e->gpsi[d][r] - E[d]);
         }
-        const double n2 =
-            e->nrm[0][r] * e->nrm[0][r] + e->nrm[1][r] * e->nrm[1][r] + e->nrm[2][r] * e->nrm[2][r];
+        const int32_t q = e->slot[r];
+        const double *n = q >= 0 ? e->sh_n + 3 * (size_t)q : NULL;
+        const double n2 = n ? n[0] * n[0] + n[1] * n[1] + n[2] * n[2] : 0;
         if (n2 > 0) {
-          const double jn = (J[0] * e->nrm[0][r] + J[1] * e->nrm[1][r] + J[2] * e->nrm[2][r]) / n2;
+          const double jn = (J[0] * n[0] + J[1] * n[1] + J[2] * n[2]) / n2;
           for (int d = 0; d < 3; d++)
-            J[d] -= jn * e->nrm[d][r];
+            J[d] -= jn * n[d];
         }
         for (int d = 0; d < 3; d++)
           jr[d][r] = J[d] - dif[d] - c[r] * s->fl.ur[d][r];
@@ -793,7 +863,8 @@ static int sp__elec_step(sp_sim *s) {
   s->time += s->dt;
   /* 4. rescale and the fields of the new state */
   sp__elec_rescale(s);
-  sp__elec_derive(s);
+  int rc = sp__elec_derive(s);
+  if (rc) return rc;
   for (int a = 0; a < e->ns; a++)
     if (!isfinite(e->scale[a]))
       return sp__state_fail(s, SP_ENUMERIC, "step %lld: ion species %d blew up (total rescale %g)",
@@ -801,10 +872,7 @@ static int sp__elec_step(sp_sim *s) {
   return sp__state_check_finite(s);
 }
 
-static int sp__elec_after_load(sp_sim *s) {
-  sp__elec_derive(s);
-  return SP_OK;
-}
+static int sp__elec_after_load(sp_sim *s) { return sp__elec_derive(s); }
 
 static int sp__elec_ck_items(sp_sim *s, sp_ck_item *it, sp_ck_layout *lay) {
   sp_elec *e = E_(s);
@@ -888,7 +956,9 @@ static int sp__elec_observe(sp_sim *s, double *v) {
     tot[a] = sp__integrate(s, e->cr[a], 1);
     qion += e->z[a] * tot[a];
   }
-  const double qs = sp__integrate(s, e->qs, 0);
+  double *qsf = (double *)e->w[1];
+  sp__elec_charge(s, qsf, 0);
+  const double qs = sp__integrate(s, qsf, 0);
   /* F_ideal: c ln c - c per species, on the fluid part (summed in w[1]) */
   double *fsum = (double *)e->w[1];
   for (int a = 0; a < e->ns; a++) {
@@ -990,9 +1060,10 @@ const double *sp__elec_ions(const sp_sim *s, int a) {
   sp_elec *e = sp__elec_of(s);
   return (e && a >= 0 && a < e->ns) ? e->cr[a] : NULL;
 }
-const double *sp__elec_surface_charge(const sp_sim *s) {
-  sp_elec *e = sp__elec_of(s);
-  return e ? e->qs : NULL;
+int sp__elec_surface_charge(const sp_sim *s, double *out) {
+  if (!sp__elec_of(s)) return SP_EINVAL;
+  sp__elec_charge(s, out, 0);
+  return SP_OK;
 }
 int sp__elec_charge_density(const sp_sim *s, double *out) {
   if (!sp__elec_of(s)) return SP_EINVAL;

@@ -13,8 +13,9 @@ double sp__elec_valence(const sp_sim *s, int a);
 /* Auxiliary concentration C*_a(x) of the current state (real field,
  * g.nreal doubles; the physical concentration is (1 - phi) C*). */
 const double *sp__elec_ions(const sp_sim *s, int a);
-/* Surface charge density q_s(x) of the current state. */
-const double *sp__elec_surface_charge(const sp_sim *s);
+/* Surface charge density q_s(x) of the current state into out (g.nreal
+ * doubles, nodes only; kept on the shell nodes alone). */
+int sp__elec_surface_charge(const sp_sim *s, double *out);
 /* Total charge density rho_e(x) of the current state into out (g.nreal
  * doubles, nodes only; recomputed from q_s and C*, not stored). */
 int sp__elec_charge_density(const sp_sim *s, double *out);

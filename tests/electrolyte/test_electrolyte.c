@@ -261,16 +261,19 @@ SP_TEST(per_particle_charge) {
     sp_params p1 = three_particles(w);
     sp_sim *s1 = mk(&p1);
     ASSERT(s1);
-    const double *q1 = sp__elec_surface_charge(s1);
+    double *q1 = sp__field_alloc(&s1->fl.g);
+    ASSERT(q1 && sp__elec_surface_charge(s1, q1) == SP_OK);
     const double Q = field_sum(s1, q1);
     fprintf(stderr, "particle %d alone: charge %.15g (Z = %g)\n", w, Q, Zs[w]);
     ASSERT_NEAR(Q, Zs[w], 1e-12 * fabs(Zs[w]));
     for (size_t r = 0; r < g->nreal; r++)
       sum[r] += q1[r];
+    sp__field_free(q1);
     sp_sim_destroy(s1);
     sp_params_free(&p1);
   }
-  const double *q = sp__elec_surface_charge(s);
+  double *q = sp__field_alloc(g);
+  ASSERT(q && sp__elec_surface_charge(s, q) == SP_OK);
   double dmax = 0, qmax = 0;
   for (size_t r = 0; r < g->nreal; r++) {
     dmax = fmax(dmax, fabs(q[r] - sum[r]));
@@ -284,6 +287,7 @@ SP_TEST(per_particle_charge) {
   ASSERT(dmax <= 1e-14 * qmax);
   ASSERT_NEAR(Q, -37, 1e-11);
   ASSERT(fabs(qt) <= 1e-10 * 63);
+  sp__field_free(q);
   free(sum);
   sp_sim_destroy(s);
   sp_params_free(&p);
