@@ -46,6 +46,7 @@ sp_engine_layer(spflow_core
 
 sp_engine_layer(spflow_modes
   SOURCES modes/electrolyte.c modes/modes.c modes/navier_stokes.c modes/shear.c
+  modes/shear_le.c
   SEES . base io core modes
   LIBS PkgConfig::FFTW3)
 

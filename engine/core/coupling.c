@@ -43,7 +43,14 @@
  * them exactly (every slot has a single nonzero term, x + 0 = x), and the
  * planes are added in stencil order.  The result is the same on every
  * rank count; it differs from the serial engine's one running sum over
- * all entries in the last bits only. */
+ * all entries in the last bits only.
+ *
+ * Lees-Edwards (modes/shear_le.c): the fluid velocity on the sheared grid
+ * is the deviation from the mean flow U = rate (y - L_y/2) e_x (grid.h,
+ * g->le), so at every entry the slip is u + U - V - W x r and the
+ * constraint imposes V + W x r - U, with U at the node's y as the particle
+ * sees it, R_y + r_y (a node reached through the y wrap is the particle's
+ * Lees-Edwards image, whose mean flow differs by rate L_y). */
 #include <math.h>
 #include <string.h>
 
@@ -136,9 +143,22 @@ int sp__coupling_profiles(sp_sim *s) {
 
 /* Particle i's slip u* - V - W x r at its entry m, weighted by phit:
  * du (force density) and r x du (torque density). */
+/* Particle i's velocity V_i, relative to the Lees-Edwards mean flow at
+ * entry e's node when there is one (file comment); ve is scratch. */
+static inline const double *sp__coupling_vel(const sp_sim *s, int64_t i, const sp_stencil_entry *e,
+                                             double ve[3]) {
+  const double *V = &s->vel[3 * i];
+  if (s->fl.g.le.rate == 0) return V;
+  ve[0] = V[0] - s->fl.g.le.rate * (s->pos[3 * i + 1] + e->r[1] - 0.5 * s->fl.g.L[1]);
+  ve[1] = V[1];
+  ve[2] = V[2];
+  return ve;
+}
+
 static inline void sp__coupling_slip(const sp_sim *s, int64_t i, const sp_stencil_entry *e,
                                      double du[3], double rxdu[3]) {
-  const double *V = &s->vel[3 * i], *W = &s->omg[3 * i];
+  double ve[3];
+  const double *V = sp__coupling_vel(s, i, e, ve), *W = &s->omg[3 * i];
   const double w = e->w;
   double wr[3] = {0, 0, 0};
   if (s->p.particles.rotation) sp__cross(W, e->r, wr);
@@ -177,9 +197,11 @@ const double *sp__coupling_sums_end(sp_sim *s, int nq) {
   return s->hsum;
 }
 
-/* Hydrodynamic force and torque from the fluid velocity ur (u*). */
-void sp__coupling_hydro_force(sp_sim *s) {
-  const double c = s->p.fluid.rho * s->fl.g.dV / s->dt;
+/* Per particle, the sums over its entries of the slip density du (F^H
+ * and N^H: du and r x du) or (stress) of the symmetric r (x) du (xx, yy,
+ * zz, xy, xz, yz), from the velocity ur (u*); 6 values per particle. */
+static const double *sp__coupling_slip_sums(sp_sim *s, int stress) {
+  static const int ia[6] = {0, 1, 2, 0, 0, 1}, ib[6] = {0, 1, 2, 1, 2, 2};
   double *buf = sp__coupling_sums_begin(s, 6);
 #pragma omp parallel for schedule(dynamic, 4)
   for (int64_t i = 0; i < s->np; i++) {
@@ -188,18 +210,41 @@ void sp__coupling_hydro_force(sp_sim *s) {
       double du[3], rxdu[3];
       sp__coupling_slip(s, i, &e[m], du, rxdu);
       double *FN = sp__coupling_sums_at(s, buf, 6, i, &e[m]);
-      for (int d = 0; d < 3; d++) {
-        FN[d] += du[d];
-        FN[3 + d] += rxdu[d];
-      }
+      if (stress)
+        for (int q = 0; q < 6; q++)
+          FN[q] += 0.5 * (e[m].r[ia[q]] * du[ib[q]] + e[m].r[ib[q]] * du[ia[q]]);
+      else
+        for (int d = 0; d < 3; d++) {
+          FN[d] += du[d];
+          FN[3 + d] += rxdu[d];
+        }
     }
   }
-  const double *FN = sp__coupling_sums_end(s, 6);
+  return sp__coupling_sums_end(s, 6);
+}
+
+/* Hydrodynamic force and torque from the fluid velocity ur (u*). */
+void sp__coupling_hydro_force(sp_sim *s) {
+  const double c = s->p.fluid.rho * s->fl.g.dV / s->dt;
+  const double *FN = sp__coupling_slip_sums(s, 0);
   for (int64_t i = 0; i < s->np; i++)
     for (int d = 0; d < 3; d++) {
       s->fh[3 * i + d] = c * FN[6 * i + d];
       s->th[3 * i + d] = c * FN[6 * i + 3 + d];
     }
+}
+
+/* The particles' stress: the first moment about each centre of the force
+ * density the fluid exerts on particle i (that of F^H), symmetric part,
+ * summed over the particles (modes/shear*.c, docs/method.md §4.5). */
+void sp__coupling_stress(sp_sim *s, double out[6]) {
+  const double c = s->p.fluid.rho * s->fl.g.dV / s->dt;
+  const double *S = sp__coupling_slip_sums(s, 1);
+  for (int q = 0; q < 6; q++)
+    out[q] = 0;
+  for (int64_t i = 0; i < s->np; i++)
+    for (int q = 0; q < 6; q++)
+      out[q] += c * S[6 * i + q];
 }
 
 /* Rigidity constraint: ur <- ur (1 - alpha) + sum_i w_i (V_i + W_i x r). */
@@ -222,8 +267,10 @@ void sp__coupling_constraint(sp_sim *s) {
   const int rot = s->p.particles.rotation;
   for (int64_t i = 0; i < s->np; i++) {
     const sp_stencil_entry *e = s->ent + s->ent_off[i];
-    const double *V = &s->vel[3 * i], *W = &s->omg[3 * i];
+    const double *W = &s->omg[3 * i];
     for (int m = 0; m < s->ent_n[i]; m++) {
+      double ve[3];
+      const double *V = sp__coupling_vel(s, i, &e[m], ve);
       const double w = e[m].w;
       double wr[3] = {0, 0, 0};
       if (rot) sp__cross(W, e[m].r, wr);

@@ -49,6 +49,12 @@
  * when the sphere just touches the wall (y = a_i, h = sigma_w) and the
  * force is zero for y >= (2^(1+1/p) - 1) a_i (sp__wall_range; 1.245 a_i
  * for 12:6).  The force on the lower wall points to +y, on the upper to -y.
+ *
+ * Lees-Edwards (sp__lj_forces_le, modes/shear_le.c): the image of particle
+ * j across y = L_y sits at R_j + (offset, L_y, 0), offset = gamma L_y the
+ * image shift of the sheared box, so the minimum image takes y first and
+ * shifts x by it; the cells of a row reached through the y boundary are
+ * shifted by the offset, so all x cells of that row are neighbours.
  */
 #include <math.h>
 #include <string.h>
@@ -265,14 +271,29 @@ typedef struct pair_ctx {
   double rc_max_abs; /* L_min / 2 for attractive, else no limit */
   const double *L;
   const int *periodic;
+  int le; /* Lees-Edwards: the y image of a particle is shifted by le_offset in x */
+  double le_offset;
 } pair_ctx;
 
 /* Evaluate pair (i, j) once: +f on i, -f on j. */
 static inline void pair_add(const pair_ctx *q, int64_t i, int64_t j, const double *pos,
                             const double *radius, double *force, double *etot) {
   double d[3], r2 = 0.0;
+  if (q->le) { /* the y image first: it moves the x separation */
+    d[0] = pos[3 * i] - pos[3 * j];
+    d[1] = pos[3 * i + 1] - pos[3 * j + 1];
+    if (fabs(d[1]) > 0.5 * q->L[1]) {
+      const double m = nearbyint(d[1] / q->L[1]);
+      d[1] -= q->L[1] * m;
+      d[0] -= q->le_offset * m;
+    }
+  }
   for (int k = 0; k < 3; k++) {
-    d[k] = pos[3 * i + k] - pos[3 * j + k];
+    if (!q->le || k == 2) d[k] = pos[3 * i + k] - pos[3 * j + k];
+    if (q->le && k == 1) {
+      r2 += d[1] * d[1];
+      continue;
+    }
     /* minimum image; the division only for pairs across the boundary */
     if (q->periodic[k] && fabs(d[k]) > 0.5 * q->L[k]) d[k] -= q->L[k] * nearbyint(d[k] / q->L[k]);
     r2 += d[k] * d[k];
@@ -291,9 +312,19 @@ static inline void pair_add(const pair_ctx *q, int64_t i, int64_t j, const doubl
   *etot += e;
 }
 
+/* Lees-Edwards: whether the neighbour row cy2 of row cy is reached through
+ * the y boundary (or may be, with fewer than 3 rows); its x cells are then
+ * shifted by the image offset, so every x cell is a neighbour (the pair
+ * itself takes the nearest image, pair_add). */
+static int le_across(const pair_ctx *q, const sp_celllist *cl, int cy, int cy2) {
+  if (!q->le) return 0;
+  const int ny = cl->nc[1];
+  return ny <= 2 || (cy == 0 && cy2 == ny - 1) || (cy == ny - 1 && cy2 == 0);
+}
+
 static int lj_forces_impl(sp_celllist *cl, const sp_lj *lj, int64_t n, const double *pos,
                           const double *radius, const double L[3], const int periodic[3],
-                          double *force, double *energy) {
+                          const double *le_offset, double *force, double *energy) {
   int p = lj_p(lj->powers);
   if (n < 0 || p == 0 ||
       (lj->truncate != SP_LJ_REPULSIVE && lj->truncate != SP_LJ_ATTRACTIVE &&
@@ -303,8 +334,9 @@ static int lj_forces_impl(sp_celllist *cl, const sp_lj *lj, int64_t n, const dou
     return SP_EINVAL;
   double cut_ratio = sp__lj_cutoff(lj, 1.0); /* r_c / sigma, 0 for none */
   double lmin = fmin(L[0], fmin(L[1], L[2]));
-  pair_ctx q = {p, lj->epsilon, cut_ratio, lj->truncate == SP_LJ_ATTRACTIVE ? 0.5 * lmin : HUGE_VAL,
-                L, periodic};
+  pair_ctx q = {
+      p, lj->epsilon, cut_ratio,         lj->truncate == SP_LJ_ATTRACTIVE ? 0.5 * lmin : HUGE_VAL,
+      L, periodic,    le_offset != NULL, le_offset ? *le_offset : 0.0};
   double amax = 0.0;
   for (int64_t i = 0; i < n; i++)
     amax = fmax(amax, radius[i]);
@@ -334,10 +366,11 @@ static int lj_forces_impl(sp_celllist *cl, const sp_lj *lj, int64_t n, const dou
         int nb[3][3], nn[3];
         for (int d = 0; d < 3; d++)
           nn[d] = sp__cell_axis_neighbours(ci[d], cl->nc[d], periodic[d], nb[d]);
-        for (int a = 0; a < nn[0]; a++)
-          for (int b = 0; b < nn[1]; b++)
+        for (int b = 0; b < nn[1]; b++)
+          for (int a = 0; a < (le_across(&q, cl, ci[1], nb[1][b]) ? cl->nc[0] : nn[0]); a++)
             for (int e = 0; e < nn[2]; e++) {
-              int64_t cc = ((int64_t)nb[0][a] * cl->nc[1] + nb[1][b]) * cl->nc[2] + nb[2][e];
+              const int cx = le_across(&q, cl, ci[1], nb[1][b]) ? a : nb[0][a];
+              int64_t cc = ((int64_t)cx * cl->nc[1] + nb[1][b]) * cl->nc[2] + nb[2][e];
               if (cc < c) continue;
               for (int64_t s = cl->start[c]; s < cl->start[c + 1]; s++)
                 for (int64_t t = cc == c ? s + 1 : cl->start[cc]; t < cl->start[cc + 1]; t++)
@@ -355,11 +388,18 @@ static int lj_forces_impl(sp_celllist *cl, const sp_lj *lj, int64_t n, const dou
 int sp__lj_forces(sp_celllist *cl, const sp_lj *lj, int64_t n, const double *pos,
                   const double *radius, const double L[3], double *force, double *energy) {
   static const int periodic[3] = {1, 1, 1};
-  return lj_forces_impl(cl, lj, n, pos, radius, L, periodic, force, energy);
+  return lj_forces_impl(cl, lj, n, pos, radius, L, periodic, NULL, force, energy);
+}
+
+int sp__lj_forces_le(sp_celllist *cl, const sp_lj *lj, int64_t n, const double *pos,
+                     const double *radius, const double L[3], double offset, double *force,
+                     double *energy) {
+  static const int periodic[3] = {1, 1, 1};
+  return lj_forces_impl(cl, lj, n, pos, radius, L, periodic, &offset, force, energy);
 }
 
 int sp__lj_forces_channel(sp_celllist *cl, const sp_lj *lj, int64_t n, const double *pos,
                           const double *radius, const double L[3], double *force, double *energy) {
   static const int periodic[3] = {1, 0, 1};
-  return lj_forces_impl(cl, lj, n, pos, radius, L, periodic, force, energy);
+  return lj_forces_impl(cl, lj, n, pos, radius, L, periodic, NULL, force, energy);
 }

@@ -51,6 +51,12 @@ int sp__lj_forces(sp_celllist *cl, const sp_lj *lj, int64_t n, const double *pos
 int sp__lj_forces_channel(sp_celllist *cl, const sp_lj *lj, int64_t n, const double *pos,
                           const double *radius, const double L[3], double *force, double *energy);
 
+/* As sp__lj_forces, in the Lees-Edwards box: the y image of a particle is
+ * shifted by `offset` along x (forces.c).  Same cell list. */
+int sp__lj_forces_le(sp_celllist *cl, const sp_lj *lj, int64_t n, const double *pos,
+                     const double *radius, const double L[3], double offset, double *force,
+                     double *energy);
+
 /* Wall force of mode shear, walls at y = 0 and y = Ly (no thickness).
  * Particle i feels the LJ of lj->powers and lj->epsilon, always truncated
  * at the potential minimum (purely repulsive, whatever lj->truncate), of

@@ -47,6 +47,20 @@ typedef struct sp_grid {
   unsigned char *keep[3]; /* dealias mask per index along d */
   double *part;           /* per-plane partial sums, SP_GRID_NPART per plane (sp__grid_totals) */
   double *part_all;       /* the same for every global plane (distributed grids) */
+  /* Lees-Edwards sheared frame (modes/shear_le.c; all zero otherwise):
+   * node (i, j, k) sits at lab x = i dx + gamma (j dx - L_y/2), so mode
+   * (k_x, k_y, k_z) has the lab wavevector (k_x, k_y - gamma k_x, k_z)
+   * (sp__grid_krow); the fluid state is the velocity minus the mean flow
+   * rate (y - L_y/2) e_x (core/coupling.c adds it back at each particle's
+   * nodes); remaps counts the remaps (mode shear_le.c): the image offset of
+   * the y image is gamma L_y = strain L_y - remaps L_x; visc_row, when set, holds the viscous
+   * factor of each (k_x, k_y) row over the step (sp__fluid_advance). */
+  struct {
+    int on;
+    double gamma, rate;
+    int64_t remaps;
+    const double *visc_row;
+  } le;
 } sp_grid;
 
 /* Partial sums per plane that one ordered reduction can carry. */
@@ -112,7 +126,8 @@ static inline int sp__grid_kplanes(const sp_grid *g) { return g->transposed ? g-
 static inline int sp__grid_krows(const sp_grid *g) { return g->transposed ? g->n[0] : g->n[1]; }
 static inline sp_krow sp__grid_krow(const sp_grid *g, int pl, int r) {
   const int i = g->transposed ? r : pl + g->x0, j = g->transposed ? pl + g->y0 : r;
-  sp_krow w = {i, j, g->k[0][i], g->k[1][j], g->keep[0][i] && g->keep[1][j], sp__sidx(g, i, j, 0)};
+  const double ky = g->le.gamma != 0 ? g->k[1][j] - g->le.gamma * g->k[0][i] : g->k[1][j];
+  sp_krow w = {i, j, g->k[0][i], ky, g->keep[0][i] && g->keep[1][j], sp__sidx(g, i, j, 0)};
   return w;
 }
 /* The loops of the comment above: planes (OpenMP, static), the rows of

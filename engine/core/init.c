@@ -573,7 +573,7 @@ int sp__init_positions(const sp_params *p, double *pos, double *vel, double *ome
       return sp__seterr(err, SP_EINVAL, "mesh.n", "mesh: box side %d is %g, must be > 0", d,
                         c.b.L[d]);
   }
-  int shear = p->mode == SP_MODE_SHEAR;
+  int shear = sp_params_walls(p);
   c.b.periodic[1] = !shear;
   c.lj = (sp_lj){p->particles.lj.epsilon, p->particles.lj.powers, p->particles.lj.truncate};
   if (sp__wall_range(&c.lj, 1.0) <= 0.0)

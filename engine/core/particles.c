@@ -8,6 +8,14 @@
  * buoyancy, each species' constant force and torque, walls in y (mode
  * shear), and the mode's additional forces.
  *
+ * Lees-Edwards (modes/shear_le.c): a particle that leaves through y = L_y
+ * (y = 0) re-enters at y - L_y (y + L_y) with x shifted by -gamma L_y
+ * (+gamma L_y) and V_x (also the previous step's, for AB2) by -rate L_y
+ * (+rate L_y): the image offset and velocity jump of the sheared box.  The
+ * image counters stay an unwrapping: x_unwrapped = x + i_x L_x + i_y
+ * strain L_y with the accumulated strain (each remap moves the offset
+ * gamma L_y by L_x, which i_x takes up).
+ *
  * The particle step (sp__particles_step) is the one sequence every mode
  * runs once it has u* in s->fl.ur:
  *   R^{n+1}; profiles at R^{n+1}; F^H, N^H from u*; F^r at R^{n+1} (+ the
@@ -31,10 +39,13 @@ int sp__particles_forces(sp_sim *s) {
   if (s->np == 0) return SP_OK;
   if (p->particles.lj.truncate != SP_LJ_NONE && s->np > 1) {
     /* walls in y: no periodic image across them */
-    int rc = s->walls
-                 ? sp__lj_forces_channel(s->cl, &s->lj, s->np, s->pos, s->rad, s->fl.g.L, s->fr,
-                                         &s->epot)
-                 : sp__lj_forces(s->cl, &s->lj, s->np, s->pos, s->rad, s->fl.g.L, s->fr, &s->epot);
+    const sp_grid *g = &s->fl.g;
+    int rc =
+        s->walls
+            ? sp__lj_forces_channel(s->cl, &s->lj, s->np, s->pos, s->rad, g->L, s->fr, &s->epot)
+        : g->le.on ? sp__lj_forces_le(s->cl, &s->lj, s->np, s->pos, s->rad, g->L,
+                                      g->le.gamma * g->L[1], s->fr, &s->epot)
+                   : sp__lj_forces(s->cl, &s->lj, s->np, s->pos, s->rad, g->L, s->fr, &s->epot);
     if (rc) return sp__state_fail(s, rc, "pair forces failed at step %lld", (long long)s->step);
   } else {
     memset(s->fr, 0, (size_t)s->np * 3 * sizeof(double));
@@ -63,6 +74,31 @@ int sp__particles_forces(sp_sim *s) {
   return SP_OK;
 }
 
+/* x wrapped into [0, L) with its image counter */
+static void sp__particles_wrap(double *x, double L, int32_t *img) {
+  while (*x >= L) {
+    *x -= L;
+    (*img)++;
+  }
+  while (*x < 0) {
+    *x += L;
+    (*img)--;
+  }
+  /* x + L - L can round to exactly L */
+  if (*x >= L) *x = 0;
+}
+
+/* Lees-Edwards: particle i crossed the y boundary c times (file comment) */
+static void sp__particles_le_cross(sp_sim *s, int64_t i, int c) {
+  const sp_grid *g = &s->fl.g;
+  const double jump = c * g->le.rate * g->L[1];
+  s->pos[3 * i] -= c * g->le.gamma * g->L[1];
+  s->vel[3 * i] -= jump;
+  s->vel_old[3 * i] -= jump;
+  s->img[3 * i] -= (int32_t)(c * g->le.remaps);
+  sp__particles_wrap(&s->pos[3 * i], g->L[0], &s->img[3 * i]);
+}
+
 /* R^{n+1} (AB2; Euler at the first step), wrapped with image counters;
  * quaternions likewise, renormalised. */
 void sp__particles_advance_positions(sp_sim *s, int first) {
@@ -70,21 +106,14 @@ void sp__particles_advance_positions(sp_sim *s, int first) {
   const int rot = s->p.particles.rotation;
   for (int64_t i = 0; i < s->np; i++) {
     double *R = &s->pos[3 * i];
+    const int32_t iy = s->img[3 * i + 1];
     for (int d = 0; d < 3; d++) {
       const double v = s->vel[3 * i + d], vo = s->vel_old[3 * i + d];
       R[d] += first ? dt * v : 0.5 * dt * (3.0 * v - vo);
-      const double L = s->fl.g.L[d];
-      while (R[d] >= L) {
-        R[d] -= L;
-        s->img[3 * i + d]++;
-      }
-      while (R[d] < 0) {
-        R[d] += L;
-        s->img[3 * i + d]--;
-      }
-      /* R + L - L can round to exactly L */
-      if (R[d] >= L) R[d] = 0;
+      sp__particles_wrap(&R[d], s->fl.g.L[d], &s->img[3 * i + d]);
     }
+    if (s->fl.g.le.on && s->img[3 * i + 1] != iy)
+      sp__particles_le_cross(s, i, s->img[3 * i + 1] - iy);
     if (rot) {
       double *q = &s->q[4 * i], dq[4];
       sp__qdot(q, &s->omg[3 * i], dq);
@@ -147,6 +176,20 @@ int sp__particles_step(sp_sim *s, int first) {
   if (rc) return rc;
   sp__particles_advance_velocities(s, first);
   sp__coupling_constraint(s);
+  return SP_OK;
+}
+
+int sp__particles_fluid_step(sp_sim *s) {
+  sp_fluid *f = &s->fl;
+  if (s->np == 0) { /* nothing but the advected modes to keep: the 2/3 mask */
+    sp__fluid_project(&f->g, f->uk, SP_MASK_23, &f->ke_sum, &f->div_sum);
+    return SP_OK;
+  }
+  for (int d = 0; d < 3; d++)
+    sp__fft_c2r_destroy(f->fft, f->uk[d], f->ur[d]);
+  int rc = sp__particles_step(s, s->step == 0);
+  if (rc) return rc;
+  sp__fluid_from_real(f);
   return SP_OK;
 }
 

@@ -12,6 +12,17 @@
  * below its centre; the sqrt(3) dx margin covers the offset s = R - x_int dx
  * of the centre inside its cell.  Stencils are per radius, so polydisperse
  * species each get their own (KAPSEL has one stencil for all).
+ *
+ * Lees-Edwards (modes/shear_le.c): the grid is the sheared one, node
+ * (i, j, k) at lab x = i dx + gamma (j dx - L_y/2) (grid.h, g->le), so
+ * the node below the centre is taken in the sheared coordinate
+ * x' = X - gamma (Y - L_y/2) and the lab offset of stencil node c is
+ * r = (c_x dx - s_x + gamma r_y, r_y, r_z).  With |gamma| <= g_max the
+ * stencil holds every offset with (max(|c_x| - g_max |c_y|, 0), c_y, c_z)
+ * inside the support plus the margin sqrt((1 + g_max)^2 + 2) dx (the
+ * centre's sheared offset s_x + gamma s_y lies in (-g_max, 1 + g_max)).
+ * The wrap in y is the sheared frame's periodicity: a node that wraps is
+ * the particle's Lees-Edwards image, nothing else to do here.
  */
 #include <math.h>
 
@@ -26,16 +37,18 @@ double sp__profile(double r, double a, double xi, double dx) {
   return h1 / (h1 + h2);
 }
 
-int sp__stencil_shape_init(sp_stencil_shape *s, double a, double xi, double dx, sp_error *err) {
-  const double rmax = (a + 0.5 * xi) / dx + sqrt(3.0);
-  const int nh = (int)ceil(rmax);
+int sp__stencil_shape_init(sp_stencil_shape *s, double a, double xi, double dx, double gmax,
+                           sp_error *err) {
+  const double rmax = (a + 0.5 * xi) / dx + sqrt((1.0 + gmax) * (1.0 + gmax) + 2.0);
+  const int nhy = (int)ceil(rmax), nh = (int)ceil(rmax + gmax * nhy);
   int count = 0;
   for (int pass = 0; pass < 2; pass++) {
     count = 0;
     for (int cx = -nh; cx <= nh; cx++)
-      for (int cy = -nh; cy <= nh; cy++)
-        for (int cz = -nh; cz <= nh; cz++) {
-          if (sqrt((double)(cx * cx + cy * cy + cz * cz)) >= rmax) continue;
+      for (int cy = -nhy; cy <= nhy; cy++)
+        for (int cz = -nhy; cz <= nhy; cz++) {
+          const double ex = gmax > 0 ? fmax(fabs((double)cx) - gmax * fabs((double)cy), 0.0) : cx;
+          if (sqrt(ex * ex + (double)(cy * cy + cz * cz)) >= rmax) continue;
           if (pass == 1) {
             s->c[count][0] = cx;
             s->c[count][1] = cy;
@@ -73,11 +86,13 @@ static inline int sp__wrap(int i, int n) {
 int sp__stencil_build(const sp_grid *g, const sp_stencil_shape *shape, const double R[3], double a,
                       double xi, sp_stencil_entry *out) {
   const double dx = g->dx;
+  const double gam = g->le.gamma;
   int xint[3];
   double s[3];
   for (int d = 0; d < 3; d++) {
-    xint[d] = (int)floor(R[d] / dx);
-    s[d] = R[d] - xint[d] * dx;
+    const double x = d == 0 && gam != 0 ? R[0] - gam * (R[1] - 0.5 * g->L[1]) : R[d];
+    xint[d] = (int)floor(x / dx);
+    s[d] = x - xint[d] * dx;
   }
   int n = 0;
   const double rcut = a + 0.5 * xi;
@@ -86,8 +101,10 @@ int sp__stencil_build(const sp_grid *g, const sp_stencil_shape *shape, const dou
     double r[3], r2 = 0;
     for (int d = 0; d < 3; d++) {
       r[d] = c[d] * dx - s[d];
-      r2 += r[d] * r[d];
     }
+    if (gam != 0) r[0] += gam * r[1];
+    for (int d = 0; d < 3; d++)
+      r2 += r[d] * r[d];
     if (r2 >= rcut * rcut) continue;
     const double phi = sp__profile(sqrt(r2), a, xi, dx);
     if (phi <= 0) continue;

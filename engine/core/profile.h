@@ -19,14 +19,16 @@ typedef struct sp_stencil_entry {
 } sp_stencil_entry;
 
 /* The offsets of a stencil of support radius a + xi/2 (in dx units) plus the
- * sqrt(3) dx anchoring margin. */
+ * sqrt(3) dx anchoring margin; gmax > 0: for a Lees-Edwards grid sheared by
+ * at most |gamma| <= gmax (profile.c). */
 typedef struct sp_stencil_shape {
   int count;
   int nh;           /* |c_x| <= nh: the stencil spans at most 2 nh + 1 x-planes */
   int *plane_count; /* offsets with c_x = q - nh, q = 0 .. 2 nh */
   int (*c)[3];
 } sp_stencil_shape;
-int sp__stencil_shape_init(sp_stencil_shape *s, double a, double xi, double dx, sp_error *err);
+int sp__stencil_shape_init(sp_stencil_shape *s, double a, double xi, double dx, double gmax,
+                           sp_error *err);
 void sp__stencil_shape_free(sp_stencil_shape *s);
 /* Fill out[] (capacity shape->count) for a particle at R; returns the
  * number of entries with phi > 0. */

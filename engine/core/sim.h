@@ -170,6 +170,8 @@ int sp__state_agree(sp_sim *s, int rc);
 int sp__state_check_finite(sp_sim *s);
 /* append the observable name+suffix (at setup) */
 int sp__state_add_obs(sp_sim *s, const char *name, const char *suffix);
+/* append n names without suffix: SP_OK or SP_ENOMEM */
+int sp__state_add_obs_list(sp_sim *s, const char *const *names, size_t n);
 /* the snapshot fields among want (SP_OUT_* bits) of the current state, in
  * this order: velocity "u", "pressure", "phi", then the mode's; uses
  * s->ur and the work fields as scratch */
@@ -184,6 +186,10 @@ int sp__coupling_profiles(sp_sim *s);
 void sp__coupling_hydro_force(sp_sim *s);
 /* ur <- ur (1 - phi) + sum_i phit_i (V_i + W_i x r) */
 void sp__coupling_constraint(sp_sim *s);
+/* sum_i sum_x r (x) f_i (symmetric: xx, yy, zz, xy, xz, yz), f_i = (rho dV/dt)
+ * w_i (u* - V_i - W_i x r) the force density of F^H, from u* in ur (not
+ * divided by the volume; collective when distributed) */
+void sp__coupling_stress(sp_sim *s, double out[6]);
 
 /* particles.c: the particle step on u* in s->ur (positions, profiles, F^H,
  * forces, velocities, constraint); first = Euler instead of AB2 */
@@ -193,6 +199,10 @@ int sp__particles_step(sp_sim *s, int first);
 int sp__particles_forces(sp_sim *s);
 void sp__particles_advance_positions(sp_sim *s, int first);
 void sp__particles_advance_velocities(sp_sim *s, int first);
+/* After the fluid update (u*_k in s->fl.uk, pre-scaled by 1/N when there
+ * are particles): with particles u*(x), the particle step and u_k =
+ * P[FFT u]; without, the projection of u*_k (navier_stokes.c, shear_le.c) */
+int sp__particles_fluid_step(sp_sim *s);
 /* the previous-step values of the first step: V, W and dq/dt of now */
 void sp__particles_start(sp_sim *s);
 

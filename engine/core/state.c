@@ -84,6 +84,13 @@ int sp__state_add_obs(sp_sim *s, const char *name, const char *suffix) {
   return SP_OK;
 }
 
+int sp__state_add_obs_list(sp_sim *s, const char *const *names, size_t n) {
+  int rc = 0;
+  for (size_t i = 0; i < n; i++)
+    rc |= sp__state_add_obs(s, names[i], "");
+  return rc ? SP_ENOMEM : SP_OK;
+}
+
 /* The fluid's fields: velocity, pressure; phi; then the mode's. */
 int sp__state_fields(sp_sim *s, int want, sp_field_sink sink, void *ud) {
   int rc = SP_OK;

@@ -9,7 +9,8 @@ static const sp_mode_ops *const sp__modes_table[] = {
     [SP_MODE_ELECTROLYTE] = &sp__electrolyte_ops,
 };
 
-const sp_mode_ops *sp__modes_ops(int mode) {
-  const int n = (int)(sizeof sp__modes_table / sizeof *sp__modes_table);
+const sp_mode_ops *sp__modes_ops(const sp_params *p) {
+  const int n = (int)(sizeof sp__modes_table / sizeof *sp__modes_table), mode = p->mode;
+  if (mode == SP_MODE_SHEAR && p->shear.method == SP_SHEAR_LEES_EDWARDS) return &sp__shear_le_ops;
   return (mode >= 0 && mode < n) ? sp__modes_table[mode] : NULL;
 }

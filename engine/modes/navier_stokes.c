@@ -49,15 +49,8 @@ static int ns_step(sp_sim *s) {
    * from u* + f at the end of the step). */
   const double scale = s->np > 0 ? 1.0 / (double)f->g.ntot : 1.0;
   sp__fluid_advance_step(f, scale);
-  if (s->np > 0) {
-    for (int d = 0; d < 3; d++)
-      sp__fft_c2r_destroy(f->fft, f->uk[d], f->ur[d]);
-    int rc = sp__particles_step(s, s->step == 0);
-    if (rc) return rc;
-    sp__fluid_from_real(f);
-  } else {
-    sp__fluid_project(&f->g, f->uk, 1, &f->ke_sum, &f->div_sum);
-  }
+  int rc = sp__particles_fluid_step(s);
+  if (rc) return rc;
   s->step++;
   s->time += s->dt;
   return sp__state_check_finite(s);

@@ -498,10 +498,7 @@ static const char *const sh_obs[] = {"shear_rate_obs",    "stress_xy", "stress_x
                                      "wall_gap_min"};
 
 static int sh_obs_setup(sp_sim *s) {
-  int rc = 0;
-  for (size_t i = 0; i < sizeof sh_obs / sizeof *sh_obs; i++)
-    rc |= sp__state_add_obs(s, sh_obs[i], "");
-  return rc ? SP_ENOMEM : SP_OK;
+  return sp__state_add_obs_list(s, sh_obs, sizeof sh_obs / sizeof *sh_obs);
 }
 
 static int sh_observe(sp_sim *s, double *v) {

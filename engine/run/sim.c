@@ -176,7 +176,7 @@ void sp_sim_destroy(sp_sim *s) {
 }
 
 sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err) {
-  const sp_mode_ops *ops = sp__modes_ops(p->mode);
+  const sp_mode_ops *ops = sp__modes_ops(p);
   if (!ops) {
     sp__seterr(err, SP_EINVAL, "mode", "mode: %d is not a mode (sp_mode)", p->mode);
     return NULL;
@@ -262,7 +262,8 @@ sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err
     double rmax = 0;
     for (int sp = 0; sp < p->particles.nspecies; sp++) {
       const double a = sp_params_species_radius(p, sp);
-      rc = sp__stencil_shape_init(&s->shape[sp], a, p->particles.xi, p->mesh.dx, err);
+      rc = sp__stencil_shape_init(&s->shape[sp], a, p->particles.xi, p->mesh.dx,
+                                  sp__shear_le_gamma_max(p), err);
       if (rc) goto fail;
       if (a > rmax) rmax = a;
     }

@@ -193,7 +193,7 @@ static void check_sizes(const sp_params *p, sp__xctx *x) {
   if (p->mode == SP_MODE_ELECTROLYTE && nspecies(p) > 0 && p->particles.xi < 2 * dx)
     xerr(x, "/particles/xi", "resolution", "must be >= 2 dx = %s in mode electrolyte (got %s)",
          g(2 * dx, b1), g(p->particles.xi, b2));
-  if (p->mode == SP_MODE_SHEAR && nspecies(p) > 0) {
+  if (sp_params_walls(p) && nspecies(p) > 0) {
     const double a = max_radius(p), Ly = p->mesh.n[1] * dx;
     if (a > 0 && 2 * a + 2 * p->particles.xi > Ly)
       xerr(x, "/particles/radius", "channel",
@@ -259,7 +259,7 @@ static double centre_volume(const sp_params *p, double L[3]) {
   for (int d = 0; d < 3; d++)
     L[d] = p->mesh.n[d] * p->mesh.dx;
   double Ly = L[1];
-  if (p->mode == SP_MODE_SHEAR) Ly -= 2 * max_radius(p);
+  if (sp_params_walls(p)) Ly -= 2 * max_radius(p);
   return Ly > 0 ? L[0] * Ly * L[2] : 0;
 }
 
@@ -272,7 +272,7 @@ static void check_packing(const sp_params *p, sp__xctx *x) {
   const double V = centre_volume(p, L);
   if (V <= 0) return; /* reported by the channel rule */
   const double sigma = 2 * max_radius(p);
-  const char *where = p->mode == SP_MODE_SHEAR ? "the channel" : "the box";
+  const char *where = sp_params_walls(p) ? "the channel" : "the box";
   switch (p->particles.init.type) {
   case SP_INIT_FCC:
   case SP_INIT_RANDOM_WALK: {
@@ -331,7 +331,7 @@ static double user_dist(const sp_params *p, const double L[3], int64_t i, int64_
   double r2 = 0;
   for (int d = 0; d < 3; d++) {
     double dd = u[i].r[d] - u[j].r[d];
-    if (!(p->mode == SP_MODE_SHEAR && d == 1)) dd -= L[d] * nearbyint(dd / L[d]);
+    if (!(sp_params_walls(p) && d == 1)) dd -= L[d] * nearbyint(dd / L[d]);
     r2 += dd * dd;
   }
   return sqrt(r2);
@@ -397,7 +397,7 @@ static int check_user(const sp_params *p, sp__xctx *x) {
            g(L[0], b1), g(L[1], b2), g(L[2], b3), g(u[i].r[0], (char[32]){0}),
            g(u[i].r[1], (char[32]){0}), g(u[i].r[2], (char[32]){0}));
       inside = 0;
-    } else if (p->mode == SP_MODE_SHEAR && (u[i].r[1] < rad[i] || u[i].r[1] > L[1] - rad[i])) {
+    } else if (sp_params_walls(p) && (u[i].r[1] < rad[i] || u[i].r[1] > L[1] - rad[i])) {
       xerr(x, ptr, "channel",
            "must keep the particle between the walls: a <= y <= L_y - a = %s "
            "(a = %s, got y = %s)",

@@ -25,7 +25,8 @@ static const sp__enumval ev_mode[] = {{"navier_stokes", SP_MODE_NAVIER_STOKES, 0
                                       {"shear", SP_MODE_SHEAR, 0},
                                       {"electrolyte", SP_MODE_ELECTROLYTE, 0},
                                       {NULL, 0, 0}};
-static const sp__enumval ev_shear_method[] = {{"walls", SP_SHEAR_WALLS, 0}, {NULL, 0, 0}};
+static const sp__enumval ev_shear_method[] = {
+    {"walls", SP_SHEAR_WALLS, 0}, {"lees_edwards", SP_SHEAR_LEES_EDWARDS, 0}, {NULL, 0, 0}};
 static const sp__enumval ev_profile[] = {
     {"uniform", SP_PROFILE_UNIFORM, 0}, {"poisson_boltzmann", SP_PROFILE_PB, 0}, {NULL, 0, 0}};
 static const sp__enumval ev_coupling[] = {
@@ -126,7 +127,9 @@ static const sp__field t_shear[] = {
      .enums = ev_shear_method,
      .dflt = {SP_SHEAR_WALLS},
      .doc = "walls: free-slip, impermeable walls at y = 0 and y = L_y with feedback forcing of "
-            "the mean profile (seed paper 3.2)"},
+            "the mean profile v_x = S (L_y/2 - y) (seed paper 3.2); lees_edwards: the whole box "
+            "sheared periodically, v_x = S (y - L_y/2), no walls (Lees-Edwards in a sheared "
+            "frame, Kobayashi & Yamamoto 2011; docs/method.md)"},
     {0}};
 
 static const sp__field t_salt[] = {

@@ -45,7 +45,7 @@ typedef enum sp_init_type {
 } sp_init_type;
 typedef enum sp_field_type { SP_FIELD_NONE = 0, SP_FIELD_DC = 1, SP_FIELD_AC = 2 } sp_field_type;
 typedef enum sp_init_profile { SP_PROFILE_UNIFORM = 0, SP_PROFILE_PB = 1 } sp_init_profile;
-typedef enum sp_shear_method { SP_SHEAR_WALLS = 0 } sp_shear_method;
+typedef enum sp_shear_method { SP_SHEAR_WALLS = 0, SP_SHEAR_LEES_EDWARDS = 1 } sp_shear_method;
 /* particles.coupling: how the rigidity constraint relaxes the fluid in the
  * interface (engine/sim.c) */
 typedef enum sp_coupling {
@@ -119,7 +119,7 @@ typedef struct sp_params {
   } fluid;
 
   struct {
-    double rate; /* shear.rate S: imposed v_x = S (L_y/2 - y) */
+    double rate; /* shear.rate S: imposed v_x = S (L_y/2 - y) (walls), S (y - L_y/2) (LE) */
     int method;  /* sp_shear_method */
   } shear;
 
@@ -196,6 +196,13 @@ typedef struct sp_params {
     char partition[64]; /* Slurm partition; "" = the daemon's default */
   } resources;
 } sp_params;
+
+/* Whether the box has walls at y = 0 and y = L_y (mode shear, method
+ * "walls"); otherwise every axis is periodic (Lees-Edwards: sheared
+ * periodic in y). */
+static inline int sp_params_walls(const sp_params *p) {
+  return p->mode == SP_MODE_SHEAR && p->shear.method == SP_SHEAR_WALLS;
+}
 
 /* Defaults of every optional field; required fields are zero (mode is
  * navier_stokes, mesh.n and steps are 0 and must be set). */

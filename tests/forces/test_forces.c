@@ -419,7 +419,64 @@ SP_TEST(channel_no_y_image) {
   return 0;
 }
 
+/* Lees-Edwards minimum image (sp__lj_forces_le): the image of j across
+ * y = L_y is at R_j + (offset, L_y, 0) (below: minus).  A pair across the boundary gets
+ * the force of its nearest image; random boxes: cell list == all pairs (1e-12)
+ * for offsets 0, a fraction of a cell, more than L_x/2 and negative; offset
+ * 0 is the periodic force (1e-12: the boundary rows visit their pairs in
+ * another order). */
+SP_TEST(lees_edwards_images) {
+  double L[3] = {32, 32, 32};
+  sp_lj lj = {1, SP_LJ_12_6, SP_LJ_ATTRACTIVE};
+  const double off = 7.3;
+  double pos[6] = {10, 1, 10, 10 + off + 0.5, 31, 10}, rad[2] = {1.5, 1.5}, f[6], e;
+  ASSERT(sp__lj_forces_le(NULL, &lj, 2, pos, rad, L, off, f, &e) == SP_OK);
+  const double d[3] = {-0.5, 2.0, 0.0}; /* R_i minus the image below j, R_j - (off, L_y, 0) */
+  double fr, e1;
+  ASSERT(sp__lj_pair(&lj, 3.0, d[0] * d[0] + d[1] * d[1], &fr, &e1) == 1); /* inside r_c */
+  for (int k = 0; k < 3; k++) {
+    ASSERT_NEAR(f[k], fr * d[k], 1e-12 * fabs(fr));
+    ASSERT_NEAR(f[3 + k], -fr * d[k], 1e-12 * fabs(fr));
+  }
+  ASSERT_NEAR(e, e1, 1e-12 * fabs(e1));
+  ASSERT(fabs(f[0]) > 0);
+  double L2[3] = {48, 40, 24};
+  int64_t n = 160;
+  double *p = malloc(sizeof(double) * 3 * n), *r = malloc(sizeof(double) * n);
+  double *fa = malloc(sizeof(double) * 3 * n), *fc = malloc(sizeof(double) * 3 * n);
+  ASSERT(make_config(n, L2, 1.5, 2.5, 9, p, r) == 0);
+  const double offs[5] = {0.0, 1.7, 30.25, -13.0, 47.9};
+  for (int ip = 0; ip < 3; ip++)
+    for (int q = 0; q < 5; q++) {
+      sp_lj lj2 = {1, powers_[ip], q % 2 ? SP_LJ_REPULSIVE : SP_LJ_ATTRACTIVE};
+      sp_celllist *cl = sp__celllist_create(L2, sp__lj_cutoff(&lj2, 5), n, NULL);
+      ASSERT(cl);
+      double ea, ec, fm = 0, dm = 0;
+      ASSERT(sp__lj_forces_le(NULL, &lj2, n, p, r, L2, offs[q], fa, &ea) == SP_OK);
+      ASSERT(sp__lj_forces_le(cl, &lj2, n, p, r, L2, offs[q], fc, &ec) == SP_OK);
+      for (int k = 0; k < 3 * n; k++) {
+        fm = fmax(fm, fabs(fa[k]));
+        dm = fmax(dm, fabs(fa[k] - fc[k]));
+      }
+      ASSERT_MSG(fm > 0 && dm <= 1e-12 * fm, "offset %g: %g of %g", offs[q], dm, fm);
+      ASSERT_REL(ec, ea, 1e-12);
+      if (q == 0) {
+        /* the same pairs, visited in another order across the boundary */
+        ASSERT(sp__lj_forces(cl, &lj2, n, p, r, L2, fa, &ea) == SP_OK);
+        for (int k = 0; k < 3 * n; k++)
+          ASSERT(fabs(fa[k] - fc[k]) <= 1e-12 * fm);
+      }
+      sp__celllist_destroy(cl);
+    }
+  fprintf(stderr, "Lees-Edwards images: cell list == all pairs for 5 offsets x 3 powers\n");
+  free(p);
+  free(r);
+  free(fa);
+  free(fc);
+  return 0;
+}
+
 SP_TEST_MAIN(T(pair_analytic), T(pair_finite_difference), T(repulsive_continuity), T(cutoff_values),
              T(celllist_small_boxes), T(celllist_large_box), T(celllist_attractive_clamp),
              T(repulsive_not_clamped), T(newton_third_law), T(no_double_count_tiny_box),
-             T(celllist_errors), T(wall_force), T(channel_no_y_image))
+             T(celllist_errors), T(wall_force), T(channel_no_y_image), T(lees_edwards_images))

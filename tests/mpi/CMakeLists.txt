@@ -50,6 +50,7 @@ foreach(m ns shear electrolyte)
   sp_add_mpi_test(EXE test_mpi_sim TEST create_fail_one_rank_${m} RANKS 2 3 TIMEOUT 120)
 endforeach()
 sp_add_mpi_test(EXE test_mpi_sim TEST checkpoint_fail_one_rank RANKS 2 3 TIMEOUT 120)
+sp_add_mpi_test(EXE test_mpi_sim TEST lees_edwards_refused RANKS 1 2 TIMEOUT 60)
 
 # Whole runs of the distributed engine (cross_p.sh): `spflow run` under
 # mpirun on every rank count bitwise equal (observables.csv, checkpoint.h5

@@ -165,5 +165,22 @@ SP_TEST(checkpoint_fail_one_rank) {
   return rc;
 }
 
+/* shear.method lees_edwards is refused on the distributed engine (its
+ * remap moves spectral modes between y-slabs), with an error naming the
+ * field, on every rank. */
+SP_TEST(lees_edwards_refused) {
+  static const char *const doc =
+      "{\"mode\": \"shear\", \"mesh\": {\"n\": [16, 16, 16]}, \"steps\": 10,"
+      " \"shear\": {\"rate\": 0.01, \"method\": \"lees_edwards\"}}";
+  sp_error err = {0};
+  sp_sim *s = make(doc, &err);
+  ASSERT(s == NULL);
+  ASSERT_EQ_INT(err.code, SP_EINVAL);
+  ASSERT(!strcmp(err.field, "shear.method"));
+  ASSERT(strstr(err.msg, "distributed") != NULL);
+  return 0;
+}
+
 SP_MPI_TEST_MAIN(T(nan_on_one_rank), T(create_fail_one_rank_ns), T(create_fail_one_rank_shear),
-                 T(create_fail_one_rank_electrolyte), T(checkpoint_fail_one_rank))
+                 T(create_fail_one_rank_electrolyte), T(checkpoint_fail_one_rank),
+                 T(lees_edwards_refused))

@@ -18,44 +18,11 @@
  *                     = 2.5 within 10 % (einstein_viscosity.csv). */
 #include <unistd.h>
 
-#include "physics/phys_util.h"
 #include "shear.h"
-#include "sp_test.h"
+#include "shear_util.h"
 
 static sp_params channel(int nx, int ny, int nz, double S) {
-  sp_params p = sp_params_default();
-  p.mode = SP_MODE_SHEAR;
-  p.mesh.n[0] = nx;
-  p.mesh.n[1] = ny;
-  p.mesh.n[2] = nz;
-  p.mesh.dx = 1;
-  p.shear.rate = S;
-  p.shear.method = SP_SHEAR_WALLS;
-  p.fluid.fix_cell[1] = 1;
-  p.steps = 1000000;
-  return p;
-}
-
-static void add_particles(sp_params *p, int count, double a, double xi, double mass_ratio) {
-  p->particles.nspecies = 1;
-  p->particles.radius = a;
-  p->particles.xi = xi;
-  p->particles.species[0].count = count;
-  p->particles.species[0].mass_ratio = mass_ratio;
-  p->particles.init.type = SP_INIT_RANDOM;
-}
-
-static int obs_index(sp_sim *s, const char *name) {
-  for (int i = 0; i < sp_sim_observable_count(s); i++)
-    if (!strcmp(sp_sim_observable_name(s, i), name)) return i;
-  return -1;
-}
-
-static double obs_value(sp_sim *s, const char *name) {
-  double v[SP_MAX_OBS];
-  int i = obs_index(s, name);
-  if (i < 0 || sp_sim_observe(s, v)) return NAN;
-  return v[i];
+  return shear_box(SP_SHEAR_WALLS, nx, ny, nz, S);
 }
 
 SP_TEST(no_particles) {
@@ -295,103 +262,18 @@ SP_TEST(walls_not_crossed) {
   return 0;
 }
 
-/* One dilute run: eta_eff/eta averaged over the last three quarters (the
- * summary.json window) of `steps` steps, with the standard error of 10
- * block averages (as run.c's summary). */
-static int einstein_run(int n, int count, double a, double xi, double S, int steps, int seed,
-                        double *mean_out, double *se_out, double *phi_out) {
-  sp_params p = channel(n, n, n, S);
-  add_particles(&p, count, a, xi, 1.0);
-  /* exploration (einstein_env): SHEAR_INIT=random_walk for dense cases */
-  const char *it = getenv("SHEAR_INIT");
-  if (it && !strcmp(it, "random_walk")) p.particles.init.type = SP_INIT_RANDOM_WALK;
-  p.seed = (uint64_t)seed;
-  if (!getenv("SHEAR_ADVECTION"))
-    p.fluid.advection = 0; /* Stokes flow: the dilute-limit coefficient is for Re -> 0 */
-  sp_error err;
-  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){.threads = test_threads()}, &err);
-  ASSERT_MSG(s, "create: %s", err.msg);
-  const double phi = sp_params_derived(&p).volume_fraction;
-  const int ie = obs_index(s, "eta_eff");
-  double *series = calloc((size_t)steps, sizeof(double));
-  double v[SP_MAX_OBS];
-  for (int t = 0; t < steps; t++) {
-    int rc = sp_sim_step(s, 1);
-    ASSERT_MSG(rc == SP_OK, "step: %s", sp_sim_errmsg(s));
-    sp_sim_observe(s, v);
-    series[t] = v[ie];
-  }
-  const int first = steps / 4, m = steps - first, nb = 10, bl = m / nb;
-  double bm[10], mean = 0;
-  for (int b = 0; b < nb; b++) {
-    double sum = 0;
-    for (int k = 0; k < bl; k++)
-      sum += series[first + b * bl + k];
-    bm[b] = sum / bl;
-    mean += bm[b] / nb;
-  }
-  double var = 0;
-  for (int b = 0; b < nb; b++)
-    var += (bm[b] - mean) * (bm[b] - mean);
-  const double se = sqrt(var / (nb * (nb - 1)));
-  fprintf(stderr,
-          "  seed %d: %d^3, a = %g, xi = %g, %d particles, phi = %.4f, S = %g, %d steps (dt %.4g, "
-          "strain %.2f): eta_eff/eta = %.5f +- %.5f (block error), (eta_eff/eta - 1)/phi = %.3f\n",
-          seed, n, a, xi, count, phi, S, steps, sp_sim_dt(s), obs_value(s, "strain"), mean, se,
-          (mean - 1) / phi);
-  *mean_out = mean;
-  *se_out = se;
-  *phi_out = phi;
-  free(series);
-  sp_sim_destroy(s);
-  sp_params_free(&p);
-  return 0;
+SP_TEST(einstein_ci) { return einstein_case(SP_SHEAR_WALLS, 32, 2, 4, 2, 0.01, 2000, 3, 0.10, 0); }
+SP_TEST(einstein_slow) {
+  return einstein_case(SP_SHEAR_WALLS, 64, 20, 4, 2, 0.01, 4000, 2, 0.10, 0);
 }
-
-/* Dilute dispersion over `nseeds` independent random configurations: the
- * intrinsic viscosity (eta_eff/eta - 1)/phi as the mean over the
- * configurations, its error bar from their scatter (configuration
- * variance, which dominates the time-block error of one run) combined with
- * the block errors; compared with 2.5 and with the einstein_viscosity.csv
- * columns (Einstein, Batchelor-Green 5.2 phi^2) at this phi. */
-static int einstein_case(int n, int count, double a, double xi, double S, int steps, int nseeds,
-                         double tol) {
-  double m[16], se[16], phi = 0, sum = 0, se2 = 0;
-  for (int k = 0; k < nseeds; k++) {
-    if (einstein_run(n, count, a, xi, S, steps, k + 1, &m[k], &se[k], &phi)) return 1;
-    sum += (m[k] - 1) / phi;
-    se2 += se[k] * se[k] / (phi * phi);
-  }
-  const double intr = sum / nseeds;
-  double var = 0;
-  for (int k = 0; k < nseeds; k++)
-    var += pow((m[k] - 1) / phi - intr, 2);
-  const double err_cfg = nseeds > 1 ? sqrt(var / (nseeds * (nseeds - 1.0))) : 0;
-  const double err = sqrt(err_cfg * err_cfg + se2 / (nseeds * (double)nseeds));
-  double x[32], y[32], yb[32];
-  int nr = ref_read("einstein_viscosity.csv", 0, 1, x, y, 32);
-  int nb = ref_read("einstein_viscosity.csv", 0, 2, x, yb, 32);
-  ASSERT(nr >= 4 && nb >= 4);
-  const double ein = ref_interp(x, y, nr, phi), bg = ref_interp(x, yb, nb, phi);
-  fprintf(stderr,
-          "einstein: %d configurations, phi = %.4f: intrinsic viscosity (eta_eff/eta - 1)/phi = "
-          "%.3f +- %.3f (configuration scatter %.3f); reference 2.5 (einstein_viscosity.csv at "
-          "this phi: Einstein %.3f, Batchelor-Green %.3f), tolerance %.0f %%\n",
-          nseeds, phi, intr, err, err_cfg, (ein - 1) / phi, (bg - 1) / phi, 100 * tol);
-  ASSERT_MSG(fabs(intr - 2.5) <= tol * 2.5,
-             "intrinsic viscosity %.3f +- %.3f not within %.0f%% of 2.5", intr, err, 100 * tol);
-  return 0;
-}
-
-SP_TEST(einstein_ci) { return einstein_case(32, 2, 4, 2, 0.01, 2000, 3, 0.10); }
-SP_TEST(einstein_slow) { return einstein_case(64, 20, 4, 2, 0.01, 4000, 2, 0.10); }
 /* exploration: SHEAR_EIN="n count a xi S steps nseeds" */
 SP_TEST(einstein_env) {
   const char *e = getenv("SHEAR_EIN");
   int n = 32, c = 4, st = 3000, ns = 1;
   double a = 4, xi = 2, S = 0.01;
   if (e) sscanf(e, "%d %d %lf %lf %lf %d %d", &n, &c, &a, &xi, &S, &st, &ns);
-  return einstein_case(n, c, a, xi, S, st, ns, 0.10);
+  return einstein_case(getenv("SHEAR_LE") ? SP_SHEAR_LEES_EDWARDS : SP_SHEAR_WALLS, n, c, a, xi, S,
+                       st, ns, 0.10, getenv("SHEAR_AH") != NULL);
 }
 
 SP_TEST_MAIN(T(no_particles), T(time_step), T(origin_shift), T(resume), T(deterministic),

@@ -550,7 +550,8 @@ SP_TEST(bad_enum) {
   EXPECT_EDIT(BASE_NS, "gravity/direction", "\"down\"", "/gravity/direction", "enum", NULL);
   EXPECT_EDIT(BASE_NS, "output/formats", "[\"png\"]", "/output/formats/0", "enum", NULL);
   EXPECT_EDIT(BASE_NS, "output/fields", "[\"phi\",\"phi\"]", "/output/fields/1", "unique", NULL);
-  EXPECT_EDIT(BASE_SHEAR, "shear/method", "\"lees_edwards\"", "/shear/method", "enum", NULL);
+  EXPECT_EDIT(BASE_SHEAR, "shear/method", "\"lees-edwards\"", "/shear/method", "enum", NULL);
+  EXPECT_EDIT_OK(BASE_SHEAR, "shear/method", "\"lees_edwards\"");
   EXPECT_EDIT(BASE_EL, "electrolyte/init_profile", "\"pb\"", "/electrolyte/init_profile", "enum",
               NULL);
   EXPECT_EDIT(BASE_EL, "electrolyte/field", "{\"type\":\"rf\",\"E\":[1,0,0]}",

@@ -490,7 +490,7 @@ SP_TEST(profile_volume) {
       const double a = radii[ia], xi = xis[ix];
       sp_stencil_shape sh;
       sp_error err;
-      ASSERT(sp__stencil_shape_init(&sh, a, xi, 1.0, &err) == 0);
+      ASSERT(sp__stencil_shape_init(&sh, a, xi, 1.0, 0.0, &err) == 0);
       sp_stencil_entry *e = malloc(sizeof *e * (size_t)sh.count);
       const double R[3] = {15.3, 16.71, 14.05};
       int n = sp__stencil_build(&x.g, &sh, R, a, xi, e);

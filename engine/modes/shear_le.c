@@ -1,0 +1,354 @@
+/* spflow engine: mode shear, method "lees_edwards" (issue 15) -- the whole
+ * box sheared periodically (Lees & Edwards, J. Phys. C 5, 1921 (1972)),
+ * solved spectrally in the sheared frame that follows the mean flow
+ * (Rogallo, NASA TM 81315 (1981); in SP/KAPSEL: Kobayashi & Yamamoto,
+ * J. Chem. Phys. 134, 064110 (2011); docs/method.md §4.5).
+ *
+ * Flow.  Mean flow U = rate(t) (y - L_y/2) e_x (gradient along +y; the walls
+ * method's profile S (L_y/2 - y) is the mirror image, its observables are
+ * given in the mirrored frame, so both report a positive rate for S > 0).
+ * Strain gamma_tot(t) = int rate dt = S t (steady).  The box is periodic in
+ * x and z and sheared periodic in y:
+ *   u(x, y + L_y, z) = u(x - gamma_tot L_y, y, z) + rate L_y e_x.
+ * The deviation w = u - U is then periodic in the sheared coordinates
+ *   x' = x - gamma (y - L_y/2),  y' = y,  z' = z
+ * (gamma = gamma_tot minus the remaps below), and obeys
+ *   dw/dt|_x' + (w.grad) w = -grad p/rho + nu lap w - rate w_y e_x + phi f_p,
+ *   div w = 0,
+ * the mean-flow advection U.grad w being the time derivative at fixed x'.
+ * A Fourier mode exp(i (k_x x' + k_y y' + k_z z')) of the sheared grid has
+ * the lab wavevector K = (k_x, k_y - gamma k_x, k_z), which changes with
+ * time: K^2 = k_x^2 + (k_y - gamma k_x)^2 + k_z^2.  core/ uses K everywhere
+ * (grid.h g->le: sp__grid_krow gives K_y, so the Leray projection, the
+ * nonlinear term and the pressure are the lab ones).
+ *
+ * Time step (the one of navier_stokes.c, docs/method.md §3.5, with):
+ *  - the exact viscous factor over the step with the time-dependent K^2,
+ *      E = exp(-nu int_t^{t+dt} K(s)^2 ds)
+ *        = exp(-nu [(k_x^2 + k_y^2 + k_z^2) dt - 2 k_x k_y m1 + k_x^2 m2]),
+ *      m1 = int gamma ds,  m2 = int gamma^2 ds  over the step
+ *    (gamma(s) = gamma_n + delta(s), delta the strain increment; m1, m2 by
+ *    4-point Gauss-Legendre, exact for the steady delta = S s); the
+ *    factor of each (k_x, k_y) row is tabulated once per step (visc_row,
+ *    fluid.c), times the k_z table.  The nonlinear term keeps slaved
+ *    Euler's (1 - E)/(nu K^2) with K at the start of the step: N is held
+ *    constant over the step anyway (first order), and the difference is
+ *    O(rate dt) relative;
+ *  - the shear coupling -rate w_y e_x, first order (Lie splitting) after
+ *    the fluid update: w_x -= delta w_y (delta = the step's strain);
+ *  - the projection at the end of the step with K(t + dt).  With the
+ *    projection at the start (K(t)) it gives the rapid-distortion pressure
+ *    term 2 rate K K_x w_y / K^2 that keeps K(t).w = 0 as K turns.
+ * Without particles and from rest, w stays exactly zero: the velocity is
+ * the linear profile and the stress is eta rate.
+ *
+ * Remap.  gamma grows without bound in the sheared frame; when the strain
+ * at the end of the step would pass L_x/(2 L_y) the frame is moved by
+ * L_x/L_y (x'' = x' + (L_x/L_y)(y - L_y/2)), which relabels the modes
+ * exactly: k_y'' = k_y - k_x L_x/L_y, i.e. the index (i, j) -> (i, j - i),
+ * with the factor exp(i k_x (L_x/L_y) L_y/2) = (-1)^i, and gamma -= L_x/L_y
+ * (and the mirror image for a negative rate), so |gamma| <= L_x/(2 L_y)
+ * whenever particles are coupled.  The lab wavevector of every mode is
+ * unchanged; a mode whose new index falls outside the stored range (|j - i|
+ * >= n_y/2) is dropped: its lab |K| is at least 0.45 of the grid's
+ * k_max for a cube, beyond the 2/3-masked band the advection uses (the
+ * relaxation coupling keeps these modes, rebuilt by the constraint every
+ * step).  KAPSEL remaps at gamma = L_x/L_y (Kobayashi & Yamamoto); the
+ * symmetric range keeps the sheared grid within 27 degrees of the lab axes.
+ *
+ * Particles (core/): positions and velocities are lab values.  The
+ * particle grid is the sheared grid itself: a node (i, j, k) is at lab
+ * x = i dx + gamma (j dx - L_y/2), so the profiles are built there
+ * (profile.c: sheared stencil offsets), and a stencil node reached through
+ * the y wrap is the particle's Lees-Edwards image without any
+ * interpolation.  The coupling adds the mean flow at each node as the
+ * particle sees it, rate (R_y + r_y - L_y/2) (coupling.c); a particle that
+ * crosses y = L_y (y = 0) is shifted by -/+ gamma L_y in x and -/+ rate L_y
+ * in V_x (particles.c); LJ pairs take the Lees-Edwards minimum image
+ * (forces.c, sp__lj_forces_le).  No interpolation between a sheared and a
+ * rectangular grid (KAPSEL's ucp, linear or spline) is needed, so the step
+ * costs the 14 FFTs of navier_stokes.c on the n_x n_y n_z grid (the walls
+ * method: 17 on a doubled grid).
+ *
+ * Stress (volume average, the lab frame, symmetric):
+ *   sigma = eta rate (e_x e_y + e_y e_x) + sigma_p,
+ *   sigma_p = (1/V) sum_i sum_x r (x) f_i  (symmetric part)
+ * with f_i = (rho dV/dt) w_i (u* - V_i - W_i x r) the force density of the
+ * hydrodynamic force on particle i at its stencil node x = R_i + r
+ * (core/coupling.c sp__coupling_stress): the first moment of the traction
+ * the fluid exerts, i.e. the stresslet (Batchelor, J. Fluid Mech. 41, 545
+ * (1970)); the mean velocity gradient of a sheared-periodic field is
+ * exactly rate, so the fluid part is exactly eta rate.  Not included: the
+ * Reynolds stress -rho <w w> (O(Re) of the particle scale) and the LJ
+ * virial.  Observables: shear_rate_obs = rate, stress_xy = eta rate +
+ * sigma_p,xy, n1 = sigma_p,xx - sigma_p,yy, n2 = sigma_p,yy - sigma_p,zz,
+ * eta_eff = stress_xy / rate, eta_einstein, strain = gamma_tot,
+ * le_offset = gamma L_y (the x shift of the y image, in [-L_x/2, L_x/2]).
+ *
+ * Limits: the distributed engine is refused (the remap moves modes
+ * between the y-slabs of FFTW-MPI's transposed spectrum).  The snapshot
+ * velocity is the deviation w on the sheared grid (the lab velocity at
+ * node (i, j, k) is w + U(y_j) at lab x = i dx + gamma (y_j - L_y/2)).
+ *
+ * Determinism: as navier_stokes.c; the remap and the tables are serial or
+ * write disjoint data.  Checkpoint: u_k (the sheared spectrum, sim.c) and
+ * gamma, strain, remaps, stress. */
+#include "modes.h"
+#include "shear_le.h"
+
+#include <math.h>
+#include <string.h>
+
+enum { LE_GAMMA = 0, LE_STRAIN = 1, LE_REMAPS = 2, LE_STRESS = 3, LE_N = LE_STRESS + 6 };
+
+typedef struct sp_le {
+  double st[LE_N]; /* the state of the checkpoint (LE_*); stress: xx yy zz xy xz yz / V */
+  double *visc_row;
+  sp_cplx *tmp; /* one x-plane of the spectrum (remap) */
+  double phi_nominal;
+} sp_le;
+
+double sp__shear_le_gamma_max(const sp_params *p) {
+  if (p->mode != SP_MODE_SHEAR || p->shear.method != SP_SHEAR_LEES_EDWARDS) return 0.0;
+  return 0.5 * (double)p->mesh.n[0] / (double)p->mesh.n[1];
+}
+
+/* the imposed strain and rate at time t */
+static double le_strain_at(const sp_params *p, double t) { return p->shear.rate * t; }
+static double le_rate_at(const sp_params *p, double t) {
+  (void)t;
+  return p->shear.rate;
+}
+
+/* Move the sheared frame by dir L_x/L_y (file comment): mode (i, j) ->
+ * (i, j - dir i) times (-1)^i. */
+static void le_remap(sp_sim *s, sp_le *m, int dir) {
+  sp_grid *g = &s->fl.g;
+  const int nx = g->n[0], ny = g->n[1], nzc = g->nzc;
+  const size_t plane = (size_t)ny * (size_t)nzc;
+  for (int d = 0; d < 3; d++)
+    for (int i = 0; i < nx; i++) {
+      const int is = 2 * i < nx ? i : i - nx;
+      sp_cplx *pl = s->fl.uk[d] + sp__sidx(g, i, 0, 0);
+      memcpy(m->tmp, pl, plane * sizeof *pl);
+      memset(pl, 0, plane * sizeof *pl);
+      const double sg = (is % 2) ? -1.0 : 1.0;
+      for (int j = 0; j < ny; j++) {
+        const int js = 2 * j < ny ? j : j - ny, jn = js - dir * is;
+        if (2 * jn >= ny || 2 * jn <= -ny) continue; /* out of range (and the Nyquist row) */
+        sp_cplx *dst = pl + (size_t)(jn < 0 ? jn + ny : jn) * (size_t)nzc;
+        const sp_cplx *src = m->tmp + (size_t)j * (size_t)nzc;
+        for (int k = 0; k < nzc; k++)
+          dst[k] = sg * src[k];
+      }
+    }
+  g->le.gamma -= dir * g->L[0] / g->L[1];
+  g->le.remaps += dir;
+  m->st[LE_GAMMA] = g->le.gamma;
+  m->st[LE_REMAPS] = (double)g->le.remaps;
+}
+
+/* exp(-nu [(k_x^2 + k_y^2) dt - 2 k_x k_y m1 + k_x^2 m2]) per (k_x, k_y) row */
+static void le_visc_rows(sp_sim *s, sp_le *m, double m1, double m2) {
+  const sp_grid *g = &s->fl.g;
+  const int nx = g->n[0], ny = g->n[1];
+  const double nu = s->nu, dt = s->dt;
+#pragma omp parallel for schedule(static)
+  for (int i = 0; i < nx; i++) {
+    const double kx = g->k[0][i];
+    for (int j = 0; j < ny; j++) {
+      const double ky = g->k[1][j];
+      m->visc_row[(size_t)i * (size_t)ny + (size_t)j] =
+          exp(-nu * ((kx * kx + ky * ky) * dt - 2.0 * kx * ky * m1 + kx * kx * m2));
+    }
+  }
+}
+
+/* the shear coupling over the step: w_x -= delta w_y (every mode) */
+static void le_shear_term(sp_fluid *f, double delta) {
+  const sp_grid *g = &f->g;
+  const int nzc = g->nzc;
+  SP__FOR_LOCAL_MODES(g, pl, w) {
+    for (int k = 0; k < nzc; k++)
+      f->uk[0][w.c + k] -= delta * f->uk[1][w.c + k];
+  }
+}
+
+static int le_step(sp_sim *s) {
+  sp_le *m = s->mode_data;
+  sp_fluid *f = &s->fl;
+  sp_grid *g = &f->g;
+  const sp_params *p = &s->p;
+  const double dt = s->dt, t0 = s->time, c = g->L[0] / g->L[1];
+  /* the strain increment delta(s) over the step and its integrals */
+  static const double gx[4] = {-0.8611363115940526, -0.3399810435848563, 0.3399810435848563,
+                               0.8611363115940526};
+  static const double gw[4] = {0.3478548451374538, 0.6521451548625461, 0.6521451548625461,
+                               0.3478548451374538};
+  const double g0 = le_strain_at(p, t0);
+  double I1 = 0, I2 = 0;
+  for (int q = 0; q < 4; q++) {
+    const double d = le_strain_at(p, t0 + 0.5 * dt * (1.0 + gx[q])) - g0;
+    I1 += 0.5 * dt * gw[q] * d;
+    I2 += 0.5 * dt * gw[q] * d * d;
+  }
+  const double delta = le_strain_at(p, t0 + dt) - g0;
+  if (g->le.gamma + delta > 0.5 * c)
+    le_remap(s, m, 1);
+  else if (g->le.gamma + delta < -0.5 * c)
+    le_remap(s, m, -1);
+  const double gn = g->le.gamma;
+  le_visc_rows(s, m, gn * dt + I1, gn * gn * dt + 2.0 * gn * I1 + I2);
+  const double scale = s->np > 0 ? 1.0 / (double)g->ntot : 1.0;
+  g->le.visc_row = m->visc_row;
+  sp__fluid_advance_step(f, scale);
+  g->le.visc_row = NULL;
+  le_shear_term(f, delta);
+  g->le.gamma = gn + delta;
+  g->le.rate = le_rate_at(p, t0 + dt);
+  m->st[LE_GAMMA] = g->le.gamma;
+  m->st[LE_STRAIN] = le_strain_at(p, t0 + dt);
+  int rc = sp__particles_fluid_step(s);
+  if (rc) return rc;
+  s->step++;
+  s->time += dt;
+  return sp__state_check_finite(s);
+}
+
+/* In the particle step with u* in ur: the particles' stress of the step. */
+static int le_additional_forces(sp_sim *s) {
+  sp_le *m = s->mode_data;
+  const sp_grid *g = &s->fl.g;
+  const double V = g->L[0] * g->L[1] * g->L[2];
+  double S[6];
+  sp__coupling_stress(s, S);
+  for (int q = 0; q < 6; q++)
+    m->st[LE_STRESS + q] = S[q] / V;
+  return SP_OK;
+}
+
+/* ---- plug-in hooks ------------------------------------------------------------ */
+
+static void le_destroy(sp_sim *s) {
+  sp_le *m = s->mode_data;
+  if (!m) return;
+  sp__free(m->visc_row);
+  sp__free(m->tmp);
+  sp__free(m);
+  s->mode_data = NULL;
+}
+
+static void le_set_frame(sp_sim *s, const sp_le *m) {
+  sp_grid *g = &s->fl.g;
+  g->le.on = 1;
+  g->le.gamma = m->st[LE_GAMMA];
+  g->le.remaps = (int64_t)m->st[LE_REMAPS];
+  g->le.rate = le_rate_at(&s->p, s->time);
+  g->le.visc_row = NULL;
+}
+
+static int le_init(sp_sim *s, sp_error *err) {
+  if (s->comm)
+    return sp__seterr(err, SP_EINVAL, "shear.method",
+                      "shear.method: \"lees_edwards\" does not run on the distributed engine "
+                      "(--distributed / MPI ranks): its remap moves spectral modes between the "
+                      "ranks' y-slabs; run it on one process (threads)");
+  sp_le *m = sp__calloc(1, sizeof *m);
+  if (!m) return sp__seterr(err, SP_ENOMEM, "", "out of memory (shear lees_edwards)");
+  s->mode_data = m;
+  const sp_grid *g = &s->fl.g;
+  m->visc_row = sp__malloc((size_t)g->n[0] * (size_t)g->n[1] * sizeof *m->visc_row);
+  m->tmp = sp__malloc((size_t)g->n[1] * (size_t)g->nzc * sizeof *m->tmp);
+  if (!m->visc_row || !m->tmp)
+    return sp__seterr(err, SP_ENOMEM, "", "out of memory (shear lees_edwards)");
+  m->phi_nominal = sp_params_derived(&s->p).volume_fraction;
+  /* the relaxation coupling keeps the state beyond the 2/3 mask, as
+   * navier_stokes (run/sim.c) */
+  if (s->relax_q > 0) s->fl.state_mask = SP_MASK_NYQUIST;
+  le_set_frame(s, m);
+  /* Initial state: no deviation from the mean flow, with the particles'
+   * rigid motion imposed relative to it (sim.c did it without the mean
+   * flow). */
+  if (s->np > 0) {
+    for (int d = 0; d < 3; d++)
+      memset(s->fl.ur[d], 0, s->fl.g.nreal * sizeof(double));
+    sp__coupling_constraint(s);
+    sp__fluid_from_real(&s->fl);
+    sp__fluid_fix_cell(&s->fl);
+    sp__fluid_project(&s->fl.g, s->fl.uk, s->fl.state_mask, &s->fl.ke_sum, &s->fl.div_sum);
+  }
+  return SP_OK;
+}
+
+static int le_after_load(sp_sim *s) {
+  le_set_frame(s, s->mode_data);
+  return SP_OK;
+}
+
+static const char *const le_obs[] = {"shear_rate_obs", "stress_xy",    "n1",     "n2",
+                                     "eta_eff",        "eta_einstein", "strain", "le_offset"};
+
+static int le_obs_setup(sp_sim *s) {
+  return sp__state_add_obs_list(s, le_obs, sizeof le_obs / sizeof *le_obs);
+}
+
+static int le_observe(sp_sim *s, double *v) {
+  const sp_le *m = s->mode_data;
+  const sp_grid *g = &s->fl.g;
+  const double *S = m->st + LE_STRESS, rate = g->le.rate;
+  const double sxy = s->p.fluid.eta * rate + S[3];
+  int n = 0;
+  v[n++] = rate;
+  v[n++] = sxy;
+  v[n++] = S[0] - S[1];
+  v[n++] = S[1] - S[2];
+  v[n++] = rate != 0 ? sxy / rate : 0.0;
+  v[n++] = s->p.fluid.eta * (1.0 + 2.5 * m->phi_nominal);
+  v[n++] = m->st[LE_STRAIN];
+  v[n++] = g->le.gamma * g->L[1];
+  return SP_OK;
+}
+
+static int le_ck_items(sp_sim *s, sp_ck_item *it, sp_ck_layout *lay) {
+  sp_le *m = s->mode_data;
+  (void)lay;
+  it[0] = (sp_ck_item){"shear_le/state", SP_CK_F64, 1, {LE_N}, m->st};
+  return 1;
+}
+
+/* ---- for the tests (shear_le.h) -------------------------------------------- */
+
+double sp__shear_le_gamma(const sp_sim *s) { return s->fl.g.le.gamma; }
+void sp__shear_le_remap(sp_sim *s, int dir) { le_remap(s, s->mode_data, dir); }
+int64_t sp__shear_le_remaps(const sp_sim *s) { return s->fl.g.le.remaps; }
+
+void sp__shear_le_velocity(const sp_sim *s, const double x[3], double u[3]) {
+  const sp_grid *g = &s->fl.g;
+  const double gam = g->le.gamma;
+  /* sheared coordinates of the lab point */
+  const double xs = x[0] - gam * (x[1] - 0.5 * g->L[1]), ys = x[1], zs = x[2];
+  double acc[3] = {0, 0, 0};
+  for (int i = 0; i < g->n[0]; i++)
+    for (int j = 0; j < g->n[1]; j++)
+      for (int k = 0; k < g->nzc; k++) {
+        const double ph = g->k[0][i] * xs + g->k[1][j] * ys + g->k[2][k] * zs;
+        const double wt = sp__hermitian_weight(g, k);
+        const sp_cplx e = cexp(I * ph);
+        for (int d = 0; d < 3; d++)
+          acc[d] += wt * creal(s->fl.uk[d][sp__sidx(g, i, j, k)] * e);
+      }
+  for (int d = 0; d < 3; d++)
+    u[d] = acc[d] / (double)g->ntot;
+  u[0] += g->le.rate * (x[1] - 0.5 * g->L[1]);
+}
+
+const sp_mode_ops sp__shear_le_ops = {
+    .init = le_init,
+    .step = le_step,
+    .destroy = le_destroy,
+    .obs_setup = le_obs_setup,
+    .observe = le_observe,
+    .ck_items = le_ck_items,
+    .after_load = le_after_load,
+    .additional_forces = le_additional_forces,
+};

@@ -1,0 +1,431 @@
+/* Mode shear, method lees_edwards (engine/modes/shear_le.c): the whole box
+ * sheared periodically, the spectral solver in the sheared frame with
+ * remaps (docs/method.md §4.2).
+ *   le_no_particles  from rest, without particles: the velocity is the
+ *                    linear profile rate (y - L_y/2) at every sampled point
+ *                    (1e-12 S L_y), the deviation spectrum stays exactly 0,
+ *                    eta_eff/eta - 1 <= 1e-10, across >= 3 remaps;
+ *   le_decay         a shear wave w_z ~ cos(k_x x' + k_y y) decays by the
+ *                    exact exp(-nu int K(t)^2 dt), K_y = k_y - S t k_x,
+ *                    across remaps (1e-10; tests the time-dependent viscous
+ *                    factor and the relabelling);
+ *   le_orr           a 2-D wave (w_x, w_y, k_z = 0): its vorticity decays by
+ *                    the same factor and |w| = |omega|/|K(t)| (Orr); the
+ *                    scheme is first order in the shear term: error
+ *                    measured at dt and dt/2, halves (ratio 1.6-2.4) and is
+ *                    below 1 % at dt/2;
+ *   le_remap         a remap does not change the velocity at lab points
+ *                    (1e-13 of its size): the (-1)^i factor and the relabel
+ *                    (Stokes: with advection, modes the nonlinear term put
+ *                    near |j - i| = n_y/2 would be dropped by the extra
+ *                    remaps, which is the design: shear_le.c);
+ *   le_resume        N + M steps == N steps, checkpoint, load, M steps, bit
+ *                    for bit, with remaps inside M;
+ *   le_threads       1 and 2 threads agree bit for bit. */
+#include <unistd.h>
+
+#include "shear_le.h"
+#include "shear_util.h"
+
+static sp_params le_box(int nx, int ny, int nz, double S) {
+  return shear_box(SP_SHEAR_LEES_EDWARDS, nx, ny, nz, S);
+}
+
+/* Set the spectral state to one real wave of amplitude A in component d
+ * at sheared-grid index (i, j, 0) (and its conjugate). */
+static void set_wave(sp_sim *s, int d, int i, int j, double A) {
+  sp_grid *g = &s->fl.g;
+  for (int c = 0; c < 3; c++)
+    memset(s->fl.uk[c], 0, g->ncplx * sizeof(sp_cplx));
+  const int nx = g->n[0], ny = g->n[1];
+  s->fl.uk[d][sp__sidx(g, (i + nx) % nx, (j + ny) % ny, 0)] = 0.5 * A * (double)g->ntot;
+  s->fl.uk[d][sp__sidx(g, (nx - i) % nx, (ny - j) % ny, 0)] = 0.5 * A * (double)g->ntot;
+}
+
+SP_TEST(le_no_particles) {
+  const int nx = 16, ny = 16, nz = 8;
+  const double S = 1.0, Ly = ny;
+  sp_params p = le_box(nx, ny, nz, S);
+  sp_error err;
+  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){.threads = test_threads()}, &err);
+  ASSERT_MSG(s, "create: %s", err.msg);
+  const int steps = (int)ceil(3.6 / (S * sp_sim_dt(s)));
+  double dev = 0, wmax = 0, gmax = 0, eta_dev = 0;
+  for (int n = 0; n < steps; n++) {
+    ASSERT(sp_sim_step(s, 1) == SP_OK);
+    gmax = fmax(gmax, fabs(sp__shear_le_gamma(s)));
+    eta_dev = fmax(eta_dev, fabs(obs_value(s, "eta_eff") - 1.0));
+  }
+  for (int c = 0; c < 3; c++)
+    for (size_t q = 0; q < s->fl.g.ncplx; q++)
+      wmax = fmax(wmax, cabs(s->fl.uk[c][q]));
+  for (int q = 0; q < 7; q++) {
+    const double x[3] = {1.3 + 2.1 * q, 0.37 + 2.2 * q, 0.5 + q}, want = S * (x[1] - 0.5 * Ly);
+    double u[3];
+    sp__shear_le_velocity(s, x, u);
+    dev = fmax(dev, fmax(fabs(u[0] - want), fmax(fabs(u[1]), fabs(u[2]))));
+  }
+  const long long nr = (long long)sp__shear_le_remaps(s);
+  fprintf(stderr,
+          "no particles, %d^2 x %d, S = %g, %d steps (strain %.3f, %lld remaps, max |gamma| %.4f): "
+          "max |w_k| = %.3g, max |u - S (y - L_y/2)| = %.3g S L_y, max |eta_eff/eta - 1| = %.3g\n",
+          nx, nz, S, steps, obs_value(s, "strain"), nr, gmax, wmax, dev / (S * Ly), eta_dev);
+  ASSERT(nr >= 3);
+  ASSERT(gmax <= 0.5 * nx / (double)ny + 1e-12);
+  ASSERT(wmax == 0.0);
+  ASSERT(dev <= 1e-12 * S * Ly);
+  ASSERT(eta_dev <= 1e-10);
+  ASSERT_NEAR(obs_value(s, "strain"), S * steps * sp_sim_dt(s), 1e-12);
+  sp_sim_destroy(s);
+  sp_params_free(&p);
+  return 0;
+}
+
+/* nu int_0^t K^2 for the wave of sheared index (i, j, 0) started at t = 0,
+ * gamma = 0 */
+static double visc_integral(double nu, double kx, double ky, double S, double t) {
+  return nu * (kx * kx * t + ky * ky * t - ky * kx * S * t * t + kx * kx * S * S * t * t * t / 3);
+}
+
+SP_TEST(le_decay) {
+  const int n = 16;
+  const double S = 0.5, A = 1e-3;
+  sp_params p = le_box(n, n, 8, S);
+  sp_error err;
+  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){.threads = test_threads()}, &err);
+  ASSERT_MSG(s, "create: %s", err.msg);
+  set_wave(s, 2, 1, 2, A);
+  sp__fluid_project(&s->fl.g, s->fl.uk, s->fl.state_mask, &s->fl.ke_sum, &s->fl.div_sum);
+  const double e0 = obs_value(s, "kinetic_energy"), dt = sp_sim_dt(s);
+  const double kx = 2 * M_PI / n, ky = 2 * 2 * M_PI / n;
+  double worst = 0;
+  for (int blk = 0; blk < 6; blk++) {
+    ASSERT(sp_sim_step(s, (int)ceil(1.0 / (S * dt))) == SP_OK);
+    const double t = sp_sim_time(s), e = obs_value(s, "kinetic_energy");
+    const double want = exp(-2 * visc_integral(1.0, kx, ky, S, t));
+    worst = fmax(worst, fabs(e / e0 / want - 1));
+    fprintf(stderr, "t = %.3f strain %.3f remaps %lld: E/E0 = %.12e exact %.12e (%.2e)\n", t, S * t,
+            (long long)sp__shear_le_remaps(s), e / e0, want, e / e0 / want - 1);
+  }
+  ASSERT(sp__shear_le_remaps(s) >= 2);
+  ASSERT(worst <= 1e-10);
+  sp_sim_destroy(s);
+  sp_params_free(&p);
+  return 0;
+}
+
+/* The Orr wave: relative energy error against exp(-2 nu int K^2) K0^2/K^2
+ * at t_end, with the step dt_factor times the default. */
+static double orr_error(double factor, double t_end, int verbose) {
+  const int n = 16;
+  const double S = 0.5, A = 1e-4;
+  sp_params p = le_box(n, n, 8, S);
+  p.fluid.advection = 0;
+  p.time.factor *= factor;
+  sp_error err;
+  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){.threads = test_threads()}, &err);
+  if (!s) return NAN;
+  /* w = A (-k_y, k_x, 0) sin-wave: divergence free at gamma = 0 */
+  const double kx = 2 * M_PI / n, ky = -3 * 2 * M_PI / n;
+  set_wave(s, 0, 1, -3, -A * ky);
+  sp_cplx *uy = s->fl.uk[1];
+  const sp_grid *g = &s->fl.g;
+  uy[sp__sidx(g, 1, n - 3, 0)] = 0.5 * A * kx * (double)g->ntot;
+  uy[sp__sidx(g, n - 1, 3, 0)] = 0.5 * A * kx * (double)g->ntot;
+  sp__fluid_project(&s->fl.g, s->fl.uk, s->fl.state_mask, &s->fl.ke_sum, &s->fl.div_sum);
+  const double e0 = obs_value(s, "kinetic_energy"), dt = sp_sim_dt(s);
+  const int steps = (int)ceil(t_end / dt);
+  if (sp_sim_step(s, steps) != SP_OK) return NAN;
+  const double t = sp_sim_time(s), e = obs_value(s, "kinetic_energy");
+  const double Ky = ky - S * t * kx;
+  const double want =
+      exp(-2 * visc_integral(1.0, kx, ky, S, t)) * (kx * kx + ky * ky) / (kx * kx + Ky * Ky);
+  if (verbose)
+    fprintf(stderr,
+            "Orr wave, dt = %.4g, t = %.3f (strain %.3f, %lld remaps): E/E0 = %.6e, exact "
+            "%.6e (%+.3e)\n",
+            dt, t, S * t, (long long)sp__shear_le_remaps(s), e / e0, want, e / e0 / want - 1);
+  sp_sim_destroy(s);
+  sp_params_free(&p);
+  return e / e0 / want - 1;
+}
+
+SP_TEST(le_orr) {
+  const double e1 = orr_error(0.5, 4.0, 1), e2 = orr_error(0.25, 4.0, 1);
+  fprintf(stderr, "Orr error ratio dt/(dt/2) = %.3f\n", e1 / e2);
+  ASSERT(isfinite(e1) && isfinite(e2));
+  ASSERT(fabs(e2) < 0.01);
+  ASSERT(e1 / e2 > 1.6 && e1 / e2 < 2.4);
+  return 0;
+}
+
+SP_TEST(le_remap) {
+  const int n = 16;
+  sp_params p = le_box(n, 2 * n, 8, 0.5);
+  /* Stokes: no mode is generated beyond the band, so none can leave the
+   * stored range in the two extra remaps below */
+  p.fluid.advection = 0;
+  sp_error err;
+  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){.threads = test_threads()}, &err);
+  ASSERT_MSG(s, "create: %s", err.msg);
+  /* a few waves, then strain until gamma is near the remap point */
+  sp_grid *g = &s->fl.g;
+  const int idx[4][3] = {{1, 2, 0}, {3, -1, 1}, {-2, 5, 2}, {5, 3, 1}};
+  for (int c = 0; c < 3; c++)
+    memset(s->fl.uk[c], 0, g->ncplx * sizeof(sp_cplx));
+  for (int q = 0; q < 4; q++)
+    for (int d = 0; d < 3; d++)
+      s->fl.uk[d][sp__sidx(g, (idx[q][0] + n) % n, (idx[q][1] + 2 * n) % (2 * n), idx[q][2])] =
+          (0.3 + 0.1 * q + 0.05 * d + I * (0.2 - 0.07 * d)) * (double)g->ntot * 1e-3;
+  sp__fluid_project(g, s->fl.uk, s->fl.state_mask, &s->fl.ke_sum, &s->fl.div_sum);
+  ASSERT(sp_sim_step(s, 20) == SP_OK);
+  double before[6][3], size = 0, dev = 0;
+  const double pts[6][3] = {{0.3, 1.1, 2.0},   {5.5, 9.25, 3.5}, {11.0, 17.3, 6.1},
+                            {15.9, 31.2, 0.7}, {7.7, 0.02, 4.4}, {2.2, 25.0, 7.9}};
+  for (int q = 0; q < 6; q++)
+    sp__shear_le_velocity(s, pts[q], before[q]);
+  for (int dir = 1; dir >= -1; dir -= 2) {
+    sp__shear_le_remap(s, dir);
+    for (int q = 0; q < 6; q++) {
+      double u[3];
+      sp__shear_le_velocity(s, pts[q], u);
+      for (int d = 0; d < 3; d++) {
+        const double w = before[q][d] - (d == 0 ? g->le.rate * (pts[q][1] - 0.5 * g->L[1]) : 0);
+        size = fmax(size, fabs(w));
+        dev = fmax(dev, fabs(u[d] - before[q][d]));
+      }
+    }
+  }
+  fprintf(stderr,
+          "remap down and up at gamma = %.4f: max change of u at 6 lab points %.3g (|w| "
+          "up to %.3g)\n",
+          g->le.gamma, dev, size);
+  ASSERT(size > 1e-4);
+  ASSERT(dev <= 1e-13 * size);
+  sp_sim_destroy(s);
+  sp_params_free(&p);
+  return 0;
+}
+
+/* a sheared box with a nonlinear perturbation, strained through remaps */
+static sp_sim *wavy(const sp_params *p, int threads) {
+  sp_error err;
+  sp_sim *s = sp_sim_create(p, &(sp_sim_opts){.threads = threads}, &err);
+  if (!s) return NULL;
+  sp_grid *g = &s->fl.g;
+  const int n0 = g->n[0], n1 = g->n[1];
+  for (int q = 0; q < 5; q++)
+    for (int d = 0; d < 3; d++)
+      s->fl.uk[d][sp__sidx(g, (q * 3 + 1) % n0, (q * 5 + n1 - 2) % n1, q % 3)] +=
+          (0.02 * (q + 1) + I * 0.01 * d) * (double)g->ntot;
+  sp__fluid_project(g, s->fl.uk, s->fl.state_mask, &s->fl.ke_sum, &s->fl.div_sum);
+  return s;
+}
+
+static int same_state(sp_sim *a, sp_sim *b) {
+  double oa[SP_MAX_OBS], ob[SP_MAX_OBS];
+  if (sp_sim_observe(a, oa) || sp_sim_observe(b, ob)) return 0;
+  for (int i = 0; i < sp_sim_observable_count(a); i++)
+    if (memcmp(&oa[i], &ob[i], sizeof(double))) {
+      fprintf(stderr, "observable %s differs: %.17g vs %.17g\n", sp_sim_observable_name(a, i),
+              oa[i], ob[i]);
+      return 0;
+    }
+  for (int d = 0; d < 3; d++)
+    if (memcmp(a->fl.uk[d], b->fl.uk[d], a->fl.g.ncplx * sizeof(sp_cplx))) return 0;
+  const int np = (int)sp_sim_nparticles(a);
+  if (np) {
+    double pa[3 * 64], pb[3 * 64];
+    sp_sim_get_particles(a, pa, NULL, NULL, NULL, NULL);
+    sp_sim_get_particles(b, pb, NULL, NULL, NULL, NULL);
+    if (memcmp(pa, pb, 3 * (size_t)np * sizeof(double))) return 0;
+  }
+  return 1;
+}
+
+SP_TEST(le_resume) {
+  sp_params p = le_box(16, 16, 8, 1.0);
+  sp_sim *a = wavy(&p, test_threads());
+  ASSERT(a);
+  const int N = 10, M = 25;
+  ASSERT(sp_sim_step(a, N) == SP_OK);
+  const long long r0 = (long long)sp__shear_le_remaps(a);
+  char path[256];
+  snprintf(path, sizeof path, "%s/shear_le_resume_%d.h5", SP_BINARY_DIR, (int)getpid());
+  ASSERT_MSG(sp_sim_save_checkpoint(a, path) == SP_OK, "save: %s", sp_sim_errmsg(a));
+  ASSERT(sp_sim_step(a, M) == SP_OK);
+  sp_error err;
+  sp_sim *b = sp_sim_create(&p, &(sp_sim_opts){.threads = test_threads()}, &err);
+  ASSERT_MSG(b, "create: %s", err.msg);
+  ASSERT_MSG(sp_sim_load_checkpoint(b, path) == SP_OK, "load: %s", sp_sim_errmsg(b));
+  unlink(path);
+  ASSERT(sp_sim_step(b, M) == SP_OK);
+  const long long r1 = (long long)sp__shear_le_remaps(a);
+  fprintf(stderr, "resume: %d + %d steps (remaps %lld -> %lld), kinetic energy %.17g\n", N, M, r0,
+          r1, obs_value(a, "kinetic_energy"));
+  ASSERT(r1 > r0);
+  ASSERT(obs_value(a, "kinetic_energy") > 0);
+  ASSERT(same_state(a, b));
+  sp_sim_destroy(a);
+  sp_sim_destroy(b);
+  sp_params_free(&p);
+  return 0;
+}
+
+SP_TEST(le_threads) {
+  sp_params p = le_box(16, 16, 16, 1.0);
+  sp_sim *a = wavy(&p, 1), *b = wavy(&p, 2);
+  ASSERT(a && b);
+  ASSERT(sp_sim_step(a, 30) == SP_OK && sp_sim_step(b, 30) == SP_OK);
+  ASSERT(sp__shear_le_remaps(a) >= 1);
+  ASSERT(same_state(a, b));
+  sp_sim_destroy(a);
+  sp_sim_destroy(b);
+  sp_params_free(&p);
+  return 0;
+}
+
+static void le_sphere(sp_params *p, double a, const double r[3]) {
+  p->particles.nspecies = 1;
+  p->particles.radius = a;
+  p->particles.xi = 2;
+  p->particles.species[0].count = 1;
+  p->particles.species[0].mass_ratio = 1.0;
+  p->particles.init.type = SP_INIT_USER;
+  p->particles.init.nuser = 1;
+  p->particles.init.user = calloc(1, sizeof(sp_user_particle));
+  for (int d = 0; d < 3; d++)
+    p->particles.init.user[0].r[d] = r[d];
+}
+
+/* A free sphere spins at -S/2 (half the vorticity of S (y - L_y/2), Faxen
+ * and Jeffery for a sphere) and moves with the local mean flow: averages
+ * over steps 500-1500 (strain 0.35-1.0); the periodic images (phi =
+ * 0.0035) move with the strain and make it vary by about 1 %. */
+SP_TEST(le_sphere_spin) {
+  const int n = 32, n0 = 500, n1 = 1500;
+  const double S = 0.01, a = 3;
+  sp_params p = le_box(n, n, n, S);
+  p.fluid.advection = 0;
+  const double r0[3] = {10.3, 0.5 * n + 5.25, 16.0};
+  le_sphere(&p, a, r0);
+  sp_error err;
+  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){.threads = test_threads()}, &err);
+  ASSERT_MSG(s, "create: %s", err.msg);
+  ASSERT(sp_sim_step(s, n0) == SP_OK);
+  double om = 0, vrel = 0, vy = 0, omin = 1, omax = -1;
+  for (int k = n0; k < n1; k++) {
+    ASSERT(sp_sim_step(s, 1) == SP_OK);
+    double r[3], v[3], w[3];
+    sp_sim_get_particles(s, r, v, w, NULL, NULL);
+    om += w[2] / (n1 - n0);
+    vrel += (v[0] - S * (r[1] - 0.5 * n)) / (n1 - n0);
+    vy += v[1] / (n1 - n0);
+    omin = fmin(omin, w[2] / (-0.5 * S));
+    omax = fmax(omax, w[2] / (-0.5 * S));
+  }
+  fprintf(stderr,
+          "sphere a = %g in a %d^3 LE box, S = %g, strain %.3f-%.3f: <Omega_z>/(-S/2) = %.5f "
+          "(%.4f-%.4f), <V_x - U(y)>/(S a) = %.2e, <V_y>/(S a) = %.2e, eta_eff/eta = %.5f\n",
+          a, n, S, S * n0 * sp_sim_dt(s), obs_value(s, "strain"), om / (-0.5 * S), omin, omax,
+          vrel / (S * a), vy / (S * a), obs_value(s, "eta_eff"));
+  ASSERT_REL(om, -0.5 * S, 0.02);
+  ASSERT(fabs(vrel) < 0.02 * S * a);
+  ASSERT(fabs(vy) < 0.01 * S * a);
+  sp_sim_destroy(s);
+  sp_params_free(&p);
+  return 0;
+}
+
+/* A sphere pushed up (constant force F_y) from y0 for nsteps: its velocity
+ * relative to the local mean flow V_x - S (y - L_y/2), its unwrapped x
+ * (x + i_x L_x + i_y strain L_y), Omega_z and the fluid's mean deviation
+ * velocity per step; returns the step it first crossed y = L_y, or -1. */
+static int push_up(double y0, int nsteps, double *vr, double *xu, double *oz, double *mx) {
+  const int n = 32;
+  const double S = 0.02, a = 3;
+  sp_params p = le_box(n, n, n, S);
+  p.fluid.advection = 0;
+  const double r0[3] = {10.3, y0, 16.0};
+  le_sphere(&p, a, r0);
+  /* with the local flow and its spin: the two starts are then the same
+   * state in the homogeneous sheared box */
+  p.particles.init.user[0].v[0] = S * (y0 - 0.5 * n);
+  p.particles.init.user[0].omega[2] = -0.5 * S;
+  p.particles.species[0].force[1] = 5.0;
+  sp_error err;
+  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){.threads = test_threads()}, &err);
+  if (!s) return -2;
+  int cross = -1;
+  for (int k = 0; k < nsteps; k++) {
+    if (sp_sim_step(s, 1) != SP_OK) return -2;
+    double r[3], v[3], w[3];
+    const int32_t *img = s->img; /* the engine's image counters */
+    sp_sim_get_particles(s, r, v, w, NULL, NULL);
+    vr[k] = v[0] - S * (r[1] - 0.5 * n); /* the primary copy's V_x and mean flow */
+    xu[k] = r[0] + img[0] * n + img[1] * obs_value(s, "strain") * n;
+    oz[k] = w[2];
+    mx[k] = obs_value(s, "mean_velocity_x");
+    if (cross < 0 && img[1] == 1) cross = k;
+  }
+  sp_sim_destroy(s);
+  sp_params_free(&p);
+  return cross;
+}
+
+/* Pushed up through y = L_y, a sphere re-enters at the bottom shifted by
+ * -gamma L_y in x with V_x - S L_y.  The sheared box is homogeneous in y,
+ * so the same sphere started L_y/2 lower, which crosses the centre instead
+ * at the same step, must move the same way: started with the local flow,
+ * the two have the same sheared coordinates x' = x - gamma (y - L_y/2)
+ * at every step, so V_x - U(y) and Omega_z agree to 1e-10 S a and 1e-10 S
+ * over the 60 steps around the crossing (the stencil straddles the
+ * boundary for all of them: any error of the image coupling, the image
+ * shift or the velocity jump would show); through the crossing step
+ * V_x - U, the unwrapped x (2nd difference) and the fluid's mean
+ * deviation velocity (momentum) change by no more than 3 times their
+ * largest change at the neighbouring steps. */
+SP_TEST(le_crossing) {
+  enum { NS = 700 };
+  static double vr[2][NS], xu[2][NS], oz[2][NS], mx[2][NS];
+  const int n = 32;
+  const double S = 0.02, a = 3;
+  const int cross = push_up(n - 2.5, NS, vr[0], xu[0], oz[0], mx[0]);
+  const int c2 = push_up(0.5 * n - 2.5, NS, vr[1], xu[1], oz[1], mx[1]);
+  ASSERT_MSG(cross > 40 && cross + 30 < NS, "crossing at step %d", cross);
+  ASSERT(c2 == -1);
+  double dmax[3] = {0, 0, 0}, dc[3] = {0, 0, 0}, dv = 0, dw = 0;
+  for (int q = cross - 30; q < cross + 30; q++) {
+    const double d[3] = {fabs(vr[0][q] - vr[0][q - 1]),
+                         fabs(xu[0][q] - 2 * xu[0][q - 1] + xu[0][q - 2]),
+                         fabs(mx[0][q] - mx[0][q - 1])};
+    for (int c = 0; c < 3; c++)
+      if (q == cross)
+        dc[c] = d[c];
+      else
+        dmax[c] = fmax(dmax[c], d[c]);
+    dv = fmax(dv, fabs(vr[0][q] - vr[1][q]));
+    dw = fmax(dw, fabs(oz[0][q] - oz[1][q]));
+  }
+  fprintf(stderr,
+          "crossing at step %d: change at the crossing / largest elsewhere: V_x - U %.3g / %.3g, "
+          "unwrapped x (2nd difference) %.3g / %.3g, fluid mean u_x %.3g / %.3g; (V_x - U)/(S a) "
+          "= %.4f at the boundary, %.4f at the centre (max difference %.2e), Omega_z/S %.4f, "
+          "%.4f (max difference %.2e)\n",
+          cross, dc[0], dmax[0], dc[1], dmax[1], dc[2], dmax[2], vr[0][cross] / (S * a),
+          vr[1][cross] / (S * a), dv / (S * a), oz[0][cross] / S, oz[1][cross] / S, dw / S);
+  for (int c = 0; c < 3; c++)
+    ASSERT(dc[c] <= 3 * dmax[c] + 1e-15);
+  ASSERT(dv < 1e-10 * S * a);
+  ASSERT(dw < 1e-10 * S);
+  return 0;
+}
+
+/* Dilute random dispersions (shear_util.h): the intrinsic viscosity
+ * (eta_eff/eta - 1)/phi within 5 % of 2.5 over independent configurations. */
+SP_TEST(le_einstein_ci) {
+  return einstein_case(SP_SHEAR_LEES_EDWARDS, 32, 2, 4, 2, 0.01, 2000, 3, 0.05, 1);
+}
+
+SP_TEST_MAIN(T(le_no_particles), T(le_decay), T(le_orr), T(le_remap), T(le_resume), T(le_threads),
+             T(le_sphere_spin), T(le_crossing), T(le_einstein_ci))
