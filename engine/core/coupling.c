@@ -33,7 +33,12 @@
  * the stored w_i).
  *
  * Determinism: the per-particle loops write disjoint data; the scatters
- * into grid fields run serially in particle order.
+ * into grid fields (phi_sum, the constraint) run in parallel by x-slab
+ * ownership: each thread owns a block of the local x-planes and adds, for
+ * every particle in order, that particle's entries on its own planes, so
+ * every node receives its terms in the serial order (particle, entry)
+ * whatever the number of threads: the results are those of the serial
+ * scatter, bit for bit (tests: threads_deterministic).
  *
  * Distributed (issue 10; docs/scaling.md): each rank holds the stencil
  * entries on its own x-planes only.  F^H and N^H are then summed per
@@ -52,6 +57,7 @@
  * sees it, R_y + r_y (a node reached through the y wrap is the particle's
  * Lees-Edwards image, whose mean flow differs by rate L_y). */
 #include <math.h>
+#include <omp.h>
 #include <string.h>
 
 #include "sim.h"
@@ -103,17 +109,83 @@ static int sp__coupling_size_entries(sp_sim *s) {
   return SP_OK;
 }
 
+/* Particle i's velocity V_i, relative to the Lees-Edwards mean flow at
+ * entry e's node when there is one (file comment); ve is scratch. */
+static inline const double *sp__coupling_vel(const sp_sim *s, int64_t i, const sp_stencil_entry *e,
+                                             double ve[3]) {
+  const double *V = &s->vel[3 * i];
+  if (s->fl.g.le.rate == 0) return V;
+  ve[0] = V[0] - s->fl.g.le.rate * (s->pos[3 * i + 1] + e->r[1] - 0.5 * s->fl.g.L[1]);
+  ve[1] = V[1];
+  ve[2] = V[2];
+  return ve;
+}
+
+/* ---- the scatters, by x-slab ownership (file comment) ---------------------- */
+enum { SP_SCATTER_CLEAR, SP_SCATTER_PHI, SP_SCATTER_CONSTRAINT };
+
+/* Which of particle i's entries e[0 .. n) lie on the planes [lo, hi): 0
+ * none, 1 all, 2 some (test each).  The entries run through the stencil's
+ * x-planes in order, so unless the stencil wraps or has a gap (then 2),
+ * the first and last entries' planes bound them. */
+static inline int sp__scatter_part(size_t psz, const sp_stencil_entry *e, int n, int lo, int hi) {
+  if (n == 0) return 0;
+  const int a = (int)((size_t)e[0].idx / psz), b = (int)((size_t)e[n - 1].idx / psz);
+  if (b - a != e[n - 1].plane - e[0].plane) return 2;
+  if (b < lo || a >= hi) return 0;
+  return a >= lo && b < hi ? 1 : 2;
+}
+
+/* One scatter over every particle's entries into the grid fields: phi_sum
+ * cleared (the entries of the previous profiles) or summed, or the
+ * constraint's velocity term. */
+static void sp__coupling_scatter(sp_sim *s, int kind) {
+  const sp_grid *g = &s->fl.g;
+  const size_t psz = (size_t)g->n[1] * (size_t)g->nzp;
+  const int rot = s->p.particles.rotation;
+  double *ph = s->phisum, *u0 = s->fl.ur[0], *u1 = s->fl.ur[1], *u2 = s->fl.ur[2];
+#pragma omp parallel
+  {
+    const int nt = omp_get_num_threads(), t = omp_get_thread_num();
+    const int lo = (int)((int64_t)g->nxl * t / nt), hi = (int)((int64_t)g->nxl * (t + 1) / nt);
+    for (int64_t i = 0; i < s->np; i++) {
+      const sp_stencil_entry *e = s->ent + s->ent_off[i];
+      const int n = s->ent_n[i];
+      const int part = lo < hi ? sp__scatter_part(psz, e, n, lo, hi) : 0;
+      if (!part) continue;
+      const double *W = &s->omg[3 * i];
+      for (int m = 0; m < n; m++) {
+        const size_t r = (size_t)e[m].idx;
+        if (part == 2) {
+          const int il = (int)(r / psz);
+          if (il < lo || il >= hi) continue;
+        }
+        if (kind == SP_SCATTER_CLEAR) {
+          ph[r] = 0;
+        } else if (kind == SP_SCATTER_PHI) {
+          ph[r] += e[m].phi;
+        } else {
+          double ve[3];
+          const double *V = sp__coupling_vel(s, i, &e[m], ve);
+          const double w = e[m].w;
+          double wr[3] = {0, 0, 0};
+          if (rot) sp__cross(W, e[m].r, wr);
+          u0[r] += w * (V[0] + wr[0]);
+          u1[r] += w * (V[1] + wr[1]);
+          u2[r] += w * (V[2] + wr[2]);
+        }
+      }
+    }
+  }
+}
+
 /* Profiles at the current positions: stencil entries (parallel, disjoint
- * per particle) and phi_sum (serial scatter, fixed order). */
+ * per particle) and phi_sum (the scatter by slabs, fixed order per node). */
 int sp__coupling_profiles(sp_sim *s) {
   const sp_params *p = &s->p;
   /* phi_sum is nonzero only on the previous stencils: clear those nodes
    * rather than the whole grid */
-  for (int64_t i = 0; i < s->np; i++) {
-    const sp_stencil_entry *e = s->ent + s->ent_off[i];
-    for (int m = 0; m < s->ent_n[i]; m++)
-      s->phisum[e[m].idx] = 0;
-  }
+  sp__coupling_scatter(s, SP_SCATTER_CLEAR);
   if (s->comm) {
     const int rc = sp__coupling_size_entries(s);
     if (rc) return rc;
@@ -125,11 +197,7 @@ int sp__coupling_profiles(sp_sim *s) {
                                     p->particles.xi, s->ent + s->ent_off[i]);
   }
   if (s->walls) sp__coupling_cut_walls(s);
-  for (int64_t i = 0; i < s->np; i++) {
-    const sp_stencil_entry *e = s->ent + s->ent_off[i];
-    for (int m = 0; m < s->ent_n[i]; m++)
-      s->phisum[e[m].idx] += e[m].phi;
-  }
+  sp__coupling_scatter(s, SP_SCATTER_PHI);
   /* each entry's weight once per profile: the force and the constraint
    * both read it (the relaxation weight costs an expm1 and a log1p) */
 #pragma omp parallel for schedule(dynamic, 4)
@@ -143,18 +211,6 @@ int sp__coupling_profiles(sp_sim *s) {
 
 /* Particle i's slip u* - V - W x r at its entry m, weighted by phit:
  * du (force density) and r x du (torque density). */
-/* Particle i's velocity V_i, relative to the Lees-Edwards mean flow at
- * entry e's node when there is one (file comment); ve is scratch. */
-static inline const double *sp__coupling_vel(const sp_sim *s, int64_t i, const sp_stencil_entry *e,
-                                             double ve[3]) {
-  const double *V = &s->vel[3 * i];
-  if (s->fl.g.le.rate == 0) return V;
-  ve[0] = V[0] - s->fl.g.le.rate * (s->pos[3 * i + 1] + e->r[1] - 0.5 * s->fl.g.L[1]);
-  ve[1] = V[1];
-  ve[2] = V[2];
-  return ve;
-}
-
 static inline void sp__coupling_slip(const sp_sim *s, int64_t i, const sp_stencil_entry *e,
                                      double du[3], double rxdu[3]) {
   double ve[3];
@@ -264,18 +320,5 @@ void sp__coupling_constraint(sp_sim *s) {
         s->fl.ur[2][r] *= keep;
       }
     }
-  const int rot = s->p.particles.rotation;
-  for (int64_t i = 0; i < s->np; i++) {
-    const sp_stencil_entry *e = s->ent + s->ent_off[i];
-    const double *W = &s->omg[3 * i];
-    for (int m = 0; m < s->ent_n[i]; m++) {
-      double ve[3];
-      const double *V = sp__coupling_vel(s, i, &e[m], ve);
-      const double w = e[m].w;
-      double wr[3] = {0, 0, 0};
-      if (rot) sp__cross(W, e[m].r, wr);
-      for (int d = 0; d < 3; d++)
-        s->fl.ur[d][e[m].idx] += w * (V[d] + wr[d]);
-    }
-  }
+  sp__coupling_scatter(s, SP_SCATTER_CONSTRAINT);
 }

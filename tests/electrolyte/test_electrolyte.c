@@ -442,12 +442,15 @@ SP_TEST(threads_deterministic) {
   sp_params p = resume_params(30);
   sp_error err;
   sp_sim *a = sp_sim_create(&p, &(sp_sim_opts){.threads = 2}, &err),
-         *b = sp_sim_create(&p, &(sp_sim_opts){.threads = 2}, &err);
-  ASSERT(a && b);
-  ASSERT(sp_sim_step(a, 30) == SP_OK && sp_sim_step(b, 30) == SP_OK);
+         *b = sp_sim_create(&p, &(sp_sim_opts){.threads = 2}, &err),
+         *c = sp_sim_create(&p, &(sp_sim_opts){.threads = 1}, &err);
+  ASSERT(a && b && c);
+  ASSERT(sp_sim_step(a, 30) == SP_OK && sp_sim_step(b, 30) == SP_OK && sp_sim_step(c, 30) == SP_OK);
   ASSERT_MSG(same_elec_state(a, b), "two 2-thread runs differ");
+  ASSERT_MSG(same_elec_state(a, c), "1 and 2 threads differ");
   sp_sim_destroy(a);
   sp_sim_destroy(b);
+  sp_sim_destroy(c);
   sp_params_free(&p);
   return 0;
 }

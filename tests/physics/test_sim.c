@@ -282,30 +282,37 @@ SP_TEST(two_sims_deterministic) {
   return 0;
 }
 
-/* With two threads (FFTW threads + parallel grid and particle loops) a run
- * is reproducible bit for bit, and agrees with the one-thread run to
- * round-off. */
+/* With two threads (FFTW threads + parallel grid and particle loops, the
+ * scatters by x-slab ownership) a run is reproducible bit for bit and equal
+ * bit for bit to the one-thread run, with and without advection (modes
+ * navier_stokes and Stokes flow; the kapsel and the relaxation coupling). */
 SP_TEST(threads_deterministic) {
-  sp_params p = small_suspension(25);
-  p.fluid.advection = 1;
-  sp_error err;
-  sp_sim *a = sp_sim_create(&p, &(sp_sim_opts){.threads = 2}, &err);
-  sp_sim *b = sp_sim_create(&p, &(sp_sim_opts){.threads = 2}, &err);
-  sp_sim *c = sp_sim_create(&p, &(sp_sim_opts){.threads = 1}, &err);
-  ASSERT(a && b && c);
-  ASSERT(sp_sim_step(a, 25) == 0 && sp_sim_step(b, 25) == 0 && sp_sim_step(c, 25) == 0);
-  ASSERT_MSG(same_state(a, b), "two runs with 2 threads differ");
-  double dv = 0, vmax = 0;
-  for (int64_t i = 0; i < 3 * a->np; i++) {
-    dv = fmax(dv, fabs(a->vel[i] - c->vel[i]));
-    vmax = fmax(vmax, fabs(c->vel[i]));
+  for (int v = 0; v < 3; v++) {
+    sp_params p = small_suspension(25);
+    p.fluid.advection = v != 1;
+    if (v == 2) p.particles.coupling = SP_COUPLING_KAPSEL;
+    sp_error err;
+    sp_sim *a = sp_sim_create(&p, &(sp_sim_opts){.threads = 2}, &err);
+    sp_sim *b = sp_sim_create(&p, &(sp_sim_opts){.threads = 2}, &err);
+    sp_sim *c = sp_sim_create(&p, &(sp_sim_opts){.threads = 1}, &err);
+    ASSERT(a && b && c);
+    ASSERT(sp_sim_step(a, 25) == 0 && sp_sim_step(b, 25) == 0 && sp_sim_step(c, 25) == 0);
+    ASSERT_MSG(same_state(a, b), "two runs with 2 threads differ (variant %d)", v);
+    double dv = 0, vmax = 0;
+    for (int64_t i = 0; i < 3 * a->np; i++) {
+      dv = fmax(dv, fabs(a->vel[i] - c->vel[i]));
+      vmax = fmax(vmax, fabs(c->vel[i]));
+    }
+    fprintf(stderr,
+            "variant %d, 1 vs 2 threads: max velocity difference %.3g (max velocity %.3g)\n", v, dv,
+            vmax);
+    ASSERT(vmax > 0);
+    ASSERT_MSG(same_state(a, c), "1 and 2 threads differ (variant %d)", v);
+    sp_sim_destroy(a);
+    sp_sim_destroy(b);
+    sp_sim_destroy(c);
+    sp_params_free(&p);
   }
-  fprintf(stderr, "1 vs 2 threads: max velocity difference %.3g (max velocity %.3g)\n", dv, vmax);
-  ASSERT(vmax > 0 && dv <= 1e-10 * vmax);
-  sp_sim_destroy(a);
-  sp_sim_destroy(b);
-  sp_sim_destroy(c);
-  sp_params_free(&p);
   return 0;
 }
 

@@ -10,7 +10,7 @@
  *                     (heavy particles, so <rho_t f> != 0 matters);
  *   resume            N + M steps == N steps, checkpoint, load, M steps,
  *                     bit for bit (particles and every observable);
- *   deterministic     two runs with 2 threads agree bit for bit;
+ *   deterministic     two runs with 2 threads and one with 1 agree bit for bit;
  *   sphere_spin       a free sphere at the centre spins at the Faxen rate of
  *                     the forced profile (3 %) and does not drift;
  *   walls_not_crossed many particles sheared hard stay inside the channel;
@@ -206,24 +206,30 @@ SP_TEST(sphere_spin) {
   return 0;
 }
 
-/* Same thread count (2), same result, bit for bit. */
+/* Two runs with 2 threads and one with 1 thread: the same result, bit for
+ * bit. */
 SP_TEST(deterministic) {
   sp_params p = channel(16, 32, 16, 0.02);
   add_particles(&p, 6, 3, 2, 1.0);
   sp_error err;
-  sp_sim *a = sp_sim_create(&p, &(sp_sim_opts){.threads = 2}, &err);
-  sp_sim *b = sp_sim_create(&p, &(sp_sim_opts){.threads = 2}, &err);
-  ASSERT_MSG(a && b, "create: %s", err.msg);
-  ASSERT(sp_sim_step(a, 25) == SP_OK && sp_sim_step(b, 25) == SP_OK);
-  double oa[SP_MAX_OBS], ob[SP_MAX_OBS];
-  ASSERT(sp_sim_observe(a, oa) == SP_OK && sp_sim_observe(b, ob) == SP_OK);
-  ASSERT(!memcmp(oa, ob, (size_t)sp_sim_observable_count(a) * sizeof(double)));
-  double pa[18], pb[18];
-  sp_sim_get_particles(a, pa, NULL, NULL, NULL, NULL);
-  sp_sim_get_particles(b, pb, NULL, NULL, NULL, NULL);
-  ASSERT(!memcmp(pa, pb, sizeof pa));
-  sp_sim_destroy(a);
-  sp_sim_destroy(b);
+  sp_sim *sims[3];
+  for (int q = 0; q < 3; q++) {
+    sims[q] = sp_sim_create(&p, &(sp_sim_opts){.threads = q < 2 ? 2 : 1}, &err);
+    ASSERT_MSG(sims[q], "create: %s", err.msg);
+    ASSERT(sp_sim_step(sims[q], 25) == SP_OK);
+  }
+  for (int q = 1; q < 3; q++) {
+    double oa[SP_MAX_OBS], ob[SP_MAX_OBS];
+    ASSERT(sp_sim_observe(sims[0], oa) == SP_OK && sp_sim_observe(sims[q], ob) == SP_OK);
+    ASSERT_MSG(!memcmp(oa, ob, (size_t)sp_sim_observable_count(sims[0]) * sizeof(double)),
+               "observables differ (%s)", q == 1 ? "two 2-thread runs" : "1 and 2 threads");
+    double pa[18], pb[18];
+    sp_sim_get_particles(sims[0], pa, NULL, NULL, NULL, NULL);
+    sp_sim_get_particles(sims[q], pb, NULL, NULL, NULL, NULL);
+    ASSERT(!memcmp(pa, pb, sizeof pa));
+  }
+  for (int q = 0; q < 3; q++)
+    sp_sim_destroy(sims[q]);
   sp_params_free(&p);
   return 0;
 }
