@@ -387,17 +387,25 @@ static void sp__elec_psik(sp_sim *s, double *fpsi) {
   sp__elec_poisson(s, e->w[0], fpsi);
 }
 
+/* The shell list, which can fail to grow on one rank only: every rank
+ * returns the lowest failing rank's error (in *err, or in the simulation's
+ * message when err is NULL, during a step). */
+static int sp__elec_shell_agreed(sp_sim *s, sp_error *err) {
+  sp_error own = {0};
+  sp_error *er = err ? err : &own;
+  int rc = sp__elec_shell(s);
+  if (rc) sp__seterr(er, rc, "", "out of memory (electrolyte shell list)");
+  rc = sp__comm_agree(s->comm, rc, er);
+  if (rc && !err) sp__state_fail(s, rc, "step %lld: %s", (long long)s->step, own.msg);
+  return rc;
+}
+
 /* Everything derived from (cr, positions): q_s, n, grad Psi and the Psi
  * part of F_el.  Used after each step and after a checkpoint load
- * (bit-identical). */
-static int sp__elec_derive(sp_sim *s) {
+ * (bit-identical); err as sp__elec_shell_agreed. */
+static int sp__elec_derive(sp_sim *s, sp_error *err) {
   sp_elec *e = E_(s);
-  /* the shell list can fail to grow on one rank only */
-  int rc = sp__elec_shell(s);
-  if (rc)
-    rc = sp__state_fail(s, rc, "step %lld: out of memory (electrolyte shell list)",
-                        (long long)s->step);
-  rc = sp__state_agree(s, rc);
+  int rc = sp__elec_shell_agreed(s, err);
   if (rc) return rc;
   sp__elec_psik(s, &e->fpsi);
   for (int d = 0; d < 3; d++) {
@@ -655,7 +663,8 @@ static int sp__elec_init(sp_sim *s, sp_error *err) {
     e->target[0] = fabs(qpos - qneg) / fabs(e->z[0]);
   }
 
-  if (sp__state_agree(s, sp__elec_shell(s))) goto oom;
+  int src = sp__elec_shell_agreed(s, err);
+  if (src) return src;
   if (p->electrolyte.init_profile == SP_PROFILE_PB && (qpos > 0 || qneg > 0)) {
     int rc = sp__elec_pb(s, err);
     if (rc) return rc;
@@ -669,8 +678,7 @@ static int sp__elec_init(sp_sim *s, sp_error *err) {
     sp__mask(g, e->ck[a]);
   }
   sp__elec_rescale(s);
-  if (sp__elec_derive(s)) goto oom;
-  return SP_OK;
+  return sp__elec_derive(s, err);
 oom:
   return sp__seterr(err, SP_ENOMEM, "", "out of memory (electrolyte fields)");
 }
@@ -863,7 +871,7 @@ static int sp__elec_step(sp_sim *s) {
   s->time += s->dt;
   /* 4. rescale and the fields of the new state */
   sp__elec_rescale(s);
-  int rc = sp__elec_derive(s);
+  int rc = sp__elec_derive(s, NULL);
   if (rc) return rc;
   for (int a = 0; a < e->ns; a++)
     if (!isfinite(e->scale[a]))
@@ -872,7 +880,7 @@ static int sp__elec_step(sp_sim *s) {
   return sp__state_check_finite(s);
 }
 
-static int sp__elec_after_load(sp_sim *s) { return sp__elec_derive(s); }
+static int sp__elec_after_load(sp_sim *s) { return sp__elec_derive(s, NULL); }
 
 static int sp__elec_ck_items(sp_sim *s, sp_ck_item *it, sp_ck_layout *lay) {
   sp_elec *e = E_(s);
