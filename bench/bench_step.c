@@ -5,17 +5,14 @@
  *   (64^3, 100 or 300 particles, random), ns288 (64^3, 288 particles,
  *   fcc), stokes1 (ns1 in the Stokes approximation), shear288 (the seed
  *   paper's shear tutorial: 64^3, S = 0.01, a = 4, xi = 1, 288 particles
- *   fcc), elec1 (electrolyte 64^3, one particle a = 5, xi = 2, Z = -100,
- *   salt with Debye length 10, E_x = 0.1), ns500 (128^3, 500 particles
- *   a = 4, xi = 2, random: KAPSEL's Ex. 03 size), ns1_256 (256^3, one
- *   particle a = 4, xi = 2), ex02 (KAPSEL's Ex. 02 size: 256x256x512,
- *   3204 particles a = 5, xi = 2, mass ratio 5, random, WCA).
- *   threads: one count, or two ("1,2"): then one simulation per count
- *   lives in the process and their rounds alternate, so that the ratio
- *   of the two is measured under the same load.
- *   planning: estimate (default), measure or patient (the engine's
- *   plans), or two ("estimate,measure"): one simulation per planning and
- *   thread count, all alternating, and the gain of the second planning.
+ *   fcc), shear288_le (the same in the Lees-Edwards box), elec1 (electrolyte 64^3, one particle a =
+ * 5, xi = 2, Z = -100, salt with Debye length 10, E_x = 0.1), ns500 (128^3, 500 particles a = 4, xi
+ * = 2, random: KAPSEL's Ex. 03 size), ns1_256 (256^3, one particle a = 4, xi = 2), ex02 (KAPSEL's
+ * Ex. 02 size: 256x256x512, 3204 particles a = 5, xi = 2, mass ratio 5, random, WCA). threads: one
+ * count, or two ("1,2"): then one simulation per count lives in the process and their rounds
+ * alternate, so that the ratio of the two is measured under the same load. planning: estimate
+ * (default), measure or patient (the engine's plans), or two ("estimate,measure"): one simulation
+ * per planning and thread count, all alternating, and the gain of the second planning.
  *
  * Per thread count it prints ms per step, FFTs per step, the time of one
  * r2c of the same grid measured in the same process with the engine's own
@@ -70,8 +67,9 @@ static int case_params(const char *cs, int steps, sp_params *p) {
   p->particles.species[0].mass_ratio = 1.5;
   p->gravity.g = 0.001;
   p->steps = steps;
-  if (!strcmp(cs, "shear288")) {
+  if (!strcmp(cs, "shear288") || !strcmp(cs, "shear288_le")) {
     p->mode = SP_MODE_SHEAR;
+    if (cs[8] == '_') p->shear.method = SP_SHEAR_LEES_EDWARDS;
     p->shear.rate = 0.01;
     p->fluid.fix_cell[0] = p->fluid.fix_cell[2] = 0;
     p->gravity.g = 0;
@@ -277,7 +275,7 @@ int main(int argc, char **argv) {
     const double ffts = (double)x->nff / (double)x->nst;
     char fbuf[64];
     /* mode shear transforms on its own doubled grid, not counted here */
-    snprintf(fbuf, sizeof fbuf, p.mode == SP_MODE_SHEAR ? "%.0f+doubled" : "%.0f", ffts);
+    snprintf(fbuf, sizeof fbuf, sp_params_walls(&p) ? "%.0f+doubled" : "%.0f", ffts);
     printf("%-12s %dx%dx%d particles=%-4lld threads=%d plan=%s  step %.2f ms (cpu %.2f)  "
            "FFTs/step %s  ",
            argc > 1 ? argv[1] : "ns1", n[0], n[1], n[2], (long long)x->s->np, x->threads,

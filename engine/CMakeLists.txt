@@ -46,7 +46,7 @@ sp_engine_layer(spflow_core
 
 sp_engine_layer(spflow_modes
   SOURCES modes/electrolyte.c modes/modes.c modes/navier_stokes.c modes/shear.c
-  modes/shear_le.c
+  modes/shear_le.c modes/rheology.c
   SEES . base io core modes
   LIBS PkgConfig::FFTW3)
 

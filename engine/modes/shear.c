@@ -98,7 +98,15 @@
  *     dividing by S would report 0.966 eta for the bare fluid);
  *   eta_einstein = eta (1 + 2.5 phi), phi the nominal volume fraction;
  *   strain = sum over steps of shear_rate_obs dt (integrated observed rate);
- *   wall_gap_min = smallest distance of a sphere surface to a wall.
+ *   wall_gap_min = smallest distance of a sphere surface to a wall;
+ *   stress_xy_stresslet = eta shear_rate_obs - sigma_p,xy and
+ *     eta_eff_stresslet = stress_xy_stresslet / shear_rate_obs, n1 =
+ *     sigma_p,xx - sigma_p,yy, n2 = sigma_p,yy - sigma_p,zz with sigma_p the
+ *     particles' stresslet (core/coupling.c sp__coupling_stress; the
+ *     estimate of the Lees-Edwards method, docs/method.md §4.5): a second
+ *     estimate of the stress, without the fluid inertia, which the forcing
+ *     moment holds (seed eq. 15) -- the one the oscillatory moduli
+ *     (shear.oscillation, rheology.c: targets A_j rate(t) / S) use.
  * The stress is that of the kick of the step, with the profiles at the
  * positions of the start of the step (when the kick is applied).
  *
@@ -133,6 +141,9 @@ typedef struct sp_shear {
   double *st;
   double phi_nominal;
   double *col; /* work: Re, Im of u_x at (k_x, k_y, k_z) = (0, k_j, 0), j < 2 n_y (sh_column) */
+  /* the particles' stresslet / V of the last step (xx yy zz xy xz yz) and
+   * the moduli's sums (rheology.c): one checkpoint item */
+  double rh[6 + SP_RHEO_N];
 } sp_shear;
 
 /* highest forced mode: the six lowest odd modes, as KAPSEL v1 */
@@ -209,10 +220,14 @@ static void sh_feedback(sp_sim *s, sp_shear *m) {
   for (int q = 0; q < m->nmodes; q++) {
     const int j = m->jm[q];
     const double old = (re[j] + re[ny2 - j]) / N;
-    const double delta = m->amp[q] - old;
-    if (sp__grid_has_krow(g2, 0, j)) m->fl2.uk[0][sp__grid_kat(g2, 0, j, 0)] = 0.5 * N * m->amp[q];
+    /* oscillatory shear: the profile of the rate at the end of the step */
+    const double target = s->p.shear.oscillating ? 4.0 * sp__rheo_rate(&s->p, s->time + s->dt) *
+                                                       s->fl.g.L[1] / (M_PI * M_PI * j * j)
+                                                 : m->amp[q];
+    const double delta = target - old;
+    if (sp__grid_has_krow(g2, 0, j)) m->fl2.uk[0][sp__grid_kat(g2, 0, j, 0)] = 0.5 * N * target;
     if (sp__grid_has_krow(g2, 0, ny2 - j))
-      m->fl2.uk[0][sp__grid_kat(g2, 0, ny2 - j, 0)] = 0.5 * N * m->amp[q];
+      m->fl2.uk[0][sp__grid_kat(g2, 0, ny2 - j, 0)] = 0.5 * N * target;
     const double k = g2->k[1][j], nuk2 = s->nu * k * k;
     m->st[ST_F + q] = delta * nuk2 / -expm1(-nuk2 * s->dt);
   }
@@ -385,6 +400,12 @@ static void sh_sync_phys(sp_sim *s, sp_shear *m) {
     sp__fft_r2c(s->fl.fft, s->fl.ur[d], s->fl.uk[d]);
 }
 
+/* eta shear_rate_obs plus the particles' stresslet, in the frame of the
+ * observables (y' = L_y - y: sigma_xy -> -sigma_xy) */
+static double sh_stresslet_xy(const sp_sim *s, const sp_shear *m) {
+  return s->p.fluid.eta * m->st[ST_RATE] - m->rh[3];
+}
+
 static int sh_step(sp_sim *s) {
   sp_shear *m = s->mode_data;
   const int first = s->step == 0;
@@ -418,7 +439,19 @@ static int sh_step(sp_sim *s) {
   }
   s->step++;
   s->time += s->dt;
+  sp__rheo_sample(s, m->rh + 6, sh_stresslet_xy(s, m), m->st[ST_RATE]);
   return sp__state_check_finite(s);
+}
+
+/* In the particle step with u* in s->fl.ur: the particles' stresslet. */
+static int sh_additional_forces(sp_sim *s) {
+  sp_shear *m = s->mode_data;
+  const double V = s->fl.g.L[0] * s->fl.g.L[1] * s->fl.g.L[2];
+  double S[6];
+  sp__coupling_stress(s, S);
+  for (int q = 0; q < 6; q++)
+    m->rh[q] = S[q] / V;
+  return SP_OK;
 }
 
 /* ---- plug-in hooks ------------------------------------------------------------ */
@@ -493,12 +526,14 @@ oom:
   return sp__seterr(err, SP_ENOMEM, "", "out of memory (shear doubled grid)");
 }
 
-static const char *const sh_obs[] = {"shear_rate_obs",    "stress_xy", "stress_xx",    "stress_zx",
-                                     "stress_xy_inertia", "eta_eff",   "eta_einstein", "strain",
-                                     "wall_gap_min"};
+static const char *const sh_obs[] = {
+    "shear_rate_obs",    "stress_xy",    "stress_xx", "stress_zx",    "stress_xy_inertia",
+    "eta_eff",           "eta_einstein", "strain",    "wall_gap_min", "stress_xy_stresslet",
+    "eta_eff_stresslet", "n1",           "n2"};
 
 static int sh_obs_setup(sp_sim *s) {
-  return sp__state_add_obs_list(s, sh_obs, sizeof sh_obs / sizeof *sh_obs);
+  int rc = sp__state_add_obs_list(s, sh_obs, sizeof sh_obs / sizeof *sh_obs);
+  return rc ? rc : sp__rheo_obs_setup(s);
 }
 
 static int sh_observe(sp_sim *s, double *v) {
@@ -519,6 +554,14 @@ static int sh_observe(sp_sim *s, double *v) {
   v[n++] = s->p.fluid.eta * (1.0 + 2.5 * m->phi_nominal);
   v[n++] = m->st[ST_STRAIN];
   v[n++] = gap;
+  /* the stresslet estimate (docs/method.md §4.5) in the frame y' = L_y - y:
+   * xy changes sign, the normal stresses do not */
+  const double sst = sh_stresslet_xy(s, m);
+  v[n++] = sst;
+  v[n++] = rate != 0 ? sst / rate : 0.0;
+  v[n++] = m->rh[0] - m->rh[1];
+  v[n++] = m->rh[1] - m->rh[2];
+  sp__rheo_observe(s, m->rh + 6, sst, v + n);
   return SP_OK;
 }
 
@@ -550,6 +593,7 @@ static int sh_ck_items(sp_sim *s, sp_ck_item *it, sp_ck_layout *lay) {
                      m->fl2.uk[d]};
   }
   it[n++] = (sp_ck_item){"shear/state", SP_CK_F64, 1, {(uint64_t)(ST_F + m->nmodes)}, m->st};
+  it[n++] = (sp_ck_item){"shear/rheology", SP_CK_F64, 1, {6 + SP_RHEO_N}, m->rh};
   return n;
 }
 
@@ -561,5 +605,6 @@ const sp_mode_ops sp__shear_ops = {
     .observe = sh_observe,
     .ck_items = sh_ck_items,
     .fields = sh_fields,
+    .additional_forces = sh_additional_forces,
     .walls = 1,
 };

@@ -85,6 +85,10 @@
  * eta_eff = stress_xy / rate, eta_einstein, strain = gamma_tot,
  * le_offset = gamma L_y (the x shift of the y image, in [-L_x/2, L_x/2]).
  *
+ * Oscillatory shear (shear.oscillation, rheology.c): the strain
+ * S t + gamma_0 sin(w t) and its rate enter the viscous integrals, the
+ * shear term and the mean flow as above; G', G'' from stress_xy.
+ *
  * Limits: the distributed engine is refused (the remap moves modes
  * between the y-slabs of FFTW-MPI's transposed spectrum).  The snapshot
  * velocity is the deviation w on the sheared grid (the lab velocity at
@@ -99,7 +103,8 @@
 #include <math.h>
 #include <string.h>
 
-enum { LE_GAMMA = 0, LE_STRAIN = 1, LE_REMAPS = 2, LE_STRESS = 3, LE_N = LE_STRESS + 6 };
+enum { LE_GAMMA = 0, LE_STRAIN = 1, LE_REMAPS = 2, LE_STRESS = 3, LE_RHEO = 9 };
+enum { LE_N = LE_RHEO + SP_RHEO_N };
 
 typedef struct sp_le {
   double st[LE_N]; /* the state of the checkpoint (LE_*); stress: xx yy zz xy xz yz / V */
@@ -113,12 +118,9 @@ double sp__shear_le_gamma_max(const sp_params *p) {
   return 0.5 * (double)p->mesh.n[0] / (double)p->mesh.n[1];
 }
 
-/* the imposed strain and rate at time t */
-static double le_strain_at(const sp_params *p, double t) { return p->shear.rate * t; }
-static double le_rate_at(const sp_params *p, double t) {
-  (void)t;
-  return p->shear.rate;
-}
+/* the imposed strain and rate at time t (rheology.c) */
+#define le_strain_at sp__rheo_strain
+#define le_rate_at sp__rheo_rate
 
 /* Move the sheared frame by dir L_x/L_y (file comment): mode (i, j) ->
  * (i, j - dir i) times (-1)^i. */
@@ -174,6 +176,11 @@ static void le_shear_term(sp_fluid *f, double delta) {
   }
 }
 
+/* eta rate + the particles' sigma_xy */
+static double le_stress_xy(const sp_sim *s, const sp_le *m) {
+  return s->p.fluid.eta * s->fl.g.le.rate + m->st[LE_STRESS + 3];
+}
+
 static int le_step(sp_sim *s) {
   sp_le *m = s->mode_data;
   sp_fluid *f = &s->fl;
@@ -212,6 +219,7 @@ static int le_step(sp_sim *s) {
   if (rc) return rc;
   s->step++;
   s->time += dt;
+  sp__rheo_sample(s, m->st + LE_RHEO, le_stress_xy(s, m), g->le.rate);
   return sp__state_check_finite(s);
 }
 
@@ -289,14 +297,15 @@ static const char *const le_obs[] = {"shear_rate_obs", "stress_xy",    "n1",    
                                      "eta_eff",        "eta_einstein", "strain", "le_offset"};
 
 static int le_obs_setup(sp_sim *s) {
-  return sp__state_add_obs_list(s, le_obs, sizeof le_obs / sizeof *le_obs);
+  int rc = sp__state_add_obs_list(s, le_obs, sizeof le_obs / sizeof *le_obs);
+  return rc ? rc : sp__rheo_obs_setup(s);
 }
 
 static int le_observe(sp_sim *s, double *v) {
   const sp_le *m = s->mode_data;
   const sp_grid *g = &s->fl.g;
   const double *S = m->st + LE_STRESS, rate = g->le.rate;
-  const double sxy = s->p.fluid.eta * rate + S[3];
+  const double sxy = le_stress_xy(s, m);
   int n = 0;
   v[n++] = rate;
   v[n++] = sxy;
@@ -306,6 +315,7 @@ static int le_observe(sp_sim *s, double *v) {
   v[n++] = s->p.fluid.eta * (1.0 + 2.5 * m->phi_nominal);
   v[n++] = m->st[LE_STRAIN];
   v[n++] = g->le.gamma * g->L[1];
+  sp__rheo_observe(s, m->st + LE_RHEO, sxy, v + n);
   return SP_OK;
 }
 

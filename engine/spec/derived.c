@@ -114,8 +114,12 @@ sp_derived sp_params_derived(const sp_params *p0) {
   d.dt_viscous = 1.0 / (nu * K2);
 
   double T = d.dt_viscous;
-  if (p.mode == SP_MODE_SHEAR && p.shear.rate != 0) {
-    const double S = fabs(p.shear.rate), Ly = d.box[1];
+  /* the largest rate: steady plus oscillating, S + gamma_0 2 pi f */
+  const double osc_rate = p.mode == SP_MODE_SHEAR && p.shear.oscillating
+                              ? 2 * M_PI * p.shear.frequency * p.shear.strain_amplitude
+                              : 0.0;
+  if (p.mode == SP_MODE_SHEAR && (p.shear.rate != 0 || osc_rate > 0)) {
+    const double S = fabs(p.shear.rate) + osc_rate, Ly = d.box[1];
     T = fmin(T, dx / (S * Ly));
     if (sp__spec_nspecies(&p) > 0 && p.particles.xi > 0) T = fmin(T, p.particles.xi / (S * Ly / 2));
   }
@@ -125,6 +129,13 @@ sp_derived sp_params_derived(const sp_params *p0) {
       T = fmin(T, 0.01 / p.electrolyte.field_frequency);
   }
   d.dt = p.time.dt_auto ? p.time.factor * T : p.time.dt;
+  /* oscillatory shear: at least 100 steps per period and a whole number of
+   * them, so that sums over whole periods are exact quadratures of the
+   * moduli (shear.c, shear_le.c) */
+  if (p.mode == SP_MODE_SHEAR && p.shear.oscillating && p.time.dt_auto) {
+    const double period = 1.0 / p.shear.frequency;
+    d.dt = period / ceil(fmax(period / d.dt, 100.0) - 1e-9);
+  }
 
   /* Volume fraction, particle volume and charge; Reynolds number from the
    * largest velocity scale of any species. */
@@ -146,7 +157,7 @@ sp_derived sp_params_derived(const sp_params *p0) {
       F[gd] += gs * p.gravity.g * rho * (sp->mass_ratio - 1.0) * vol;
       U = sqrt(F[0] * F[0] + F[1] * F[1] + F[2] * F[2]) / (6 * M_PI * eta * a);
     }
-    if (p.mode == SP_MODE_SHEAR) U = fmax(U, fabs(p.shear.rate) * a);
+    if (p.mode == SP_MODE_SHEAR) U = fmax(U, (fabs(p.shear.rate) + osc_rate) * a);
     d.reynolds = fmax(d.reynolds, 2 * a * U * rho / eta);
   }
   d.volume_fraction = V > 0 ? vp / V : 0;

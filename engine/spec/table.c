@@ -113,6 +113,24 @@ static const sp__field t_fluid[] = {
             "sedimentation; y is forced on in mode shear"},
     {0}};
 
+static const sp__field t_oscillation[] = {
+    {.key = "strain_amplitude",
+     .type = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = OFF(shear.strain_amplitude),
+     .b = {B_GT0},
+     .flags = SP__F_REQUIRED,
+     .doc = "gamma_0 in the strain gamma(t) = S t + gamma_0 sin(2 pi f t)"},
+    {.key = "frequency",
+     .type = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = OFF(shear.frequency),
+     .b = {B_GT0},
+     .flags = SP__F_REQUIRED,
+     .doc = "f in the strain gamma(t) = S t + gamma_0 sin(2 pi f t); dt is rounded down to a "
+            "whole number of steps per period [1/time]"},
+    {0}};
+
 static const sp__field t_shear[] = {
     {.key = "rate",
      .type = SP__T_NUMBER,
@@ -130,6 +148,14 @@ static const sp__field t_shear[] = {
             "the mean profile v_x = S (L_y/2 - y) (seed paper 3.2); lees_edwards: the whole box "
             "sheared periodically, v_x = S (y - L_y/2), no walls (Lees-Edwards in a sheared "
             "frame, Kobayashi & Yamamoto 2011; docs/method.md)"},
+    {.key = "oscillation",
+     .type = SP__T_OBJECT,
+     .sub = t_oscillation,
+     .aux = OFF(shear.oscillating),
+     .flags = SP__F_NULLABLE | SP__F_PRESENCE,
+     .doc = "oscillatory shear on top of the steady rate S (use rate 0 for pure oscillation): "
+            "observables g_prime, g_double_prime (storage and loss moduli over whole periods); "
+            "absent or null = steady"},
     {0}};
 
 static const sp__field t_salt[] = {

@@ -105,6 +105,10 @@ SP_API int sp_sim_get_particles(const sp_sim *sim, double *pos, double *vel, dou
  * wrapped into the box along each axis since the start (+1 per crossing of
  * the upper face).  The unwrapped position is pos + image * L per axis
  * (L = n dx), continuous in time: what a mean-square displacement needs.
+ * Lees-Edwards shear (shear.method lees_edwards): a y crossing also shifts x
+ * by the image offset, so the unwrapped x is x + i_x L_x + i_y gamma(t) L_y
+ * with the accumulated strain gamma(t) (observable strain; docs/method.md
+ * §4.5).
  * Kept in checkpoints, so a resumed run continues them. */
 SP_API int sp_sim_get_images(const sp_sim *sim, int64_t *image);
 

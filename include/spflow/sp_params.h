@@ -121,6 +121,10 @@ typedef struct sp_params {
   struct {
     double rate; /* shear.rate S: imposed v_x = S (L_y/2 - y) (walls), S (y - L_y/2) (LE) */
     int method;  /* sp_shear_method */
+    /* shear.oscillation (present: oscillating = 1): strain
+     * gamma(t) = S t + strain_amplitude sin(2 pi frequency t) */
+    int oscillating;
+    double strain_amplitude, frequency;
   } shear;
 
   struct {

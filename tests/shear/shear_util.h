@@ -20,15 +20,6 @@ static sp_params shear_box(int method, int nx, int ny, int nz, double S) {
   return p;
 }
 
-static void add_particles(sp_params *p, int count, double a, double xi, double mass_ratio) {
-  p->particles.nspecies = 1;
-  p->particles.radius = a;
-  p->particles.xi = xi;
-  p->particles.species[0].count = count;
-  p->particles.species[0].mass_ratio = mass_ratio;
-  p->particles.init.type = SP_INIT_RANDOM;
-}
-
 static int obs_index(sp_sim *s, const char *name) {
   for (int i = 0; i < sp_sim_observable_count(s); i++)
     if (!strcmp(sp_sim_observable_name(s, i), name)) return i;
@@ -40,6 +31,48 @@ static double obs_value(sp_sim *s, const char *name) {
   int i = obs_index(s, name);
   if (i < 0 || sp_sim_observe(s, v)) return NAN;
   return v[i];
+}
+
+/* Newtonian oscillatory shear, shear.oscillation {gamma_0, f} with rate 0
+ * and no particles, `periods` periods after the averaging start: G' and
+ * G'' (rheology.c) against 0 and eta omega, and the in-phase /
+ * out-of-phase observables. */
+static int newtonian_oscillation(int method, int nx, int ny, int nz, double gamma0, double f,
+                                 int periods, double eta) {
+  sp_params p = shear_box(method, nx, ny, nz, 0.0);
+  p.shear.oscillating = 1;
+  p.shear.strain_amplitude = gamma0;
+  p.shear.frequency = f;
+  p.fluid.eta = eta;
+  const double dt = sp_params_derived(&p).dt, T = 1 / f;
+  const int per = (int)llround(T / dt);
+  ASSERT_MSG(fabs(per * dt - T) <= 1e-12 * T, "dt %g: %d steps per period %g", dt, per, T);
+  p.steps = (int64_t)per * periods * 4 / 3 + 1; /* average_from 0.25 */
+  sp_error err;
+  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){.threads = test_threads()}, &err);
+  ASSERT_MSG(s, "create: %s", err.msg);
+  ASSERT(sp_sim_step(s, (int)p.steps) == SP_OK);
+  const double g1 = obs_value(s, "g_prime"), g2 = obs_value(s, "g_double_prime");
+  const double w = 2 * M_PI * f;
+  fprintf(stderr,
+          "%s, Newtonian (eta %g), gamma_0 = %g, f = %g (%d steps per period, dt %.5g), %lld "
+          "steps: G' = %.3e, G''/(eta omega) - 1 = %.3e\n",
+          method == SP_SHEAR_WALLS ? "walls" : "lees_edwards", eta, gamma0, f, per, dt,
+          (long long)p.steps, g1, g2 / (eta * w) - 1);
+  ASSERT(fabs(g1) <= 1e-6 * eta * w);
+  ASSERT(fabs(g2 / (eta * w) - 1) <= 1e-6);
+  sp_sim_destroy(s);
+  sp_params_free(&p);
+  return 0;
+}
+
+static void add_particles(sp_params *p, int count, double a, double xi, double mass_ratio) {
+  p->particles.nspecies = 1;
+  p->particles.radius = a;
+  p->particles.xi = xi;
+  p->particles.species[0].count = count;
+  p->particles.species[0].mass_ratio = mass_ratio;
+  p->particles.init.type = SP_INIT_RANDOM;
 }
 
 /* One dilute run: eta_eff/eta averaged over the last three quarters (the
@@ -59,7 +92,10 @@ static int einstein_run(int method, int n, int count, double a, double xi, doubl
   sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){.threads = test_threads()}, &err);
   ASSERT_MSG(s, "create: %s", err.msg);
   const double phi = sp_params_derived(&p).volume_fraction;
-  const int ie = obs_index(s, "eta_eff");
+  /* exploration: SHEAR_OBS=eta_eff_stresslet (walls: the stresslet estimate) */
+  const char *on = getenv("SHEAR_OBS");
+  const int ie = obs_index(s, on ? on : "eta_eff");
+  ASSERT(ie >= 0);
   double *series = calloc((size_t)steps, sizeof(double));
   double v[SP_MAX_OBS];
   for (int t = 0; t < steps; t++) {

@@ -268,6 +268,13 @@ SP_TEST(walls_not_crossed) {
   return 0;
 }
 
+/* the six forced modes follow the imposed rate in phase: G' = 0, G'' =
+ * eta omega within 1e-6 (with the observed strain amplitude, 0.966 of the
+ * imposed one) */
+SP_TEST(oscillation_newtonian) {
+  return newtonian_oscillation(SP_SHEAR_WALLS, 8, 16, 8, 0.5, 0.05, 2, 1.5);
+}
+
 SP_TEST(einstein_ci) { return einstein_case(SP_SHEAR_WALLS, 32, 2, 4, 2, 0.01, 2000, 3, 0.10, 0); }
 SP_TEST(einstein_slow) {
   return einstein_case(SP_SHEAR_WALLS, 64, 20, 4, 2, 0.01, 4000, 2, 0.10, 0);
@@ -284,4 +291,4 @@ SP_TEST(einstein_env) {
 
 SP_TEST_MAIN(T(no_particles), T(time_step), T(origin_shift), T(resume), T(deterministic),
              T(sphere_spin), T(walls_not_crossed), T(einstein_ci), T(einstein_slow),
-             T(einstein_env))
+             T(einstein_env), T(oscillation_newtonian))

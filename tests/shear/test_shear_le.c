@@ -427,5 +427,11 @@ SP_TEST(le_einstein_ci) {
   return einstein_case(SP_SHEAR_LEES_EDWARDS, 32, 2, 4, 2, 0.01, 2000, 3, 0.05, 1);
 }
 
+/* G' = 0 and G'' = eta omega within 1e-6 (to rounding: the fluid moves
+ * exactly with the imposed linear profile) */
+SP_TEST(le_oscillation_newtonian) {
+  return newtonian_oscillation(SP_SHEAR_LEES_EDWARDS, 8, 16, 8, 0.5, 0.05, 2, 1.5);
+}
+
 SP_TEST_MAIN(T(le_no_particles), T(le_decay), T(le_orr), T(le_remap), T(le_resume), T(le_threads),
-             T(le_sphere_spin), T(le_crossing), T(le_einstein_ci))
+             T(le_sphere_spin), T(le_crossing), T(le_einstein_ci), T(le_oscillation_newtonian))
