@@ -1147,20 +1147,25 @@ void sp__h5_result_set_compression(sp_h5_result *r, int level) {
 
 /* Creation properties of a field dataset: chunks of whole z-planes, about
  * 1 MiB, shuffled and deflated (H5P_DEFAULT when compression is off or the
- * filter is missing from the HDF5 build).  The fields of a run spread
- * over MPI ranks (nodata, sp__h5_result_write_dist) stay contiguous:
- * parallel HDF5 writes filtered datasets only collectively into chunks the
- * ranks create together (HDF5 >= 1.10.2; Debian 12 has 1.10.8), not into
- * datasets rank 0 created alone. */
-static hid_t sp__field_dcpl(const sp_h5_result *r, int rank, const hsize_t *dims) {
-  if (r->deflate <= 0 || H5Zfilter_avail(H5Z_FILTER_DEFLATE) <= 0) return H5P_DEFAULT;
+ * filter is missing from the HDF5 build).  The fields of a run spread over
+ * MPI ranks (nodata: rank 0 creates the dataset, sp__h5_result_write_dist
+ * writes it) are compressed the same way: parallel HDF5 (>= 1.10.2; Debian
+ * 12 has 1.10.8) writes filtered datasets in collective transfers, the
+ * chunks allocated by the write itself (so no fill values first), and
+ * several ranks' x-slabs may share a chunk. */
+static int sp__field_zip(const sp_h5_result *r) {
+  return r->deflate > 0 && H5Zfilter_avail(H5Z_FILTER_DEFLATE) > 0;
+}
+static hid_t sp__field_dcpl(const sp_h5_result *r, int rank, const hsize_t *dims, int nodata) {
+  if (!sp__field_zip(r)) return H5P_DEFAULT;
   hsize_t plane = dims[1] * dims[2] * (rank == 4 ? dims[3] : 1) * sizeof(float);
   hsize_t chunk[4] = {dims[0], dims[1], dims[2], rank == 4 ? dims[3] : 1};
   hsize_t kz = plane > 0 ? (1u << 20) / plane : 1;
   chunk[0] = kz < 1 ? 1 : kz > dims[0] ? dims[0] : kz;
   hid_t p = H5Pcreate(H5P_DATASET_CREATE);
   if (p < 0 || H5Pset_chunk(p, rank, chunk) < 0 || H5Pset_shuffle(p) < 0 ||
-      H5Pset_deflate(p, (unsigned)r->deflate) < 0) {
+      H5Pset_deflate(p, (unsigned)r->deflate) < 0 ||
+      (nodata && H5Pset_fill_time(p, H5D_FILL_TIME_NEVER) < 0)) {
     if (p >= 0) H5Pclose(p);
     return -1;
   }
@@ -1191,10 +1196,12 @@ static int sp__h5_write_fields(sp_h5_result *r, int64_t step, double time,
     goto done;
   }
   /* nodata: the ranks write the values afterwards (sp__h5_result_write_dist):
-   * the space is allocated now, and never filled */
-  if (nodata && ((dcpl = H5Pcreate(H5P_DATASET_CREATE)) < 0 ||
-                 H5Pset_alloc_time(dcpl, H5D_ALLOC_TIME_EARLY) < 0 ||
-                 H5Pset_fill_time(dcpl, H5D_FILL_TIME_NEVER) < 0)) {
+   * contiguous space is allocated now, and never filled; compressed chunks
+   * are allocated by the ranks' collective write (parallel HDF5 >= 1.10.2) */
+  if (nodata && !sp__field_zip(r) &&
+      ((dcpl = H5Pcreate(H5P_DATASET_CREATE)) < 0 ||
+       H5Pset_alloc_time(dcpl, H5D_ALLOC_TIME_EARLY) < 0 ||
+       H5Pset_fill_time(dcpl, H5D_FILL_TIME_NEVER) < 0)) {
     rc = sp__h5_fail(err, SP_EHDF5, "cannot set up the fields of %s", r->h5path);
     goto done;
   }
@@ -1202,12 +1209,10 @@ static int sp__h5_write_fields(sp_h5_result *r, int64_t step, double time,
     const sp_io_field *f = &fields[i];
     hsize_t dims[4] = {(hsize_t)r->g.n[2], (hsize_t)r->g.n[1], (hsize_t)r->g.n[0], 3};
     int rank = f->ncomp == 3 ? 4 : 3;
-    /* compressed only when this process writes the values here: the
-     * ranks' collective writes (nodata) go to contiguous datasets */
-    hid_t fp = nodata ? dcpl : sp__field_dcpl(r, rank, dims);
+    hid_t fp = nodata && !sp__field_zip(r) ? dcpl : sp__field_dcpl(r, rank, dims, nodata);
     if (fp >= 0 && (s = H5Screate_simple(rank, dims, NULL)) >= 0)
       d = H5Dcreate2(sg, f->name, H5T_IEEE_F32LE, s, H5P_DEFAULT, fp, H5P_DEFAULT);
-    if (!nodata && fp > 0) H5Pclose(fp); /* not H5P_DEFAULT (0) */
+    if (fp != dcpl && fp > 0) H5Pclose(fp); /* not H5P_DEFAULT (0) */
     if (d < 0 ||
         (!nodata && H5Dwrite(d, H5T_NATIVE_FLOAT, H5S_ALL, H5S_ALL, H5P_DEFAULT, f->data) < 0) ||
         sp__h5_attr_str(d, "axes", rank == 4 ? "z,y,x,component" : "z,y,x") < 0 ||

@@ -68,7 +68,13 @@ ranks)
     digests "np$p"
     same "np$ref" "np$p" "$p ranks against $ref"
   done
-  [ $fail = 0 ] && echo "bitwise equal on $* ranks ($steps steps)" ;;
+  # the ranks' collective write compresses the fields (output.compression
+  # defaults to 4) exactly as one process does
+  /usr/bin/python3 -c "import h5py, sys
+g = h5py.File(sys.argv[1], 'r')['fields']
+bad = [k + '/' + n for k in g if k.startswith('step_') for n in g[k] if g[k][n].compression != 'gzip']
+sys.exit('FAIL: not compressed: %s' % bad if bad else 0)" "$work/np$p/result.h5" || fail=1
+  [ $fail = 0 ] && echo "bitwise equal on $* ranks ($steps steps), fields compressed" ;;
 close)
   for p in "$@"; do
     [ "$p" = "$ref" ] && continue
