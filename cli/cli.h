@@ -13,6 +13,8 @@
 int sp_cli_validate(int argc, char **argv);
 int sp_cli_schema(int argc, char **argv);
 int sp_cli_run(int argc, char **argv);
+/* analyze_cmd.c: msd.csv, vacf.csv, analysis.json of a run directory */
+int sp_cli_analyze(int argc, char **argv);
 /* import_udf.c: a KAPSEL input UDF as a job document */
 int sp_cli_import_udf(int argc, char **argv);
 /* Thin HTTP client of spflowd (client.c): submit, status, watch, fetch. */

@@ -15,6 +15,7 @@ static void usage(FILE *f) {
              "  validate JOB.json          check a job document, list every error\n"
              "  schema                     print the JSON Schema of job documents\n"
              "  import-udf INPUT.udf       convert a KAPSEL input UDF into a job document\n"
+             "  analyze DIR                MSD and velocity autocorrelation of a run's particles\n"
              "\n"
              "client of a running spflowd (token and port from the data directory):\n"
              "  submit JOB.json            submit a job, print its id\n"
@@ -48,6 +49,7 @@ int main(int argc, char **argv) {
   if (!strcmp(cmd, "validate")) return sp_cli_validate(argc - 1, argv + 1);
   if (!strcmp(cmd, "schema")) return sp_cli_schema(argc - 1, argv + 1);
   if (!strcmp(cmd, "import-udf")) return sp_cli_import_udf(argc - 1, argv + 1);
+  if (!strcmp(cmd, "analyze")) return sp_cli_analyze(argc - 1, argv + 1);
   if (!strcmp(cmd, "submit") || !strcmp(cmd, "status") || !strcmp(cmd, "watch") ||
       !strcmp(cmd, "fetch"))
     return sp_cli_client(cmd, argc - 1, argv + 1);

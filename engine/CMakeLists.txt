@@ -51,7 +51,7 @@ sp_engine_layer(spflow_modes
   LIBS PkgConfig::FFTW3)
 
 sp_engine_layer(spflow_run
-  SOURCES run/run.c run/sim.c
+  SOURCES run/analyze.c run/run.c run/sim.c
   SEES . base spec io core modes run
   LIBS PkgConfig::FFTW3 PkgConfig::CJSON)
 

@@ -52,6 +52,13 @@ char *sp__strdup(const char *s) {
   return d;
 }
 
+char *sp__path_join(const char *dir, const char *name) {
+  size_t n = strlen(dir) + strlen(name) + 2;
+  char *p = sp__malloc(n);
+  if (p) snprintf(p, n, "%s/%s", dir, name);
+  return p;
+}
+
 /* ---- errors -------------------------------------------------------------- */
 const char *sp_err_name(int code) {
   switch (code) {

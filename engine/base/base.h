@@ -22,6 +22,8 @@ void *sp__calloc(size_t n, size_t size);
 void *sp__realloc(void *p, size_t n);
 void sp__free(void *p);
 char *sp__strdup(const char *s);
+/* "dir/name" (sp__malloc'ed), NULL when out of memory. */
+char *sp__path_join(const char *dir, const char *name);
 /* Test hook: fail the k-th allocation from now (k >= 1), 0 = never. */
 void sp__alloc_fail_after(long k);
 

@@ -309,3 +309,40 @@ void sp__fft_c2r(sp_fft *f, const sp_cplx *in, double *out) {
 }
 
 int64_t sp__fft_count(const sp_fft *f) { return f->count; }
+
+/* ---- 1-D transforms (time series) ---------------------------------------- */
+
+int sp__fft_1d_create(sp_fft1d *f, int n) {
+  memset(f, 0, sizeof *f);
+  f->n = n;
+  f->re = fftw_alloc_real((size_t)n);
+  f->sp = (sp_cplx *)fftw_alloc_complex((size_t)(n / 2 + 1));
+  if (!f->re || !f->sp) {
+    sp__fft_1d_destroy(f);
+    return SP_ENOMEM;
+  }
+  pthread_mutex_lock(&sp__planner_lock);
+  f->fwd = fftw_plan_dft_r2c_1d(n, f->re, (fftw_complex *)f->sp, FFTW_ESTIMATE);
+  f->bwd = fftw_plan_dft_c2r_1d(n, (fftw_complex *)f->sp, f->re, FFTW_ESTIMATE);
+  pthread_mutex_unlock(&sp__planner_lock);
+  memset(f->re, 0, (size_t)n * sizeof *f->re);
+  memset(f->sp, 0, (size_t)(n / 2 + 1) * sizeof *f->sp);
+  if (!f->fwd || !f->bwd) {
+    sp__fft_1d_destroy(f);
+    return SP_ENOMEM;
+  }
+  return SP_OK;
+}
+
+void sp__fft_1d_forward(sp_fft1d *f) { fftw_execute((fftw_plan)f->fwd); }
+void sp__fft_1d_backward(sp_fft1d *f) { fftw_execute((fftw_plan)f->bwd); }
+
+void sp__fft_1d_destroy(sp_fft1d *f) {
+  pthread_mutex_lock(&sp__planner_lock);
+  if (f->fwd) fftw_destroy_plan((fftw_plan)f->fwd);
+  if (f->bwd) fftw_destroy_plan((fftw_plan)f->bwd);
+  pthread_mutex_unlock(&sp__planner_lock);
+  if (f->re) fftw_free(f->re);
+  if (f->sp) fftw_free(f->sp);
+  memset(f, 0, sizeof *f);
+}

@@ -39,6 +39,21 @@ void sp__fft_r2c_inplace(sp_fft *f, sp_cplx *inout);
 /* Inverse, normalised (1/N): out(x) = (1/N) sum_k in_k e^{i k.x}; in is not
  * modified (a scratch copy is transformed). */
 void sp__fft_c2r(sp_fft *f, const sp_cplx *in, double *out);
+/* 1-D real transforms of n points (the time correlations of analyze.c):
+ * FFTW_ESTIMATE plans made under the planner lock, each with its own
+ * buffers: re (n doubles) and sp (n/2 + 1 complex), both zeroed.
+ * forward: sp = sum_t re(t) e^{-i w t}; backward: re = sum_w sp e^{+i w t}
+ * (unnormalised, destroys sp). */
+typedef struct sp_fft1d {
+  int n;
+  double *re;
+  sp_cplx *sp;
+  void *fwd, *bwd; /* fftw_plan */
+} sp_fft1d;
+int sp__fft_1d_create(sp_fft1d *f, int n);
+void sp__fft_1d_forward(sp_fft1d *f);
+void sp__fft_1d_backward(sp_fft1d *f);
+void sp__fft_1d_destroy(sp_fft1d *f);
 /* FFTW-aligned field allocation (zeroed), and release. */
 double *sp__field_alloc(const sp_grid *g);
 sp_cplx *sp__cfield_alloc(const sp_grid *g);

@@ -44,8 +44,11 @@ typedef struct sp_io_particles {
  * attributes step, time), /fields/index/{step,time}; particles in H5MD 1.1
  * layout /particles/colloids/{position,image,velocity,orientation,force,
  * torque,omega}/{step,time,value} with box, species, radius, id; /h5md
- * metadata; /parameters@job_spec.  After each write, result.xmf (XDMF2
- * sidecar) is rewritten (temp + rename). */
+ * metadata; /parameters@job_spec.  A write carries fields, particles or
+ * both (the two series have their own steps).  After each write with fields
+ * (and at close, when particle frames came since), result.xmf (XDMF2
+ * sidecar, the particle frames at snapshot steps) is rewritten (temp +
+ * rename). */
 typedef struct sp_h5_result sp_h5_result;
 /* Field datasets written from now on: 0 contiguous, 1-9 chunked, shuffled
  * and deflated at that level (output.compression). */
@@ -59,6 +62,24 @@ sp_h5_result *sp__h5_result_open(const char *dir, const sp_io_grid *g, int64_t n
 int sp__h5_result_write(sp_h5_result *r, int64_t step, double time, const sp_io_field *fields,
                         int nfields, const sp_io_particles *parts, sp_error *err);
 int sp__h5_result_close(sp_h5_result *r, sp_error *err); /* NULL ok */
+
+/* The particle frames of a result.h5 (spflow analyze): F frames of N
+ * particles, every array sp__malloc'ed ([F][N][3] position, image, velocity,
+ * omega; [F] step and time), the box edges and which axes are periodic.
+ * Free with sp__h5_frames_free.  Errors name the file and what is missing
+ * (no file, not HDF5, no /particles/colloids, an element of another
+ * shape). */
+typedef struct sp_h5_frames {
+  int64_t nf, np;
+  int64_t *step;
+  double *time;
+  double *pos, *vel, *omega;
+  int32_t *image;
+  double edges[3];
+  int periodic[3];
+} sp_h5_frames;
+int sp__h5_frames_read(const char *path, sp_h5_frames *fr, sp_error *err);
+void sp__h5_frames_free(sp_h5_frames *fr);
 /* MPI builds: the frame of a simulation spread over the ranks of c, written
  * collectively (io_hdf5.c); r is rank 0's open result (NULL elsewhere), the
  * fields are each rank's x-slab [nz][ny][nxl](,3) of the global grid n from

@@ -30,7 +30,8 @@
  *     box                  @dimension int32 = 3  @boundary string[3]
  *                          ("periodic" x3; y is "none" with walls, sp_io_grid.walls)
  *       edges              float64[3] = {Lx,Ly,Lz} = n dx
- *     position             step int64[NT], time float64[NT],
+ *     position             step int64[NT], time float64[NT]
+ *                          (output.particles_every: NT frames of their own),
  *                          value float64[NT][N][3] (wrapped into the box)
  *     image                value int32[NT][N][3]
  *     velocity, omega, force, torque   value float64[NT][N][3]
@@ -344,13 +345,6 @@ done:
   return rc;
 }
 
-static char *sp__path2(const char *dir, const char *name) {
-  size_t n = strlen(dir) + strlen(name) + 2;
-  char *p = sp__malloc(n);
-  if (p) snprintf(p, n, "%s/%s", dir, name);
-  return p;
-}
-
 /* Names reach HDF5 paths and XML attributes unescaped, so keep them to a
  * safe alphabet. */
 static int sp__name_ok(const char *s) {
@@ -475,6 +469,7 @@ struct sp_h5_result {
   size_t npf, cpf;
   double *zeros; /* [np][4] zeros for members the caller left NULL */
   int deflate;   /* field datasets: 0 contiguous, 1-9 chunked + shuffle + deflate level */
+  int xmf_stale; /* particle frames written since result.xmf was */
 };
 
 static int sp__grow(void **p, size_t *cap, size_t need, size_t elem) {
@@ -499,7 +494,11 @@ static void sp__ff_trim(sp_h5_result *r, size_t n) {
 /* result.xmf: two temporal collections, one of 3DCoRectMesh field grids,
  * one of Polyvertex particle grids that pick frame IT out of the H5MD
  * value datasets with a HyperSlab.  Origin and spacing are written z, y, x
- * because ParaView's Xdmf2 reader reverses them. */
+ * because ParaView's Xdmf2 reader reverses them.  Only the particle frames
+ * at snapshot steps are listed (all of them when there are no field
+ * frames): dense frames (output.particles_every) would make the sidecar,
+ * rewritten after every write, grow with their number, and a frame
+ * written alone then leaves it unchanged. */
 static int sp__xmf_write(const sp_h5_result *r, sp_error *err) {
   sp__sbuf b = {0};
   const sp_io_grid *g = &r->g;
@@ -541,6 +540,7 @@ static int sp__xmf_write(const sp_h5_result *r, sp_error *err) {
   if (r->nff) sp__sb_printf(&b, "  </Grid>\n");
 
   long long np = (long long)r->np, nt = (long long)r->npf;
+  size_t kf = 0; /* merge: the particle frames at snapshot steps */
   if (r->npf) {
     sp__sb_printf(&b, "  <!-- Colloids: frame IT of the H5MD datasets "
                       "/particles/colloids/<element>/value [NT][N][3]. -->\n"
@@ -549,6 +549,9 @@ static int sp__xmf_write(const sp_h5_result *r, sp_error *err) {
   }
   for (size_t i = 0; i < r->npf; i++) {
     const sp__pframe *f = &r->pf[i];
+    while (kf < r->nff && r->ff[kf].step < f->step)
+      kf++;
+    if (r->nff && (kf == r->nff || r->ff[kf].step != f->step)) continue;
     sp__sb_printf(&b,
                   "   <Grid Name=\"colloids_%08lld\" GridType=\"Uniform\">\n"
                   "    <Time Value=\"%.17g\"/>\n"
@@ -1108,8 +1111,8 @@ sp_h5_result *sp__h5_result_open(const char *dir, const sp_io_grid *g, int64_t n
   r->file = H5I_INVALID_HID;
   r->g = *g;
   r->np = nparticles;
-  r->h5path = sp__path2(dir, "result.h5");
-  r->xmfpath = sp__path2(dir, "result.xmf");
+  r->h5path = sp__path_join(dir, "result.h5");
+  r->xmfpath = sp__path_join(dir, "result.xmf");
   if (!r->h5path || !r->xmfpath ||
       (nparticles && !(r->zeros = sp__calloc((size_t)nparticles * 4, sizeof *r->zeros)))) {
     sp__seterr(err, SP_ENOMEM, "", "out of memory opening %s/result.h5", dir);
@@ -1326,6 +1329,7 @@ static int sp__h5_result_write_impl(sp_h5_result *r, int64_t step, double time,
 
   sp__h5_guard gd;
   sp__h5_lock(&gd);
+  const size_t nff0 = r->nff;
   int rc = sp__h5_file_open(r, 0, err);
   /* A step at or before the last stored one (a re-run after a failure, or
    * the driver repeating its resume step) replaces it and what follows. */
@@ -1337,13 +1341,154 @@ static int sp__h5_result_write_impl(sp_h5_result *r, int64_t step, double time,
   if (rc == SP_OK && with_parts) rc = sp__h5_write_particles(r, step, time, parts, err);
   rc = sp__h5_file_close(r, rc, err);
   sp__h5_unlock(&gd);
+  /* A particle frame alone (not truncating) adds nothing result.xmf lists,
+   * but the frame count the sidecar gives its datasets is then behind:
+   * rewritten at the next snapshot or at close. */
+  if (rc == SP_OK && nfields == 0 && r->nff > 0 && r->nff == nff0) {
+    r->xmf_stale = 1;
+    return rc;
+  }
   if (rc == SP_OK) rc = sp__xmf_write(r, err);
+  if (rc == SP_OK) r->xmf_stale = 0;
   return rc;
 }
 
 int sp__h5_result_write(sp_h5_result *r, int64_t step, double time, const sp_io_field *fields,
                         int nfields, const sp_io_particles *parts, sp_error *err) {
   return sp__h5_result_write_impl(r, step, time, fields, nfields, parts, 0, err);
+}
+
+/* ---- reading the particle frames back (spflow analyze) ------------------- */
+
+/* The first nf rows of an [F][N][3] element (an element written after a
+ * failure can be one row ahead of step: the shared step series grows last). */
+static int sp__h5_read_frames_el(hid_t cg, const char *path, const char *el, hid_t mtype,
+                                 size_t elem, int64_t nf, int64_t np, void **out, sp_error *err) {
+  char name[64];
+  snprintf(name, sizeof name, "%s/value", el);
+  hid_t d = H5I_INVALID_HID, fs = H5I_INVALID_HID, ms = H5I_INVALID_HID;
+  int rc = SP_OK;
+  hsize_t dims[3];
+  if (H5Lexists(cg, el, H5P_DEFAULT) <= 0 || H5Lexists(cg, name, H5P_DEFAULT) <= 0 ||
+      (d = H5Dopen2(cg, name, H5P_DEFAULT)) < 0 || (fs = H5Dget_space(d)) < 0 ||
+      H5Sget_simple_extent_ndims(fs) != 3 || H5Sget_simple_extent_dims(fs, dims, NULL) < 0 ||
+      (int64_t)dims[0] < nf || (int64_t)dims[1] != np || dims[2] != 3) {
+    rc = sp__seterr(err, SP_EINVAL, "",
+                    "%s: /particles/colloids/%s is missing or not [%lld][%lld][3]", path, name,
+                    (long long)nf, (long long)np);
+    goto done;
+  }
+  hsize_t start[3] = {0, 0, 0}, count[3] = {(hsize_t)nf, (hsize_t)np, 3};
+  if (!(*out = sp__malloc((size_t)(nf * np * 3) * elem + 1))) {
+    rc = sp__seterr(err, SP_ENOMEM, "", "out of memory reading %s", path);
+    goto done;
+  }
+  if (nf * np > 0 && (H5Sselect_hyperslab(fs, H5S_SELECT_SET, start, NULL, count, NULL) < 0 ||
+                      (ms = H5Screate_simple(3, count, NULL)) < 0 ||
+                      H5Dread(d, mtype, ms, fs, H5P_DEFAULT, *out) < 0))
+    rc = sp__h5_fail(err, SP_EHDF5, "%s: cannot read /particles/colloids/%s", path, name);
+done:
+  sp__h5_close(&ms);
+  sp__h5_close(&fs);
+  sp__h5_close(&d);
+  return rc;
+}
+
+void sp__h5_frames_free(sp_h5_frames *fr) {
+  sp__free(fr->step);
+  sp__free(fr->time);
+  sp__free(fr->pos);
+  sp__free(fr->vel);
+  sp__free(fr->omega);
+  sp__free(fr->image);
+  memset(fr, 0, sizeof *fr);
+}
+
+int sp__h5_frames_read(const char *path, sp_h5_frames *fr, sp_error *err) {
+  memset(fr, 0, sizeof *fr);
+  struct stat sb;
+  if (stat(path, &sb) != 0) return sp__seterr(err, SP_EIO, "", "%s: %s", path, strerror(errno));
+  sp__h5_guard gd;
+  sp__h5_lock(&gd);
+  hid_t fapl = sp__h5_fapl(), f = H5I_INVALID_HID, cg = H5I_INVALID_HID, bg = H5I_INVALID_HID,
+        a = H5I_INVALID_HID, t = H5I_INVALID_HID;
+  int rc = SP_OK;
+  hsize_t n = 0, n2 = 0, nt = 0;
+  /* no file lock: a running engine may write the file between our reads */
+  if (fapl < 0 || H5Pset_file_locking(fapl, 0, 1) < 0 ||
+      (f = H5Fopen(path, H5F_ACC_RDONLY, fapl)) < 0) {
+    rc = sp__h5_fail(err, SP_EIO, "%s: not a readable HDF5 file", path);
+    goto done;
+  }
+  if (H5Lexists(f, "particles", H5P_DEFAULT) <= 0 ||
+      H5Lexists(f, "particles/colloids", H5P_DEFAULT) <= 0 ||
+      H5Lexists(f, "particles/colloids/position", H5P_DEFAULT) <= 0 ||
+      (cg = H5Gopen2(f, "particles/colloids", H5P_DEFAULT)) < 0) {
+    rc = sp__seterr(err, SP_EINVAL, "",
+                    "%s holds no particle frames (/particles/colloids): the run had no particles "
+                    "or output.particles_every = 0",
+                    path);
+    goto done;
+  }
+  int e = sp__h5_read_1d(cg, "position/step", H5T_NATIVE_INT64, sizeof *fr->step,
+                         (void **)&fr->step, &n);
+  if (e == 0)
+    e = sp__h5_read_1d(cg, "position/time", H5T_NATIVE_DOUBLE, sizeof *fr->time, (void **)&fr->time,
+                       &n2);
+  if (e) {
+    rc = e == -2 ? sp__seterr(err, SP_ENOMEM, "", "out of memory reading %s", path)
+                 : sp__h5_fail(err, SP_EINVAL,
+                               "%s: unreadable /particles/colloids/position/step or time", path);
+    goto done;
+  }
+  fr->nf = (int64_t)(n < n2 ? n : n2);
+  hid_t pd = H5Dopen2(cg, "position/value", H5P_DEFAULT), ps = pd < 0 ? -1 : H5Dget_space(pd);
+  hsize_t pdims[3] = {0, 0, 0};
+  if (ps >= 0 && H5Sget_simple_extent_ndims(ps) == 3) H5Sget_simple_extent_dims(ps, pdims, NULL);
+  sp__h5_close(&ps);
+  sp__h5_close(&pd);
+  fr->np = (int64_t)pdims[1];
+  if ((rc = sp__h5_read_frames_el(cg, path, "position", H5T_NATIVE_DOUBLE, sizeof(double), fr->nf,
+                                  fr->np, (void **)&fr->pos, err)) ||
+      (rc = sp__h5_read_frames_el(cg, path, "image", H5T_NATIVE_INT32, sizeof(int32_t), fr->nf,
+                                  fr->np, (void **)&fr->image, err)) ||
+      (rc = sp__h5_read_frames_el(cg, path, "velocity", H5T_NATIVE_DOUBLE, sizeof(double), fr->nf,
+                                  fr->np, (void **)&fr->vel, err)) ||
+      (rc = sp__h5_read_frames_el(cg, path, "omega", H5T_NATIVE_DOUBLE, sizeof(double), fr->nf,
+                                  fr->np, (void **)&fr->omega, err)))
+    goto done;
+  /* the box: edges, and @boundary ("periodic" or "none" per axis) */
+  double *edges = NULL;
+  e = H5Lexists(cg, "box", H5P_DEFAULT) > 0
+          ? sp__h5_read_1d(cg, "box/edges", H5T_NATIVE_DOUBLE, sizeof(double), (void **)&edges, &nt)
+          : -1;
+  if (e == 0 && nt == 3) memcpy(fr->edges, edges, sizeof fr->edges);
+  sp__free(edges);
+  if (e != 0 || nt != 3) {
+    rc = sp__seterr(err, SP_EINVAL, "", "%s: /particles/colloids/box/edges is missing or not [3]",
+                    path);
+    goto done;
+  }
+  char bnd[3][8];
+  memset(bnd, 0, sizeof bnd);
+  if ((bg = H5Gopen2(cg, "box", H5P_DEFAULT)) < 0 ||
+      (a = H5Aopen(bg, "boundary", H5P_DEFAULT)) < 0 || (t = H5Tcopy(H5T_C_S1)) < 0 ||
+      H5Tset_size(t, 8) < 0 || H5Tset_strpad(t, H5T_STR_NULLPAD) < 0 || H5Aread(a, t, bnd) < 0) {
+    rc = sp__h5_fail(err, SP_EINVAL, "%s: unreadable /particles/colloids/box@boundary", path);
+    goto done;
+  }
+  for (int k = 0; k < 3; k++)
+    fr->periodic[k] = strncmp(bnd[k], "periodic", 8) == 0;
+done:
+  sp__h5_close(&t);
+  sp__h5_close(&a);
+  sp__h5_close(&bg);
+  sp__h5_close(&cg);
+  sp__h5_close(&f);
+  sp__h5_close(&fapl);
+  sp__h5_unlock(&gd);
+  if (rc) sp__h5_frames_free(fr);
+  return rc;
 }
 
 #ifdef SP_HAVE_MPI
@@ -1361,7 +1506,7 @@ int sp__h5_result_write_dist(sp_h5_result *r, const char *dir, int64_t step, dou
   const int rank0 = sp__comm_rank(c) == 0;
   int rc = rank0 ? sp__h5_result_write_impl(r, step, time, fields, nfields, parts, 1, err) : SP_OK;
   if ((rc = sp__comm_agree(c, rc, err))) return rc;
-  char *path = sp__path2(dir, "result.h5");
+  char *path = sp__path_join(dir, "result.h5");
   char gname[40];
   snprintf(gname, sizeof gname, "fields/step_%08lld", (long long)step);
   sp__h5_guard gd;
@@ -1408,7 +1553,8 @@ int sp__h5_result_write_dist(sp_h5_result *r, const char *dir, int64_t step, dou
 #endif
 
 int sp__h5_result_close(sp_h5_result *r, sp_error *err) {
-  (void)err; /* every operation closed the file already: nothing can fail */
+  /* every operation closed the file already; only the sidecar may be due */
+  int rc = r && r->xmf_stale ? sp__xmf_write(r, err) : SP_OK;
   sp__h5_free(r);
-  return SP_OK;
+  return rc;
 }

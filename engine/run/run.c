@@ -5,7 +5,10 @@
  *   spec.json        the resolved spec with its "derived" block
  *   log.txt          human-readable log (appended on resume)
  *   observables.csv  one row per output.observables_every steps, %.17g
- *   result.h5/.xmf   snapshots every output.every steps (fields + H5MD particles)
+ *   result.h5/.xmf   snapshots every output.every steps (fields), H5MD particle
+ *                    frames every output.particles_every steps (default: with
+ *                    the snapshots); result.xmf lists the particle frames at
+ *                    snapshot steps
  *   vtk/             .vti/.vtp per snapshot and .pvd series, when asked
  *   checkpoint.h5    every output.checkpoint_every steps, at the end, on stop
  *   summary.json     averages over the rows with step > S, S from
@@ -236,11 +239,15 @@ static int sp__snap_field(void *ud, const char *name, int ncomp, const double *c
   return SP_OK;
 }
 
-static int sp__snapshot(sp_runner *r, sp_error *err) {
+/* A snapshot (fields, in result.h5 and VTK, with the particles in VTK) when
+ * fields is set, and a particle frame in result.h5 when parts is set
+ * (output.particles_every, independent of the snapshots).  A particle
+ * frame alone is written by rank 0 only: the particles are replicated. */
+static int sp__snapshot(sp_runner *r, int fields_too, int parts_too, sp_error *err) {
   sp_sim *s = r->sim;
   const sp_grid *g = &s->fl.g;
   sp_snap sn = {g, r, r->fbuf, r->lbuf, {{0}}, {{0}}, 0};
-  int rc = sp__state_fields(s, s->p.output.fields, sp__snap_field, &sn);
+  int rc = fields_too ? sp__state_fields(s, s->p.output.fields, sp__snap_field, &sn) : SP_OK;
   if (rc)
     return sp__seterr(err, rc, "", "snapshot at step %lld: the fields failed", (long long)s->step);
   sp_io_field *fields = sn.f;
@@ -248,15 +255,17 @@ static int sp__snapshot(sp_runner *r, sp_error *err) {
   sp_io_grid iog = {{g->n[0], g->n[1], g->n[2]}, g->dx, {0, 0, 0}, s->walls};
   sp_io_particles parts = {s->np, s->pos, s->img, s->vel,  s->omg,
                            s->q,  s->fh,  s->th,  s->spec, s->rad};
+  sp_io_particles *h5parts = parts_too ? &parts : NULL;
 #ifdef SP_HAVE_MPI
-  if (r->comm && r->want_h5)
-    rc = sp__h5_result_write_dist(r->h5, r->dir, s->step, s->time, sn.lf, nf, &parts, g->n, g->x0,
+  if (r->comm && r->want_h5 && fields_too)
+    rc = sp__h5_result_write_dist(r->h5, r->dir, s->step, s->time, sn.lf, nf, h5parts, g->n, g->x0,
                                   g->nxl, r->comm, err);
   else
 #endif
-      if (r->h5)
-    rc = sp__h5_result_write(r->h5, s->step, s->time, fields, nf, &parts, err);
-  if (!rc && r->vtk) rc = sp__vtk_write(r->vtk, &iog, s->step, s->time, fields, nf, &parts, err);
+      if (r->h5 && (fields_too || parts_too))
+    rc = sp__h5_result_write(r->h5, s->step, s->time, fields, nf, h5parts, err);
+  if (!rc && r->vtk && fields_too)
+    rc = sp__vtk_write(r->vtk, &iog, s->step, s->time, fields, nf, &parts, err);
   return rc;
 }
 
@@ -679,12 +688,13 @@ int sp_run(const sp_params *p, const sp_run_opts *o, sp_error *err) {
   const int64_t ck_every =
       s->p.output.checkpoint_every < 0 ? 10 * every : s->p.output.checkpoint_every;
   const int64_t obs_every = s->p.output.observables_every > 0 ? s->p.output.observables_every : 1;
+  const int64_t parts_every = s->p.output.particles_every < 0 ? every : s->p.output.particles_every;
   const double t0 = sp__now();
   double last_progress = -1e300;
   sp_sim_observe(s, r.obs);
   if (!o->resume) {
     if ((rc = sp__agree(&r, sp__csv_row(&r), err))) goto io_fail;
-    if ((rc = sp__agree(&r, sp__snapshot(&r, err), err))) goto fail_log;
+    if ((rc = sp__agree(&r, sp__snapshot(&r, 1, parts_every > 0, err), err))) goto fail_log;
   }
   sp__progress(&r, "start", step0, t0);
   if (!o->resume) sp__progress(&r, "snapshot", step0, t0); /* the initial state was written */
@@ -709,10 +719,12 @@ int sp_run(const sp_params *p, const sp_run_opts *o, sp_error *err) {
       sp_sim_observe(s, r.obs);
       if ((rc = sp__agree(&r, sp__csv_row(&r), err))) goto io_fail;
     }
-    if (st % every == 0 || last) {
-      if ((rc = sp__agree(&r, sp__snapshot(&r, err), err))) goto fail_log;
+    const int snap = st % every == 0 || last;
+    const int pframe = parts_every > 0 && (st % parts_every == 0 || last);
+    if (snap || pframe) {
+      if ((rc = sp__agree(&r, sp__snapshot(&r, snap, pframe, err), err))) goto fail_log;
       if (r.csv) fflush(r.csv);
-      sp__progress(&r, "snapshot", step0, t0);
+      if (snap) sp__progress(&r, "snapshot", step0, t0);
     }
     if ((ck_every > 0 && st % ck_every == 0) || last) {
       if (r.csv) fflush(r.csv);
@@ -733,6 +745,20 @@ int sp_run(const sp_params *p, const sp_run_opts *o, sp_error *err) {
   sp__rlog(&r, 1, "completed %lld steps in %.3f s (%.3f ms/step)", (long long)(s->step - step0),
            sp__now() - t0,
            1e3 * (sp__now() - t0) / (double)(s->step > step0 ? s->step - step0 : 1));
+  /* msd.csv, vacf.csv, analysis.json from the particle frames (analyze.c);
+   * a run without two frames simply has none */
+  if (r.rank0 && r.h5 && s->np > 0 && parts_every > 0) {
+    sp_error ea = {0};
+    sp_analysis an;
+    if (sp_analyze(r.dir, NULL, &an, &ea) == SP_OK)
+      sp__rlog(&r, 1,
+               "trajectory analysis of %lld frames (every %lld steps): msd.csv, vacf.csv, "
+               "analysis.json; D = %.6g dx^2/tau (fit over lag times %.6g to %.6g)",
+               (long long)an.frames_used, (long long)an.interval_steps, an.D, an.fit_from,
+               an.fit_to);
+    else
+      sp__rlog(&r, 1, "no trajectory analysis: %s", ea.msg);
+  }
 done_summary:
   if (r.csv) fflush(r.csv);
   if (r.rank0) {

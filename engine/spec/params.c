@@ -109,6 +109,8 @@ void sp__spec_resolve(sp_params *p) {
     p->output.checkpoint_every =
         c > SP__INT_MAX_EXACT ? (int64_t)SP__INT_MAX_EXACT : 10 * p->output.every;
   }
+  if (p->output.particles_every == -1) p->output.particles_every = p->output.every;
+  if (p->output.particles_every == -1) p->output.particles_every = p->output.every;
   int ns = p->particles.nspecies;
   if (ns > SP_MAX_SPECIES) ns = SP_MAX_SPECIES;
   for (int s = 0; s < ns; s++)

@@ -555,6 +555,18 @@ static const sp__field t_output[] = {
      .b = {B_GE1},
      .dflt = {1},
      .doc = "steps between rows of the observables time series"},
+    {.key = "particles_every",
+     .type = SP__T_INT,
+     .store = SP__S_I64,
+     .off = OFF(output.particles_every),
+     .b = {B_GE0},
+     .dflt = {-1},
+     .flags = SP__F_RESOLVED,
+     .dflt_doc = "every",
+     .doc = "steps between particle frames in result.h5 (H5MD /particles/colloids: position, "
+            "image, velocity, omega, orientation, force, torque), independent of the field "
+            "snapshots; also at the last step; 0 = none. Diffusion needs dense frames: "
+            "spflow analyze reads them (msd.csv, vacf.csv)"},
     {.key = "average_from",
      .type = SP__T_NUMBER,
      .store = SP__S_DBL,

@@ -112,6 +112,31 @@ SP_API int sp_sim_get_particles(const sp_sim *sim, double *pos, double *vel, dou
  * Kept in checkpoints, so a resumed run continues them. */
 SP_API int sp_sim_get_images(const sp_sim *sim, int64_t *image);
 
+/* Trajectory analysis of a run directory's particle frames (result.h5,
+ * output.particles_every): writes DIR/msd.csv (lag, lag_time, msd_x,
+ * msd_y, msd_z, msd, samples), DIR/vacf.csv (lag, lag_time, vacf,
+ * vacf_normalised, wacf, wacf_normalised, samples: translational and
+ * angular velocity autocorrelations) and DIR/analysis.json (frames used,
+ * the diffusion coefficient from MSD = 2 D t + c per axis over the fit
+ * window, and that window), from the unwrapped positions, averaged over
+ * the particles and every time origin.  The fit window is [fit_from,
+ * fit_to] in lag time (tau); fit_to <= 0 (or o NULL): 10 % to 50 % of the
+ * frames' time span.  Errors (no result.h5, no particle frames, one frame,
+ * a window without two lags) name the file or field; nothing is written
+ * then. */
+typedef struct sp_analyze_opts {
+  double fit_from, fit_to;
+} sp_analyze_opts;
+/* What sp_analyze found (res may be NULL): frames read and on the grid of
+ * interval_steps, lags written, the window used and D (NAN without a fit:
+ * fewer than two lags), D_axis = slope / 2 per axis. */
+typedef struct sp_analysis {
+  int64_t frames, frames_used, interval_steps, lags;
+  double fit_from, fit_to, D, D_axis[3];
+  int fit_points;
+} sp_analysis;
+SP_API int sp_analyze(const char *dir, const sp_analyze_opts *o, sp_analysis *res, sp_error *err);
+
 /* Checkpoint: the complete state (fields, particles with their history,
  * step, time, RNG) in an HDF5 file, so that a resumed run continues bit for
  * bit.  sp_sim_load_checkpoint refuses a checkpoint of a different grid,

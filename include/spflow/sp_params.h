@@ -182,6 +182,7 @@ typedef struct sp_params {
     int formats;               /* SP_FMT_* bits, default hdf5 */
     int64_t checkpoint_every;  /* -1 = default 10*every; 0 = only at the end */
     int64_t observables_every; /* default 1 */
+    int64_t particles_every;   /* H5MD particle frames; -1 = default every; 0 = none */
     double average_from;       /* summary window: [0, 1) fraction of steps, >= 1 step; 0.25 */
     int compression;           /* HDF5 deflate level 0-9 (with shuffle), 0 = off; default 4 */
   } output;

@@ -1,4 +1,5 @@
-foreach(t ndjson progress_file sigterm invalid mode fields refuse threads help nonode udf summary h5)
+foreach(t ndjson progress_file sigterm invalid mode fields refuse threads help nonode udf summary h5
+        trajectory)
   add_test(NAME cli.${t} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_cli.sh $<TARGET_FILE:spflow> ${t})
   set_tests_properties(cli.${t} PROPERTIES TIMEOUT 300 LABELS "unit;cli")
 endforeach()

@@ -22,6 +22,11 @@
 #            output.compression (default 4; 0 = contiguous) with the same
 #            numbers, units attributes; particle frames and the VTK particle
 #            file carry the orientation quaternion (a torqued sphere turns)
+#   trajectory  output.particles_every: H5MD frames at their own interval in
+#            result.h5 (structure checked by h5md_check.py), result.xmf listing
+#            those at snapshot steps, a resumed run's frames bitwise equal and
+#            none twice, 0 = none; msd.csv, vacf.csv, analysis.json written at
+#            the end; spflow analyze and its errors
 #   udf      spflow import-udf: KAPSEL input UDFs (tests/cli/udf/, written from
 #            the seed paper's input definition) become the expected job
 #            documents; unmappable options are named; chains and CONTINUE fail
@@ -274,7 +279,8 @@ open(tmp + "/data/port", "w").write("%d\n" % port)
 open(tmp + "/data/token", "w").write("t" * 32 + "\n")
 env = dict(os.environ, SPFLOW_DATA=tmp + "/data", SPFLOW_URL="http://127.0.0.1:%d" % port,
            SPFLOW_TOKEN="t" * 32)
-for cmd in ["run", "validate", "schema", "import-udf", "submit", "status", "watch", "fetch"]:
+for cmd in ["run", "validate", "schema", "import-udf", "analyze", "submit", "status", "watch",
+            "fetch"]:
     for flag in ["-h", "--help"]:
         args = [spflow, cmd, flag] + (["JOB"] if cmd in ("submit", "status") else [])
         p = subprocess.run(args, capture_output=True, env=env, timeout=10)
@@ -446,6 +452,81 @@ PY
   rc=$?
   set -e
   [ $rc -eq 2 ] && grep -q "bad.udf:[23]: missing '}'" "$tmp/err" || { echo "bad udf: $rc"; cat "$tmp/err"; exit 1; }
+  ;;
+trajectory)
+  # particle frames every 4 steps, field snapshots every 20 (30 for the
+  # second run: frames at their own interval, xmf lists the common steps)
+  for pe in 4 0; do
+    cat > "$tmp/t$pe.json" <<JSON
+{"mode": "navier_stokes", "mesh": {"n": [16, 16, 16]}, "fluid": {"fix_cell": [true, true, true]},
+ "particles": {"radius": 3, "xi": 2, "species": [{"count": 2, "mass_ratio": 2}]},
+ "gravity": {"g": 0.02}, "steps": 40, "seed": 7,
+ "output": {"every": 20, "particles_every": $pe, "checkpoint_every": 20}}
+JSON
+  done
+  "$spflow" run "$tmp/t4.json" --out "$tmp/w" --threads 1 --progress none > /dev/null
+  sed 's/"steps": 40/"steps": 20/' "$tmp/t4.json" > "$tmp/t4h.json"
+  "$spflow" run "$tmp/t4h.json" --out "$tmp/s" --threads 1 --progress none > /dev/null
+  "$spflow" run "$tmp/t4.json" --out "$tmp/s" --resume "$tmp/s/checkpoint.h5" --threads 1 \
+    --progress none > /dev/null
+  "$spflow" run "$tmp/t0.json" --out "$tmp/z" --threads 1 --progress none > /dev/null
+  $py "$(dirname "$0")/h5md_check.py" "$tmp/w/result.h5"
+  $py - "$tmp" <<'PY'
+import json, sys
+import h5py, numpy as np
+import xml.dom.minidom as m
+t = sys.argv[1]
+w, s, z = (h5py.File(t + "/" + d + "/result.h5", "r") for d in "wsz")
+c = w["particles/colloids"]
+steps = list(c["position/step"][...])
+assert steps == list(range(0, 41, 4)), steps
+assert list(w["fields/index/step"][...]) == [0, 20, 40]
+for el in ("position", "image", "velocity", "omega", "orientation", "force", "torque"):
+    assert c[el + "/value"].shape[0] == len(steps), el
+    # resumed at step 20: the same frames, none twice, bit for bit
+    assert (s["particles/colloids/" + el + "/value"][...] == c[el + "/value"][...]).all(), el
+assert list(s["particles/colloids/position/step"][...]) == steps
+assert np.array_equal(s["particles/colloids/position/time"][...], c["position/time"][...])
+# particles_every = 0: no particle frames, the fields as before
+assert z["particles/colloids/position/value"].shape[0] == 0
+assert list(z["fields/index/step"][...]) == [0, 20, 40]
+# result.xmf: the particle frames at snapshot steps, hyperslabs inside the datasets
+doc = m.parse(t + "/w/result.xmf")
+grids = [g.getAttribute("Name") for g in doc.getElementsByTagName("Grid")]
+assert [g for g in grids if g.startswith("colloids_")] == ["colloids_%08d" % k for k in (0, 20, 40)]
+for it in doc.getElementsByTagName("DataItem"):
+    if it.getAttribute("Format") == "HDF":
+        path = it.firstChild.data.strip().split(":")[1]
+        dims = tuple(int(v) for v in it.getAttribute("Dimensions").split())
+        assert w[path].shape == dims, (path, w[path].shape, dims)
+# the analysis written at the end of the run
+a = json.load(open(t + "/w/analysis.json"))
+assert a["frames"] == 11 and a["frames_used"] == 11 and a["frame_interval_steps"] == 4, a
+assert a["msd_fit"]["points"] >= 2 and a["msd_fit"]["D"] > 0, a["msd_fit"]
+rows = open(t + "/w/msd.csv").read().splitlines()
+assert rows[0] == "lag,lag_time,msd_x,msd_y,msd_z,msd,samples" and len(rows) == 12, rows[:2]
+r1 = [float(v) for v in rows[2].split(",")]
+assert r1[0] == 1 and r1[6] == 2 * 10 and r1[5] > 0
+vac = open(t + "/w/vacf.csv").read().splitlines()
+assert vac[0] == "lag,lag_time,vacf,vacf_normalised,wacf,wacf_normalised,samples"
+assert float(vac[1].split(",")[3]) == 1.0
+print("trajectory ok: frames", steps, "D", a["msd_fit"]["D"])
+PY
+  grep -q "trajectory analysis of 11 frames" "$tmp/w/log.txt" || { echo "no analysis in the log"; exit 1; }
+  [ ! -e "$tmp/z/msd.csv" ] || { echo "particles_every 0 wrote msd.csv"; exit 1; }
+  # spflow analyze: the same files again, a window, and its errors
+  rm "$tmp/w/msd.csv"
+  "$spflow" analyze "$tmp/w" --fit-from 0 --fit-to 1e9 > "$tmp/out"
+  grep -q "11 of 11 particle frames (every 4 steps), 11 lags" "$tmp/out" && [ -s "$tmp/w/msd.csv" ] \
+    || { cat "$tmp/out"; exit 1; }
+  set +e
+  "$spflow" analyze "$tmp/nope" 2> "$tmp/err"; rc1=$?
+  "$spflow" analyze "$tmp/z" 2> "$tmp/err2"; rc2=$?
+  "$spflow" analyze "$tmp/w" --fit-to 2> /dev/null; rc3=$?
+  set -e
+  [ $rc1 = 2 ] && grep -q "nope: No such file" "$tmp/err" || { echo "bad dir: $rc1"; cat "$tmp/err"; exit 1; }
+  [ $rc2 = 1 ] && grep -q "no particle frames" "$tmp/err2" || { echo "no frames: $rc2"; cat "$tmp/err2"; exit 1; }
+  [ $rc3 = 2 ] || { echo "--fit-to without a value: $rc3"; exit 1; }
   ;;
 *) echo "unknown case $what"; exit 2 ;;
 esac

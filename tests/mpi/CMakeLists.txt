@@ -91,7 +91,8 @@ sp_add_cross_p(serial.sedimentation ${SP_MPI_SPECS}/sedimentation_32.json serial
 sp_add_cross_p(serial.stokes ${SP_MPI_SPECS}/stokes_32.json serial:100 3)
 # Image counters (the spheres of test_sim image_counters: fixed velocities
 # across x = 0 and x = L, the slab boundaries, and y, z faces) on every rank
-# count, across a restart and against the serial engine.
+# count, across a restart and against the serial engine; particle frames
+# every 5 steps between the snapshots (written by rank 0 alone).
 sp_add_cross_p(ranks.crossing ${SP_MPI_SPECS}/crossing_16.json ranks 1 2 3)
 sp_add_cross_p(restart.crossing ${SP_MPI_SPECS}/crossing_16.json restart 2 3 1)
 sp_add_cross_p(serial.crossing ${SP_MPI_SPECS}/crossing_16.json serial 2)
