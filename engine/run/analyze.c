@@ -244,6 +244,8 @@ static int sp__analyze_corr(const sp_h5_frames *fr, const sp__agrid *gr, sp__aco
   sp__analyze_inv(&f, acc + 3 * nc, G, c->vv);
   sp__analyze_inv(&f, acc + 4 * nc, G, c->ww);
   sp__analyze_inv(&f, acc + 5 * nc, G, c->cnt);
+  for (int a = 0; a < 3; a++)
+    c->msd[a][0] = 0; /* exactly, not the round-off of the three terms */
   for (int64_t k = 0; k < G; k++) {
     c->cnt[k] = (double)N * nearbyint(c->cnt[k]); /* an integer count of origins */
     const double s = c->cnt[k] > 0 ? 1.0 / c->cnt[k] : 0;
