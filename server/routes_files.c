@@ -483,15 +483,20 @@ enum MHD_Result srv_h_job_particles(srv_req *r) {
   enum MHD_Result ret;
   if (!job_exists(r, &ret)) return ret;
   const char *stp = srv_arg(r, "step");
+  const char *lst = srv_arg(r, "steps");
   int64_t step = -1;
   if (stp && (srv_parse_int64(stp, &step) != 0 || step < 0))
     return srv_reply_problem(r, MHD_HTTP_UNPROCESSABLE_CONTENT, "validation", "Bad step",
                              "step must be an integer >= 0");
+  if (lst && strcmp(lst, "0") != 0 && strcmp(lst, "1") != 0)
+    return srv_reply_problem(r, MHD_HTTP_UNPROCESSABLE_CONTENT, "validation", "Bad steps",
+                             "steps must be 0 or 1");
   char path[4500];
   job_path(r, "result.h5", path, sizeof path);
   cJSON *o = NULL;
   char msg[256] = "";
-  int rc = srv_particles_read(path, step, stp != NULL, &o, msg, sizeof msg);
+  int rc =
+      srv_particles_read(path, step, stp != NULL, lst && !strcmp(lst, "1"), &o, msg, sizeof msg);
   if (rc != 0) {
     const char *type = rc == 404 ? "not-found" : rc == 503 ? "unavailable" : "validation";
     return srv_reply_problem(r, (unsigned)rc, type, "Particles not available", msg);

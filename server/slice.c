@@ -178,8 +178,8 @@ done:
   return status;
 }
 
-int srv_particles_read(const char *h5path, int64_t step, int has_step, cJSON **out, char *msg,
-                       size_t msgn) {
+int srv_particles_read(const char *h5path, int64_t step, int has_step, int with_steps, cJSON **out,
+                       char *msg, size_t msgn) {
   int status = 0;
   *out = NULL;
   pthread_mutex_lock(&h5_mu);
@@ -245,6 +245,12 @@ int srv_particles_read(const char *h5path, int64_t step, int has_step, cJSON **o
   if (nsp == (int64_t)dims[1])
     cJSON_AddItemToObject(o, "species", cJSON_CreateDoubleArray(species, (int)nsp));
   if (ne == 3) cJSON_AddItemToObject(o, "box", cJSON_CreateDoubleArray(edges, 3));
+  if (with_steps && ns > 0) {
+    /* every frame's step: particle frames have their own interval, so the
+     * snapshot steps are not the list (a client's time slider wants this one) */
+    int64_t nf = ns < (int64_t)dims[0] ? ns : (int64_t)dims[0];
+    cJSON_AddItemToObject(o, "steps", cJSON_CreateDoubleArray(steps, (int)nf));
+  }
   if (nsp > 0) free(species);
   if (ne > 0) free(edges);
   *out = o;

@@ -406,7 +406,9 @@ typedef struct srv_slice {
 /* 0 ok; otherwise an HTTP status with msg filled. */
 int srv_slice_read(const char *h5path, const char *field, int component, char axis, int64_t index,
                    int64_t step, int has_step, srv_slice *out, char *msg, size_t msgn);
-int srv_particles_read(const char *h5path, int64_t step, int has_step, cJSON **out, char *msg,
-                       size_t msgn);
+/* One particle frame of result.h5 (the latest without has_step); with_steps
+ * adds "steps", the step of every frame (output.particles_every). */
+int srv_particles_read(const char *h5path, int64_t step, int has_step, int with_steps, cJSON **out,
+                       char *msg, size_t msgn);
 
 #endif

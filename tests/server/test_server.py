@@ -1225,7 +1225,7 @@ def t_real_engine(d):
     """REAL ENGINE: a small job through the real `spflow run` (not the fake)."""
     s = {"name": "real-engine-smoke", "mode": "navier_stokes", "mesh": {"n": [8, 8, 8]},
          "particles": {"radius": 2, "xi": 1, "species": [{"count": 1}], "init": {"type": "fcc"}},
-         "steps": 10, "output": {"every": 5, "formats": ["hdf5", "vtk"]}}
+         "steps": 10, "output": {"every": 5, "particles_every": 2, "formats": ["hdf5", "vtk"]}}
     r = d.req("POST", "/api/v1/jobs", s)
     check(r.status == 201, "submit %d %s" % (r.status, r.body))
     a = r.json()["id"]
@@ -1233,8 +1233,25 @@ def t_real_engine(d):
     check(j["state"] == "completed", "real engine: %s %s\n%s" % (
         j["state"], j["error"], d.req("GET", "/api/v1/jobs/%s/log?tail=20" % a).body.decode()))
     names = {f["name"] for f in d.req("GET", "/api/v1/jobs/%s/files" % a).json()["items"]}
-    for want in ["observables.csv", "result.h5", "summary.json", "checkpoint.h5"]:
+    for want in ["observables.csv", "result.h5", "summary.json", "checkpoint.h5", "msd.csv",
+                 "vacf.csv", "analysis.json"]:
         check(want in names, "real engine output %s missing: %s" % (want, sorted(names)))
+    # the trajectory analysis (particle frames every 2 steps: 6 frames) served as CSV and JSON
+    r = d.req("GET", "/api/v1/jobs/%s/files/msd.csv" % a)
+    check(r.status == 200 and r.header("Content-Type").startswith("text/csv") and
+          r.body.decode().startswith("lag,lag_time,msd_x,msd_y,msd_z,msd,samples\n") and
+          len(r.body.decode().splitlines()) == 7, "msd.csv %d %s" % (r.status, r.body[:200]))
+    r = d.req("GET", "/api/v1/jobs/%s/files/analysis.json" % a)
+    check(r.status == 200 and r.header("Content-Type").startswith("application/json") and
+          r.json()["frames"] == 6 and r.json()["frame_interval_steps"] == 2, "analysis.json %s" % r.body)
+    # a particle frame between the snapshots (step 2; snapshots at 0, 5, 10)
+    r = d.req("GET", "/api/v1/jobs/%s/particles?step=2" % a)
+    check(r.status == 200 and r.json()["step"] == 2 and r.json()["n"] == 1, "frame at step 2: %s" % r.body)
+    r = d.req("GET", "/api/v1/jobs/%s/particles?steps=1" % a)
+    check(r.status == 200 and r.json()["steps"] == [0, 2, 4, 6, 8, 10] and r.json()["step"] == 10,
+          "the frames' steps: %s" % r.body[:300])
+    check("steps" not in d.req("GET", "/api/v1/jobs/%s/particles" % a).json(), "steps only when asked")
+    check(d.req("GET", "/api/v1/jobs/%s/particles?steps=2" % a).status == 422, "steps=2 refused")
     o = d.req("GET", "/api/v1/jobs/%s/observables?names=step" % a).json()
     check(o["columns"]["step"] and o["columns"]["step"][-1] == 10, "observables %s" % o)
     r = d.req("GET", "/api/v1/jobs/%s/slice?field=phi&axis=z" % a)

@@ -314,6 +314,8 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
       spec.name = 'e2e watched';
       spec.steps = STEPS;
       spec.output = { ...(spec.output || {}), every: Math.max(1, Math.floor(STEPS / 4)), formats: ['hdf5', 'vtk'] };
+      // dense particle frames for the MSD and VACF (output.particles_every)
+      if (spec.particles) spec.output.particles_every = Math.max(1, Math.floor(STEPS / 30));
       delete spec.output.checkpoint_every;
       watchedRows = Math.floor(STEPS / (spec.output.observables_every || 1));
       await setSpec(page, spec);
@@ -389,6 +391,38 @@ test('web page end to end against the daemon', { timeout: 540000 }, async (t) =>
       assert.match(href, /\/api\/v1\/jobs\/[^/]+\/files\//);
       const status = await page.evaluate(async (u) => (await fetch(u, { method: 'HEAD' })).status, href);
       assert.equal(status, 200, 'a listed file downloads');
+    });
+
+    await t.test('trajectory: the MSD on log-log axes and the VACF from the particle frames', async (t2) => {
+      if (needsEngine(t2)) return;
+      if (!exampleSpec.particles) { t2.skip('the example has no particles'); return; }
+      await page.locator('#traj').scrollIntoViewIfNeeded();
+      await page.locator('#plot-traj-msd canvas').waitFor({ timeout: 30000 });
+      await page.locator('#plot-traj-vacf canvas').waitFor({ timeout: 10000 });
+      const frames = Math.floor(STEPS / Math.max(1, Math.floor(STEPS / 30))) + 1;
+      const u = await page.evaluate(() => {
+        const [m, v] = window.spflow.app.page.trajPlots;
+        return { xd: m.u.scales.x.distr, yd: m.u.scales.y.distr, n: m.u.data[0].length, series: m.opts.series, vn: v.u.data[0].length };
+      });
+      assert.equal(u.xd, 3, 'the MSD has a log x axis');
+      assert.equal(u.yd, 3, 'and a log y axis');
+      assert.equal(u.n, frames - 1, 'every lag but 0 is plotted');
+      assert.equal(u.vn, frames, 'the VACF from lag 0');
+      assert.deepEqual(u.series.slice(0, 4), ['msd', 'msd_x', 'msd_y', 'msd_z']);
+      const px = await colourPixels(page, '#plot-traj-msd canvas', [0, 114, 178], 50);
+      assert.ok(px > 30, `the MSD line is drawn (${px} pixels)`);
+      const vx = await colourPixels(page, '#plot-traj-vacf canvas', [0, 114, 178], 50);
+      assert.ok(vx > 30, `the VACF line is drawn (${vx} pixels)`);
+      const note = await page.textContent('#traj-note');
+      assert.ok(note.includes(`${frames} of ${frames} particle frames`), note);
+      // the analysis files: their own group in the file list, served as CSV and JSON
+      await page.locator('#files-body tr.group[data-group="analysis"]').waitFor({ timeout: 10000 });
+      const types = await page.evaluate(async (id) => Promise.all(['msd.csv', 'vacf.csv', 'analysis.json'].map(async (n) =>
+        (await fetch(`/api/v1/jobs/${encodeURIComponent(id)}/files/${n}`)).headers.get('content-type'))), jobA);
+      assert.match(types[0], /^text\/csv/);
+      assert.match(types[1], /^text\/csv/);
+      assert.match(types[2], /^application\/json/);
+      await shot(page, '04b-trajectory.png', page.locator('#traj'));
     });
 
     await t.test('slice viewer draws a field with a colour bar', async () => {

@@ -41,7 +41,9 @@ export function query(params) {
 /** Normalise the particles answer to [{r:[x,y,z], radius, species}] (both documented shapes). */
 export function normaliseParticles(ans) {
   if (!ans) return { step: null, time: null, box: null, particles: [] };
-  if (Array.isArray(ans.particles)) return { step: ans.step ?? null, time: ans.time ?? null, box: ans.box || null, particles: ans.particles };
+  // ?steps=1: the step of every particle frame
+  const steps = Array.isArray(ans.steps) ? { steps: ans.steps } : {};
+  if (Array.isArray(ans.particles)) return { step: ans.step ?? null, time: ans.time ?? null, box: ans.box || null, particles: ans.particles, ...steps };
   const pos = Array.isArray(ans.position) ? ans.position : [];
   const rad = ans.radius;
   const species = Array.isArray(ans.species) ? ans.species : null;
@@ -50,7 +52,7 @@ export function normaliseParticles(ans) {
     radius: Array.isArray(rad) ? rad[k] : Number(rad),
     species: species ? species[k] : 0,
   }));
-  return { step: ans.step ?? null, time: ans.time ?? null, box: ans.box || null, particles };
+  return { step: ans.step ?? null, time: ans.time ?? null, box: ans.box || null, particles, ...steps };
 }
 
 /** The file manifest as an array (the daemon answers {items:[…]}; accept a bare array too). */
@@ -165,7 +167,8 @@ export class Client {
   slice(id, params) {
     return this.request('GET', `/jobs/${enc(id)}/slice` + query(params), { accept: 'application/octet-stream', raw: true });
   }
-  async particles(id, step) {
-    return normaliseParticles(await this.request('GET', `/jobs/${enc(id)}/particles` + query({ step })));
+  /** One particle frame; withSteps: also `steps`, the step of every frame (they have their own interval). */
+  async particles(id, step, withSteps = false) {
+    return normaliseParticles(await this.request('GET', `/jobs/${enc(id)}/particles` + query({ step, steps: withSteps ? 1 : undefined })));
   }
 }

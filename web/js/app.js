@@ -22,6 +22,7 @@ import {
 import { labelOf, axisLabel, FIELD_UNITS, isSigned } from './units.js';
 import { paramGroups, groupFiles, archiveNames } from './params.js';
 import { packFrame, frameSpeeds, frameColours, syntheticFrame } from './particles3d.js';
+import { parseCsv, msdPanel, vacfPanel, analysisNote } from './trajectory.js';
 import { RESOURCE_KEYS, readResources, applyResources, resourcesText, whereText } from './resources.js';
 
 // ---- small DOM helpers -----------------------------------------------------
@@ -551,6 +552,8 @@ class JobPage {
     this.plots = [];          // [{panel, view: PlotPanel, u, el}]
     this.plotState = { x: null, log: false, fromUser: false, extra: [], removed: new Set() };
     this.summary = null;
+    this.trajPlots = [];      // the MSD and VACF PlotPanels (msd.csv, vacf.csv)
+    this.trajKey = null;      // which versions of the files they show
     this.view3d = null;       // ParticleView once the 3-D section is drawn
     this.p3d = { steps: [], cache: new Map(), index: 0, playing: false, timer: null, by: 'species' };
     this.names = [];
@@ -576,6 +579,8 @@ class JobPage {
     window.removeEventListener('resize', this.onResize);
     for (const p of this.plots) p.view.destroy();
     this.plots = [];
+    for (const p of this.trajPlots) p.destroy();
+    this.trajPlots = [];
     clearTimeout(this.filesTimer);
     clearTimeout(this.p3d.timer);
     if (this.view3d) { this.view3d.destroy(); this.view3d = null; }
@@ -611,6 +616,9 @@ class JobPage {
     $('plot-from').value = '';
     $('plot-log').checked = false;
     $('plot-note').textContent = '';
+    $('traj').hidden = true;
+    $('traj-plots').replaceChildren();
+    $('traj-note').textContent = '';
     $('files-note').textContent = '';
     $('p3d').replaceChildren(h('p', { class: 'muted' }, 'No particle frames yet.'));
     $('p3d-legend').replaceChildren();
@@ -966,6 +974,7 @@ class JobPage {
 
   resizePlots() {
     for (const p of this.plots) p.view.resize();
+    for (const p of this.trajPlots) p.resize();
     if (this.view3d) this.view3d.resize();
   }
 
@@ -988,6 +997,63 @@ class JobPage {
     // retried a few times, so one lost request does not leave the plots without bands.
     this.summaryTries = (this.summaryTries || 0) + 1;
     if (fmt.isTerminal(this.job.state) && this.summaryTries <= 10) setTimeout(() => { if (!this.dead) this.loadFiles(); }, 1000);
+  }
+
+  // -- trajectories
+
+  /**
+   * msd.csv, vacf.csv and analysis.json once the manifest lists them (spflow run
+   * writes them when a run with particle frames completes): the MSD on log-log
+   * axes with the fitted line over its window, the normalised VACF.
+   */
+  async loadTrajectory() {
+    const spec = this.job.spec || {};
+    $('traj').hidden = !spec.particles;
+    if (!spec.particles || this.dead) return;
+    const fm = this.files.find((f) => f.name === 'msd.csv'), fv = this.files.find((f) => f.name === 'vacf.csv');
+    if (!fm || !fv) {
+      if (!this.trajKey) {
+        $('traj-note').textContent = fmt.isTerminal(this.job.state)
+          ? 'No trajectory analysis: it needs two particle frames or more (output.particles_every).'
+          : 'The MSD and VACF appear when the run completes: spflow run writes msd.csv and vacf.csv from the particle frames (output.particles_every).';
+      }
+      return;
+    }
+    const fa = this.files.find((f) => f.name === 'analysis.json');
+    const key = [fm, fv, fa].map((f) => (f ? f.sha256 || f.size : '')).join(':');
+    if (key === this.trajKey || this.trajLoading) return;
+    this.trajLoading = true;
+    const get = async (name) => {
+      const r = await fetch(client.fileUrl(this.id, name), { credentials: 'same-origin', cache: 'no-store' });
+      if (!r.ok) throw new Error(`${name}: HTTP ${r.status}`);
+      return r.text();
+    };
+    try {
+      const [mt, vt, at] = await Promise.all([get('msd.csv'), get('vacf.csv'), fa ? get('analysis.json') : null]);
+      if (this.dead) return;
+      this.drawTrajectory(parseCsv(mt), parseCsv(vt), at ? JSON.parse(at) : null);
+      this.trajKey = key;
+    } catch (e) {
+      if (!(e instanceof AuthError)) $('traj-note').textContent = `Trajectory analysis not available: ${errText(e)}`;
+    } finally {
+      this.trajLoading = false;
+    }
+  }
+
+  drawTrajectory(msd, vacf, analysis) {
+    for (const p of this.trajPlots) p.destroy();
+    this.trajPlots = [];
+    const box = $('traj-plots');
+    box.replaceChildren();
+    const m = msdPanel(msd, analysis), v = vacfPanel(vacf);
+    const add = (id, title, panel, opts) => {
+      const el = h('div', { class: 'plot', id: `plot-traj-${id}`, dataset: { series: panel.series.join(',') } });
+      box.append(h('div', { class: 'plot-wrap' }, el));
+      this.trajPlots.push(new PlotPanel(el, panel.data, { id, title, series: panel.series, labels: panel.labels, x: 'lag_time', ...opts }));
+    };
+    if (m.data[0].length) add('msd', 'Mean-square displacement (log–log)', m, { log: true, logx: true });
+    if (v.data[0].length > 1) add('vacf', 'Velocity autocorrelation, normalised', v, {});
+    $('traj-note').textContent = analysisNote(analysis) + (m.data[0].length ? '' : ' The particles did not move: no MSD to plot on log axes.');
   }
 
   // -- log and files
@@ -1028,6 +1094,7 @@ class JobPage {
       this.renderFiles();
       this.updateSnapshots();
       this.loadSummary();
+      this.loadTrajectory();
     } catch (e) {
       if (!(e instanceof AuthError)) $('files-empty').hidden = false;
     }
@@ -1336,14 +1403,14 @@ class JobPage {
 
   // -- 3-D particles
 
-  /** Particle frames: the snapshot steps (the engine writes a particle frame with each). */
+  /** Particle frames: their own steps (output.particles_every), from the daemon; else the snapshot steps. */
   async setup3d() {
     const spec = this.job.spec || {};
     if (!spec.particles || this.view3d || this.setting3d) return;
     this.setting3d = true;
     try {
       const steps = withStepZero(this.job);
-      const first = await client.particles(this.id, steps.length ? steps[steps.length - 1] : undefined).catch((e) => {
+      const first = await client.particles(this.id, undefined, true).catch((e) => {
         if (!(e instanceof AuthError)) $('p3d').replaceChildren(h('p', { class: 'muted' }, `No particle frames: ${errText(e)}`));
         return null;
       });
@@ -1356,7 +1423,7 @@ class JobPage {
         $('p3d').replaceChildren(h('p', { class: 'error' }, `The 3-D view needs WebGL: ${e.message}`));
         return;
       }
-      this.p3d.steps = steps.length ? steps : [first.step];
+      this.p3d.steps = first.steps && first.steps.length ? first.steps : steps.length ? steps : [first.step];
       this.p3d.cache.set(first.step, packFrame(first));
       this.p3d.box = first.box || boxSize(spec);
       this.view3d.setBox(this.p3d.box);

@@ -105,7 +105,8 @@ export function paramGroups(spec) {
 
 /**
  * Group the file manifest for display: results (spec, summary, observables,
- * log), fields (result.h5 + .xmf), checkpoint, and each numbered series
+ * log), trajectory analysis (msd.csv, vacf.csv, analysis.json), fields
+ * (result.h5 + .xmf), checkpoint, and each numbered series
  * (vtk/fields_00000020.vti, ...) collapsed into one entry with its members.
  * Returns [{id, title, files: [...], size, series: bool}] in a fixed order.
  */
@@ -124,11 +125,12 @@ export function groupFiles(files) {
       const dir = m[1] ? m[1] + '/' : '';
       add(`series:${dir}${m[2]}.${m[4]}`, `${dir}${m[2]}_*.${m[4]}`, f, true);
     } else if (/^checkpoint/.test(name)) add('checkpoint', 'checkpoint', f);
+    else if (/^(msd\.csv|vacf\.csv|analysis\.json)$/.test(name)) add('analysis', 'trajectory analysis (MSD, VACF)', f);
     else if (/^result\./.test(name)) add('fields', 'fields and particles (HDF5 + XDMF)', f);
     else if (/\.pvd$/.test(name)) add('vtk-index', 'VTK series index (ParaView)', f);
     else add('results', 'results', f);
   }
-  const order = (g) => ({ results: 0, fields: 1, 'vtk-index': 2, checkpoint: 9 }[g.id] ?? 5);
+  const order = (g) => ({ results: 0, analysis: 1, fields: 2, 'vtk-index': 3, checkpoint: 9 }[g.id] ?? 5);
   const out = [...groups.values()];
   for (const g of out) {
     g.files.sort((a, b) => (Number(a.step) || 0) - (Number(b.step) || 0) || String(a.name).localeCompare(String(b.name)));

@@ -15,6 +15,8 @@ export function plotPanels(mode, names) {
   const panels = [
     { id: 'kinetic_energy', title: 'Kinetic energy', series: pick(['kinetic_energy']) },
     { id: 'vp', title: 'Mean particle velocity', series: pick(['vp_x', 'vp_y', 'vp_z']) },
+    // thermal runs: the temperature from the particle velocities (kT_particles, per species kT_particles_0, ...)
+    { id: 'kT', title: 'Particle temperature', series: [...have].filter((n) => /^kT_/.test(n)).sort() },
   ];
   if (mode === 'shear') {
     panels.push({ id: 'eta_eff', title: 'Effective viscosity', series: pick(['eta_eff', 'eta_einstein']) });
@@ -61,6 +63,7 @@ export function observableGroups(names) {
     ['energy and divergence', /^(kinetic_energy|max_divergence)/],
     ['fluid', /^mean_velocity_/],
     ['particle motion', /^(vp|wp)_/],
+    ['thermal', /^kT_/],
     ['hydrodynamic force and torque', /^(fh|th)_/],
     ['shear', /^(shear_rate|stress_|eta_|wall_gap)/],
     ['electrolyte', /^(total_|ion_|free_energy|mobility)/],

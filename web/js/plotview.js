@@ -14,7 +14,7 @@ function alpha(hex, a) {
 }
 
 /** Short symbols for the y axis of the preset multi-series panels (the title says the rest). */
-const PANEL_SYMBOL = { vp: 'v_p', eta_eff: 'η_eff, η_E', mobility: 'μ', ions: 'ions' };
+const PANEL_SYMBOL = { vp: 'v_p', eta_eff: 'η_eff, η_E', mobility: 'μ', ions: 'ions', kT: 'kT', msd: 'MSD', vacf: 'C(t) / C(0)' };
 
 /** The y-axis label of a panel: the series' label and unit, or a symbol and the shared unit. */
 export function yLabel(title, series, id) {
@@ -27,7 +27,7 @@ export function yLabel(title, series, id) {
 export class PlotPanel {
   /**
    * el: container; opts: {id, title, series: [names], labels (legend names, default
-   * the series names), x: x column name, log: bool, bands: [{i, mean, stderr, xFrom, xTo}] (xTo absent: to the right edge),
+   * the series names), x: x column name, log: bool, logx: bool (log10 x; every x > 0), bands: [{i, mean, stderr, xFrom, xTo}] (xTo absent: to the right edge),
    * ylabel, height}
    */
   constructor(el, data, opts) {
@@ -48,7 +48,7 @@ export class PlotPanel {
     const uopts = {
       title: o.title,
       width, height: o.height || 230,
-      scales: { x: { time: false }, y: { distr, log: 10, asinh: asinhLinear(cols) } },
+      scales: { x: o.logx ? { time: false, distr: 3, log: 10 } : { time: false }, y: { distr, log: 10, asinh: asinhLinear(cols) } },
       cursor: { drag: { x: true, y: false, setScale: true } },
       series: [
         { label: o.x, value: (u, v) => fmt.formatValue(v) },

@@ -25,6 +25,13 @@ const UNIT_RULES = [
   [/^ion_total/, 'ions'],
   [/^free_energy/, 'kT'],
   [/^mobility/, 'e dx²/(kT τ)'],        // (dx/τ) / (kT/(e dx))
+  [/^kT_/, 'ρ dx⁵/τ²'],                 // an energy: M V² with M in ρ dx³
+  // the trajectory analysis (msd.csv, vacf.csv)
+  [/^lag_time$/, 'τ'],
+  [/^msd/, 'dx²'],
+  [/^(vacf|wacf)_normalised$/, '1'],
+  [/^vacf$/, 'dx²/τ²'],
+  [/^wacf$/, '1/τ²'],
 ];
 
 /** Unit of an observable ('' when dimensionless or unknown). */
@@ -40,6 +47,9 @@ const NICE = {
   eta_eff: 'η_eff', eta_einstein: 'η Einstein (1 + 2.5φ)', wall_gap_min: 'smallest wall gap',
   total_charge: 'total charge', total_ion_charge: 'total ion charge',
   free_energy_ideal: 'ideal free energy', free_energy_electrostatic: 'electrostatic free energy',
+  kT_particles: 'kT from the particle velocities',
+  lag_time: 'lag time t', msd: 'mean-square displacement', vacf_normalised: 'autocorrelation ⟨V(0)·V(t)⟩ / ⟨V²⟩',
+  wacf_normalised: '⟨W(0)·W(t)⟩ / ⟨W²⟩',
 };
 
 /** A readable name of an observable (per-species suffixes kept). */

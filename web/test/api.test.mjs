@@ -83,6 +83,7 @@ test('normalising the particles and files answers', () => {
   const arr = { step: 1, time: 0, box: [8, 8, 8], particles: [{ r: [0, 0, 0], radius: 1, species: 0 }] };
   assert.deepEqual(normaliseParticles(arr), arr);
   assert.deepEqual(normaliseParticles(null).particles, []);
+  assert.deepEqual(normaliseParticles({ step: 4, position: [], radius: [], steps: [0, 2, 4] }).steps, [0, 2, 4], 'the frames\' steps');
   assert.deepEqual(normaliseFiles({ items: [{ name: 'a' }] }), [{ name: 'a' }]);
   assert.deepEqual(normaliseFiles([{ name: 'b' }]), [{ name: 'b' }]);
   assert.deepEqual(normaliseFiles(null), []);

@@ -67,9 +67,11 @@ test('parameters panel: lengths in dx, times in tau, derived numbers', () => {
 test('file groups: snapshot series collapsed, fixed order', () => {
   const f = (name, step = null, size = 10) => ({ name, step, size });
   const files = [f('vtk/fields_00000020.vti', 20), f('vtk/fields_00000000.vti', 0), f('vtk/particles_00000000.vtp', 0), f('result.h5', null, 100),
-    f('result.xmf'), f('summary.json'), f('checkpoint.h5', 20), f('vtk/fields.pvd'), f('log.txt')];
+    f('result.xmf'), f('summary.json'), f('checkpoint.h5', 20), f('vtk/fields.pvd'), f('log.txt'),
+    f('msd.csv'), f('analysis.json'), f('vacf.csv')];
   const g = groupFiles(files);
-  assert.deepEqual(g.map((x) => x.id), ['results', 'fields', 'vtk-index', 'series:vtk/fields.vti', 'series:vtk/particles.vtp', 'checkpoint']);
+  assert.deepEqual(g.map((x) => x.id), ['results', 'analysis', 'fields', 'vtk-index', 'series:vtk/fields.vti', 'series:vtk/particles.vtp', 'checkpoint']);
+  assert.deepEqual(g.find((x) => x.id === 'analysis').files.map((x) => x.name), ['analysis.json', 'msd.csv', 'vacf.csv']);
   const series = g.find((x) => x.id === 'series:vtk/fields.vti');
   assert.equal(series.series, true);
   assert.equal(series.title, 'vtk/fields_*.vti');
@@ -84,8 +86,8 @@ test('plot windows: x choices, from step, bands, log distribution, overlay', () 
   assert.deepEqual(xChoices(['step', 'time', 'strain']), ['step', 'time', 'strain']);
   assert.equal(defaultX('shear', ['step', 'time', 'strain']), 'strain');
   assert.equal(defaultX('navier_stokes', ['step', 'time', 'strain']), 'time');
-  const g = observableGroups(['step', 'time', 'strain', 'eta_eff', 'vp_x', 'kinetic_energy', 'zzz', 'mobility_x']);
-  assert.deepEqual(g.map((x) => x.group), ['energy and divergence', 'particle motion', 'shear', 'electrolyte', 'other']);
+  const g = observableGroups(['step', 'time', 'strain', 'eta_eff', 'vp_x', 'kinetic_energy', 'zzz', 'mobility_x', 'kT_particles']);
+  assert.deepEqual(g.map((x) => x.group), ['energy and divergence', 'particle motion', 'thermal', 'shear', 'electrolyte', 'other']);
   assert.deepEqual(defaultFrom({ average_from_step: 250 }, 1000, 1000), 250);
   assert.equal(defaultFrom(null, 1000, 300), 0, 'early in a run: everything');
   assert.equal(defaultFrom(null, 1000, 600), 250, 'past half: the window summary.json will use');

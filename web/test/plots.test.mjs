@@ -19,6 +19,10 @@ test('panels per mode', () => {
   assert.deepEqual(real.find((p) => p.id === 'ions').series, ['ion_total_negative', 'ion_total_positive', 'total_ion_charge']);
   assert.deepEqual(plotPanels('shear', ['step', 'kinetic_energy']).map((p) => p.id), ['kinetic_energy'], 'absent series: no empty panel');
   assert.deepEqual(plotPanels('navier_stokes', []), []);
+  // thermal runs: kT_particles (and per species) plotted in every mode when present
+  const th = plotPanels('shear', [...BASE, 'kT_particles_1', 'kT_particles', 'kT_particles_0']);
+  assert.deepEqual(th.find((p) => p.id === 'kT').series, ['kT_particles', 'kT_particles_0', 'kT_particles_1']);
+  assert.equal(plotPanels('navier_stokes', BASE).find((p) => p.id === 'kT'), undefined);
   assert.equal(xName(BASE), 'time');
   assert.equal(xName(['step', 'kinetic_energy']), 'step');
 });
