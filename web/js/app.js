@@ -1011,7 +1011,14 @@ class JobPage {
     $('traj').hidden = !spec.particles;
     if (!spec.particles || this.dead) return;
     const fm = this.files.find((f) => f.name === 'msd.csv'), fv = this.files.find((f) => f.name === 'vacf.csv');
+    // A finished run lists its analysis with its last files: a look before that (or a
+    // failed fetch below) is retried a few times, as loadSummary does.
+    const retry = () => {
+      this.trajTries = (this.trajTries || 0) + 1;
+      if (fmt.isTerminal(this.job.state) && this.trajTries <= 10) setTimeout(() => { if (!this.dead) this.loadFiles(); }, 1000);
+    };
     if (!fm || !fv) {
+      if (!this.trajKey) retry();
       if (!this.trajKey) {
         $('traj-note').textContent = fmt.isTerminal(this.job.state)
           ? 'No trajectory analysis: it needs two particle frames or more (output.particles_every).'
@@ -1035,6 +1042,7 @@ class JobPage {
       this.trajKey = key;
     } catch (e) {
       if (!(e instanceof AuthError)) $('traj-note').textContent = `Trajectory analysis not available: ${errText(e)}`;
+      retry();
     } finally {
       this.trajLoading = false;
     }
