@@ -66,6 +66,9 @@ message(STATUS "spflow: SP_MPI=${SP_MPI}, HDF5 ${HDF5_VERSION} parallel=${HDF5_I
 find_package(OpenMP REQUIRED COMPONENTS C)
 find_library(FFTW3_OMP_LIB fftw3_omp REQUIRED)
 find_library(M_LIB m)
+# Random123 (librandom123-dev, header-only): the Philox counter-based
+# generator of the thermal noise (engine/core/thermal.c)
+find_path(RANDOM123_INCLUDE_DIR Random123/philox.h REQUIRED)
 
 # Same flags everywhere: warnings, no FP contraction (results must not
 # depend on whether the compiler fuses a*b+c).

@@ -40,9 +40,10 @@ target_compile_definitions(spflow_io PRIVATE ${HDF5_C_DEFINITIONS} ${HDF5_DEFINI
 
 sp_engine_layer(spflow_core
   SOURCES core/coupling.c core/fft.c core/fluid.c core/forces.c core/grid.c core/init.c
-          core/particles.c core/profile.c core/state.c
+          core/particles.c core/profile.c core/state.c core/thermal.c
   SEES . base io core
   LIBS PkgConfig::FFTW3)
+target_include_directories(spflow_core SYSTEM PRIVATE ${RANDOM123_INCLUDE_DIR})
 
 sp_engine_layer(spflow_modes
   SOURCES modes/electrolyte.c modes/modes.c modes/navier_stokes.c modes/shear.c

@@ -114,6 +114,8 @@ struct sp_sim {
   sp_celllist *cl;
   sp_lj lj;
   sp_rng rng;
+  /* thermal fluctuations (thermal.c): off when thermal.kT == 0 */
+  sp_thermal thermal;
 
   /* observables */
   int nobs;

@@ -7,5 +7,6 @@
 #include "fluid.h"
 #include "grid.h"
 #include "profile.h"
+#include "thermal.h"
 
 #endif

@@ -842,6 +842,8 @@ static int sp__elec_step(sp_sim *s) {
   sp__fluid_advance(&s->fl.g, s->fl.fft, s->fl.uk, adv ? s->fl.ur : NULL, s->fl.w, s->nu, s->dt,
                     s->fl.visc, 1.0);
   sp__elec_force(s, E);
+  sp__thermal_fluid(&s->thermal, &s->fl.g, s->fl.uk, s->fl.visc, s->step, s->fl.state_mask, 0,
+                    SP_THERMAL_STREAM_FLUID, 1.0);
   /* the electric force as an impulse, not through the viscous factor: the
    * part acting inside a particle must reach it in full (docs/method.md §7.2);
    * through the factor its high-k part is damped within the step

@@ -49,6 +49,8 @@ static int ns_step(sp_sim *s) {
    * from u* + f at the end of the step). */
   const double scale = s->np > 0 ? 1.0 / (double)f->g.ntot : 1.0;
   sp__fluid_advance_step(f, scale);
+  sp__thermal_fluid(&s->thermal, &f->g, f->uk, f->visc, s->step,
+                    s->np > 0 ? f->state_mask : SP_MASK_23, 0, SP_THERMAL_STREAM_FLUID, scale);
   int rc = sp__particles_fluid_step(s);
   if (rc) return rc;
   s->step++;

@@ -411,6 +411,8 @@ static int sh_step(sp_sim *s) {
   const int first = s->step == 0;
   /* the fused update of fluid.c: products in place, one spectral pass */
   sp__fluid_advance_step(&m->fl2, 1.0);
+  sp__thermal_fluid(&s->thermal, &m->fl2.g, m->fl2.uk, m->fl2.visc, s->step, m->fl2.state_mask, 1,
+                    SP_THERMAL_STREAM_FLUID, 1.0);
   sh_feedback(s, m);
   {
     const double o[3] = {0, 0, 0};

@@ -309,6 +309,7 @@ sp_sim *sp_sim_create(const sp_params *p, const sp_sim_opts *opts, sp_error *err
     goto oom;
   sp__rng_seed(&s->rng, p->seed);
   if ((rc = sp__comm_agree(s->comm, SP_OK, err))) goto fail;
+  sp__thermal_init(&s->thermal, p->thermal.kT, p->fluid.rho, s->fl.g.dV, p->seed);
 
   /* Initial state (KAPSEL): fluid at rest, the particles' rigid motion
    * imposed once through the constraint. */

@@ -496,6 +496,28 @@ static const sp__field t_gravity[] = {
      .doc = "direction gravity points to"},
     {0}};
 
+static const sp__enumval ev_thermal_method[] = {{"fluctuating_hydrodynamics", SP_THERMAL_FH, 0},
+                                                {NULL, 0, 0}};
+
+static const sp__field t_thermal[] = {
+    {.key = "kT",
+     .type = SP__T_NUMBER,
+     .store = SP__S_DBL,
+     .off = OFF(thermal.kT),
+     .b = {B_GE0},
+     .doc = "thermal energy of the fluctuations; 0 = off (deterministic, as without thermal) "
+            "[mass length^2/time^2]"},
+    {.key = "method",
+     .type = SP__T_ENUM,
+     .store = SP__S_INT,
+     .off = OFF(thermal.method),
+     .enums = ev_thermal_method,
+     .dflt = {SP_THERMAL_FH},
+     .doc = "fluctuating_hydrodynamics: the Landau-Lifshitz random stress in the fluid, as an "
+            "exact Ornstein-Uhlenbeck update of every Fourier mode; the particles fluctuate "
+            "through the coupling, with no calibration factor (docs/method.md 12)"},
+    {0}};
+
 static const sp__field t_time[] = {
     {.key = "dt",
      .type = SP__T_DT,
@@ -683,6 +705,10 @@ const sp__field sp__spec_root[] = {
      .flags = SP__F_PRESENCE,
      .doc = "colloids; absent = no particles"},
     {.key = "gravity", .type = SP__T_OBJECT, .sub = t_gravity, .doc = "body force on particles"},
+    {.key = "thermal",
+     .type = SP__T_OBJECT,
+     .sub = t_thermal,
+     .doc = "thermal fluctuations (Brownian motion); absent = off"},
     {.key = "time", .type = SP__T_OBJECT, .sub = t_time, .doc = "time step"},
     {.key = "steps",
      .type = SP__T_INT,

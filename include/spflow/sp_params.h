@@ -59,6 +59,11 @@ typedef enum sp_self_force {
   SP_SELF_FORCE_FLUID = 1     /* "fluid": on the fluid, handed over by the coupling (KAPSEL) */
 } sp_self_force;
 
+/* thermal.method: how the thermal fluctuations enter (engine/core/thermal.c) */
+typedef enum sp_thermal_method {
+  SP_THERMAL_FH = 0 /* "fluctuating_hydrodynamics": Landau-Lifshitz random stress in the fluid */
+} sp_thermal_method;
+
 /* gravity.direction: axis 0..2 and sign */
 /* resources.backend: where the job daemon runs the job */
 typedef enum sp_backend { SP_BACKEND_LOCAL = 0, SP_BACKEND_SLURM = 1 } sp_backend;
@@ -167,6 +172,11 @@ typedef struct sp_params {
     double g;      /* gravity.g >= 0, default 0 */
     int direction; /* sp_direction, default -y */
   } gravity;
+
+  struct {
+    double kT;  /* thermal.kT >= 0, default 0 = no fluctuations */
+    int method; /* sp_thermal_method, default fluctuating_hydrodynamics */
+  } thermal;
 
   struct {
     int dt_auto;   /* time.dt == "auto" */

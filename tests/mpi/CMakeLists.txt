@@ -96,6 +96,13 @@ sp_add_cross_p(serial.stokes ${SP_MPI_SPECS}/stokes_32.json serial:100 3)
 sp_add_cross_p(ranks.crossing ${SP_MPI_SPECS}/crossing_16.json ranks 1 2 3)
 sp_add_cross_p(restart.crossing ${SP_MPI_SPECS}/crossing_16.json restart 2 3 1)
 sp_add_cross_p(serial.crossing ${SP_MPI_SPECS}/crossing_16.json serial 2)
+# Thermal noise (issue 14): drawn per global mode, so the same on any rank
+# count, across a restart on another rank count, and in the serial engine
+sp_add_cross_p(ranks.brownian ${SP_MPI_SPECS}/brownian_32.json ranks 1 2 3)
+sp_add_cross_p(restart.brownian ${SP_MPI_SPECS}/brownian_32.json restart 1 2 1)
+sp_add_cross_p(serial.brownian ${SP_MPI_SPECS}/brownian_32.json serial 2)
+sp_add_cross_p(ranks.shear_brownian ${SP_MPI_SPECS}/shear_brownian_16.json ranks 1 2 3)
+sp_add_cross_p(restart.shear_brownian ${SP_MPI_SPECS}/shear_brownian_16.json restart 2 1)
 
 # SIGTERM to one rank only (the second of 3, the last of 4): every rank
 # checkpoints at the same step and exits 143; the timeout proves no hang.

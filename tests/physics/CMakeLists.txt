@@ -21,3 +21,7 @@ sp_add_tests(EXE test_zick_homsy SOURCES test_zick_homsy.c LABELS "physics" TIME
   TESTS phi_0216 phi_0343 kapsel_phi_0216 kapsel_phi_0343)
 sp_add_tests(EXE test_zick_homsy_slow SOURCES test_zick_homsy.c LABELS "physics;slow" TIMEOUT 1800
   TESTS phi_0450)
+# Thermal fluctuations (issue 14): fluid equipartition, the noise's structure.
+sp_add_tests(EXE test_thermal SOURCES test_thermal.c LABELS "physics" TIMEOUT 600
+  TESTS fluid_equipartition fluid_equipartition_advection noise_structure shear_equipartition
+        resume_bitwise)

@@ -6,6 +6,7 @@
 
 #include "phys_util.h"
 #include "sim.h"
+#include "sim_compare.h"
 #include "sp_test.h"
 
 /* Two spheres of different radius and density pushed by opposite forces,
@@ -93,20 +94,6 @@ static sp_params small_suspension(int64_t steps) {
   p.output.observables_every = 1;
   p.output.formats = SP_FMT_HDF5 | SP_FMT_VTK;
   return p;
-}
-
-/* Compare the complete states of two simulations bit for bit. */
-static int same_state(const sp_sim *a, const sp_sim *b) {
-  if (a->step != b->step || a->time != b->time || a->np != b->np) return 0;
-  for (int d = 0; d < 3; d++)
-    if (memcmp(a->fl.uk[d], b->fl.uk[d], a->fl.g.ncplx * sizeof(sp_cplx))) return 0;
-  const size_t n3 = (size_t)a->np * 3 * sizeof(double);
-  if (memcmp(a->pos, b->pos, n3) || memcmp(a->vel, b->vel, n3) || memcmp(a->omg, b->omg, n3) ||
-      memcmp(a->q, b->q, n3 / 3 * 4) || memcmp(a->fh, b->fh, n3) || memcmp(a->th, b->th, n3) ||
-      memcmp(a->vel_old, b->vel_old, n3) || memcmp(a->fr_old, b->fr_old, n3) ||
-      memcmp(a->img, b->img, (size_t)a->np * 3 * sizeof *a->img))
-    return 0;
-  return 1;
 }
 
 static sp_sim *load_spec(sp_params (*mk)(int64_t), const char *dir, int64_t steps) {

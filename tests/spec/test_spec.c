@@ -463,6 +463,9 @@ SP_TEST(out_of_range) {
   EXPECT_EDIT(BASE_NS, "time/dt", "0", "/time/dt", "range", NULL);
   EXPECT_EDIT(BASE_NS, "time/dt", "-0.1", "/time/dt", "range", NULL);
   EXPECT_EDIT(BASE_NS, "gravity/g", "-9.8", "/gravity/g", "range", NULL);
+  EXPECT_EDIT(BASE_NS, "thermal", "{\"kT\":-0.001}", "/thermal/kT", "range",
+              "must be a number >= 0 (got -0.001)");
+  EXPECT_EDIT_OK(BASE_NS, "thermal", "{\"kT\":0}");
   EXPECT_EDIT(BASE_NS, "steps", "0", "/steps", "range", NULL);
   EXPECT_EDIT(BASE_NS, "seed", "-1", "/seed", "range", NULL);
   EXPECT_EDIT(BASE_NS, "output/every", "0", "/output/every", "range", NULL);
@@ -548,6 +551,8 @@ SP_TEST(bad_enum) {
   EXPECT_EDIT(BASE_P, "particles/species/0/motion", "\"pinned\"", "/particles/species/0/motion",
               "enum", NULL);
   EXPECT_EDIT(BASE_NS, "gravity/direction", "\"down\"", "/gravity/direction", "enum", NULL);
+  EXPECT_EDIT(BASE_NS, "thermal", "{\"kT\":1e-4,\"method\":\"kapsel\"}", "/thermal/method", "enum",
+              "must be one of \"fluctuating_hydrodynamics\" (got \"kapsel\")");
   EXPECT_EDIT(BASE_NS, "output/formats", "[\"png\"]", "/output/formats/0", "enum", NULL);
   EXPECT_EDIT(BASE_NS, "output/fields", "[\"phi\",\"phi\"]", "/output/fields/1", "unique", NULL);
   EXPECT_EDIT(BASE_SHEAR, "shear/method", "\"lees-edwards\"", "/shear/method", "enum", NULL);
