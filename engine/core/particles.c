@@ -176,7 +176,7 @@ int sp__particles_step(sp_sim *s, int first) {
   if (rc) return rc;
   sp__particles_advance_velocities(s, first);
   sp__coupling_constraint(s);
-  return SP_OK;
+  return sp__thermal_coupling(s);
 }
 
 int sp__particles_fluid_step(sp_sim *s) {

@@ -28,6 +28,10 @@
  * 0 or N_d/2) would take a real zeta of unit variance (the kept modes have
  * none but k = 0).
  *
+ * Lees-Edwards (modes/shear_le.c): the same with the row's exact factor
+ * over the step (g->le.visc_row, set while the fluid advances) and the lab
+ * wavevector at the start of the step for the transverse directions.
+ *
  * Mode shear's doubled grid (fields even in y for u_x, u_z, odd for u_y):
  * the noise is the orthogonal projection of the periodic noise onto that
  * parity, zeta_sym(k) = [zeta(k) + R zeta(k~)] / 2, k~ = (k_x, -k_y, k_z),
@@ -51,7 +55,11 @@
 #include <Random123/philox.h>
 #include <math.h>
 
+#include <stdlib.h>
+
 #include "fluid.h"
+#include "sim.h"
+#include "vec.h"
 
 #define SQRT1_2 0.70710678118654752440
 
@@ -109,7 +117,8 @@ void sp__thermal_zeta(const sp_thermal *t, const sp_grid *g, int64_t step, uint6
       conj = 1;
     }
   }
-  const double kv[3] = {g->k[0][i], g->k[1][j], g->k[2][k]};
+  /* the lab wavevector (Lees-Edwards: K_y = k_y - gamma k_x, grid.h) */
+  const double kv[3] = {g->k[0][i], g->k[1][j] - g->le.gamma * g->k[0][i], g->k[2][k]};
   if (kv[0] == 0 && kv[1] == 0 && kv[2] == 0) {
     z[0] = z[1] = z[2] = 0;
     return;
@@ -131,7 +140,8 @@ void sp__thermal_fluid(const sp_thermal *t, const sp_grid *g, sp_cplx *u[3], dou
   SP__FOR_LOCAL_MODES(g, pl, row) {
     if (2 * row.i == g->n[0] || 2 * row.j == ny) continue; /* Nyquist planes: never kept */
     if (mask == SP_MASK_23 && !row.keep) continue;
-    const double exy = visc[0][row.i] * visc[1][row.j];
+    const double exy = g->le.visc_row ? g->le.visc_row[(size_t)row.i * (size_t)ny + (size_t)row.j]
+                                      : visc[0][row.i] * visc[1][row.j];
     for (int k = 0; k < nzc; k++) {
       if (2 * k == g->n[2] || (mask == SP_MASK_23 && !g->keep[2][k])) continue;
       if (k == 0 && row.kx == 0 && row.ky == 0) continue; /* k = 0: E = 1, no noise */
@@ -151,4 +161,92 @@ void sp__thermal_fluid(const sp_thermal *t, const sp_grid *g, sp_cplx *u[3], dou
         u[d][c] += amp * z[d];
     }
   }
+}
+
+/* ---- the coupling's noise (docs/method.md §12.3) ------------------------- */
+
+/* standard normals of real node g (global index) at `step`, three of them */
+static void node_normals(const sp_thermal *t, int64_t step, uint64_t gidx, double n[3]) {
+  double n4[4];
+  normals4(t->seed, SP_THERMAL_STREAM_COUPLING, (uint64_t)step, gidx, n4);
+  n[0] = n4[0];
+  n[1] = n4[1];
+  n[2] = n4[2];
+}
+
+static uint64_t node_global(const sp_grid *g, size_t idx) {
+  const size_t nzp = (size_t)g->nzp, ny = (size_t)g->n[1];
+  const size_t k = idx % nzp, j = (idx / nzp) % ny, il = idx / (nzp * ny);
+  return (((uint64_t)il + (uint64_t)g->x0) * ny + j) * (uint64_t)g->n[2] + k;
+}
+
+/* zeta at node idx: sigma sqrt(1 - keep^2) xi */
+static void node_zeta(const sp_sim *s, size_t idx, double z[3]) {
+  const double ps = s->phisum[idx];
+  const double keep = sp__ckeep(s, ps);
+  const double b = sqrt(s->thermal.var * (1.0 - keep * keep));
+  node_normals(&s->thermal, s->step, node_global(&s->fl.g, idx), z);
+  for (int d = 0; d < 3; d++)
+    z[d] *= b;
+}
+
+int sp__thermal_coupling(sp_sim *s) {
+  if (!(s->thermal.kT > 0) || s->np == 0) return SP_OK;
+  const int rot = s->p.particles.rotation;
+  /* per particle: sum zeta, sum r x zeta, sum w, sum w r^2 */
+  double *buf = sp__coupling_sums_begin(s, 8);
+#pragma omp parallel for schedule(dynamic, 4)
+  for (int64_t i = 0; i < s->np; i++) {
+    const sp_stencil_entry *e = s->ent + s->ent_off[i];
+    for (int m = 0; m < s->ent_n[i]; m++) {
+      double z[3], rz[3];
+      node_zeta(s, (size_t)e[m].idx, z);
+      sp__cross(e[m].r, z, rz);
+      double *S = sp__coupling_sums_at(s, buf, 8, i, &e[m]);
+      for (int d = 0; d < 3; d++) {
+        S[d] += z[d];
+        S[3 + d] += rz[d];
+      }
+      S[6] += e[m].w;
+      S[7] += e[m].w * (e[m].r[0] * e[m].r[0] + e[m].r[1] * e[m].r[1] + e[m].r[2] * e[m].r[2]);
+    }
+  }
+  const double *S = sp__coupling_sums_end(s, 8);
+  double *vw = malloc((size_t)s->np * 6 * sizeof(double));
+  if (!vw) return sp__state_fail(s, SP_ENOMEM, "out of memory (thermal coupling)");
+  for (int64_t i = 0; i < s->np; i++) {
+    const double *q = S + 8 * i;
+    for (int d = 0; d < 3; d++) {
+      vw[6 * i + d] = q[6] > 0 ? q[d] / q[6] : 0;
+      vw[6 * i + 3 + d] = rot && q[7] > 0 ? q[3 + d] / ((2.0 / 3.0) * q[7]) : 0;
+    }
+  }
+  /* add zeta at every node inside a profile, then remove each particle's
+   * rigid part */
+  const sp_grid *g = &s->fl.g;
+  const int ny = g->n[1], nz = g->n[2];
+#pragma omp parallel for schedule(static)
+  for (int il = 0; il < g->nxl; il++)
+    for (int j = 0; j < ny; j++) {
+      size_t r = sp__ridx(g, il, j, 0);
+      for (int k = 0; k < nz; k++, r++) {
+        if (s->phisum[r] == 0) continue;
+        double z[3];
+        node_zeta(s, r, z);
+        for (int d = 0; d < 3; d++)
+          s->fl.ur[d][r] += z[d];
+      }
+    }
+  for (int64_t i = 0; i < s->np; i++) {
+    const sp_stencil_entry *e = s->ent + s->ent_off[i];
+    const double *V = vw + 6 * i, *W = vw + 6 * i + 3;
+    for (int m = 0; m < s->ent_n[i]; m++) {
+      double wr[3];
+      sp__cross(W, e[m].r, wr);
+      for (int d = 0; d < 3; d++)
+        s->fl.ur[d][e[m].idx] -= e[m].w * (V[d] + wr[d]);
+    }
+  }
+  free(vw);
+  return SP_OK;
 }

@@ -17,7 +17,8 @@ typedef struct sp_thermal {
 } sp_thermal;
 
 /* Independent streams of one seed (the Philox key's second word). */
-#define SP_THERMAL_STREAM_FLUID 0x666c756964ull /* "fluid" */
+#define SP_THERMAL_STREAM_FLUID 0x666c756964ull      /* "fluid" */
+#define SP_THERMAL_STREAM_COUPLING 0x636f75706c65ull /* "couple" */
 
 void sp__thermal_init(sp_thermal *t, double kT, double rho, double dV, uint64_t seed);
 
@@ -40,5 +41,12 @@ void sp__thermal_fluid(const sp_thermal *t, const sp_grid *g, sp_cplx *u[3], dou
  * projection and the amplitude): tests. */
 void sp__thermal_zeta(const sp_thermal *t, const sp_grid *g, int64_t step, uint64_t stream, int i,
                       int j, int k, sp_cplx z[3]);
+
+/* The noise of the coupling's relaxation (docs/method.md §12.3), after the
+ * constraint on s->fl.ur: at every node inside a profile sigma
+ * sqrt(1 - keep^2) xi (keep: the fraction of u* the constraint kept there),
+ * minus each particle's weighted rigid part.  SP_OK or SP_ENOMEM. */
+typedef struct sp_sim sp_sim;
+int sp__thermal_coupling(sp_sim *s);
 
 #endif

@@ -209,6 +209,8 @@ static int le_step(sp_sim *s) {
   const double scale = s->np > 0 ? 1.0 / (double)g->ntot : 1.0;
   g->le.visc_row = m->visc_row;
   sp__fluid_advance_step(f, scale);
+  sp__thermal_fluid(&s->thermal, g, f->uk, f->visc, s->step, s->np > 0 ? f->state_mask : SP_MASK_23,
+                    0, SP_THERMAL_STREAM_FLUID, scale);
   g->le.visc_row = NULL;
   le_shear_term(f, delta);
   g->le.gamma = gn + delta;

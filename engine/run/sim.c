@@ -64,6 +64,31 @@ int sp_sim_step(sp_sim *s, int64_t n) {
 static const char *const sp__pobs[] = {"vp_x", "vp_y", "vp_z", "wp_x", "wp_y", "wp_z",
                                        "fh_x", "fh_y", "fh_z", "th_x", "th_y", "th_z"};
 
+/* The particle temperatures (docs/method.md §12.3), observables when
+ * thermal.kT > 0 and a particle exists: translational sum_i (M_i + M_f,i/2)
+ * |V_i|^2 / (3 n) with the added mass M_f/2 = rho (2/3) pi a^3 of a sphere
+ * in an incompressible fluid (the fluid's fluctuations give the particle
+ * <(M + M_f/2) V^2>/3 = kT, not <M V^2>/3), and rotational
+ * sum_i I_i |W_i|^2 / (3 n) (no added inertia), over the n free particles
+ * (0 without). */
+static int sp__thermal_particles(const sp_sim *s) { return s->thermal.kT > 0 && s->np > 0; }
+
+static void sp__particle_temperatures(const sp_sim *s, double out[2]) {
+  out[0] = out[1] = 0;
+  int64_t n = 0;
+  for (int64_t i = 0; i < s->np; i++) {
+    if (s->fixed[i]) continue;
+    const double *v = s->vel + 3 * i, *w = s->omg + 3 * i, a = s->rad[i];
+    const double madd = s->p.fluid.rho * (2.0 / 3.0) * M_PI * a * a * a;
+    out[0] += (s->mass[i] + madd) * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    out[1] += s->inertia[i] * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+    n++;
+  }
+  if (n)
+    for (int c = 0; c < 2; c++)
+      out[c] /= 3.0 * (double)n;
+}
+
 static int sp__setup_observables(sp_sim *s) {
   static const char *const base[] = {"step",
                                      "time",
@@ -84,6 +109,10 @@ static int sp__setup_observables(sp_sim *s) {
       for (int c = 0; c < 12; c++)
         rc |= sp__state_add_obs(s, sp__pobs[c], suf);
     }
+  if (sp__thermal_particles(s)) {
+    rc |= sp__state_add_obs(s, "kT_particles", "");
+    rc |= sp__state_add_obs(s, "kT_particles_rot", "");
+  }
   return rc ? SP_ENOMEM : SP_OK;
 }
 
@@ -141,6 +170,11 @@ int sp_sim_observe(sp_sim *s, double *v) {
       for (int c = 0; c < 12; c++)
         v[n++] = m[c];
     }
+  if (sp__thermal_particles(s)) {
+    sp__particle_temperatures(s, m);
+    v[n++] = m[0];
+    v[n++] = m[1];
+  }
   if (s->mode_ops->observe) return s->mode_ops->observe(s, v + n);
   return SP_OK;
 }

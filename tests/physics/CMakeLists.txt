@@ -24,4 +24,6 @@ sp_add_tests(EXE test_zick_homsy_slow SOURCES test_zick_homsy.c LABELS "physics;
 # Thermal fluctuations (issue 14): fluid equipartition, the noise's structure.
 sp_add_tests(EXE test_thermal SOURCES test_thermal.c LABELS "physics" TIMEOUT 600
   TESTS fluid_equipartition fluid_equipartition_advection noise_structure shear_equipartition
-        resume_bitwise)
+        resume_bitwise particle_equipartition)
+sp_add_tests(EXE test_thermal_slow SOURCES test_thermal.c LABELS "physics;slow" TIMEOUT 3600
+  TESTS particle_equipartition_a8)

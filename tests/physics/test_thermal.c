@@ -324,5 +324,95 @@ SP_TEST(resume_bitwise) {
   return 0;
 }
 
+/* ---- particles ------------------------------------------------------------
+ * One free sphere (a = 4, xi = 2, rho_p = rho, relaxation coupling, Stokes
+ * approximation: the update is linear, so kT only scales the velocities)
+ * in a 24^3 box.  With fluctuating hydrodynamics the sphere's velocity is
+ * the weighted rigid fit of a thermal fluid (docs/method.md §12.3), so its
+ * variance is that of the fit, from the coupling's weights w of the
+ * stencil (transverse fraction 2/3 of an isotropic field):
+ *   <(M + M_f/2) V^2>/3 = kT M sum w^2 / (rho dV (sum w)^2),
+ *   <I W^2>/3           = kT I (3/2) sum w^2 r^2 / (rho dV (sum w r^2)^2),
+ * below kT because w < 1 in the interface (0.862 and 0.754 of kT here; 1
+ * for a sharp sphere).  The tolerance is 4 standard errors of 10 block
+ * means, and for the rotation also |I_w/I - 1| (I_w = rho dV (2/3) sum w
+ * r^2: the angular velocity relaxes to the fit by I_w/I per step, which
+ * the prediction leaves out). */
+typedef struct {
+  double t, r;       /* <(M + M_f/2) V^2>/3kT, <I W^2>/3kT */
+  double t_se, r_se; /* their standard errors from 10 blocks */
+  double t_pred, r_pred, iw_over_i;
+} equi;
+
+static int sphere_equipartition(int n, double a, double kT, int64_t warm, int64_t steps,
+                                equi *out) {
+  sp_params p = one_sphere(n, a, 2.0);
+  p.thermal.kT = kT;
+  p.seed = 3;
+  sp_error err;
+  sp_sim *s = sp_sim_create(&p, &(sp_sim_opts){.threads = test_threads()}, &err);
+  sp_params_free(&p);
+  if (!s || sp_sim_step(s, warm)) return 1;
+  double sw = 0, sw2 = 0, swr2 = 0, sw2r2 = 0;
+  const sp_stencil_entry *e = s->ent + s->ent_off[0];
+  for (int m = 0; m < s->ent_n[0]; m++) {
+    const double r2 = e[m].r[0] * e[m].r[0] + e[m].r[1] * e[m].r[1] + e[m].r[2] * e[m].r[2];
+    sw += e[m].w;
+    sw2 += e[m].w * e[m].w;
+    swr2 += e[m].w * r2;
+    sw2r2 += e[m].w * e[m].w * r2;
+  }
+  const double rdv = s->p.fluid.rho * s->fl.g.dV, M = s->mass[0], Ip = s->inertia[0];
+  const double mf2 = s->p.fluid.rho * (2.0 / 3.0) * M_PI * a * a * a;
+  out->t_pred = M * sw2 / (rdv * sw * sw);
+  out->r_pred = Ip * 1.5 * sw2r2 / (rdv * swr2 * swr2);
+  out->iw_over_i = rdv * (2.0 / 3.0) * swr2 / Ip;
+  enum { NB = 10 };
+  double bt[NB] = {0}, br[NB] = {0};
+  const int64_t per = steps / NB;
+  for (int b = 0; b < NB; b++)
+    for (int64_t t = 0; t < per; t++) {
+      if (sp_sim_step(s, 1)) return 1;
+      double v2 = 0, w2 = 0;
+      for (int d = 0; d < 3; d++) {
+        v2 += s->vel[d] * s->vel[d];
+        w2 += s->omg[d] * s->omg[d];
+      }
+      bt[b] += (M + mf2) * v2 / (3 * kT * (double)per);
+      br[b] += Ip * w2 / (3 * kT * (double)per);
+    }
+  double mt = 0, mr = 0, vt = 0, vr = 0;
+  for (int b = 0; b < NB; b++) {
+    mt += bt[b] / NB;
+    mr += br[b] / NB;
+  }
+  for (int b = 0; b < NB; b++) {
+    vt += (bt[b] - mt) * (bt[b] - mt) / (NB - 1);
+    vr += (br[b] - mr) * (br[b] - mr) / (NB - 1);
+  }
+  out->t = mt;
+  out->r = mr;
+  out->t_se = sqrt(vt / NB);
+  out->r_se = sqrt(vr / NB);
+  sp_sim_destroy(s);
+  return 0;
+}
+
+static int check_equipartition(int n, double a, int64_t warm, int64_t steps) {
+  equi q;
+  ASSERT(sphere_equipartition(n, a, 1e-3, warm, steps, &q) == 0);
+  fprintf(stderr,
+          "a = %g, %d^3, %lld steps: <(M + M_f/2) V^2>/3kT = %.4f +- %.4f (fit of the weights "
+          "%.4f), <I W^2>/3kT = %.4f +- %.4f (fit %.4f, I_w/I = %.4f)\n",
+          a, n, (long long)steps, q.t, q.t_se, q.t_pred, q.r, q.r_se, q.r_pred, q.iw_over_i);
+  ASSERT_NEAR(q.t, q.t_pred, 4 * q.t_se);
+  ASSERT_NEAR(q.r, q.r_pred, 4 * q.r_se + fabs(q.iw_over_i - 1) * q.r_pred);
+  return 0;
+}
+
+SP_TEST(particle_equipartition) { return check_equipartition(24, 4, 600, 30000); }
+SP_TEST(particle_equipartition_a8) { return check_equipartition(32, 8, 1000, 60000); }
+
 SP_TEST_MAIN(T(fluid_equipartition), T(fluid_equipartition_advection), T(noise_structure),
-             T(shear_equipartition), T(resume_bitwise))
+             T(shear_equipartition), T(resume_bitwise), T(particle_equipartition),
+             T(particle_equipartition_a8))
