@@ -32,7 +32,9 @@ sed "s/\"steps\": *$steps/\"steps\": $half/" "$spec" > "$work/half.json"
 log=$work/log.txt
 # run DIR P ARGS...: P = 0 is the serial engine without mpirun
 run() {
-  d=$1 p=$2
+  # local: the callers' loops use d and p too (a global p here made every
+  # restart resume on the rank count it stopped on)
+  local d=$1 p=$2
   shift 2
   if [ "$p" = 0 ]; then
     "$spflow" run "$@" --out "$work/$d" --threads 1 --progress none >> "$log" 2>&1 || {
