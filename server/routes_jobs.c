@@ -142,9 +142,11 @@ static const char *mode_name(int mode) {
 }
 
 /* Doubles the engine keeps per grid point, by mode (bench/run's
- * "doubles per point", rounded up; shear runs on a doubled grid). */
-static double doubles_per_point(int mode) {
-  return mode == SP_MODE_SHEAR ? 48 : mode == SP_MODE_ELECTROLYTE ? 44 : 24;
+ * "doubles per point", rounded up with a margin: the walls method runs on a
+ * doubled grid, 45.6; Lees-Edwards on the physical one, 18.8). */
+static double doubles_per_point(const sp_params *p) {
+  if (p->mode == SP_MODE_SHEAR) return sp_params_walls(p) ? 48 : 24;
+  return p->mode == SP_MODE_ELECTROLYTE ? 44 : 24;
 }
 
 /* The resources object against what this daemon offers (the engine has
@@ -176,12 +178,12 @@ static void check_resources(const char *text, const sp_params *p, cJSON *lim, ch
     add_error(lim, "/resources/ranks", "limit", d);
   }
   double grid = (double)p->mesh.n[0] * p->mesh.n[1] * p->mesh.n[2];
-  double per_rank = grid * doubles_per_point(p->mode) * 8.0 / (ranks > 0 ? ranks : 1);
+  double per_rank = grid * doubles_per_point(p) * 8.0 / (ranks > 0 ? ranks : 1);
   if (g_srv.cfg.max_rank_memory > 0 && per_rank > (double)g_srv.cfg.max_rank_memory) {
     snprintf(d, sizeof d,
              "about %.3g GB per rank (%.0f doubles per grid point over %d rank%s) exceed this "
              "daemon's limit of %.3g GB (--max-rank-memory): use more ranks",
-             per_rank / 1e9, doubles_per_point(p->mode), ranks, ranks == 1 ? "" : "s",
+             per_rank / 1e9, doubles_per_point(p), ranks, ranks == 1 ? "" : "s",
              (double)g_srv.cfg.max_rank_memory / 1e9);
     add_error(lim, res ? "/resources/ranks" : "/mesh/n", "limit", d);
   }

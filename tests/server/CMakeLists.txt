@@ -14,7 +14,7 @@ target_link_libraries(spflowd_mkh5 PRIVATE ${HDF5_C_LIBRARIES} ${HDF5_LIBRARIES}
 
 set(SP_SERVER_TESTS basic errors session cancel resume sse kill9 crash quota traversal
     concurrent slice shutdown queue_limits examples limits fuzz client real_engine
-    slow_clients slow_budget streams load session_revoke csrf dup_headers)
+    slow_clients slow_budget streams load session_revoke csrf dup_headers rank_memory)
 foreach(t ${SP_SERVER_TESTS})
   add_test(NAME server.${t}
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_server.py ${t})

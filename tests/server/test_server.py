@@ -877,6 +877,21 @@ def t_shutdown(d):
     check(summ["resumed_from"] and summ["resumed_from"] >= 5, "from its checkpoint")
 
 
+def t_rank_memory(d):
+    """--max-rank-memory against the per-mode estimate: the walls method's
+    doubled grid (48 doubles per point) is refused at 128^3 under 0.5 GB,
+    the same box in Lees-Edwards (24, no doubled grid) fits."""
+    def shear(method):
+        return spec(mode="shear", mesh={"n": [128, 128, 128]}, steps=2,
+                    shear={"rate": 0.001, "method": method})
+    r = d.req("POST", "/api/v1/jobs?dry_run=1", shear("walls"))
+    check(r.status == 422 and r.json()["errors"][0]["pointer"] == "/mesh/n" and
+          "48 doubles per grid point" in r.json()["errors"][0]["detail"],
+          "walls over the memory limit %s" % r.body)
+    r = d.req("POST", "/api/v1/jobs?dry_run=1", shear("lees_edwards"))
+    check(r.status == 200, "lees_edwards within the memory limit %s" % r.body)
+
+
 def t_queue_limits(d):
     """--max-queued -> 503 + Retry-After; priority runs first; non-loopback
     bind refused without an explicit token."""
@@ -1300,6 +1315,7 @@ TESTS = {
     "slice": (t_slice, []),
     "shutdown": (t_shutdown, []),
     "queue_limits": (t_queue_limits, ["--max-queued", "2", "--max-particles", "1"]),
+    "rank_memory": (t_rank_memory, ["--max-rank-memory", "500000000"]),
     "examples": (t_examples, []),
     "fuzz": (t_fuzz, []),
     "limits": (t_limits, ["--conn-timeout", "2", "--per-ip-limit", "4"]),
