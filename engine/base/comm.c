@@ -39,7 +39,7 @@ sp_comm *sp__comm_create(const void *mpi_comm, sp_error *err) {
     /* MPI_Comm_dup is collective over the caller's ranks: every rank goes
      * on to it, or none does (a rank without memory here must not leave
      * the others waiting in it) */
-    sp_comm parent = {0, 1, 1, 0, *(const MPI_Comm *)mpi_comm, NULL};
+    sp_comm parent = {.size = 1, .mpi = 1, .comm = *(const MPI_Comm *)mpi_comm};
     MPI_Comm_rank(parent.comm, &parent.rank);
     MPI_Comm_size(parent.comm, &parent.size);
     if (c && !(c->counts = sp__malloc(4 * (size_t)parent.size * sizeof(int))))

@@ -162,9 +162,7 @@ void sp__fluid_advance(const sp_grid *g, sp_fft *f, sp_cplx *u[3], double *const
   if (ur) sp__products5(g, f, ur, w);
   SP__FOR_LOCAL_MODES(g, pl, row) {
     /* Lees-Edwards: K_y varies over the step, the row's factor is the mode's */
-    const double kx = row.kx, ky = row.ky,
-                 exy = g->le.visc_row ? g->le.visc_row[(size_t)row.i * (size_t)g->n[1] + row.j]
-                                      : tab[0][row.i] * tab[1][row.j];
+    const double kx = row.kx, ky = row.ky, exy = sp__fluid_row_visc(g, tab, &row);
     const int kyk = row.keep;
     size_t c = row.c;
     for (int k = 0; k < nzc; k++, c++) {

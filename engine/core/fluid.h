@@ -23,6 +23,13 @@ void sp__fluid_nonlinear(const sp_grid *g, sp_fft *f, double *const ur[3], sp_cp
                          double *work_r, sp_cplx *work_c);
 /* Per-axis factors tab[d][i] = exp(-nu dt k_d(i)^2) (sizes nx, ny, nzc). */
 void sp__fluid_visc_tables(const sp_grid *g, double nu, double dt, double *tab[3]);
+/* E_x E_y of spectral row w over the step: the product of the per-axis
+ * tables, or the row's own factor in the sheared frame (Lees-Edwards,
+ * g->le.visc_row); the mode's factor is this times tab[2][k]. */
+static inline double sp__fluid_row_visc(const sp_grid *g, double *const tab[3], const sp_krow *w) {
+  return g->le.visc_row ? g->le.visc_row[(size_t)w->i * (size_t)g->n[1] + (size_t)w->j]
+                        : tab[0][w->i] * tab[1][w->j];
+}
 /* One fluid update, fused: with ur (the real, de-aliased velocity) the five
  * products are transformed into w[0..4] and u_k <- E u_k + (1 - E) N_k /
  * (nu K^2) in one pass (N_k = -P[i k.U'], de-aliased); ur == NULL gives the

@@ -176,7 +176,8 @@ int sp__particles_step(sp_sim *s, int first) {
   if (rc) return rc;
   sp__particles_advance_velocities(s, first);
   sp__coupling_constraint(s);
-  return sp__thermal_coupling(s);
+  sp__thermal_coupling(s);
+  return SP_OK;
 }
 
 int sp__particles_fluid_step(sp_sim *s) {

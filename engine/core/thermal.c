@@ -55,8 +55,6 @@
 #include <Random123/philox.h>
 #include <math.h>
 
-#include <stdlib.h>
-
 #include "fluid.h"
 #include "sim.h"
 #include "vec.h"
@@ -140,8 +138,7 @@ void sp__thermal_fluid(const sp_thermal *t, const sp_grid *g, sp_cplx *u[3], dou
   SP__FOR_LOCAL_MODES(g, pl, row) {
     if (2 * row.i == g->n[0] || 2 * row.j == ny) continue; /* Nyquist planes: never kept */
     if (mask == SP_MASK_23 && !row.keep) continue;
-    const double exy = g->le.visc_row ? g->le.visc_row[(size_t)row.i * (size_t)ny + (size_t)row.j]
-                                      : visc[0][row.i] * visc[1][row.j];
+    const double exy = sp__fluid_row_visc(g, visc, &row);
     for (int k = 0; k < nzc; k++) {
       if (2 * k == g->n[2] || (mask == SP_MASK_23 && !g->keep[2][k])) continue;
       if (k == 0 && row.kx == 0 && row.ky == 0) continue; /* k = 0: E = 1, no noise */
@@ -190,8 +187,8 @@ static void node_zeta(const sp_sim *s, size_t idx, double z[3]) {
     z[d] *= b;
 }
 
-int sp__thermal_coupling(sp_sim *s) {
-  if (!(s->thermal.kT > 0) || s->np == 0) return SP_OK;
+void sp__thermal_coupling(sp_sim *s) {
+  if (!(s->thermal.kT > 0) || s->np == 0) return;
   const int rot = s->p.particles.rotation;
   /* per particle: sum zeta, sum r x zeta, sum w, sum w r^2 */
   double *buf = sp__coupling_sums_begin(s, 8);
@@ -211,16 +208,8 @@ int sp__thermal_coupling(sp_sim *s) {
       S[7] += e[m].w * (e[m].r[0] * e[m].r[0] + e[m].r[1] * e[m].r[1] + e[m].r[2] * e[m].r[2]);
     }
   }
+  /* the sums stay in the simulation's buffer until the next sums_begin */
   const double *S = sp__coupling_sums_end(s, 8);
-  double *vw = malloc((size_t)s->np * 6 * sizeof(double));
-  if (!vw) return sp__state_fail(s, SP_ENOMEM, "out of memory (thermal coupling)");
-  for (int64_t i = 0; i < s->np; i++) {
-    const double *q = S + 8 * i;
-    for (int d = 0; d < 3; d++) {
-      vw[6 * i + d] = q[6] > 0 ? q[d] / q[6] : 0;
-      vw[6 * i + 3 + d] = rot && q[7] > 0 ? q[3 + d] / ((2.0 / 3.0) * q[7]) : 0;
-    }
-  }
   /* add zeta at every node inside a profile, then remove each particle's
    * rigid part */
   const sp_grid *g = &s->fl.g;
@@ -239,7 +228,13 @@ int sp__thermal_coupling(sp_sim *s) {
     }
   for (int64_t i = 0; i < s->np; i++) {
     const sp_stencil_entry *e = s->ent + s->ent_off[i];
-    const double *V = vw + 6 * i, *W = vw + 6 * i + 3;
+    /* the rigid part of zeta: V = sum zeta / sum w, W = sum r x zeta / (2/3 sum w r^2) */
+    const double *q = S + 8 * i;
+    double V[3], W[3];
+    for (int d = 0; d < 3; d++) {
+      V[d] = q[6] > 0 ? q[d] / q[6] : 0;
+      W[d] = rot && q[7] > 0 ? q[3 + d] / ((2.0 / 3.0) * q[7]) : 0;
+    }
     for (int m = 0; m < s->ent_n[i]; m++) {
       double wr[3];
       sp__cross(W, e[m].r, wr);
@@ -247,6 +242,4 @@ int sp__thermal_coupling(sp_sim *s) {
         s->fl.ur[d][e[m].idx] -= e[m].w * (V[d] + wr[d]);
     }
   }
-  free(vw);
-  return SP_OK;
 }

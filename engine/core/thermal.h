@@ -45,8 +45,8 @@ void sp__thermal_zeta(const sp_thermal *t, const sp_grid *g, int64_t step, uint6
 /* The noise of the coupling's relaxation (docs/method.md §12.3), after the
  * constraint on s->fl.ur: at every node inside a profile sigma
  * sqrt(1 - keep^2) xi (keep: the fraction of u* the constraint kept there),
- * minus each particle's weighted rigid part.  SP_OK or SP_ENOMEM. */
+ * minus each particle's weighted rigid part. */
 typedef struct sp_sim sp_sim;
-int sp__thermal_coupling(sp_sim *s);
+void sp__thermal_coupling(sp_sim *s);
 
 #endif
